@@ -1,0 +1,1 @@
+from twolink.cli import main; import sys; sys.exit(main())

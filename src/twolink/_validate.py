@@ -1,0 +1,119 @@
+"""Validation at the public edge.
+
+Every check raises ``ValueError`` whose message names the parameter, the value
+it got and the allowed range, so that the CLI can print it as a single line.
+Inner kernels do not validate; their callers do.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _fmt(value) -> str:
+    return repr(value)
+
+
+def _bound(x: float) -> str:
+    if x == math.inf:
+        return "inf"
+    if x == -math.inf:
+        return "-inf"
+    return f"{x:g}"
+
+
+def check_number(name: str, value, lo: float = -math.inf, hi: float = math.inf,
+                 lo_open: bool = False, hi_open: bool = False) -> float:
+    """Return ``value`` as a float after checking it is finite and in range.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name used in the error message.
+    value : object
+        Anything ``float()`` accepts.
+    lo, hi : float
+        Bounds of the allowed interval.
+    lo_open, hi_open : bool
+        Whether the bounds themselves are excluded.
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must be in <interval>, got <value>"``.
+    """
+    interval = (("(" if lo_open or lo == -math.inf else "[") + _bound(lo) + ", "
+                + _bound(hi) + (")" if hi_open or hi == math.inf else "]"))
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in {interval}, got {_fmt(value)}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be a finite number in {interval}, got {_fmt(value)}")
+    if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
+        raise ValueError(f"{name} must be in {interval}, got {x:g}")
+    return x
+
+
+def check_positive(name: str, value) -> float:
+    """Finite and strictly positive."""
+    return check_number(name, value, 0.0, math.inf, lo_open=True)
+
+
+def check_nonnegative(name: str, value) -> float:
+    """Finite and >= 0."""
+    return check_number(name, value, 0.0, math.inf)
+
+
+def check_int(name: str, value, lo: int = 1, hi: int | None = None) -> int:
+    """An integer in ``[lo, hi]``."""
+    rng = f"[{lo}, {hi if hi is not None else 'inf'}" + ("]" if hi is not None else ")")
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ValueError(f"{name} must be an integer in {rng}, got {_fmt(value)}")
+    value = int(value)
+    if value < lo or (hi is not None and value > hi):
+        raise ValueError(f"{name} must be an integer in {rng}, got {value}")
+    return value
+
+
+def check_point(name: str, value) -> tuple[float, float]:
+    """A finite 2-vector, returned as a tuple of floats."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a point (x, y) of two finite numbers, got {_fmt(value)}") from None
+    if arr.shape != (2,):
+        raise ValueError(f"{name} must be a point (x, y) of two finite numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be a point (x, y) of two finite numbers, got {tuple(arr.tolist())}")
+    return (float(arr[0]), float(arr[1]))
+
+
+def as_vec2(name: str, value) -> np.ndarray:
+    """``value`` as a float array of shape ``(..., 2)``.
+
+    Raises
+    ------
+    ValueError
+        If the last axis is not of length 2.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 2:
+        raise ValueError(f"{name} must have shape (..., 2), got shape {arr.shape}")
+    return arr
+
+
+def broadcast_vec2(**arrays) -> tuple[np.ndarray, ...]:
+    """Check each ``(..., 2)`` argument and broadcast their leading axes together."""
+    arrs = [as_vec2(k, v) for k, v in arrays.items()]
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrs))
+    except ValueError:
+        desc = ", ".join(f"{k} {a.shape}" for k, a in zip(arrays, arrs))
+        raise ValueError(f"shapes do not broadcast: {desc}") from None
+    return tuple(np.broadcast_to(a, shape) for a in arrs)

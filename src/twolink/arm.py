@@ -1,0 +1,709 @@
+"""The planar two-link arm: parameters, kinematics, statics and dynamics.
+
+Conventions (see the README):
+
+* SI units and radians throughout; the world is y-up with gravity ``(0, -g)``.
+* ``q = (q1, q2)``: q1 is link 1 counter-clockwise from world +x, q2 is link 2
+  relative to link 1. :func:`twolink.to_absolute` converts to link angles.
+* Every method takes arrays of shape ``(..., 2)`` and broadcasts over the
+  leading axes. Jacobians and mass matrices have shape ``(..., 2, 2)``.
+* ``f_ext`` is the force the *environment* applies to the end effector (N).
+  ``force`` in :meth:`Arm.static_torque` is the force the end effector applies
+  *to* the environment, so the two differ in sign.
+
+The dynamics are written with the usual lumped parameters of the 2R arm::
+
+    a = I1 + I2 + m1 lc1^2 + m2 (l1^2 + lc2^2)
+    b = m2 l1 lc2
+    d = I2 + m2 lc2^2
+    M = [[a + 2 b cos q2, d + b cos q2],
+         [d + b cos q2,   d           ]]
+    C(q, qd) qd = b sin q2 [-(2 qd1 qd2 + qd2^2), qd1^2]
+    G = [(m1 lc1 + m2 l1) g cos q1 + m2 lc2 g cos(q1 + q2), m2 lc2 g cos(q1 + q2)]
+
+and ``M qdd + C qd + G = tau + J^T f_ext``. The derivation is in docs/theory.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ._validate import as_vec2, broadcast_vec2, check_number, check_point
+
+__all__ = ["Arm", "UnreachableError"]
+
+_REACH_RTOL = 1e-9      # points this close (relative) outside the annulus snap onto it
+_SINGULAR_TOL = 1e-9    # |sin q2| below this is treated as a singular configuration
+
+
+class UnreachableError(ValueError):
+    """A Cartesian target lies outside the arm's reachable annulus.
+
+    Attributes
+    ----------
+    mask : ndarray of bool, shape (...)
+        True where the target is out of reach.
+    """
+
+    def __init__(self, message: str, mask=None):
+        super().__init__(message)
+        self.mask = mask
+
+
+class Params(NamedTuple):
+    """Flat float parameters used by the kernels (derived from :class:`Arm`)."""
+
+    l1: float
+    l2: float
+    a: float
+    b: float
+    d: float
+    g1: float  # (m1 lc1 + m2 l1) g
+    g2: float  # m2 lc2 g
+    bx: float
+    by: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Arm:
+    """A planar 2R arm of two rigid links on revolute joints.
+
+    Parameters
+    ----------
+    l1, l2 : float
+        Link lengths (m), > 0.
+    m1, m2 : float
+        Link masses (kg), > 0.
+    lc1, lc2 : float, optional
+        Distance from each link's proximal joint to its centre of mass along
+        the link (m). Defaults to ``l / 2`` (uniform rod).
+    I1, I2 : float, optional
+        Moment of inertia of each link about its own centre of mass
+        (kg m^2), >= 0. Defaults to ``m l^2 / 12`` (uniform rod).
+    g : float
+        Gravitational acceleration (m/s^2), >= 0, acting along world -y.
+    base : (float, float)
+        World position of the shoulder joint (m).
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite or out of its range; the message names it.
+
+    Examples
+    --------
+    >>> arm = Arm(l1=1.0, l2=0.7, m1=1.0, m2=1.0)
+    >>> arm.lc2, round(arm.I2, 6)
+    (0.35, 0.040833)
+    """
+
+    l1: float
+    l2: float
+    m1: float
+    m2: float
+    lc1: float | None = None
+    lc2: float | None = None
+    I1: float | None = None
+    I2: float | None = None
+    g: float = 9.81
+    base: tuple[float, float] = (0.0, 0.0)
+    # Which of lc1, lc2, I1, I2 were left to their uniform-rod defaults, so that
+    # :meth:`replace` can re-derive them when a length or mass changes.
+    _defaulted: frozenset = dataclasses.field(default=frozenset(), init=False, repr=False, compare=False)
+    _p: Params = dataclasses.field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "l1", check_number("l1", self.l1, 0.0, lo_open=True))
+        set_(self, "l2", check_number("l2", self.l2, 0.0, lo_open=True))
+        set_(self, "m1", check_number("m1", self.m1, 0.0, lo_open=True))
+        set_(self, "m2", check_number("m2", self.m2, 0.0, lo_open=True))
+        defaulted = set()
+        for name, default in (("lc1", self.l1 / 2), ("lc2", self.l2 / 2),
+                              ("I1", self.m1 * self.l1 ** 2 / 12), ("I2", self.m2 * self.l2 ** 2 / 12)):
+            value = getattr(self, name)
+            if value is None:
+                defaulted.add(name)
+                value = default
+            elif name.startswith("I"):
+                value = check_number(name, value, 0.0)
+            else:
+                value = check_number(name, value)
+            set_(self, name, float(value))
+        set_(self, "g", check_number("g", self.g, 0.0))
+        set_(self, "base", check_point("base", self.base))
+        if self.I1 + self.m1 * self.lc1 ** 2 <= 0.0:
+            raise ValueError(f"link 1 has no rotational inertia about its joint: I1 + m1*lc1^2 must be > 0, "
+                             f"got I1={self.I1:g}, lc1={self.lc1:g}")
+        if self.I2 + self.m2 * self.lc2 ** 2 <= 0.0:
+            raise ValueError(f"link 2 has no rotational inertia about its joint: I2 + m2*lc2^2 must be > 0, "
+                             f"got I2={self.I2:g}, lc2={self.lc2:g}")
+        set_(self, "_defaulted", frozenset(defaulted))
+        set_(self, "_p", Params(
+            l1=self.l1, l2=self.l2,
+            a=self.I1 + self.I2 + self.m1 * self.lc1 ** 2 + self.m2 * (self.l1 ** 2 + self.lc2 ** 2),
+            b=self.m2 * self.l1 * self.lc2,
+            d=self.I2 + self.m2 * self.lc2 ** 2,
+            g1=(self.m1 * self.lc1 + self.m2 * self.l1) * self.g,
+            g2=self.m2 * self.lc2 * self.g,
+            bx=self.base[0], by=self.base[1],
+        ))
+
+    # ------------------------------------------------------------------ misc
+    def replace(self, **changes) -> "Arm":
+        """A copy with some parameters changed.
+
+        Centre-of-mass distances and inertias that were left to their
+        uniform-rod defaults are derived again from the new lengths and
+        masses; values given explicitly are kept.
+
+        Examples
+        --------
+        >>> Arm(1.0, 0.7, 1.0, 1.0).replace(l2=0.5).lc2
+        0.25
+        """
+        kwargs = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        for name in self._defaulted:
+            kwargs[name] = None
+        kwargs.update(changes)
+        return Arm(**kwargs)
+
+    @property
+    def params(self) -> Params:
+        """The flat parameter tuple used by the compiled kernels."""
+        return self._p
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """Inner and outer radius of the reachable annulus, ``(|l1 - l2|, l1 + l2)`` (m)."""
+        return (abs(self.l1 - self.l2), self.l1 + self.l2)
+
+    # ------------------------------------------------------------ kinematics
+    def fk(self, q):
+        """End-effector position.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        ee : ndarray, shape (..., 2)
+            End-effector position in the world (m).
+        """
+        q = as_vec2("q", q)
+        p = self._p
+        q12 = q[..., 0] + q[..., 1]
+        return np.stack([p.bx + p.l1 * np.cos(q[..., 0]) + p.l2 * np.cos(q12),
+                         p.by + p.l1 * np.sin(q[..., 0]) + p.l2 * np.sin(q12)], axis=-1)
+
+    def joint_positions(self, q):
+        """Base, elbow and end-effector positions.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        points : ndarray, shape (..., 3, 2)
+            ``points[..., 0, :]`` is the base, ``1`` the elbow, ``2`` the end
+            effector (m).
+        """
+        q = as_vec2("q", q)
+        p = self._p
+        base = np.broadcast_to(np.array([p.bx, p.by]), q.shape)
+        elbow = base + p.l1 * np.stack([np.cos(q[..., 0]), np.sin(q[..., 0])], axis=-1)
+        q12 = q[..., 0] + q[..., 1]
+        ee = elbow + p.l2 * np.stack([np.cos(q12), np.sin(q12)], axis=-1)
+        return np.stack([base, elbow, ee], axis=-2)
+
+    def jacobian(self, q):
+        """Geometric Jacobian of the end-effector position, ``d ee / d q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        J : ndarray, shape (..., 2, 2)
+            ``J[..., i, j] = d ee_i / d q_j`` (m/rad).
+        """
+        q = as_vec2("q", q)
+        return _jacobian(self._p, q)
+
+    def jacobian_dot(self, q, qd):
+        """Time derivative of the Jacobian, ``dJ/dt`` (a matrix, not ``dJ/dt @ qd``).
+
+        The end-effector acceleration is ``J @ qdd + jacobian_dot(q, qd) @ qd``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+        qd : array_like, shape (..., 2)
+            Joint rates (rad/s).
+
+        Returns
+        -------
+        Jdot : ndarray, shape (..., 2, 2)
+            (m/(rad s)).
+        """
+        q, qd = broadcast_vec2(q=q, qd=qd)
+        p = self._p
+        q12 = q[..., 0] + q[..., 1]
+        w1 = qd[..., 0]
+        w12 = qd[..., 0] + qd[..., 1]
+        c1, s1 = np.cos(q[..., 0]), np.sin(q[..., 0])
+        c12, s12 = np.cos(q12), np.sin(q12)
+        out = np.empty(q.shape[:-1] + (2, 2))
+        out[..., 0, 1] = -p.l2 * c12 * w12
+        out[..., 0, 0] = -p.l1 * c1 * w1 + out[..., 0, 1]
+        out[..., 1, 1] = -p.l2 * s12 * w12
+        out[..., 1, 0] = -p.l1 * s1 * w1 + out[..., 1, 1]
+        return out
+
+    def ee_velocity(self, q, qd):
+        """End-effector velocity ``J(q) @ qd``.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 2)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        ee_vel : ndarray, shape (..., 2)
+            (m/s).
+        """
+        q, qd = broadcast_vec2(q=q, qd=qd)
+        return np.einsum("...ij,...j->...i", _jacobian(self._p, q), qd)
+
+    def ik(self, p, elbow: str = "down"):
+        """Joint angles that put the end effector at ``p`` (closed form).
+
+        Parameters
+        ----------
+        p : array_like, shape (..., 2)
+            Target position in the world (m).
+        elbow : {"down", "up"}
+            ``"down"`` gives ``sin q2 >= 0``, ``"up"`` gives ``sin q2 <= 0``.
+
+        Returns
+        -------
+        q : ndarray, shape (..., 2)
+            Joint angles (rad), ``q1`` in ``(-pi, pi]`` up to the subtraction,
+            ``q2`` in ``[-pi, pi]``.
+
+        Raises
+        ------
+        UnreachableError
+            If a target is outside ``[|l1 - l2|, l1 + l2]`` from the base.
+            Targets within a relative 1e-9 of the boundary snap onto it.
+
+        Notes
+        -----
+        At the stretched (``q2 = 0``) and folded (``q2 = pi``) boundaries both
+        branches coincide. A target exactly at the base with ``l1 == l2`` is
+        reached by any ``q1``; ``q1 = 0`` is returned.
+        """
+        if elbow not in ("down", "up"):
+            raise ValueError(f"elbow must be 'down' or 'up', got {elbow!r}")
+        p = as_vec2("p", p)
+        c2, dx, dy = self._cos_q2(p)
+        s2 = np.sqrt(1.0 - c2 * c2)
+        if elbow == "up":
+            s2 = -s2
+        return self._ik_from(c2, s2, dx, dy)
+
+    def ik_near(self, p, q_ref):
+        """The inverse-kinematics branch closest to ``q_ref``, unwrapped next to it.
+
+        Use this to follow a moving target: the result differs from ``q_ref``
+        by at most ``pi`` in each joint, so the motion stays continuous.
+
+        Parameters
+        ----------
+        p : array_like, shape (..., 2)
+            Target position in the world (m).
+        q_ref : array_like, shape (..., 2)
+            Reference joint angles (rad), usually the current ones.
+
+        Returns
+        -------
+        q : ndarray, shape (..., 2)
+            Joint angles (rad), ``q_ref + wrap(q_branch - q_ref)``.
+
+        Raises
+        ------
+        UnreachableError
+            As :meth:`ik`.
+        """
+        p, q_ref = broadcast_vec2(p=p, q_ref=q_ref)
+        c2, dx, dy = self._cos_q2(p)
+        s2 = np.sqrt(1.0 - c2 * c2)
+        best = None
+        best_cost = None
+        for sign in (1.0, -1.0):
+            q = self._ik_from(c2, sign * s2, dx, dy)
+            delta = (q - q_ref + np.pi) % (2.0 * np.pi) - np.pi
+            cost = np.sum(delta * delta, axis=-1)
+            q = q_ref + delta
+            if best is None:
+                best, best_cost = q, cost
+            else:
+                take = cost < best_cost
+                best = np.where(take[..., None], q, best)
+        return best
+
+    def _cos_q2(self, p):
+        """cos q2 for each target, after the reachability check."""
+        prm = self._p
+        dx = p[..., 0] - prm.bx
+        dy = p[..., 1] - prm.by
+        r2 = dx * dx + dy * dy
+        c2 = (r2 - prm.l1 ** 2 - prm.l2 ** 2) / (2.0 * prm.l1 * prm.l2)
+        lo, hi = self.reach
+        r = np.sqrt(r2)
+        tol = _REACH_RTOL * hi
+        bad = (r > hi + tol) | (r < lo - tol) | ~np.isfinite(r)
+        if np.any(bad):
+            idx = np.argwhere(np.atleast_1d(bad))[0]
+            pt = np.atleast_2d(p)[tuple(idx)] if p.ndim > 1 else p
+            n_bad = int(np.count_nonzero(bad))
+            prefix = f"{n_bad} of {bad.size} points are out of reach; the first, " if bad.size > 1 else ""
+            raise UnreachableError(
+                f"{prefix}point ({pt[0]:g}, {pt[1]:g}) is out of reach: its distance "
+                f"{math.hypot(pt[0] - prm.bx, pt[1] - prm.by):g} m from the base is outside the "
+                f"reachable annulus [|l1-l2|, l1+l2] = [{lo:g}, {hi:g}] m",
+                mask=bad,
+            )
+        return np.clip(c2, -1.0, 1.0), dx, dy
+
+    def _ik_from(self, c2, s2, dx, dy):
+        prm = self._p
+        q2 = np.arctan2(s2, c2)
+        q1 = np.arctan2(dy, dx) - np.arctan2(prm.l2 * s2, prm.l1 + prm.l2 * c2)
+        return np.stack([q1, q2], axis=-1)
+
+    # ----------------------------------------------------------- statics
+    def manipulability(self, q):
+        """Yoshikawa manipulability ``|det J| = l1 l2 |sin q2|``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        w : ndarray, shape (...)
+            (m^2/rad^2).
+        """
+        q = as_vec2("q", q)
+        return self.l1 * self.l2 * np.abs(np.sin(q[..., 1]))
+
+    def velocity_ellipse(self, q):
+        """Semi-axes of the end-effector velocity ellipse for unit joint-rate norm.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        axes : ndarray, shape (..., 2)
+            Semi-axis lengths, largest first (m/s per rad/s): the singular
+            values of ``J``.
+        directions : ndarray, shape (..., 2, 2)
+            ``directions[..., :, i]`` is the unit world direction of ``axes[..., i]``.
+        """
+        u, s, _ = np.linalg.svd(self.jacobian(q))
+        return s, u
+
+    def force_ellipse(self, q):
+        """Semi-axes of the end-effector force ellipse for unit joint-torque norm.
+
+        The force ellipse shares the velocity ellipse's directions with
+        reciprocal lengths: the arm pushes hardest where it moves slowest.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        axes : ndarray, shape (..., 2)
+            Semi-axis lengths, largest first (N per N m); ``inf`` at a
+            singularity.
+        directions : ndarray, shape (..., 2, 2)
+            ``directions[..., :, i]`` is the unit world direction of ``axes[..., i]``.
+        """
+        s, u = self.velocity_ellipse(q)
+        with np.errstate(divide="ignore"):
+            inv = np.where(s > 0.0, 1.0 / np.where(s > 0.0, s, 1.0), np.inf)
+        return inv[..., ::-1], u[..., ::-1]
+
+    def static_torque(self, q, force):
+        """Motor torques that make the end effector push on the environment with ``force``.
+
+        Gravity is not included: add :meth:`gravity` for the total holding torque.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+        force : array_like, shape (..., 2)
+            Force the end effector exerts on the environment, world frame (N).
+
+        Returns
+        -------
+        tau : ndarray, shape (..., 2)
+            ``J(q)^T force`` (N m).
+        """
+        q, force = broadcast_vec2(q=q, force=force)
+        return np.einsum("...ji,...j->...i", _jacobian(self._p, q), force)
+
+    def tip_force(self, q, tau):
+        """Force the end effector exerts on the environment for given motor torques.
+
+        The inverse of :meth:`static_torque`: solves ``J^T F = tau``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+        tau : array_like, shape (..., 2)
+            Motor torques net of gravity (N m).
+
+        Returns
+        -------
+        force : ndarray, shape (..., 2)
+            (N).
+
+        Raises
+        ------
+        ValueError
+            At a singular configuration (``|sin q2| < 1e-9``: the arm is
+            stretched or folded), where the force is not determined.
+        """
+        q, tau = broadcast_vec2(q=q, tau=tau)
+        s2 = np.sin(q[..., 1])
+        sing = np.abs(s2) < _SINGULAR_TOL
+        if np.any(sing):
+            first = np.atleast_2d(q)[tuple(np.argwhere(np.atleast_1d(sing))[0])] if q.ndim > 1 else q
+            raise ValueError(f"tip_force is undefined at a singular configuration: q2 = {first[1]:g} rad "
+                             f"(|sin q2| must be >= {_SINGULAR_TOL:g}); the arm is stretched or folded")
+        J = _jacobian(self._p, q)
+        det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
+        # J^T F = tau, solved by Cramer's rule on the 2x2 transpose.
+        fx = (J[..., 1, 1] * tau[..., 0] - J[..., 1, 0] * tau[..., 1]) / det
+        fy = (J[..., 0, 0] * tau[..., 1] - J[..., 0, 1] * tau[..., 0]) / det
+        return np.stack([fx, fy], axis=-1)
+
+    # ----------------------------------------------------------- dynamics
+    def mass_matrix(self, q):
+        """Joint-space inertia matrix ``M(q)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        M : ndarray, shape (..., 2, 2)
+            Symmetric positive definite (kg m^2).
+        """
+        q = as_vec2("q", q)
+        m11, m12, m22 = _mass_terms(self._p, q)
+        return np.stack([np.stack([m11, m12], -1), np.stack([m12, m22], -1)], -2)
+
+    def coriolis(self, q, qd):
+        """Velocity-product torques ``C(q, qd) @ qd`` (Coriolis and centrifugal).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 2)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        c : ndarray, shape (..., 2)
+            (N m).
+        """
+        q, qd = broadcast_vec2(q=q, qd=qd)
+        return np.stack(_coriolis_terms(self._p, q, qd), axis=-1)
+
+    def coriolis_matrix(self, q, qd):
+        """The Christoffel-form matrix ``C(q, qd)``, for which ``dM/dt - 2C`` is skew.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 2)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        C : ndarray, shape (..., 2, 2)
+            (kg m^2/s); ``C @ qd`` equals :meth:`coriolis`.
+        """
+        q, qd = broadcast_vec2(q=q, qd=qd)
+        h = self._p.b * np.sin(q[..., 1])
+        w1, w2 = qd[..., 0], qd[..., 1]
+        zero = np.zeros_like(h)
+        return np.stack([np.stack([-h * w2, -h * (w1 + w2)], -1),
+                         np.stack([h * w1, zero], -1)], -2)
+
+    def gravity(self, q):
+        """Gravity torques ``G(q)``: the motor torques that hold the arm still.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles (rad).
+
+        Returns
+        -------
+        G : ndarray, shape (..., 2)
+            (N m).
+        """
+        q = as_vec2("q", q)
+        return np.stack(_gravity_terms(self._p, q), axis=-1)
+
+    def inverse_dynamics(self, q, qd, qdd, f_ext=None):
+        """Motor torques for a given motion: ``M qdd + C qd + G - J^T f_ext``.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (..., 2)
+            Joint angles (rad), rates (rad/s) and accelerations (rad/s^2).
+        f_ext : array_like, shape (..., 2), optional
+            Force the environment applies to the end effector, world frame (N).
+
+        Returns
+        -------
+        tau : ndarray, shape (..., 2)
+            (N m).
+        """
+        if f_ext is None:
+            q, qd, qdd = broadcast_vec2(q=q, qd=qd, qdd=qdd)
+        else:
+            q, qd, qdd, f_ext = broadcast_vec2(q=q, qd=qd, qdd=qdd, f_ext=f_ext)
+        p = self._p
+        m11, m12, m22 = _mass_terms(p, q)
+        c1, c2 = _coriolis_terms(p, q, qd)
+        g1, g2 = _gravity_terms(p, q)
+        t1 = m11 * qdd[..., 0] + m12 * qdd[..., 1] + c1 + g1
+        t2 = m12 * qdd[..., 0] + m22 * qdd[..., 1] + c2 + g2
+        tau = np.stack([t1, t2], axis=-1)
+        if f_ext is not None:
+            tau = tau - np.einsum("...ji,...j->...i", _jacobian(p, q), f_ext)
+        return tau
+
+    def forward_dynamics(self, q, qd, tau, f_ext=None):
+        """Joint accelerations from torques: solves ``M qdd = tau + J^T f_ext - C qd - G``.
+
+        The 2x2 system is solved in closed form (Cramer's rule); no matrix is
+        inverted.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 2)
+            Joint angles (rad) and rates (rad/s).
+        tau : array_like, shape (..., 2)
+            Motor torques (N m).
+        f_ext : array_like, shape (..., 2), optional
+            Force the environment applies to the end effector, world frame (N).
+
+        Returns
+        -------
+        qdd : ndarray, shape (..., 2)
+            (rad/s^2).
+        """
+        if f_ext is None:
+            q, qd, tau = broadcast_vec2(q=q, qd=qd, tau=tau)
+        else:
+            q, qd, tau, f_ext = broadcast_vec2(q=q, qd=qd, tau=tau, f_ext=f_ext)
+        return _forward_dynamics(self._p, q, qd, tau, f_ext)
+
+    def energy(self, q, qd):
+        """Kinetic and potential energy.
+
+        The potential energy is measured from the pose hanging straight down
+        (``q = (-pi/2, 0)``), so for a usual arm it is >= 0 and zero at rest.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (..., 2)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        kinetic, potential : ndarray, shape (...)
+            (J).
+        """
+        q, qd = broadcast_vec2(q=q, qd=qd)
+        p = self._p
+        m11, m12, m22 = _mass_terms(p, q)
+        w1, w2 = qd[..., 0], qd[..., 1]
+        kinetic = 0.5 * (m11 * w1 * w1 + 2.0 * m12 * w1 * w2 + m22 * w2 * w2)
+        potential = p.g1 * (np.sin(q[..., 0]) + 1.0) + p.g2 * (np.sin(q[..., 0] + q[..., 1]) + 1.0)
+        return kinetic, potential
+
+
+# ---------------------------------------------------------------- kernels
+# Reference numpy kernels. They trust their callers: (..., 2) float arrays
+# that already broadcast together.
+
+def _jacobian(p: Params, q):
+    q12 = q[..., 0] + q[..., 1]
+    s1, c1 = np.sin(q[..., 0]), np.cos(q[..., 0])
+    s12, c12 = np.sin(q12), np.cos(q12)
+    out = np.empty(q.shape[:-1] + (2, 2))
+    out[..., 0, 1] = -p.l2 * s12
+    out[..., 0, 0] = -p.l1 * s1 + out[..., 0, 1]
+    out[..., 1, 1] = p.l2 * c12
+    out[..., 1, 0] = p.l1 * c1 + out[..., 1, 1]
+    return out
+
+
+def _mass_terms(p: Params, q):
+    bc = p.b * np.cos(q[..., 1])
+    m22 = np.full(q.shape[:-1], p.d)
+    return p.a + 2.0 * bc, p.d + bc, m22
+
+
+def _coriolis_terms(p: Params, q, qd):
+    h = p.b * np.sin(q[..., 1])
+    w1, w2 = qd[..., 0], qd[..., 1]
+    return -h * (2.0 * w1 * w2 + w2 * w2), h * w1 * w1
+
+
+def _gravity_terms(p: Params, q):
+    c12 = p.g2 * np.cos(q[..., 0] + q[..., 1])
+    return p.g1 * np.cos(q[..., 0]) + c12, c12
+
+
+def _forward_dynamics(p: Params, q, qd, tau, f_ext=None):
+    m11, m12, m22 = _mass_terms(p, q)
+    c1, c2 = _coriolis_terms(p, q, qd)
+    g1, g2 = _gravity_terms(p, q)
+    r1 = tau[..., 0] - c1 - g1
+    r2 = tau[..., 1] - c2 - g2
+    if f_ext is not None:
+        jtf = np.einsum("...ji,...j->...i", _jacobian(p, q), f_ext)
+        r1 = r1 + jtf[..., 0]
+        r2 = r2 + jtf[..., 1]
+    det = m11 * m22 - m12 * m12
+    return np.stack([(m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det], axis=-1)

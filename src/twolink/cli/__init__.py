@@ -1,0 +1,77 @@
+"""The ``twolink`` command line.
+
+Each subcommand lives in its own module exposing ``register(subparsers)``;
+the module's heavy imports happen inside its handler, so ``twolink --help``
+stays fast. This is the only place that turns errors into exit codes: a
+``ValueError`` (bad input) or ``OSError`` (a file) becomes one line on stderr
+and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .._version import __version__
+
+# Subcommand modules, in the order they appear in --help. A module that does
+# not exist yet is skipped, so the CLI grows as the features land.
+COMMANDS = (
+    "twolink.cli.simulate_cmd",
+    "twolink.cli.sweep_cmd",
+    "twolink.cli.workspace_cmd",
+    "twolink.cli.lab_cmd",
+)
+
+
+class CliError(Exception):
+    """A usage error the CLI reports on one line with exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse prints usage + message; we want one line
+        raise CliError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="twolink",
+        description="Toolkit and interactive lab for the planar two-link (2R) arm. "
+                    "Angles on the command line are in degrees, everything else in SI units.",
+    )
+    parser.add_argument("--version", action="version", version=f"twolink {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``twolink`` console script; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if not getattr(args, "handler", None):
+            parser.print_help()
+            return 0
+        return int(args.handler(args) or 0)
+    except CliError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"twolink: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

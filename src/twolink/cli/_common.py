@@ -1,0 +1,124 @@
+"""Options and helpers shared by the subcommands.
+
+Degrees are converted to radians here and nowhere else in the CLI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+def add_arm_args(parser: argparse.ArgumentParser) -> None:
+    """``--l1 --l2 --m1 --m2 --base X Y --g --config FILE.toml``."""
+    g = parser.add_argument_group("arm (SI units; defaults l1=1.0 m, l2=0.7 m, m1=m2=1 kg, base (0, 0), g=9.81)")
+    g.add_argument("--l1", type=float, metavar="M", help="link 1 length (m)")
+    g.add_argument("--l2", type=float, metavar="M", help="link 2 length (m)")
+    g.add_argument("--m1", type=float, metavar="KG", help="link 1 mass (kg)")
+    g.add_argument("--m2", type=float, metavar="KG", help="link 2 mass (kg)")
+    g.add_argument("--base", type=float, nargs=2, metavar=("X", "Y"), help="shoulder position (m)")
+    g.add_argument("--g", type=float, metavar="M/S2", help="gravity (m/s^2), 0 turns it off")
+    g.add_argument("--config", metavar="FILE.toml", help="read the arm and [sim] settings from a TOML file")
+
+
+def load_args_config(args) -> dict:
+    """The config file named by ``--config``, or an empty config."""
+    from ..config import load_config
+
+    return load_config(args.config) if getattr(args, "config", None) else {}
+
+
+def arm_from_args(args):
+    """Build the :class:`~twolink.Arm` from the config file and the arm options."""
+    from ..config import arm_from_config
+
+    config = load_args_config(args)
+    base = tuple(args.base) if getattr(args, "base", None) else None
+    return arm_from_config(config, l1=args.l1, l2=args.l2, m1=args.m1, m2=args.m2, g=args.g, base=base)
+
+
+def add_output_args(parser: argparse.ArgumentParser) -> None:
+    """``--csv --npz --plot --gif --json``."""
+    g = parser.add_argument_group("output")
+    g.add_argument("--csv", metavar="FILE.csv", help="write the time series as CSV")
+    g.add_argument("--npz", metavar="FILE.npz", help="write the time series as NumPy .npz")
+    g.add_argument("--plot", metavar="FILE.png", help="save a plot of the run")
+    g.add_argument("--gif", metavar="FILE.gif", help="save an animation of the run")
+    g.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
+
+
+def parse_span(name: str, text: str) -> tuple[float, float]:
+    """``"MIN:MAX"`` as two floats with MIN <= MAX."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise ValueError(f"{name} must be MIN:MAX, got {text!r}")
+    lo, hi = (_number(name, p, text) for p in parts)
+    if lo > hi:
+        raise ValueError(f"{name} must have MIN <= MAX, got {text!r}")
+    return lo, hi
+
+
+def parse_grid(name: str, text: str) -> tuple[float, float, int]:
+    """``"MIN:MAX:N"`` as (min, max, n) with MIN <= MAX and N >= 1."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"{name} must be MIN:MAX:N, got {text!r}")
+    lo, hi = (_number(name, p, text) for p in parts[:2])
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise ValueError(f"{name}: N must be an integer >= 1, got {parts[2]!r} in {text!r}") from None
+    if n < 1:
+        raise ValueError(f"{name}: N must be an integer >= 1, got {n} in {text!r}")
+    if lo > hi:
+        raise ValueError(f"{name} must have MIN <= MAX, got {text!r}")
+    return lo, hi, n
+
+
+def _number(name: str, part: str, text: str) -> float:
+    try:
+        x = float(part)
+    except ValueError:
+        raise ValueError(f"{name}: {part!r} is not a number in {text!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name}: {part!r} is not a finite number in {text!r}")
+    return x
+
+
+def rad(deg):
+    """Radians from degrees given on the command line."""
+    from ..angles import rad_from_deg
+
+    return rad_from_deg(deg)
+
+
+def to_jsonable(obj):
+    """numpy scalars and arrays to plain Python, refusing NaN silently slipping out."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def print_json(obj) -> None:
+    """Print one JSON object on stdout. Non-finite floats become ``null``."""
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [clean(x) for x in v]
+        return v
+
+    json.dump(clean(to_jsonable(obj)), sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")
