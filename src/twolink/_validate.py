@@ -102,7 +102,10 @@ def as_vec2(name: str, value) -> np.ndarray:
     ValueError
         If the last axis is not of length 2.
     """
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric array of shape (..., 2), got {_fmt(value)}") from None
     if arr.ndim == 0 or arr.shape[-1] != 2:
         raise ValueError(f"{name} must have shape (..., 2), got shape {arr.shape}")
     return arr

@@ -423,11 +423,19 @@ class Arm:
         -------
         axes : ndarray, shape (..., 2)
             Semi-axis lengths, largest first (m/s per rad/s): the singular
-            values of ``J``.
+            values of ``J``; the smaller one is exactly 0 where
+            ``|sin q2| < 1e-9``.
         directions : ndarray, shape (..., 2, 2)
             ``directions[..., :, i]`` is the unit world direction of ``axes[..., i]``.
         """
-        u, s, _ = np.linalg.svd(self.jacobian(q))
+        q = as_vec2("q", q)
+        u, s, _ = np.linalg.svd(_jacobian(self._p, q))
+        # The small singular value from the SVD has an absolute error of about
+        # eps * s_max; |det J| / s_max is accurate to a relative eps, and a
+        # configuration that tip_force calls singular gets exactly zero.
+        s2 = np.sin(q[..., 1])
+        s_min = np.where(np.abs(s2) < _SINGULAR_TOL, 0.0, self.l1 * self.l2 * np.abs(s2) / s[..., 0])
+        s = np.stack([s[..., 0], s_min], axis=-1)
         return s, u
 
     def force_ellipse(self, q):
@@ -445,7 +453,7 @@ class Arm:
         -------
         axes : ndarray, shape (..., 2)
             Semi-axis lengths, largest first (N per N m); ``inf`` at a
-            singularity.
+            singularity (``|sin q2| < 1e-9``, as in :meth:`tip_force`).
         directions : ndarray, shape (..., 2, 2)
             ``directions[..., :, i]`` is the unit world direction of ``axes[..., i]``.
         """

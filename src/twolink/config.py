@@ -55,7 +55,7 @@ def load_config(path) -> dict:
             data = tomllib.load(fh)
     except OSError as exc:
         raise ValueError(f"config file {str(path)!r} cannot be read: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
     out = {}
     for section, value in data.items():
