@@ -46,9 +46,16 @@ from ._validate import as_vec2, check_number
 __all__ = [
     "JointLimits",
     "MINI_PROJECT",
+    "Arc",
+    "Boundary",
     "Reach",
+    "sample",
+    "manipulability_map",
+    "boundary",
+    "area",
     "contains",
     "closest_reachable",
+    "estimate_area",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -610,3 +617,482 @@ def _rep_scalar(x, a, span, free):
     if d > span + _TOL_ANGLE:
         return None
     return a + min(max(d, 0.0), span)
+
+
+# ------------------------------------------------------------- boundary
+class Arc(NamedTuple):
+    """One oriented piece of the workspace boundary, ``centre + radius e(t)``.
+
+    ``t`` runs from ``start`` to ``end`` (rad); ``end < start`` means
+    clockwise. The workspace lies to the left of the direction of travel,
+    so outer boundaries run counter-clockwise and holes clockwise.
+
+    Attributes
+    ----------
+    centre : (float, float)
+        World position of the circle's centre (m).
+    radius : float
+        (m), > 0.
+    start, end : float
+        Angles of the end points about the centre, from world +x (rad).
+    kind : str
+        Where the arc comes from: ``"q1"`` (a shoulder limit: link 2 swings
+        about the elbow), ``"q2"`` (an elbow limit) or ``"singular"`` (the
+        arm stretched or folded inside the limits).
+    """
+
+    centre: tuple
+    radius: float
+    start: float
+    end: float
+    kind: str
+
+    @property
+    def sweep(self) -> float:
+        """Signed swept angle ``end - start`` (rad)."""
+        return self.end - self.start
+
+    def point(self, t):
+        """Points of the circle at angles ``t`` (...) rad -> (..., 2) m."""
+        t = np.asarray(t, dtype=float)
+        return np.stack([self.centre[0] + self.radius * np.cos(t),
+                         self.centre[1] + self.radius * np.sin(t)], axis=-1)
+
+    @property
+    def p_start(self):
+        """Start point (2,) (m)."""
+        return self.point(self.start)
+
+    @property
+    def p_end(self):
+        """End point (2,) (m)."""
+        return self.point(self.end)
+
+    def points(self, max_step: float = math.radians(1.0)):
+        """A polyline along the arc, end points included, ``(M, 2)`` (m)."""
+        n = max(2, int(math.ceil(abs(self.sweep) / max_step)) + 1)
+        return self.point(np.linspace(self.start, self.end, n))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Boundary:
+    """The exact boundary of a workspace; see :func:`boundary`.
+
+    Attributes
+    ----------
+    arcs : tuple of Arc
+        Oriented boundary arcs (workspace on the left), grouped loop by loop
+        in drawing order.
+    loops : tuple of ndarray, each (M, 2)
+        Closed polylines for drawing (m), one per boundary loop, first point
+        repeated at the end. Outer loops run counter-clockwise, holes clockwise.
+    area : float
+        Exact area of the covered set (m^2), from Green's theorem over ``arcs``.
+    bounds : ((float, float), (float, float))
+        ``((x_min, x_max), (y_min, y_max))`` of the workspace (m), exact.
+    closed : bool
+        Whether every loop closed up (a numerical sanity flag; always True
+        in testing).
+    """
+
+    arcs: tuple
+    loops: tuple
+    area: float
+    bounds: tuple
+    closed: bool
+
+    @property
+    def perimeter(self) -> float:
+        """Total boundary length (m)."""
+        return float(sum(a.radius * abs(a.sweep) for a in self.arcs))
+
+
+def boundary(arm, limits=None) -> Boundary:
+    """The exact boundary of the workspace, as circular arcs, and its area.
+
+    Candidate arcs (images of the box edges and of the singular lines in the
+    box, see the module notes) are merged where they lie on the same circle,
+    split at all their mutual intersections, and each piece is kept if the
+    points just either side of its midpoint differ in :func:`contains`. The
+    kept pieces are oriented with the workspace on their left and chained
+    into loops. The area follows from Green's theorem, which is closed form
+    on each arc::
+
+        A = 1/2 sum over arcs of  R^2 (t1 - t0) + R (cx (sin t1 - sin t0) - cy (cos t1 - cos t0))
+
+    It is the area of the covered set: where the arm reaches a point in two
+    ways it is counted once.
+
+    Parameters
+    ----------
+    arm : Arm
+    limits : JointLimits, optional
+        ``None`` gives the annulus ``|l1 - l2| <= r <= l1 + l2``.
+
+    Returns
+    -------
+    Boundary
+        Arcs, drawing polylines, area (m^2) and bounds (m). A box of zero
+        width in a joint maps to a curve: no arcs and zero area.
+
+    Examples
+    --------
+    >>> import math
+    >>> from twolink import Arm
+    >>> b = boundary(Arm(1.0, 0.7, 1.0, 1.0))
+    >>> len(b.arcs), round(b.area / (4 * math.pi * 1.0 * 0.7), 12)
+    (2, 1.0)
+    """
+    return _boundary(arm, _as_limits(limits))
+
+
+def area(arm, limits=None) -> float:
+    """Exact area of the workspace (m^2); ``boundary(arm, limits).area``.
+
+    Parameters
+    ----------
+    arm : Arm
+    limits : JointLimits, optional
+        ``None`` is free rotation: ``4 pi l1 l2``.
+
+    Examples
+    --------
+    >>> from twolink import Arm
+    >>> round(area(Arm(1.0, 0.7, 1.0, 1.0)), 6)
+    8.796459
+    """
+    return boundary(arm, limits).area
+
+
+@functools.lru_cache(maxsize=64)
+def _boundary(arm, limits) -> Boundary:
+    g = _geom(arm, limits)
+    L, tol = g.scale, g.tol
+    # 1. candidate arcs grouped by circle
+    circles = []   # [cx, cy, R, [(t0, sweep, kind), ...], [candidate indices]]
+    owner = np.full(len(g.arcs), -1)
+    for k, (cx, cy, R, t0, sweep, *_, kind) in enumerate(g.arcs):
+        if R <= tol:
+            continue          # the base point (l1 == l2, folded): no length
+        for i, c in enumerate(circles):
+            if abs(c[0] - cx) <= tol and abs(c[1] - cy) <= tol and abs(c[2] - R) <= tol:
+                c[3].append((t0, sweep, kind))
+                owner[k] = i
+                break
+        else:
+            owner[k] = len(circles)
+            circles.append([cx, cy, R, [(t0, sweep, kind)]])
+    # 2. split angles: member end points and circle-circle intersections
+    splits = [[t for t0, sw, _ in c[3] for t in (t0, t0 + sw)] for c in circles]
+    for i in range(len(circles)):
+        for j in range(i + 1, len(circles)):
+            ci, cj = circles[i], circles[j]
+            for x, y in _circle_intersections(ci[0], ci[1], ci[2], cj[0], cj[1], cj[2], tol, 1e-7 * L):
+                splits[i].append(math.atan2(y - ci[1], x - ci[0]))
+                splits[j].append(math.atan2(y - cj[1], x - cj[0]))
+    # 3. elementary pieces covered by a member arc
+    pieces = []    # (circle, ta, tb, kind), tb > ta
+    for i, c in enumerate(circles):
+        ang = np.sort(np.mod(splits[i], TWO_PI))
+        atol = min(1e-6, 1e-9 * L / c[2])
+        keep = np.concatenate([[True], np.diff(ang) > atol])
+        ang = ang[keep]
+        if len(ang) > 1 and ang[0] + TWO_PI - ang[-1] <= atol:
+            ang = ang[:-1]
+        ends = np.append(ang[1:], ang[0] + TWO_PI)
+        for ta, tb in zip(ang, ends):
+            tm = 0.5 * (ta + tb)
+            for t0, sw, kind in c[3]:
+                if (tm - t0) % TWO_PI <= sw:
+                    pieces.append((i, float(ta), float(tb), kind))
+                    break
+    if not pieces:
+        return _empty_boundary(arm)
+    # 4. side test just inside and outside each piece's midpoint
+    ci = np.array([p[0] for p in pieces])
+    tm = np.array([0.5 * (p[1] + p[2]) for p in pieces])
+    cxs = np.array([c[0] for c in circles])[ci]
+    cys = np.array([c[1] for c in circles])[ci]
+    Rs = np.array([c[2] for c in circles])[ci]
+    nx, ny = np.cos(tm), np.sin(tm)
+    mx, my = cxs + Rs * nx, cys + Rs * ny
+    eps = np.minimum(0.25 * _distance_to_other_arcs(g, mx, my, ci, owner), 1e-6 * L)
+    eps = np.minimum(np.maximum(eps, 1e-10 * L), 0.5 * Rs)
+    inner, _ = _ik_in_box(g, mx - eps * nx, my - eps * ny, 0.0, 0.0)
+    outer, _ = _ik_in_box(g, mx + eps * nx, my + eps * ny, 0.0, 0.0)
+    on_boundary = inner != outer
+    # 5. orient (workspace on the left), merge neighbours on one circle
+    kept = []      # (circle, ta, tb, ccw, kind)
+    for n, (i, ta, tb, kind) in enumerate(pieces):
+        if on_boundary[n]:
+            kept.append([i, ta, tb, bool(inner[n]), kind])
+    merged = []
+    for i in sorted({k[0] for k in kept}):
+        run = [k for k in kept if k[0] == i]
+        out = [run[0]]
+        for k in run[1:]:
+            last = out[-1]
+            if abs(k[1] - last[2]) <= 1e-12 and k[3] == last[3] and k[4] == last[4]:
+                last[2] = k[2]
+            else:
+                out.append(k)
+        if len(out) > 1 and abs(out[0][1] + TWO_PI - out[-1][2]) <= 1e-12 and out[0][3] == out[-1][3] \
+                and out[0][4] == out[-1][4]:
+            out[-1][2] = out[0][2] + TWO_PI
+            out.pop(0)
+        merged.extend(out)
+    # 6. area (base frame) and world-frame arcs
+    area_sum = 0.0
+    arcs = []
+    for i, ta, tb, ccw, kind in merged:
+        cx, cy, R = circles[i][:3]
+        t0, t1 = (ta, tb) if ccw else (tb, ta)
+        area_sum += R * R * (t1 - t0) + R * (cx * (math.sin(t1) - math.sin(t0)) - cy * (math.cos(t1) - math.cos(t0)))
+        arcs.append(Arc((cx + g.bx, cy + g.by), R, t0, t1, kind))
+    arcs, loops, closed = _chain(arcs, 1e-6 * L)
+    return Boundary(tuple(arcs), loops, 0.5 * area_sum, _arc_bounds(arcs), closed)
+
+
+def _empty_boundary(arm):
+    return Boundary((), (), 0.0, ((arm.base[0],) * 2, (arm.base[1],) * 2), True)
+
+
+def _circle_intersections(x1, y1, r1, x2, y2, r2, tol, tangent_tol):
+    """Intersection points of two circles; a single point when (nearly) tangent."""
+    dx, dy = x2 - x1, y2 - y1
+    d = math.hypot(dx, dy)
+    if d <= tol or d > r1 + r2 + tol or d < abs(r1 - r2) - tol:
+        return []
+    a = (d * d + r1 * r1 - r2 * r2) / (2.0 * d)
+    h = math.sqrt(max(r1 * r1 - a * a, 0.0))
+    ux, uy = dx / d, dy / d
+    bx, by = x1 + a * ux, y1 + a * uy
+    if h <= tangent_tol:
+        return [(bx, by)]
+    return [(bx - h * uy, by + h * ux), (bx + h * uy, by - h * ux)]
+
+
+def _distance_to_other_arcs(g, mx, my, circle_of_point, owner):
+    """Distance from each point to the nearest candidate arc on another circle."""
+    px, py = mx[:, None], my[:, None]
+    ux, uy = px - g.cx, py - g.cy
+    rho = np.hypot(ux, uy)
+    on = np.mod(np.arctan2(uy, ux) - g.t0, TWO_PI) <= g.sweep
+    d_on = np.abs(rho - g.R)
+    d_end = np.sqrt(np.minimum((px - g.e0x) ** 2 + (py - g.e0y) ** 2, (px - g.e1x) ** 2 + (py - g.e1y) ** 2))
+    dist = np.where(on, d_on, d_end)
+    same = owner[None, :] == circle_of_point[:, None]
+    dist = np.where(same, np.inf, dist)
+    return dist.min(axis=1) if dist.shape[1] else np.full(len(mx), np.inf)
+
+
+def _chain(arcs, tol):
+    """Order arcs into closed loops by matching end points to start points."""
+    todo = list(arcs)
+    ordered, loops, closed = [], [], True
+    while todo:
+        loop = [todo.pop(0)]
+        first = loop[0].p_start
+        while True:
+            end = loop[-1].p_end
+            if np.hypot(*(end - first)) <= tol and (len(loop) > 1 or abs(loop[0].sweep) > math.pi):
+                break
+            dists = [float(np.hypot(*(a.p_start - end))) for a in todo]
+            if not dists or min(dists) > tol:
+                closed = closed and bool(np.hypot(*(end - first)) <= tol)
+                break
+            loop.append(todo.pop(int(np.argmin(dists))))
+        ordered.extend(loop)
+        pts = [loop[0].points()[:1]] + [a.points()[1:] for a in loop]
+        poly = np.concatenate(pts)
+        poly[-1] = poly[0] if np.hypot(*(poly[-1] - poly[0])) <= tol else poly[-1]
+        poly.setflags(write=False)
+        loops.append(poly)
+    return ordered, tuple(loops), closed
+
+
+def _arc_bounds(arcs):
+    xs, ys = [], []
+    for a in arcs:
+        lo, hi = min(a.start, a.end), max(a.start, a.end)
+        ts = [lo, hi] + [k * math.pi / 2 for k in range(math.ceil(lo / (math.pi / 2)), math.floor(hi / (math.pi / 2)) + 1)]
+        pts = a.point(np.array(ts))
+        xs.extend(pts[:, 0])
+        ys.extend(pts[:, 1])
+    return ((float(min(xs)), float(max(xs))), (float(min(ys)), float(max(ys))))
+
+
+# ------------------------------------------------------------- sampling
+def _steps(name, lo, hi, step, free, endpoint):
+    """Joint values lo, lo + step, ... as the mini-project's loops produce them."""
+    step = check_number(name, step, 0.0, lo_open=True)
+    if free:
+        # a free joint: one turn, the end left out so that no pose repeats
+        n = int(math.ceil(TWO_PI / step - 1e-9))
+    else:
+        span = hi - lo
+        if span > 0.0 and step > span:
+            raise ValueError(f"{name} must be <= the range {span:g} rad, got {step:g} rad")
+        if endpoint:
+            n = int(math.floor(span / step + 1e-9)) + 1
+        else:
+            n = max(1, len(np.arange(lo, hi, step)))
+    return lo + step * np.arange(n)
+
+
+def _grid(arm, limits, dq1, dq2, endpoint):
+    lim = _as_limits(limits)
+    (a1, b1), (a2, b2) = lim.box()
+    f1, f2 = lim.free
+    u1 = _steps("dq1", a1, b1, dq1, f1, endpoint)
+    u2 = _steps("dq2", a2, b2, dq2, f2, endpoint)
+    if u1.size * u2.size > _MAX_POINTS:
+        raise ValueError(f"dq1, dq2 give {u1.size} x {u2.size} configurations, more than the limit of "
+                         f"{_MAX_POINTS:.0e}; use larger steps")
+    return lim, u1, u2
+
+
+def sample(arm, limits=None, dq1: float = math.radians(1.0), dq2: float = math.radians(1.0), *,
+           endpoint: bool = True, return_q: bool = False):
+    """End-effector points of a grid sweep over the joint box (vectorised).
+
+    The order is the mini-project's nested loops: the outer loop steps the
+    first native angle, the inner loop the second, each from its minimum
+    upwards by its step, so ``points[i * n2 + j]`` comes from
+    ``(min1 + i dq1, min2 + j dq2)``. In the absolute convention the steps
+    are in absolute angles, as in the mini-project.
+
+    Parameters
+    ----------
+    arm : Arm
+    limits : JointLimits, optional
+        ``None`` is free rotation of both joints.
+    dq1, dq2 : float
+        Steps of the two native angles (rad), > 0 and at most the width of
+        their range (a zero-width range takes any step). Default 1 deg.
+    endpoint : bool
+        ``True`` (default): each range is closed, ``min + k step`` for every
+        ``k`` with ``min + k step <= max`` (with 1e-9 relative slack, so
+        35..145 deg in 1 deg steps gives 111 values). ``False``: the
+        half-open ``np.arange(min, max, step)``. A free joint always samples
+        one turn ``[min, min + 2 pi)``, end excluded.
+    return_q : bool
+        Also return the joint angles.
+
+    Returns
+    -------
+    points : ndarray, shape (N, 2)
+        End-effector positions (m), ``N = n1 * n2``.
+    q : ndarray, shape (N, 2)
+        Relative joint angles (rad); only if ``return_q``.
+
+    Raises
+    ------
+    ValueError
+        For a step that is not a positive number or is wider than its range,
+        or a grid of more than 5e7 configurations.
+
+    Examples
+    --------
+    >>> from twolink import Arm
+    >>> sample(Arm(1.0, 0.7, 1.0, 1.0), MINI_PROJECT).shape
+    (12321, 2)
+    """
+    lim, u1, u2 = _grid(arm, limits, dq1, dq2, endpoint)
+    n1, n2 = u1.size, u2.size
+    l1, l2 = arm.l1, arm.l2
+    bx, by = arm.base
+    c1, s1 = np.cos(u1), np.sin(u1)
+    c2, s2 = np.cos(u2), np.sin(u2)
+    out = np.empty((n1, n2, 2))
+    x, y = out[..., 0], out[..., 1]
+    if lim.absolute:
+        np.add((bx + l1 * c1)[:, None], (l2 * c2)[None, :], out=x)
+        np.add((by + l1 * s1)[:, None], (l2 * s2)[None, :], out=y)
+    else:
+        # link 2 direction e(q1 + q2) = R(q1) e(q2): products instead of 1e6 cos/sin
+        lc2, ls2 = l2 * c2, l2 * s2
+        np.multiply.outer(c1, lc2, out=x)
+        x -= np.multiply.outer(s1, ls2)
+        x += (bx + l1 * c1)[:, None]
+        np.multiply.outer(s1, lc2, out=y)
+        y += np.multiply.outer(c1, ls2)
+        y += (by + l1 * s1)[:, None]
+    points = out.reshape(n1 * n2, 2)
+    if not return_q:
+        return points
+    q = np.empty((n1, n2, 2))
+    q[..., 0] = u1[:, None]
+    q[..., 1] = u2[None, :] - u1[:, None] if lim.absolute else u2[None, :]
+    return points, q.reshape(n1 * n2, 2)
+
+
+def manipulability_map(arm, limits=None, dq1: float = math.radians(1.0), dq2: float = math.radians(1.0), *,
+                       endpoint: bool = True):
+    """Yoshikawa manipulability ``|det J| = l1 l2 |sin q2|`` over the sampled workspace.
+
+    Parameters
+    ----------
+    arm, limits, dq1, dq2, endpoint
+        As :func:`sample`.
+
+    Returns
+    -------
+    points : ndarray, shape (N, 2)
+        End-effector positions (m), in :func:`sample`'s order.
+    w : ndarray, shape (N,)
+        ``|det J|`` at each point's configuration (m^2/rad^2).
+    """
+    points, q = sample(arm, limits, dq1, dq2, endpoint=endpoint, return_q=True)
+    return points, arm.l1 * arm.l2 * np.abs(np.sin(q[:, 1]))
+
+
+def estimate_area(points, cell: float, close: int = 0) -> float:
+    """Area covered by a point cloud, from an occupancy grid (an estimate).
+
+    The points are binned into square cells of side ``cell``. With
+    ``close > 0`` the occupied set is then morphologically closed with a
+    ``(2 close + 1)``-cell square, which fills the gaps between points when
+    the cells are finer than the point spacing. Occupied cells with all four
+    edge neighbours occupied count fully; those on the rim count half, since
+    the boundary crosses them about halfway on average. Expect an error of a
+    fraction of ``perimeter * cell``; this is for comparison with the exact
+    :func:`area`, not a substitute.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2)
+        Points (m).
+    cell : float
+        Cell side (m), > 0.
+    close : int
+        Closing radius in cells, >= 0. Choose ``close * cell`` about the
+        largest gap between neighbouring points.
+
+    Returns
+    -------
+    area : float
+        (m^2).
+    """
+    from ._validate import check_int
+
+    points = as_vec2("points", points).reshape(-1, 2)
+    cell = check_number("cell", cell, 0.0, lo_open=True)
+    close = check_int("close", close, 0)
+    if points.shape[0] == 0:
+        return 0.0
+    pad = close + 1
+    idx = np.floor((points - points.min(axis=0)) / cell).astype(np.int64) + pad
+    nx, ny = idx.max(axis=0) + pad + 1
+    if nx * ny > 2e8:
+        raise ValueError(f"cell must be larger: {cell:g} m gives a {nx} x {ny} grid (limit 2e8 cells)")
+    occ = np.zeros((nx, ny), dtype=bool)
+    occ[idx[:, 0], idx[:, 1]] = True
+    if close:
+        from scipy import ndimage
+
+        occ = ndimage.binary_closing(occ, structure=np.ones((2 * close + 1,) * 2, dtype=bool))
+    inner = occ[1:-1, 1:-1] & occ[:-2, 1:-1] & occ[2:, 1:-1] & occ[1:-1, :-2] & occ[1:-1, 2:]
+    n_occ = int(occ.sum())
+    n_inner = int(inner.sum())
+    return (n_inner + 0.5 * (n_occ - n_inner)) * cell * cell
