@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._validate import as_vec2, broadcast_vec2, check_number, check_point
+from . import _kernels
 
 __all__ = ["Arm", "UnreachableError"]
 
@@ -115,6 +116,7 @@ class Arm:
     # :meth:`replace` can re-derive them when a length or mass changes.
     _defaulted: frozenset = dataclasses.field(default=frozenset(), init=False, repr=False, compare=False)
     _p: Params = dataclasses.field(default=None, init=False, repr=False, compare=False)
+    _pa: np.ndarray = dataclasses.field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -152,6 +154,8 @@ class Arm:
             g2=self.m2 * self.lc2 * self.g,
             bx=self.base[0], by=self.base[1],
         ))
+        # The same numbers as one float64 array, the form the compiled kernels take.
+        set_(self, "_pa", np.array(self._p, dtype=float))
 
     # ------------------------------------------------------------------ misc
     def replace(self, **changes) -> "Arm":
@@ -639,10 +643,22 @@ class Arm:
         qdd : ndarray, shape (..., 2)
             (rad/s^2).
         """
+        fast = _fast_arm or _load_fast()
+        if f_ext is None and type(q) is _ndarray and q.ndim == 1 and fast:
+            # One state on (2,) float arrays: straight into the compiled
+            # kernel, whose typed signature does the checking.
+            out = _empty(2)
+            try:
+                if _fd_one(self._pa, q, qd, tau, out):
+                    return out
+            except TypeError:  # qd or tau not 1-D float64 arrays
+                pass
         if f_ext is None:
             q, qd, tau = broadcast_vec2(q=q, qd=qd, tau=tau)
         else:
             q, qd, tau, f_ext = broadcast_vec2(q=q, qd=qd, tau=tau, f_ext=f_ext)
+        if fast:
+            return fast.forward_dynamics(self._pa, q, qd, tau, f_ext)
         return _forward_dynamics(self._p, q, qd, tau, f_ext)
 
     def energy(self, q, qd):
@@ -671,6 +687,23 @@ class Arm:
 
 
 # ---------------------------------------------------------------- kernels
+# The compiled fast paths (twolink._kernels.arm), looked up on first use so
+# that importing twolink does not import numba; False when they are off.
+_fast_arm = None
+_fd_one = None
+_ndarray = np.ndarray
+_empty = np.empty
+
+
+def _load_fast():
+    global _fast_arm, _fd_one
+    if _fast_arm is None:
+        _fast_arm = _kernels.load("arm") or False
+        if _fast_arm:
+            _fd_one = _fast_arm.fd_one
+    return _fast_arm
+
+
 # Reference numpy kernels. They trust their callers: (..., 2) float arrays
 # that already broadcast together.
 

@@ -1,0 +1,51 @@
+"""Compiled (numba) fast paths, loaded on first use.
+
+Importing this package is free: numba is imported only by :func:`load`, which
+the public functions call the first time they have work for a kernel. The
+numpy code in :mod:`twolink.arm` (and friends) stays the reference; every
+kernel here is tested against it to 1e-12 relative.
+
+Set the environment variable ``TWOLINK_JIT=0`` to switch the fast paths off
+(everything then runs the numpy reference). If numba cannot be imported the
+fast paths are off too.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+__all__ = ["load", "enabled"]
+
+# Options shared by every kernel. error_model="numpy" lets divisions return
+# inf/nan instead of raising, which keeps the loops vectorisable; contraction
+# (FMA) is the only fast-math licence, so results stay IEEE apart from fused
+# multiply-adds.
+JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+
+_loaded: dict[str, object] = {}
+
+
+def enabled() -> bool:
+    """Whether compiled fast paths may be used (``TWOLINK_JIT`` is not ``0``)."""
+    return os.environ.get("TWOLINK_JIT", "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def load(name: str):
+    """The kernel module ``twolink._kernels.<name>``, or ``None`` if fast paths are off.
+
+    The first call imports numba and loads the kernels from numba's on-disk
+    cache (compiling them once per machine and source version).
+    """
+    mod = _loaded.get(name)
+    if mod is None:
+        mod = False
+        if enabled():
+            try:
+                import numba  # noqa: F401
+            except ImportError:  # no numba: numpy reference only
+                numba = None
+            if numba is not None:
+                mod = importlib.import_module(f"{__name__}.{name}")
+        _loaded[name] = mod
+    return mod or None

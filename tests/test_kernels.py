@@ -1,0 +1,251 @@
+"""Compiled fast paths against the numpy reference kernels.
+
+The reference is the numpy code in twolink.arm (and twolink.sim); the
+kernels must agree with it to 1e-12 relative. "Relative" is taken per state
+against the size of the terms that make up the answer, so that a result that
+is small only because large terms cancel is not held to an impossible
+standard: for forward dynamics the scale is ``(|tau| + |C qd| + |G| +
+|J^T f|) / lambda_min(M)``. Speed is never tested here (see benchmarks/).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import twolink
+from twolink import Arm
+from twolink import arm as arm_mod
+from twolink.arm import _coriolis_terms, _forward_dynamics, _gravity_terms, _jacobian
+
+kernels = pytest.importorskip("twolink._kernels.arm")
+from twolink._kernels._math import SINCOS_MAX, sincos  # noqa: E402
+
+RTOL = 1e-12
+
+ARMS = [
+    Arm(1.0, 1.0, 1.0, 1.0),
+    Arm(0.7, 0.3, 2.5, 0.4, lc1=0.2, lc2=0.25, I1=0.03, I2=0.0, g=3.7, base=(0.4, -1.2)),
+    Arm(2.0, 1.5, 10.0, 0.1, g=0.0),
+]
+
+
+def _random_states(rng, n, qscale=np.pi):
+    q = rng.uniform(-qscale, qscale, (n, 2))
+    qd = rng.normal(0.0, 3.0, (n, 2))
+    tau = rng.normal(0.0, 5.0, (n, 2))
+    f = rng.normal(0.0, 5.0, (n, 2))
+    return q, qd, tau, f
+
+
+def _fd_scale(arm, q, qd, tau, f=None):
+    """Per-state magnitude of M^-1 applied to the absolute terms of the right-hand side."""
+    p = arm.params
+    c = np.abs(np.stack(_coriolis_terms(p, q, qd), -1))
+    g = np.abs(np.stack(_gravity_terms(p, q), -1))
+    terms = np.abs(tau) + c + g
+    if f is not None:
+        terms = terms + np.abs(np.einsum("...ji,...j->...i", _jacobian(p, q), f))
+    lam_min = np.linalg.eigvalsh(arm.mass_matrix(q))[..., 0]
+    return np.linalg.norm(terms, axis=-1, keepdims=True) / lam_min[..., None]
+
+
+def _assert_close(fast, ref, scale, angle_err=0.0):
+    """|fast - ref| <= 1e-12 (|ref| + scale) + angle_err * scale, elementwise.
+
+    ``angle_err`` (rad) covers an input-rounding difference between the two
+    sides, e.g. the reference forming ``q1 + q2`` where the kernel uses the
+    angle-sum identity.
+    """
+    fast, ref = np.asarray(fast), np.asarray(ref)
+    assert fast.shape == ref.shape
+    err = np.abs(fast - ref)
+    tol = RTOL * (np.abs(ref) + scale) + angle_err * scale
+    worst = np.unravel_index(np.argmax(err / tol), err.shape)
+    assert np.all(err <= tol), f"fast {fast[worst]} vs reference {ref[worst]} at {worst}"
+
+
+# ------------------------------------------------------------------ sincos
+def _sincos_array(x):
+    import numba
+
+    @numba.njit
+    def run(x, s, c):
+        for i in range(x.size):
+            s[i], c[i] = sincos(x[i])
+
+    s, c = np.empty_like(x), np.empty_like(x)
+    run(x, s, c)
+    return s, c
+
+
+def test_sincos_matches_libm_to_a_few_ulp():
+    rng = np.random.default_rng(1)
+    # Random arguments, exact multiples of pi/4 (octant edges, where the
+    # reduction and the quadrant switch meet) and their float neighbours.
+    k = np.arange(-400, 401) * (np.pi / 4)
+    x = np.concatenate([rng.uniform(-10, 10, 20000), rng.uniform(-SINCOS_MAX, SINCOS_MAX, 20000),
+                        k, np.nextafter(k, np.inf), np.nextafter(k, -np.inf), [0.0, -0.0, 1e-300, 5e-324]])
+    s, c = _sincos_array(x)
+    # Absolute error relative to the unit circle; libm itself is within 1 ulp.
+    assert np.max(np.abs(s - np.sin(x))) <= 4 * np.finfo(float).eps
+    assert np.max(np.abs(c - np.cos(x))) <= 4 * np.finfo(float).eps
+    # Near the zeros of sin, relative accuracy matters too (it feeds C qd).
+    small = np.abs(np.sin(x)) > 1e-300
+    rel = np.abs(s[small] - np.sin(x[small])) / np.abs(np.sin(x[small]))
+    assert np.max(rel) < 1e-10
+
+
+# --------------------------------------------------------- forward dynamics
+@pytest.mark.parametrize("arm", ARMS, ids=["unit", "odd", "heavy"])
+@pytest.mark.parametrize("with_f", [False, True])
+def test_batch_forward_dynamics_equals_reference(arm, with_f):
+    rng = np.random.default_rng(2)
+    q, qd, tau, f = _random_states(rng, 5000)
+    f = f if with_f else None
+    fast = arm.forward_dynamics(q, qd, tau, f_ext=f)
+    ref = _forward_dynamics(arm.params, q, qd, tau, f)
+    _assert_close(fast, ref, _fd_scale(arm, q, qd, tau, f))
+
+
+def test_batch_kernels_called_directly_equal_reference():
+    # Bypass Arm's dispatch so the test still exercises the kernels if the
+    # dispatch rules change.
+    arm = ARMS[1]
+    rng = np.random.default_rng(3)
+    q, qd, tau, f = _random_states(rng, 1001)
+    out = np.empty(q.size)
+    kernels.fd_flat(arm._pa, q.ravel(), qd.ravel(), tau.ravel(), out)
+    _assert_close(out.reshape(q.shape), _forward_dynamics(arm.params, q, qd, tau), _fd_scale(arm, q, qd, tau))
+    kernels.fd_fext_flat(arm._pa, q.ravel(), qd.ravel(), tau.ravel(), f.ravel(), out)
+    _assert_close(out.reshape(q.shape), _forward_dynamics(arm.params, q, qd, tau, f),
+                  _fd_scale(arm, q, qd, tau, f))
+
+
+def test_large_and_nonfinite_angles_take_the_libm_path():
+    arm = ARMS[1]
+    rng = np.random.default_rng(4)
+    q, qd, tau, f = _random_states(rng, 64)
+    q[3] = (1e7, 0.2)            # beyond SINCOS_MAX: libm
+    q[10] = (0.1, -3e6)
+    q[20] = (SINCOS_MAX, -SINCOS_MAX)  # the edge of the fast range
+    q[30] = (np.inf, 0.0)        # non-finite: nan out, like the reference
+    q[31] = (0.5, np.nan)
+    with np.errstate(invalid="ignore"):
+        ref = _forward_dynamics(arm.params, q, qd, tau, f)
+        fast = arm.forward_dynamics(q, qd, tau, f_ext=f)
+    np.testing.assert_array_equal(np.isnan(fast), np.isnan(ref))
+    ok = np.all(np.isfinite(ref), axis=-1)
+    # The reference rounds q1 + q2 before its cosine: at 1e7 rad that alone
+    # moves the angle by up to half an ulp of 1e7, about 1e-9 rad.
+    angle_err = np.finfo(float).eps * np.abs(q[ok]).sum(axis=-1, keepdims=True)
+    _assert_close(fast[ok], ref[ok], _fd_scale(arm, q[ok], qd[ok], tau[ok], f[ok]), angle_err)
+
+
+def test_broadcasting_and_layouts():
+    arm = ARMS[0]
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-3, 3, (4, 3, 2))
+    qd = rng.normal(size=(3, 2))            # broadcast along the first axis
+    tau = np.array([0.5, -1.0])             # one torque for all
+    ref = _forward_dynamics(arm.params, *np.broadcast_arrays(q, qd, tau))
+    fast = arm.forward_dynamics(q, qd, tau)
+    assert fast.shape == (4, 3, 2)
+    _assert_close(fast, ref, _fd_scale(arm, *np.broadcast_arrays(q, qd, tau)))
+    # Non-contiguous views and Fortran order give the same numbers.
+    qT = np.asfortranarray(q)
+    np.testing.assert_array_equal(arm.forward_dynamics(qT, qd, tau), fast)
+    big = rng.uniform(-3, 3, (10, 4))
+    np.testing.assert_array_equal(arm.forward_dynamics(big[:, ::2], big[:, 1::2], tau),
+                                  arm.forward_dynamics(big[:, ::2].copy(), big[:, 1::2].copy(), tau))
+
+
+def test_one_state_fast_path_equals_reference_and_returns_a_fresh_array():
+    arm = ARMS[1]
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        q, qd, tau, _f = (a[0] for a in _random_states(rng, 1))
+        fast = arm.forward_dynamics(q, qd, tau)
+        assert fast.shape == (2,) and fast.dtype == np.float64
+        _assert_close(fast, _forward_dynamics(arm.params, q, qd, tau), _fd_scale(arm, q, qd, tau)[0])
+    a = arm.forward_dynamics(q, qd, tau)
+    b = arm.forward_dynamics(q, qd, tau)
+    assert a is not b and not np.shares_memory(a, b)
+
+
+@pytest.mark.parametrize("args", [
+    ([0.3, 0.5], [0.1, -0.2], [0.5, 0.1]),                          # lists
+    (np.array([0, 1]), np.array([1, 0]), np.array([2, 3])),         # int arrays
+    (np.array([0.3, 0.5]), [0.1, -0.2], (0.5, 0.1)),                # mixed
+    (np.array([0.3, 0.5], dtype=np.float32), np.zeros(2), np.ones(2)),
+    (np.array([0.3, 0.5]), np.zeros((1, 2)), np.ones(2)),           # broadcasts to (1, 2)
+    (np.arange(4.0)[::2], np.zeros(2), np.ones(2)),                  # strided view
+])
+def test_one_state_inputs_of_other_types(args):
+    arm = ARMS[0]
+    conv = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
+    ref = _forward_dynamics(arm.params, *conv)
+    _assert_close(arm.forward_dynamics(*args), ref, _fd_scale(arm, *conv))
+
+
+def test_bad_shapes_still_raise_the_public_errors():
+    arm = ARMS[0]
+    with pytest.raises(ValueError, match=r"q must have shape \(\.\.\., 2\), got shape \(3,\)"):
+        arm.forward_dynamics(np.zeros(3), np.zeros(2), np.zeros(2))
+    with pytest.raises(ValueError, match=r"tau must have shape \(\.\.\., 2\), got shape \(3,\)"):
+        arm.forward_dynamics(np.zeros(2), np.zeros(2), np.zeros(3))
+    with pytest.raises(ValueError, match="shapes do not broadcast"):
+        arm.forward_dynamics(np.zeros((3, 2)), np.zeros((4, 2)), np.zeros(2))
+
+
+def test_fast_path_obeys_the_power_balance():
+    # An identity the Cramer solve does not use: along the motion the
+    # mechanical energy changes at the rate of the applied power,
+    # dE/dt = qd . (tau + J^T f). Central differences of Arm.energy along
+    # (q + h qd, qd + h qdd) must reproduce it.
+    arm = ARMS[1]
+    rng = np.random.default_rng(7)
+    q, qd, tau, f = _random_states(rng, 200)
+    qdd = arm.forward_dynamics(q, qd, tau, f_ext=f)
+    h = 1e-5
+    e_plus = sum(arm.energy(q + h * qd, qd + h * qdd))
+    e_minus = sum(arm.energy(q - h * qd, qd - h * qdd))
+    power = np.sum(qd * (tau + arm.static_torque(q, f)), axis=-1)
+    scale = np.sum(np.abs(qd) * (np.abs(tau) + np.abs(arm.static_torque(q, f)) + 50.0), axis=-1)
+    np.testing.assert_allclose((e_plus - e_minus) / (2 * h), power, atol=1e-6 * np.max(scale))
+
+
+# ------------------------------------------------------------- lazy import
+def _run(code, **env):
+    e = dict(os.environ, **env)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e, timeout=120)
+
+
+def test_import_twolink_does_not_import_numba():
+    r = _run("import sys, twolink; twolink.Arm(1, 1, 1, 1); import twolink.cli; twolink.cli.build_parser(); "
+             "print('numba' in sys.modules)")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"
+
+
+def test_jit_off_switch_uses_the_reference_and_never_imports_numba():
+    code = ("import sys, numpy as np, twolink; a = twolink.Arm(1, 1, 1, 1); "
+            "x = a.forward_dynamics(np.array([0.3, 0.5]), np.zeros(2), np.zeros(2)); "
+            "from twolink.arm import _forward_dynamics as ref; "
+            "y = ref(a.params, np.array([0.3, 0.5]), np.zeros(2), np.zeros(2)); "
+            "print('numba' in sys.modules, bool((x == y).all()))")
+    r = _run(code, TWOLINK_JIT="0")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "True"]
+
+
+def test_kernels_are_on_in_this_process():
+    # Guards the tests above: they compare the compiled path only if Arm
+    # really dispatched to it.
+    Arm(1, 1, 1, 1).forward_dynamics(np.zeros(2), np.zeros(2), np.zeros(2))
+    assert arm_mod._fast_arm is kernels
+    assert twolink._kernels.enabled()
