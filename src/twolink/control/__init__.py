@@ -1,0 +1,20 @@
+"""Controllers for the 2R arm, one small interface (see :mod:`twolink.control.base`).
+
+=====================  ==========================================================
+``KinematicFollower``  Task 1 without dynamics: N equal joint steps (kinematic)
+``ComputedTorque``     Task 1 with dynamics: quintic tracking, full dynamics
+``PDGravity``          joint-space PD with gravity compensation
+``Impedance``          Task 3: virtual spring-damper at the end effector
+``WallPush``           Task 2: approach a wall, regulate the contact force
+=====================  ==========================================================
+"""
+
+from .base import Controller, goal_from_target, reachable_point
+from .computed_torque import ComputedTorque
+from .impedance import Impedance, effective_mass
+from .kinematic import KinematicFollower
+from .pd import PDGravity
+from .wall import WallPush
+
+__all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush",
+           "reachable_point", "goal_from_target", "effective_mass"]

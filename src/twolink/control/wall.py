@@ -1,0 +1,196 @@
+"""Task 2: push on a wall with a given force, perpendicular to it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import trajectory
+from .._validate import check_nonnegative, check_positive
+from ..arm import UnreachableError, _jacobian
+from ..sim import Wall, _ee_state, mass_bounds
+from .base import Controller, _finite_point, _gravity, _inverse_dynamics, _jt, _model_factor, _tf
+
+__all__ = ["WallPush"]
+
+
+class WallPush(Controller):
+    """Approach a wall along its normal and press on it with a regulated force.
+
+    Phases:
+
+    1. ``"move"``: computed torque along a joint quintic of ``tf`` seconds to
+       a stand-off point ``standoff`` in front of the contact point, on the
+       base's side of the wall.
+    2. ``"approach"``: Cartesian control that holds the tangential position
+       and moves along the normal at ``approach_speed`` until the *measured*
+       normal force exceeds ``contact_threshold``.
+    3. ``"push"``: explicit force control along the normal,
+       ``f_n = F + kf (F - f_meas) + ki int(F - f_meas) dt - bn xd_n``, with a
+       spring-damper (``kt``, ``bt``) that holds the contact point along the
+       wall. The integral term removes the steady-state error that a wrong
+       model, friction or contact damping would leave.
+
+    The commanded end-effector force ``f`` becomes ``tau = J^T f + G(q)``.
+
+    Parameters
+    ----------
+    wall : Wall or ((x1, y1), (x2, y2))
+        The controller's idea of the wall (the physical one lives in the Env).
+    point : (float, float)
+        Where to push (m); projected onto the segment.
+    force : float
+        Normal force to apply (N), > 0.
+    tf : float
+        Duration of the move to the stand-off point (s), > 0; larger is slower.
+    standoff : float
+        Distance in front of the wall where the approach starts (m), > 0.
+        Shortened when that point is out of reach.
+    approach_speed : float
+        Normal speed of the approach (m/s), > 0.
+    kf, ki : float
+        Proportional (dimensionless, >= 0) and integral (1/s, >= 0) force gains.
+    bn : float
+        Normal damping (N s/m), >= 0.
+    kt, bt : float
+        Tangential stiffness (N/m) and damping (N s/m); ``bt`` defaults to
+        ``2 sqrt(kt * 1 kg)``.
+    kp, kd : float
+        Gains of the computed-torque move (1/s^2, 1/s).
+    contact_threshold : float, optional
+        Measured normal force that starts the push phase (N); default
+        ``max(0.1, 0.05 F)``.
+    model : Arm, optional
+        The controller's model of the arm.
+
+    Raises
+    ------
+    UnreachableError
+        At reset, if the contact point is out of the arm's reach.
+    """
+
+    def __init__(self, wall, point, force, tf: float = 1.0, standoff: float = 0.05, approach_speed: float = 0.05,
+                 kf: float = 0.0, ki: float = 20.0, bn: float = 100.0, kt: float = 2000.0, bt=None,
+                 kp: float = 400.0, kd=None, contact_threshold=None, model=None):
+        super().__init__(model)
+        self.set_wall(wall)
+        self.point = np.array(_finite_point("point", point), dtype=float)
+        if self.point.shape != (2,):
+            raise ValueError(f"point must be one point (x, y), got shape {self.point.shape}")
+        self.force = check_positive("force", force)
+        self.tf = _tf(tf)
+        self.standoff = check_positive("standoff", standoff)
+        self.approach_speed = check_positive("approach_speed", approach_speed)
+        self.kf = check_nonnegative("kf", kf)
+        self.ki = check_nonnegative("ki", ki)
+        self.bn = check_nonnegative("bn", bn)
+        self.kt = check_nonnegative("kt", kt)
+        self.bt = 2.0 * math.sqrt(self.kt) if bt is None else check_nonnegative("bt", bt)
+        self.kp = check_positive("kp", kp)
+        self.kd = 2.0 * math.sqrt(self.kp) if kd is None else check_nonnegative("kd", kd)
+        self.contact_threshold = (None if contact_threshold is None
+                                  else check_positive("contact_threshold", contact_threshold))
+        self.phase = "move"
+        self.integral = None
+
+    def set_wall(self, wall):
+        """Use a new wall (a Wall or a pair of points); takes effect at the next reset."""
+        if not isinstance(wall, Wall):
+            try:
+                a, b = wall
+            except (TypeError, ValueError):
+                raise ValueError(f"wall must be a Wall or ((x1, y1), (x2, y2)), got {wall!r}") from None
+            wall = Wall(a, b)
+        self.wall = wall
+
+    def set_force(self, force):
+        """Change the force to apply (N), > 0, live."""
+        self.force = check_positive("force", force)
+
+    @property
+    def threshold(self) -> float:
+        """Normal force that counts as contact (N)."""
+        return self.contact_threshold if self.contact_threshold is not None else max(0.1, 0.05 * self.force)
+
+    def geometry(self, arm):
+        """Contact point, inward normal and tangent for ``arm``'s base.
+
+        Returns
+        -------
+        contact : ndarray, shape (2,)
+            The push point projected onto the wall (m).
+        normal : ndarray, shape (2,)
+            Unit normal into the wall (away from the base).
+        tangent : ndarray, shape (2,)
+            Unit vector along the wall.
+        """
+        return self.wall.project(self.point), self.wall.normal(arm.base), self.wall.tangent
+
+    def reset(self, arm, t, q, qd):
+        model = self._model(arm)
+        c, n, u = self.geometry(model)
+        base = np.asarray(model.base)
+        lo, hi = model.reach
+        r = float(np.linalg.norm(c - base))
+        tol = 1e-9 * hi
+        if r > hi + tol or r < lo - tol:
+            raise UnreachableError(
+                f"the wall point ({c[0]:g}, {c[1]:g}) is out of reach: its distance {r:g} m from the base is "
+                f"outside [|l1-l2|, l1+l2] = [{lo:g}, {hi:g}] m")
+        d = self.standoff
+        for _ in range(12):
+            s = c - d * n
+            rs = float(np.linalg.norm(s - base))
+            if lo + tol < rs < hi - tol:
+                break
+            d *= 0.5
+        else:
+            raise UnreachableError(f"no reachable stand-off point in front of the wall point ({c[0]:g}, {c[1]:g})")
+        self.contact, self.normal, self.tangent = c, n, u
+        self.start_point = s
+        q = np.asarray(q, dtype=float)
+        q_goal = model.ik_near(s, q)
+        self.plan = trajectory.quintic(q, q_goal, self.tf, t0=t, v0=qd)
+        self.integral = np.zeros(q.shape[:-1])
+        self.phase = "move"
+
+    def torque(self, arm, t, q, qd, f_contact, dt):
+        p = self._model(arm).params
+        if self.phase == "move":
+            if t < float(np.max(self.plan.t_end)):
+                q_d, qd_d, qdd_d = self.plan.eval(t)
+                return _inverse_dynamics(p, q, qd, qdd_d + self.kd * (qd_d - qd) + self.kp * (q_d - q))
+            self.phase = "approach"
+        n, u, c = self.normal, self.tangent, self.contact
+        ee, v = _ee_state(p, q, qd)
+        f_meas = np.asarray(f_contact, dtype=float) @ n
+        vn, vt = v @ n, v @ u
+        f_t = self.kt * ((c - ee) @ u) - self.bt * vt
+        if self.phase == "approach":
+            if np.all(f_meas > self.threshold):
+                self.phase = "push"
+                self.integral = np.zeros_like(f_meas)
+            else:
+                f_n = self.bn * (self.approach_speed - vn)
+        if self.phase == "push":
+            err = self.force - f_meas
+            f_n = self.force + self.kf * err + self.ki * self.integral - self.bn * vn
+            # Anti-windup: the integral may add at most the set force again.
+            lim = self.force / self.ki if self.ki > 0 else 0.0
+            self.integral = np.clip(self.integral + err * dt, -lim, lim)
+        f = f_n[..., None] * n + f_t[..., None] * u
+        return _jt(_jacobian(p, q), f) + _gravity(p, q)
+
+    def rates(self, arm):
+        inv_m = mass_bounds(arm)[1]
+        fac = _model_factor(arm, self.model)
+        return max(self.kp * fac, self.kt * inv_m), max(self.kd * fac, (self.bn + self.bt) * inv_m)
+
+    def describe(self):
+        out = {"type": "WallPush", "wall": [list(self.wall.a), list(self.wall.b)], "point": self.point.tolist(),
+               "force": self.force, "kf": self.kf, "ki": self.ki, "bn": self.bn, "kt": self.kt, "bt": self.bt}
+        if getattr(self, "contact", None) is not None:
+            out["contact_point"] = self.contact.tolist()
+            out["normal"] = self.normal.tolist()
+        return out
