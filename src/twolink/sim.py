@@ -594,6 +594,13 @@ class Simulator:
                         pts[..., 2, :].copy(), pts, self.saturated.copy(),
                         getattr(self.controller, "phase", "passive" if self.controller is None else ""))
 
+    def retarget(self, target, **kwargs):
+        """Give the controller a new Cartesian target, replanned from the current state.
+
+        Calls ``controller.set_target(arm, target, t, q, qd, **kwargs)``.
+        """
+        self.controller.set_target(self.arm, target, self.t, self.q, self.qd, **kwargs)
+
     # ---------------------------------------------------------------- stepping
     def command(self):
         """Ask the controller for a torque at the current state and latch it.

@@ -147,6 +147,8 @@ class Impedance(Controller):
         self.drag_target = _finite_point("point", point)
         self.phase = "drag"
 
+    grab = drag
+
     def release(self):
         """Let go (from drag or location mode): the spring to ``rest`` takes over."""
         self.phase = "spring"
