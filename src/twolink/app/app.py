@@ -1,0 +1,473 @@
+"""The lab application: window, event translation, the frame loop, screenshots.
+
+:class:`Lab` owns a pygame surface (a real window, or an off-screen surface
+when headless), the four scenes and the fixed-step loop. Each frame it
+
+1. asks the clock how much time passed (real or simulated),
+2. turns pygame events into scene calls in world coordinates,
+3. runs the whole physics steps the accumulator allows (scripted events are
+   delivered between steps, at their exact simulated times),
+4. draws the scene's snapshot and the HUD.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock
+from .scenes import SCENE_CLASSES
+from .scenes.base import LabContext
+from .settings import SCENES, Settings
+from .view import View
+
+DEFAULT_SIZE = (1280, 780)
+MIN_SIZE = (640, 420)
+ARM_NAMES = {"l1", "l2", "base", "gravity"}
+
+
+class Lab:
+    """The interactive lab.
+
+    Parameters
+    ----------
+    settings : Settings, optional
+        Initial parameters (scene included).
+    size : (int, int)
+        Window size (px).
+    headless : bool
+        Draw off-screen with a simulated clock (deterministic); no window.
+    masses : (float, float)
+        Link masses (kg).
+    save_dir : str or Path
+        Where S and P save their files.
+    clock : optional
+        A clock with ``tick(fps_cap) -> seconds``; default real when
+        windowed, simulated when headless.
+    render : bool
+        Draw every frame (a window always does; headless runs draw only
+        when a picture is needed unless this is True).
+    """
+
+    def __init__(self, settings: Settings | None = None, size=DEFAULT_SIZE, headless: bool = False,
+                 masses=(1.0, 1.0), save_dir=".", clock=None, render: bool | None = None,
+                 max_frame: float = 0.25):
+        import pygame
+
+        self.pygame = pygame
+        self.headless = headless
+        if headless:
+            os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+            os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+        pygame.font.init()
+        self.ctx = LabContext(settings or Settings(), masses=masses)
+        self.settings = self.ctx.settings
+        self.save_dir = Path(save_dir)
+        self.loop = FixedStepLoop(dt=self.ctx.dt, max_frame=max_frame)
+        self.clock = clock or (SimulatedClock() if headless else RealClock())
+        self.meter = RateMeter(1.0)
+        self.render_every_frame = (not headless) if render is None else render
+        self.paused = False
+        self.paused_time = 0.0
+        self.help = False
+        self.running = True
+        self.frames = 0
+        self.events_handled = 0
+        self.shift = False
+        self.cursor_screen = None
+        self._shot_count = 0
+        self._fig_count = 0
+        self._window = None
+        self.surface = None
+        self._open(size)
+        from .draw import PointLayer
+        from .hud import Fonts, Panel
+
+        self.fonts = Fonts()
+        self.panel = Panel()
+        self.points_layer = PointLayer()
+        self.scenes: dict = {}
+        self.scene = None
+        self.switch(self.settings.scene)
+
+    # ------------------------------------------------------------ window
+    def _open(self, size) -> None:
+        pg = self.pygame
+        w, h = max(int(size[0]), MIN_SIZE[0]), max(int(size[1]), MIN_SIZE[1])
+        if self.headless:
+            self.surface = pg.Surface((w, h))
+        else:
+            if self._window is None:
+                pg.display.init()
+                pg.display.set_caption("twolink lab")
+            self._window = pg.display.set_mode((w, h), pg.RESIZABLE)
+            self.surface = self._window
+        self.size = (w, h)
+        self._layout()
+
+    def _layout(self) -> None:
+        from .hud import PANEL_W
+
+        w, h = self.size
+        panel_w = PANEL_W if w >= 900 else max(240, w // 3)
+        self.view_rect = (0, 0, w - panel_w, h)
+        self.panel_rect = (w - panel_w, 0, panel_w, h)
+        self.refit()
+
+    def refit(self) -> None:
+        """Auto-fit the view to the arm's reach around its base."""
+        from .hud import READOUT_W
+
+        arm = self.ctx.arm
+        # Keep the reach disc clear of the readout box when the window is wide enough.
+        self.view = View.fit(self.view_rect, arm.base, arm.reach[1] * 1.12, clear_left=READOUT_W)
+
+    def resize(self, w: int, h: int) -> None:
+        """Handle a window resize (also used by tests and the fuzzer)."""
+        self._open((w, h))
+
+    # ------------------------------------------------------------ scenes
+    def switch(self, name: str) -> None:
+        """Make ``name`` the current scene (creating it the first time)."""
+        if name not in SCENES:
+            raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {name!r}")
+        self.settings.scene = name
+        if name not in self.scenes:
+            self.scenes[name] = SCENE_CLASSES[name](self.ctx)
+        else:
+            # Parameters may have changed while the scene was not shown.
+            self.scenes[name].on_settings_changed({"l1", "l2", "base", "gravity", "tf", "steps", "force",
+                                                   "k", "b", "rest", "dq1", "dq2", "q1", "q2", "angles",
+                                                   "mode", "use_limits"})
+        self.scene = self.scenes[name]
+
+    # ------------------------------------------------------------ input
+    def world_from_screen(self, pos):
+        return self.view.world_from_screen(np.asarray(pos, float))
+
+    def move(self, p_world) -> None:
+        """The cursor moved to a world point."""
+        self.cursor_screen = tuple(self.view.screen_from_world(p_world))
+        self.scene.on_move(np.asarray(p_world, float))
+
+    def click(self, p_world, button: int = 1) -> None:
+        """A mouse click at a world point (button 1 left, 3 right)."""
+        self.cursor_screen = tuple(self.view.screen_from_world(p_world))
+        if button == 3:
+            self.scene.on_right_click(np.asarray(p_world, float))
+        else:
+            self.scene.on_click(np.asarray(p_world, float))
+
+    def apply_set(self, values: dict) -> None:
+        """Set parameters from display-unit values (a script's ``set`` table)."""
+        changed = set()
+        for name, value in values.items():
+            for msg in self.settings.set(name, value):
+                self.ctx.message(msg)
+            changed.add(name)
+        self._changed(changed)
+
+    def _changed(self, names: set) -> None:
+        self.scene.on_settings_changed(names)
+        if names & ARM_NAMES:
+            self.refit()
+
+    def press(self, key: str, shift: bool = False) -> None:
+        """Handle a key by its pygame name (see the H overlay)."""
+        s = self.settings
+        if key in ("1", "2", "3", "4"):
+            self.switch(SCENES[int(key) - 1])
+        elif key == "tab":
+            self.scene.on_tab()
+        elif key == "space":
+            self.paused = not self.paused
+            self.loop.discard()
+            self.ctx.message("paused" if self.paused else "running")
+        elif key == "r":
+            self.scene.reset()
+            self.ctx.message(f"{self.scene.name}: reset")
+        elif key == "h":
+            self.help = not self.help
+        elif key == "s":
+            path = self.screenshot()
+            self.ctx.message(f"screenshot saved to {path}")
+        elif key == "p":
+            try:
+                path = self.figure()
+                self.ctx.message(f"figure of the last 10 s saved to {path}")
+            except (ValueError, OSError) as exc:
+                self.ctx.message(f"no figure: {exc}")
+        elif key == "escape":
+            if self.help:
+                self.help = False
+            else:
+                self.scene.on_cancel()
+        elif key == "q":
+            self.running = False
+        elif key in ("t", "e", "b", "l"):
+            attr = {"t": "trail", "e": "ellipse", "b": "boundary", "l": "use_limits"}[key]
+            setattr(s, attr, not getattr(s, attr))
+            if attr == "use_limits":
+                self._changed({"use_limits"})
+            label = {"trail": "trail", "ellipse": "manipulability ellipse", "boundary": "workspace boundary",
+                     "use_limits": "joint ranges in every scene"}[attr]
+            self.ctx.message(f"{label}: {'on' if getattr(s, attr) else 'off'}")
+        elif key == "g":
+            self.apply_set({"gravity": not s.gravity})
+            self.ctx.message(f"gravity {'on' if s.gravity else 'off'}")
+        elif key in ("up", "down"):
+            self.panel.move_selection(s.scene, -1 if key == "up" else 1)
+        elif key in ("left", "right", "page up", "page down"):
+            name, index = self.panel.selected_row(s.scene)
+            direction = 1 if key in ("right", "page up") else -1
+            self.nudge(name, index, direction, shift or key.startswith("page"))
+
+    def nudge(self, name: str, index, direction: int, big: bool = False) -> None:
+        for msg in self.settings.nudge(name, direction, big, index):
+            self.ctx.message(msg)
+        self._changed({name})
+
+    def panel_click(self, pos, button: int = 1) -> bool:
+        """A click inside the panel; returns whether it hit a widget."""
+        action = self.panel.hit(pos)
+        if action is None:
+            return False
+        kind = action[0]
+        if kind == "scene":
+            self.switch(action[1])
+        elif kind == "select":
+            self.panel.selected = action[1]
+        elif kind == "nudge":
+            _, name, index, direction = action
+            self.nudge(name, index, direction, self.shift)
+        elif kind == "toggle":
+            key = {"trail": "t", "ellipse": "e", "boundary": "b", "use_limits": "l"}[action[1]]
+            self.press(key)
+        return True
+
+    def in_panel(self, pos) -> bool:
+        x, y, w, h = self.panel_rect
+        return x <= pos[0] < x + w and y <= pos[1] < y + h
+
+    def handle_pygame_event(self, ev) -> None:
+        """Translate one pygame event into lab actions."""
+        pg = self.pygame
+        if ev.type == pg.QUIT:
+            self.running = False
+        elif ev.type == pg.VIDEORESIZE:
+            self.resize(ev.w, ev.h)
+        elif ev.type == pg.MOUSEMOTION:
+            if not self.in_panel(ev.pos):
+                self.move(self.world_from_screen(ev.pos))
+        elif ev.type == pg.MOUSEBUTTONDOWN and ev.button in (1, 3):
+            if self.in_panel(ev.pos):
+                self.panel_click(ev.pos, ev.button)
+            elif not self.help:
+                self.click(self.world_from_screen(ev.pos), ev.button)
+            else:
+                self.help = False
+        elif ev.type == pg.MOUSEWHEEL:
+            pos = pg.mouse.get_pos()
+            action = self.panel.hit(pos)
+            if action is not None and action[0] in ("select", "nudge"):
+                if action[0] == "select":
+                    self.panel.selected = action[1]
+                name, index = self.panel.selected_row(self.settings.scene)
+                self.nudge(name, index, 1 if ev.y > 0 else -1, self.shift)
+        elif ev.type == pg.KEYDOWN:
+            self.shift = bool(ev.mod & pg.KMOD_SHIFT)
+            self.press(pg.key.name(ev.key), self.shift)
+        elif ev.type == pg.KEYUP:
+            self.shift = bool(ev.mod & pg.KMOD_SHIFT)
+        else:
+            return
+        self.events_handled += 1
+
+    def handle_script_event(self, ev) -> None:
+        """Apply one :class:`~twolink.app.script.Event`."""
+        if ev.action == "move":
+            self.move(ev.value)
+        elif ev.action == "click":
+            self.click(ev.value, 1)
+        elif ev.action == "right_click":
+            self.click(ev.value, 3)
+        elif ev.action == "key":
+            self.press(ev.value)
+        elif ev.action == "set":
+            self.apply_set(ev.value)
+        self.events_handled += 1
+
+    # ------------------------------------------------------------ frame
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+        return self.loop.sim_time
+
+    @property
+    def script_time(self) -> float:
+        """Clock of scripted events: simulated time, which also runs on while paused (s)."""
+        return self.loop.sim_time + self.paused_time
+
+    def frame(self, pending=None) -> int:
+        """Run one frame; returns the physics steps taken.
+
+        Parameters
+        ----------
+        pending : list of Event, optional
+            Scripted events still to come, sorted by time; those due are
+            popped and applied between physics steps, at their times.
+        """
+        elapsed = self.clock.tick(self.settings.fps)
+        if not self.headless:
+            for ev in self.pygame.event.get():
+                self.handle_pygame_event(ev)
+                if not self.running:
+                    return 0
+        if self.paused:
+            n = 0
+            self.loop.discard()
+            self.paused_time += elapsed
+            if pending:
+                self._deliver(pending, self.script_time)
+        else:
+            n = self.loop.advance(elapsed)
+            if not pending:
+                self.scene.advance(n)
+            else:
+                n = self._advance_scripted(n, pending)
+        self.ctx.time = self.script_time
+        self.meter.record(elapsed, n * self.loop.dt)
+        self.frames += 1
+        if self.render_every_frame:
+            self.render()
+            if self._window is not None:
+                self.pygame.display.flip()
+        return n
+
+    def _advance_scripted(self, n: int, pending) -> int:
+        """Run ``n`` steps, applying scripted events at their times; returns the steps run."""
+        dt = self.loop.dt
+        done = 0
+        self.loop.steps -= n          # re-added chunk by chunk below
+        while True:
+            self._deliver(pending, self.script_time)
+            if self.paused or not self.running:
+                break                 # a scripted pause or quit: the rest of the frame is not simulated
+            if done >= n:
+                break
+            k = n - done
+            if pending:
+                k = min(k, max(1, int(math.ceil((pending[0].t - self.script_time) / dt - 1e-6))))
+            self.scene.advance(k)
+            self.ctx.time = self.script_time
+            self.loop.steps += k
+            done += k
+        return done
+
+    def _deliver(self, pending, now: float) -> None:
+        while pending and pending[0].t <= now + 1e-9 and self.running:
+            self.handle_script_event(pending.pop(0))
+
+    def run(self, until: float | None = None, script=None, on_frame=None) -> dict:
+        """Run frames until quit (or until simulated time ``until``); returns the report.
+
+        Parameters
+        ----------
+        until : float, optional
+            Stop once the simulated time reaches this (s).
+        script : Script, optional
+            Events to apply at their simulated times.
+        on_frame : callable(lab), optional
+            Called after every frame (the demo recorder uses it).
+        """
+        pending = list(script.events) if script is not None else None
+        while self.running:
+            if until is not None and self.script_time >= until - 1e-9:
+                break
+            self.frame(pending)
+            if on_frame is not None:
+                on_frame(self)
+        return self.report()
+
+    # ------------------------------------------------------------ output
+    def render(self) -> None:
+        """Draw the current scene and the HUD onto the surface."""
+        from .draw import draw_snapshot
+        from .hud import draw_bottom, draw_help, draw_readouts
+
+        pg = self.pygame
+        snap = self.scene.snapshot()
+        draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, self.points_layer)
+        vx, vy, vw, vh = self.view_rect
+        draw_readouts(self.surface, (vx + 12, vy + 12), self.fonts, snap, self.meter.fps,
+                      self.meter.real_time_factor)
+        draw_bottom(self.surface, pg.Rect(self.view_rect), self.fonts, snap.instruction,
+                    self.ctx.messages, self.script_time)
+        self.panel.draw(self.surface, pg.Rect(self.panel_rect), self.fonts, self.settings, self.settings.scene,
+                        self.paused)
+        if self.help:
+            draw_help(self.surface, pg.Rect(0, 0, *self.size), self.fonts)
+
+    def _next_path(self, stem: str, ext: str, count: int) -> Path:
+        self.save_dir.mkdir(parents=True, exist_ok=True)
+        while True:
+            count += 1
+            path = self.save_dir / f"twolink-{stem}-{count:03d}.{ext}"
+            if not path.exists():
+                return path
+
+    def screenshot(self, path=None) -> Path:
+        """Draw the current frame and save it as PNG (default: save_dir/twolink-<scene>-NNN.png)."""
+        if path is None:
+            path = self._next_path(self.scene.name, "png", self._shot_count)
+            self._shot_count += 1
+        path = Path(path)
+        if path.parent and not path.parent.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+        self.render()
+        self.pygame.image.save(self.surface, str(path))
+        return path
+
+    def figure(self, path=None) -> Path:
+        """Save a matplotlib figure of the last 10 s of the current scene."""
+        from .figure import save_history_figure
+
+        if path is None:
+            path = self._next_path(self.scene.name + "-history", "png", self._fig_count)
+            self._fig_count += 1
+        hist = self.scene.history_arrays()
+        save_history_figure(hist, path, title=f"twolink lab: {self.scene.name}"
+                            + (f" ({self.scene.mode})" if self.scene.mode else ""))
+        return Path(path)
+
+    def report(self) -> dict:
+        """The scene's final state plus frame and event counts (SI units, radians)."""
+        rep = self.scene.report()
+        rep["t"] = self.time
+        rep["frames"] = self.frames
+        rep["events_handled"] = self.events_handled
+        return rep
+
+    def image_array(self):
+        """The surface's pixels as an (H, W, 3) uint8 array (drawn first)."""
+        self.render()
+        return np.transpose(self.pygame.surfarray.array3d(self.surface), (1, 0, 2))
+
+    def close(self) -> None:
+        if self._window is not None:
+            self.pygame.display.quit()
+            self._window = None
+
+
+def finite(obj) -> bool:
+    """Whether every float in a nested report is finite."""
+    if isinstance(obj, dict):
+        return all(finite(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return all(finite(v) for v in obj)
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    return True

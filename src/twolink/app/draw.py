@@ -1,0 +1,379 @@
+"""Draws a scene's :class:`~twolink.app.scenes.base.Snapshot` onto a pygame surface.
+
+Drawing only reads the snapshot; it never changes a scene. All world-to-pixel
+conversion goes through the :class:`~twolink.app.view.View`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pygame
+import pygame.gfxdraw
+
+from .view import View
+
+# A dark theme that photographs well and keeps the arm the brightest thing.
+BG = (20, 24, 32)
+GRID_MINOR = (30, 35, 46)
+GRID_MAJOR = (42, 49, 64)
+AXIS = (70, 80, 100)
+GRID_TEXT = (95, 106, 128)
+LINK1 = (88, 166, 255)
+LINK2 = (124, 200, 255)
+JOINT = (230, 236, 245)
+JOINT_CORE = (36, 42, 56)
+BASE = (150, 160, 180)
+EE = (255, 196, 80)
+TARGET = (255, 140, 60)
+CURSOR = (235, 235, 240)
+REACH_LINE = (255, 110, 110)
+WORKSPACE_PTS = (60, 150, 140)
+BOUNDARY = (255, 214, 92)
+ANNULUS = (90, 100, 120)
+TRAIL = (255, 196, 80)
+ELLIPSE = (214, 122, 255)
+WALL = (196, 204, 218)
+WALL_HATCH = (110, 118, 134)
+PREVIEW = (160, 170, 190)
+PROJECTED = (120, 230, 255)
+ARROW_LINE = (70, 220, 110)
+ARROW_HEAD = (240, 70, 70)
+SPRING = (255, 170, 70)
+REST = (255, 120, 180)
+
+ARROW_PX_PER_N = 4.0      # force arrow length (px per newton) ...
+ARROW_MAX_PX = 140.0      # ... but never longer than this
+
+
+def _pt(p):
+    return (float(p[0]), float(p[1]))
+
+
+def thick_line(surface, colour, p0, p1, width: float) -> None:
+    """An anti-aliased line ``width`` pixels wide with round caps."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    length = math.hypot(d[0], d[1])
+    if width <= 1.5:
+        pygame.draw.aaline(surface, colour, _pt(p0), _pt(p1))
+        return
+    r = width / 2.0
+    if length > 1e-9:
+        n = np.array([-d[1], d[0]]) / length * r
+        quad = [_pt(p0 + n), _pt(p1 + n), _pt(p1 - n), _pt(p0 - n)]
+        pygame.draw.polygon(surface, colour, quad)
+        pygame.draw.aalines(surface, colour, True, quad)
+    disc(surface, colour, p0, r)
+    disc(surface, colour, p1, r)
+
+
+def disc(surface, colour, centre, radius: float) -> None:
+    """A filled anti-aliased circle."""
+    x, y, r = int(round(centre[0])), int(round(centre[1])), int(round(radius))
+    if r < 1 or abs(x) > 30000 or abs(y) > 30000:
+        return
+    pygame.gfxdraw.filled_circle(surface, x, y, r, colour)
+    pygame.gfxdraw.aacircle(surface, x, y, r, colour)
+
+
+def ring(surface, colour, centre, radius: float, width: int = 1) -> None:
+    """An anti-aliased circle outline."""
+    x, y, r = int(round(centre[0])), int(round(centre[1])), int(round(radius))
+    if r < 1 or abs(x) > 30000 or abs(y) > 30000:
+        return
+    if width <= 1:
+        pygame.gfxdraw.aacircle(surface, x, y, r, colour)
+    else:
+        pygame.draw.circle(surface, colour, (x, y), r, width)
+        pygame.gfxdraw.aacircle(surface, x, y, r, colour)
+        pygame.gfxdraw.aacircle(surface, x, y, max(r - width + 1, 1), colour)
+
+
+def polyline(surface, colour, points, width: int = 1, closed: bool = False) -> None:
+    """An anti-aliased polyline of screen points (N, 2)."""
+    pts = [_pt(p) for p in np.asarray(points, float) if np.all(np.isfinite(p))]
+    if len(pts) < 2:
+        return
+    if width <= 1:
+        pygame.draw.aalines(surface, colour, closed, pts)
+    else:
+        pygame.draw.lines(surface, colour, closed, pts, width)
+        pygame.draw.aalines(surface, colour, closed, pts)
+
+
+def arrow(surface, start, end, line_colour=ARROW_LINE, head_colour=ARROW_HEAD, width: float = 4.0) -> None:
+    """A force arrow: a line from ``start`` to ``end`` and a triangular head at ``end`` (px)."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    d = end - start
+    length = math.hypot(*d)
+    if length < 2.0:
+        return
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    head = min(18.0, 0.45 * length)
+    base = end - u * head
+    thick_line(surface, line_colour, start, base, width)
+    tri = [_pt(end), _pt(base + n * head * 0.5), _pt(base - n * head * 0.5)]
+    pygame.draw.polygon(surface, head_colour, tri)
+    pygame.draw.aalines(surface, head_colour, True, tri)
+
+
+def zigzag(p0, p1, coils: int = 10, width: float = 10.0, lead: float = 12.0):
+    """Screen points of a zigzag spring from ``p0`` to ``p1`` (px).
+
+    The spring has straight leads of ``lead`` px at both ends and ``coils``
+    zigzags of half-width ``width`` px in between, compressed or stretched to
+    fit the distance.
+    """
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    length = math.hypot(*d)
+    if length < 1e-6:
+        return np.array([p0, p1])
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    lead = min(lead, length / 4.0)
+    body = length - 2.0 * lead
+    k = 2 * coils
+    s = lead + body * (np.arange(k) + 0.5) / k
+    side = np.where(np.arange(k) % 2 == 0, 1.0, -1.0) * width
+    zig = p0 + s[:, None] * u + side[:, None] * n
+    return np.vstack([p0, p0 + lead * u, zig, p1 - lead * u, p1])
+
+
+def _nice_spacing(scale: float, min_px: float = 45.0) -> float:
+    for s in (0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0):
+        if s * scale >= min_px:
+            return s
+    return 20.0
+
+
+def draw_grid(surface, view: View, font=None) -> None:
+    """Background, a metric grid and the world axes."""
+    left, top, width, height = view.viewport
+    surface.fill(BG, pygame.Rect(left, top, width, height))
+    x0, y0, x1, y1 = view.world_bounds()
+    minor = _nice_spacing(view.scale, 28.0)
+    major = _nice_spacing(view.scale, 110.0)
+    for spacing, colour in ((minor, GRID_MINOR), (major, GRID_MAJOR)):
+        for gx in np.arange(math.floor(x0 / spacing) * spacing, x1 + spacing, spacing):
+            sx = view.screen_from_world([gx, 0.0])[0]
+            pygame.draw.line(surface, colour, (sx, top), (sx, top + height))
+        for gy in np.arange(math.floor(y0 / spacing) * spacing, y1 + spacing, spacing):
+            sy = view.screen_from_world([0.0, gy])[1]
+            pygame.draw.line(surface, colour, (left, sy), (left + width, sy))
+    ox, oy = view.screen_from_world([0.0, 0.0])
+    if left <= ox < left + width:
+        pygame.draw.line(surface, AXIS, (ox, top), (ox, top + height))
+    if top <= oy < top + height:
+        pygame.draw.line(surface, AXIS, (left, oy), (left + width, oy))
+    if font is not None:
+        for gx in np.arange(math.floor(x0 / major) * major, x1 + major, major):
+            if abs(gx) < 1e-9:
+                continue
+            sx, _ = view.screen_from_world([gx, 0.0])
+            label = font.render(f"{gx:g}", True, GRID_TEXT)
+            ly = min(max(oy + 3, top + 2), top + height - label.get_height() - 2)
+            surface.blit(label, (sx + 3, ly))
+        for gy in np.arange(math.floor(y0 / major) * major, y1 + major, major):
+            if abs(gy) < 1e-9:
+                continue
+            _, sy = view.screen_from_world([0.0, gy])
+            label = font.render(f"{gy:g}", True, GRID_TEXT)
+            lx = min(max(ox + 4, left + 2), left + width - label.get_width() - 2)
+            surface.blit(label, (lx, sy + 2))
+        unit = font.render("m", True, GRID_TEXT)
+        surface.blit(unit, (left + width - unit.get_width() - 8, min(max(oy + 3, top + 2), top + height - 20)))
+
+
+def draw_base(surface, view: View, base) -> None:
+    """The shoulder mount: a plate with hatching under the base joint."""
+    bx, by = view.screen_from_world(base)
+    w = 26
+    plate = pygame.Rect(int(bx - w), int(by + 9), 2 * w, 5)
+    pygame.draw.rect(surface, BASE, plate, border_radius=2)
+    for i in range(-w, w, 7):
+        pygame.draw.aaline(surface, BASE, (bx + i, by + 14), (bx + i - 6, by + 21))
+    tri = [(bx, by), (bx - 13, by + 10), (bx + 13, by + 10)]
+    pygame.draw.polygon(surface, BASE, tri)
+    pygame.draw.aalines(surface, BASE, True, tri)
+
+
+def draw_arm(surface, view: View, arm, q) -> None:
+    """The two links, the joints and the end effector at joint angles ``q``."""
+    pts = view.screen_from_world(arm.joint_positions(np.asarray(q, float)))
+    w = max(6.0, min(16.0, view.scale * 0.045))
+    thick_line(surface, LINK1, pts[0], pts[1], w)
+    thick_line(surface, LINK2, pts[1], pts[2], w * 0.8)
+    for p, r in ((pts[0], w * 0.75), (pts[1], w * 0.62)):
+        disc(surface, JOINT, p, r)
+        disc(surface, JOINT_CORE, p, r * 0.45)
+    disc(surface, EE, pts[2], w * 0.5)
+
+
+def draw_ellipse(surface, view: View, arm, q) -> None:
+    """The velocity (manipulability) ellipse at the end effector, for a unit joint-rate norm.
+
+    Drawn at 0.25 s of motion, so its size in metres is a quarter of the
+    speed (m/s) reachable with 1 rad/s of joint-rate norm.
+    """
+    axes, dirs = arm.velocity_ellipse(np.asarray(q, float))
+    centre = arm.fk(np.asarray(q, float))
+    a = np.linspace(0.0, 2.0 * np.pi, 73)
+    local = 0.25 * (np.cos(a)[:, None] * axes[0] * dirs[:, 0] + np.sin(a)[:, None] * axes[1] * dirs[:, 1])
+    polyline(surface, ELLIPSE, view.screen_from_world(centre + local), closed=True)
+
+
+def draw_crosshair(surface, colour, p, r: float = 8.0) -> None:
+    x, y = p
+    ring(surface, colour, p, r * 0.7)
+    pygame.draw.aaline(surface, colour, (x - r, y), (x - r * 0.35, y))
+    pygame.draw.aaline(surface, colour, (x + r * 0.35, y), (x + r, y))
+    pygame.draw.aaline(surface, colour, (x, y - r), (x, y - r * 0.35))
+    pygame.draw.aaline(surface, colour, (x, y + r * 0.35), (x, y + r))
+
+
+def draw_dashed(surface, colour, p0, p1, dash: float = 8.0, gap: float = 6.0) -> None:
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    length = math.hypot(*d)
+    if length < 1.0:
+        return
+    u = d / length
+    s = 0.0
+    while s < length:
+        e = min(s + dash, length)
+        pygame.draw.aaline(surface, colour, _pt(p0 + u * s), _pt(p0 + u * e))
+        s = e + gap
+
+
+def draw_wall(surface, view: View, a, b, base) -> None:
+    """A wall segment with hatching on the side away from the arm's ``base``."""
+    pa, pb = view.screen_from_world(a), view.screen_from_world(b)
+    d = pb - pa
+    length = math.hypot(*d)
+    if length < 1.0:
+        return
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    if np.dot(view.screen_from_world(base) - pa, n) > 0:
+        n = -n
+    for s in np.arange(6.0, length, 10.0):
+        p = pa + u * s
+        pygame.draw.aaline(surface, WALL_HATCH, _pt(p), _pt(p + 9 * n - 5 * u))
+    thick_line(surface, WALL, pa, pb, 5)
+
+
+class PointLayer:
+    """Caches the workspace scatter on its own surface (thousands of dots)."""
+
+    def __init__(self):
+        self._key = None
+        self._surface = None
+
+    def blit(self, surface, view: View, points) -> None:
+        key = (id(points), len(points), view.viewport, view.scale, view.centre, surface.get_size())
+        if key != self._key:
+            layer = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
+            px = np.round(view.screen_from_world(points)).astype(int)
+            w, h = surface.get_size()
+            ok = (px[:, 0] >= 0) & (px[:, 0] < w - 1) & (px[:, 1] >= 0) & (px[:, 1] < h - 1)
+            px = px[ok]
+            arr = pygame.surfarray.pixels3d(layer)
+            alpha = pygame.surfarray.pixels_alpha(layer)
+            for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
+                arr[px[:, 0] + dx, px[:, 1] + dy] = WORKSPACE_PTS
+                alpha[px[:, 0] + dx, px[:, 1] + dy] = 200
+            del arr, alpha
+            self._surface, self._key = layer, key
+        surface.blit(self._surface, (0, 0))
+
+
+def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None) -> None:
+    """Draw one frame of a scene (everything inside the view's viewport).
+
+    Parameters
+    ----------
+    surface : pygame.Surface
+        Target surface.
+    view : View
+        World/screen map.
+    snap : Snapshot
+        The scene's snapshot.
+    settings : Settings
+        For the display toggles (trail, ellipse, boundary).
+    font : pygame.font.Font, optional
+        Small font for grid labels.
+    points_layer : PointLayer, optional
+        Cache for the workspace scatter.
+    """
+    left, top, width, height = view.viewport
+    clip = surface.get_clip()
+    surface.set_clip(pygame.Rect(left, top, width, height))
+    try:
+        draw_grid(surface, view, font)
+        arm = snap.arm
+        if snap.points is not None and len(snap.points):
+            (points_layer or PointLayer()).blit(surface, view, snap.points)
+        if snap.boundary:
+            for line in snap.boundary:
+                polyline(surface, BOUNDARY, view.screen_from_world(line), width=2)
+        elif settings.boundary:
+            lo, hi = arm.reach
+            c = view.screen_from_world(arm.base)
+            for r in (lo, hi):
+                if r > 0:
+                    ring(surface, ANNULUS, c, view.px_from_m(r))
+        if snap.wall is not None:
+            draw_wall(surface, view, *snap.wall, arm.base)
+        for p in snap.wall_points:
+            disc(surface, WALL, view.screen_from_world(p), 4)
+        if snap.wall_preview is not None:
+            a, c = (view.screen_from_world(p) for p in snap.wall_preview)
+            draw_dashed(surface, PREVIEW, a, c)
+        if snap.trail is not None and len(snap.trail) > 1:
+            _draw_trail(surface, view.screen_from_world(snap.trail))
+        if snap.spring is not None:
+            rest, ee = (view.screen_from_world(p) for p in snap.spring)
+            polyline(surface, SPRING, zigzag(rest, ee), width=2)
+        if snap.rest is not None:
+            r = view.screen_from_world(snap.rest)
+            disc(surface, REST, r, 5)
+            ring(surface, REST, r, 10)
+        draw_base(surface, view, arm.base)
+        draw_arm(surface, view, arm, snap.q)
+        if settings.ellipse:
+            draw_ellipse(surface, view, arm, snap.q)
+        if snap.target is not None:
+            draw_crosshair(surface, TARGET, view.screen_from_world(snap.target), 9)
+        if snap.projected is not None:
+            pp = view.screen_from_world(snap.projected)
+            ring(surface, PROJECTED, pp, 6)
+        if snap.contact_point is not None:
+            disc(surface, PROJECTED, view.screen_from_world(snap.contact_point), 4)
+        if snap.arrow is not None:
+            start, force = snap.arrow
+            fn = float(np.hypot(*force))
+            if fn > 1e-9:
+                length = min(ARROW_MAX_PX, ARROW_PX_PER_N * fn) if fn > 0 else 0.0
+                s = view.screen_from_world(start)
+                d = np.array([force[0], -force[1]]) / fn  # world y-up -> screen y-down
+                arrow(surface, s, s + d * max(length, 24.0))
+        if snap.reach_line is not None:
+            c, r = (view.screen_from_world(p) for p in snap.reach_line)
+            draw_dashed(surface, REACH_LINE, c, r, 6, 4)
+            disc(surface, REACH_LINE, r, 3)
+        if snap.cursor is not None:
+            ring(surface, CURSOR, view.screen_from_world(snap.cursor), 7 if not snap.grabbed else 10)
+    finally:
+        surface.set_clip(clip)
+
+
+def _draw_trail(surface, pts) -> None:
+    n = len(pts)
+    for i in range(1, n):
+        f = i / n
+        colour = tuple(int(BG[c] + (TRAIL[c] - BG[c]) * f * 0.8) for c in range(3))
+        pygame.draw.aaline(surface, colour, _pt(pts[i - 1]), _pt(pts[i]))

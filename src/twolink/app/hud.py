@@ -1,0 +1,284 @@
+"""Heads-up display: readouts, the parameter panel with its widgets, help and messages.
+
+The panel on the right lists the live parameters of the current scene with
+their units. Each row can be selected with the arrow keys and changed with
+Left/Right (Shift for bigger steps), its - and + buttons, or the mouse wheel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pygame
+
+from ..angles import deg_from_rad
+from .settings import PARAM_BY_NAME, SCENES
+
+PANEL_W = 310
+READOUT_W = 330   # typical width of the readout box (px), kept clear by the view when possible
+TEXT = (222, 228, 238)
+DIM = (140, 150, 170)
+ACCENT = (255, 196, 80)
+GOOD = (110, 220, 140)
+BAD = (255, 120, 110)
+PANEL_BG = (28, 33, 44)
+ROW_SEL = (46, 56, 76)
+BUTTON = (58, 68, 90)
+BUTTON_HI = (82, 96, 128)
+BOX_BG = (14, 17, 24, 200)
+
+SCENE_ROWS = {
+    "follow": [("mode", None), ("steps", None), ("tf", None)],
+    "wall": [("tf", None), ("force", None)],
+    "spring": [("mode", None), ("k", None), ("b", None), ("rest", 0), ("rest", 1), ("tf", None)],
+    "workspace": [("dq1", None), ("dq2", None), ("q1", 0), ("q1", 1), ("q2", 0), ("q2", 1), ("angles", None)],
+}
+COMMON_ROWS = [("fps", None), ("l1", None), ("l2", None), ("base", 0), ("base", 1), ("gravity", None)]
+TOGGLES = [("trail", "T", "trail"), ("ellipse", "E", "manipulability ellipse"),
+           ("boundary", "B", "workspace boundary"), ("use_limits", "L", "joint ranges in all scenes")]
+
+HELP = [
+    ("1 2 3 4", "scenes: follow, wall, spring, workspace (or click the tabs)"),
+    ("Tab", "mode: kinematic / dynamic (follow), location / drag (spring)"),
+    ("Space", "pause / resume"),
+    ("R", "reset the scene"),
+    ("Esc", "cancel the current interaction"),
+    ("S", "save a screenshot (PNG)"),
+    ("P", "save a figure of the last 10 s: q, qdot, tau, ee error, force"),
+    ("H", "show / hide this help"),
+    ("Q", "quit"),
+    ("T  E  B", "toggle trail, manipulability ellipse, workspace boundary"),
+    ("L", "apply the joint ranges (workspace panel) in every scene"),
+    ("G", "gravity on / off"),
+    ("Up Down", "select a parameter in the panel"),
+    ("Left Right", "change it (hold Shift for big steps); or - / + buttons, wheel"),
+    ("", ""),
+    ("follow", "move the mouse: the arm follows; out of reach it goes to the closest point"),
+    ("wall", "click 1 stops the arm, 2 and 3 place the wall, 4 picks the point, 5 starts over"),
+    ("spring", "location: click a target; drag: click to grab, click to release;"),
+    ("", "right-click sets the equilibrium"),
+    ("workspace", "swept points and exact boundary for the joint ranges; the arm follows the mouse"),
+]
+
+
+def row_label(name: str, index) -> str:
+    p = PARAM_BY_NAME[name]
+    if index is None:
+        return p.label
+    suffix = ("min", "max") if p.kind == "span" else ("x", "y")
+    return f"{p.label} {suffix[index]}"
+
+
+class Fonts:
+    """The three fonts the HUD uses (DejaVu if present, pygame's default otherwise)."""
+
+    def __init__(self, scale: float = 1.0):
+        pygame.font.init()
+        self.small = pygame.font.SysFont("dejavusans,freesans,arial", max(int(12 * scale), 9))
+        self.normal = pygame.font.SysFont("dejavusans,freesans,arial", max(int(14 * scale), 10))
+        self.mono = pygame.font.SysFont("dejavusansmono,freemono,monospace", max(int(13 * scale), 9))
+        self.title = pygame.font.SysFont("dejavusans,freesans,arial", max(int(17 * scale), 11), bold=True)
+
+
+class Panel:
+    """The parameter panel: rows, hit regions and drawing."""
+
+    def __init__(self):
+        self.selected = 0
+        self.regions: list[tuple[pygame.Rect, tuple]] = []
+
+    @staticmethod
+    def rows(scene: str) -> list[tuple[str, int | None]]:
+        return SCENE_ROWS[scene] + COMMON_ROWS
+
+    def selected_row(self, scene: str):
+        rows = self.rows(scene)
+        self.selected %= len(rows)
+        return rows[self.selected]
+
+    def move_selection(self, scene: str, direction: int) -> None:
+        self.selected = (self.selected + direction) % len(self.rows(scene))
+
+    def hit(self, pos):
+        """The action under a click: ("scene", name), ("nudge", name, index, dir), ("select", i), ("toggle", attr)."""
+        for rect, action in self.regions:
+            if rect.collidepoint(pos):
+                return action
+        return None
+
+    def draw(self, surface, rect: pygame.Rect, fonts: Fonts, settings, scene: str, paused: bool) -> None:
+        self.regions = []
+        surface.fill(PANEL_BG, rect)
+        pygame.draw.line(surface, (50, 58, 76), rect.topleft, rect.bottomleft)
+        x0, y = rect.left + 12, rect.top + 10
+        # Scene tabs
+        tab_w = (rect.width - 24) // 4
+        for i, name in enumerate(SCENES):
+            r = pygame.Rect(x0 + i * tab_w, y, tab_w - 4, 26)
+            active = name == scene
+            pygame.draw.rect(surface, BUTTON_HI if active else BUTTON, r, border_radius=5)
+            label = fonts.small.render(f"{i + 1} {name}", True, ACCENT if active else TEXT)
+            surface.blit(label, label.get_rect(center=r.center))
+            self.regions.append((r, ("scene", name)))
+        y += 36
+        title = fonts.title.render("Parameters", True, TEXT)
+        surface.blit(title, (x0, y))
+        hint = fonts.small.render("arrow keys, - +, wheel", True, DIM)
+        surface.blit(hint, (rect.right - hint.get_width() - 12, y + 5))
+        y += 28
+        rows = self.rows(scene)
+        self.selected %= len(rows)
+        row_h = 25
+        for i, (name, index) in enumerate(rows):
+            if i == len(SCENE_ROWS[scene]):
+                y += 6
+                pygame.draw.line(surface, (50, 58, 76), (x0, y - 3), (rect.right - 12, y - 3))
+            r = pygame.Rect(rect.left + 6, y, rect.width - 12, row_h - 2)
+            if i == self.selected:
+                pygame.draw.rect(surface, ROW_SEL, r, border_radius=4)
+            self.regions.append((pygame.Rect(r.left, r.top, r.width - 60, r.height), ("select", i)))
+            p = PARAM_BY_NAME[name]
+            enabled = _row_enabled(settings, scene, name)
+            colour = TEXT if enabled else DIM
+            surface.blit(fonts.normal.render(row_label(name, index), True, colour), (x0, y + 3))
+            value = settings.format(name, index)
+            vs = fonts.mono.render(value, True, ACCENT if i == self.selected else colour)
+            surface.blit(vs, (r.right - 62 - vs.get_width(), y + 4))
+            for j, (sym, direction) in enumerate((("-", -1), ("+", 1))):
+                b = pygame.Rect(r.right - 54 + j * 27, y + 2, 24, row_h - 6)
+                pygame.draw.rect(surface, BUTTON, b, border_radius=4)
+                s = fonts.normal.render(sym, True, TEXT)
+                surface.blit(s, s.get_rect(center=b.center))
+                self.regions.append((b, ("nudge", name, index, direction)))
+            del p
+            y += row_h
+        y += 10
+        surface.blit(fonts.title.render("Show", True, TEXT), (x0, y))
+        y += 26
+        for attr, key, label in TOGGLES:
+            r = pygame.Rect(x0, y, rect.width - 24, 22)
+            box = pygame.Rect(x0, y + 3, 15, 15)
+            on = bool(getattr(settings, attr))
+            pygame.draw.rect(surface, BUTTON, box, border_radius=3)
+            if on:
+                pygame.draw.rect(surface, GOOD, box.inflate(-6, -6), border_radius=2)
+            surface.blit(fonts.normal.render(f"{label}", True, TEXT), (x0 + 24, y + 2))
+            k = fonts.small.render(key, True, DIM)
+            surface.blit(k, (r.right - k.get_width(), y + 4))
+            self.regions.append((r, ("toggle", attr)))
+            y += 23
+        y += 8
+        if y < rect.bottom - 40:
+            state = "PAUSED (Space)" if paused else "running"
+            s = fonts.normal.render(state, True, BAD if paused else GOOD)
+            surface.blit(s, (x0, rect.bottom - 50))
+            h = fonts.small.render("H: help    S: screenshot    P: figure    Q: quit", True, DIM)
+            surface.blit(h, (x0, rect.bottom - 26))
+
+
+def _row_enabled(settings, scene: str, name: str) -> bool:
+    if scene == "follow":
+        if name == "steps":
+            return settings.follow_mode == "kinematic"
+        if name == "tf":
+            return settings.follow_mode == "dynamic"
+    if scene == "spring" and name == "tf":
+        return settings.spring_mode == "location"
+    return True
+
+
+def _vec(v, fmt="{:7.3f}") -> str:
+    if v is None:
+        return "    --"
+    v = np.asarray(v, float)
+    return "(" + ", ".join(fmt.format(x) for x in v) + ")"
+
+
+def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
+    """Text lines of the readout box, each with its colour."""
+    q_deg = deg_from_rad(snap.q)
+    tau = np.asarray(snap.torques, float)
+    k, v = (float(x) for x in snap.energy)
+    lines = [
+        (f"q1 {q_deg[0]:8.2f} deg    q2 {q_deg[1]:8.2f} deg", TEXT),
+        (f"ee      {_vec(snap.ee)} m", TEXT),
+        (f"target  {_vec(snap.target)} m", TEXT if snap.target is not None else DIM),
+        (f"tau1 {tau[0]:8.3f} N m  tau2 {tau[1]:8.3f} N m", TEXT),
+    ]
+    if snap.force is not None:
+        f = np.asarray(snap.force, float)
+        lines.append((f"Fx {f[0]:8.3f} N   Fy {f[1]:8.3f} N", TEXT))
+        lines.append((f"{snap.force_label} {math.hypot(*f):8.3f} N", TEXT))
+    else:
+        lines.append(("Fx       -- N   Fy       -- N", DIM))
+    lines.append((f"energy  K {k:7.3f} + V {v:7.3f} = {k + v:7.3f} J", TEXT))
+    for label, text in snap.readouts:
+        lines.append((f"{label} {text}", TEXT))
+    rtf_colour = GOOD if abs(rtf - 1.0) < 0.03 else BAD
+    lines.append((f"{fps:5.1f} fps    real-time factor {rtf:5.3f}", rtf_colour))
+    return lines
+
+
+def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float) -> pygame.Rect:
+    """The readout box in the top-left corner of the world view."""
+    lines = readout_lines(snap, fps, rtf)
+    mode = f"  ·  {snap.mode}" if snap.mode else ""
+    title = fonts.title.render(f"{snap.scene}{mode}", True, ACCENT)
+    tline = fonts.mono.render(f"t = {snap.t:.2f} s", True, DIM)
+    rendered = [fonts.mono.render(text, True, colour) for text, colour in lines]
+    width = max([title.get_width() + tline.get_width() + 24] + [r.get_width() for r in rendered]) + 20
+    height = 14 + title.get_height() + 6 + sum(r.get_height() + 2 for r in rendered) + 8
+    box = pygame.Surface((width, height), pygame.SRCALPHA)
+    box.fill(BOX_BG)
+    surface.blit(box, origin)
+    x, y = origin[0] + 10, origin[1] + 8
+    surface.blit(title, (x, y))
+    surface.blit(tline, (origin[0] + width - tline.get_width() - 10, y + 3))
+    y += title.get_height() + 6
+    for r in rendered:
+        surface.blit(r, (x, y))
+        y += r.get_height() + 2
+    return pygame.Rect(origin, (width, height))
+
+
+def draw_bottom(surface, view_rect: pygame.Rect, fonts: Fonts, instruction: str, messages, now: float) -> None:
+    """Instruction bar and recent messages at the bottom of the world view."""
+    y = view_rect.bottom - 34
+    if instruction:
+        s = fonts.normal.render(instruction, True, TEXT)
+        bar = pygame.Surface((s.get_width() + 24, 28), pygame.SRCALPHA)
+        bar.fill(BOX_BG)
+        x = view_rect.left + (view_rect.width - bar.get_width()) // 2
+        surface.blit(bar, (x, y))
+        surface.blit(s, (x + 12, y + 5))
+    recent = [(t, m) for t, m in messages if now - t < 5.0][-3:]
+    for t, m in reversed(recent):
+        y -= 28
+        age = now - t
+        alpha = 255 if age < 4.0 else int(255 * (5.0 - age))
+        s = fonts.normal.render(m, True, ACCENT)
+        bar = pygame.Surface((s.get_width() + 20, 25), pygame.SRCALPHA)
+        bar.fill((60, 40, 10, min(alpha, 210)))
+        bar.blit(s, (10, 4))
+        bar.set_alpha(alpha)
+        surface.blit(bar, (view_rect.left + (view_rect.width - bar.get_width()) // 2, y))
+
+
+def draw_help(surface, rect: pygame.Rect, fonts: Fonts) -> None:
+    """The help overlay listing every key and control."""
+    key_w = max(fonts.mono.size(k)[0] for k, _ in HELP) + 24
+    text_w = max(fonts.normal.size(t)[0] for _, t in HELP)
+    w = min(rect.width - 20, key_w + text_w + 48)
+    h = min(rect.height - 20, 60 + 24 * len(HELP))
+    box = pygame.Surface((w, h), pygame.SRCALPHA)
+    box.fill((10, 12, 18, 235))
+    x, y = rect.left + (rect.width - w) // 2, rect.top + (rect.height - h) // 2
+    surface.blit(box, (x, y))
+    pygame.draw.rect(surface, (70, 80, 105), pygame.Rect(x, y, w, h), 1, border_radius=6)
+    surface.blit(fonts.title.render("twolink lab: keys and controls", True, ACCENT), (x + 20, y + 14))
+    yy = y + 48
+    for key, text in HELP:
+        surface.blit(fonts.mono.render(key, True, ACCENT), (x + 20, yy))
+        surface.blit(fonts.normal.render(text, True, TEXT), (x + 20 + key_w, yy))
+        yy += 24

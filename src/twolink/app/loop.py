@@ -1,0 +1,176 @@
+"""Fixed-step timing: physics at a fixed dt, rendering at whatever rate it gets.
+
+Each frame the caller measures how much time has passed (:class:`RealClock`
+in a window, :class:`SimulatedClock` headless) and asks
+:meth:`FixedStepLoop.advance` how many physics steps of ``dt`` to run. Unused
+time carries over to the next frame in an accumulator, so simulated time
+tracks the clock exactly whatever the frame rate. A single frame's elapsed
+time is clamped (``max_frame``): after a long stall (a dragged window, a
+debugger) the simulation skips ahead of real time instead of trying to
+catch up with thousands of steps, which would make the next frame slower
+still (the "spiral of death").
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+
+
+class FixedStepLoop:
+    """Turns elapsed real time into a whole number of fixed physics steps.
+
+    Parameters
+    ----------
+    dt : float
+        Physics step (s), > 0. The lab uses 1 ms.
+    max_frame : float
+        Most real time one frame may feed to the simulation (s). Frames down
+        to ``1 / max_frame`` fps keep exact real time; longer stalls are cut.
+    """
+
+    def __init__(self, dt: float = 1e-3, max_frame: float = 0.25):
+        if not dt > 0.0:
+            raise ValueError(f"dt must be > 0 s, got {dt!r}")
+        if not max_frame >= dt:
+            raise ValueError(f"max_frame must be >= dt = {dt:g} s, got {max_frame!r}")
+        self.dt = float(dt)
+        self.max_frame = float(max_frame)
+        self.steps = 0          # physics steps run since the start
+        self.accumulator = 0.0  # real time not yet simulated (s), in [0, dt)
+        self.dropped = 0.0      # real time cut by the clamp (s)
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time advanced so far (s), ``steps * dt``."""
+        return self.steps * self.dt
+
+    def advance(self, elapsed: float) -> int:
+        """Account for ``elapsed`` seconds of real time.
+
+        Parameters
+        ----------
+        elapsed : float
+            Real time since the previous frame (s), >= 0.
+
+        Returns
+        -------
+        n : int
+            Physics steps to run this frame, at most ``max_frame / dt``
+            (rounded up).
+        """
+        elapsed = max(float(elapsed), 0.0)
+        if elapsed > self.max_frame:
+            self.dropped += elapsed - self.max_frame
+            elapsed = self.max_frame
+        self.accumulator += elapsed
+        # The small tolerance keeps 0.001 + 0.001 + ... from losing a step to rounding.
+        n = int((self.accumulator + 1e-9 * self.dt) / self.dt)
+        self.accumulator = max(self.accumulator - n * self.dt, 0.0)
+        self.steps += n
+        return n
+
+    def discard(self) -> None:
+        """Forget the pending fraction of a step (used when pausing)."""
+        self.accumulator = 0.0
+
+
+class RealClock:
+    """Wall-clock frame timer with an optional frame-rate cap.
+
+    The cap only decides how long :meth:`tick` waits; the value returned is
+    always the measured time, so a missed cap slows the frame rate, never the
+    simulation.
+    """
+
+    def __init__(self):
+        self._last = time.perf_counter()
+
+    def tick(self, fps_cap: float = 0.0) -> float:
+        """Wait for the next frame and return the real time since the last one (s).
+
+        Parameters
+        ----------
+        fps_cap : float
+            Frames per second to wait for; 0 means uncapped.
+        """
+        if fps_cap and fps_cap > 0:
+            deadline = self._last + 1.0 / fps_cap
+            while True:
+                left = deadline - time.perf_counter()
+                if left <= 0.0:
+                    break
+                # Sleep most of the way, then yield in short naps for precision.
+                time.sleep(left - 0.002 if left > 0.003 else 0.0002)
+        now = time.perf_counter()
+        elapsed, self._last = now - self._last, now
+        return elapsed
+
+
+class SimulatedClock:
+    """A clock for headless runs and tests: frames take the time it is told.
+
+    Each frame lasts ``max(1 / fps_cap, work())`` seconds, where ``work``
+    returns how long the frame's own computation "took". With the default
+    (no work) a capped run gets exactly ``1 / fps_cap`` per frame, which
+    makes headless runs deterministic. Uncapped frames last ``uncapped_dt``
+    unless the work says otherwise.
+
+    Parameters
+    ----------
+    work : callable() -> float, optional
+        Cost of each frame (s); lets tests model slow and uneven frames.
+    uncapped_dt : float
+        Frame length when uncapped and ``work`` gives nothing (s).
+    """
+
+    def __init__(self, work=None, uncapped_dt: float = 1.0 / 500.0):
+        self.work = work
+        self.uncapped_dt = float(uncapped_dt)
+        self.now = 0.0
+        self.frames = 0
+
+    def tick(self, fps_cap: float = 0.0) -> float:
+        """Advance the fake wall clock by one frame; returns its length (s)."""
+        cost = float(self.work()) if self.work is not None else 0.0
+        floor = 1.0 / fps_cap if fps_cap and fps_cap > 0 else (0.0 if self.work is not None else self.uncapped_dt)
+        elapsed = max(floor, cost)
+        self.now += elapsed
+        self.frames += 1
+        return elapsed
+
+
+class RateMeter:
+    """Frame rate and real-time factor over a sliding window of wall time.
+
+    Parameters
+    ----------
+    window : float
+        Length of the averaging window (s of wall time).
+    """
+
+    def __init__(self, window: float = 1.0):
+        self.window = float(window)
+        self._frames = collections.deque()
+        self._wall = 0.0
+        self._sim = 0.0
+
+    def record(self, wall_elapsed: float, sim_elapsed: float) -> None:
+        """Record one frame: its wall time and the simulated time it advanced (s)."""
+        self._frames.append((wall_elapsed, sim_elapsed))
+        self._wall += wall_elapsed
+        self._sim += sim_elapsed
+        while len(self._frames) > 1 and self._wall - self._frames[0][0] >= self.window:
+            w, s = self._frames.popleft()
+            self._wall -= w
+            self._sim -= s
+
+    @property
+    def fps(self) -> float:
+        """Frames per second over the window (0 before the first frame)."""
+        return len(self._frames) / self._wall if self._wall > 0 else 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall second over the window (1 means real time)."""
+        return self._sim / self._wall if self._wall > 0 else 0.0

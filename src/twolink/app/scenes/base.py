@@ -1,0 +1,264 @@
+"""What every scene shares: the context, the snapshot handed to the drawer, history.
+
+A scene holds state and handles input in *world* coordinates; it never draws
+and never imports pygame. The app turns mouse and key events into calls of
+``on_move``, ``on_click``, ``on_right_click``, ``on_cancel`` and ``on_tab``,
+calls ``step()`` once per fixed physics step, and hands ``snapshot()`` to
+:mod:`twolink.app.draw`.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+import numpy as np
+
+from ...arm import Arm
+from ..settings import Settings
+
+Q_START = (math.radians(30.0), math.radians(60.0))   # a comfortable first pose
+HISTORY_PERIOD = 0.01    # s between samples kept for the P figure and the trail
+HISTORY_SECONDS = 10.0
+TRAIL_SECONDS = 2.0
+
+
+class LabContext:
+    """State shared by the scenes: settings, the arm built from them, messages.
+
+    Parameters
+    ----------
+    settings : Settings
+        The live parameters.
+    masses : (float, float)
+        Link masses (kg); not live, they come from the command line.
+    dt : float
+        Physics step (s).
+    """
+
+    def __init__(self, settings: Settings | None = None, masses=(1.0, 1.0), dt: float = 1e-3):
+        self.settings = settings or Settings()
+        self.masses = (float(masses[0]), float(masses[1]))
+        self.dt = float(dt)
+        self.messages: list[tuple[float, str]] = []  # (sim time, text)
+        self.time = 0.0                              # sim time, kept by the app
+        self._arm = None
+        self._arm_key = None
+        self._limits = None
+        self._limits_key = None
+
+    def message(self, text: str) -> None:
+        """Show ``text`` to the user (the HUD fades it after a few seconds)."""
+        self.messages.append((self.time, text))
+        del self.messages[:-20]
+
+    @property
+    def arm(self) -> Arm:
+        """The :class:`~twolink.Arm` for the current l1, l2, base and gravity."""
+        s = self.settings
+        key = (s.l1, s.l2, tuple(s.base), s.g, self.masses)
+        if key != self._arm_key:
+            self._arm = Arm(l1=s.l1, l2=s.l2, m1=self.masses[0], m2=self.masses[1], g=s.g, base=tuple(s.base))
+            self._arm_key = key
+        return self._arm
+
+    def limits(self, force: bool = False):
+        """The joint limits from the settings, or None for full rotation.
+
+        Parameters
+        ----------
+        force : bool
+            Return the limits even if ``use_limits`` is off (the workspace
+            scene always applies them).
+        """
+        s = self.settings
+        if not (force or s.use_limits):
+            return None
+        key = (tuple(s.q1), tuple(s.q2), s.angles)
+        if key != self._limits_key:
+            from ...workspace import JointLimits
+
+            self._limits = JointLimits(q1=tuple(s.q1), q2=tuple(s.q2), convention=s.angles)
+            self._limits_key = key
+        return self._limits
+
+
+@dataclasses.dataclass
+class Snapshot:
+    """Everything the drawer needs for one frame, in world units (m, rad, N, N m)."""
+
+    scene: str
+    mode: str
+    t: float
+    arm: Arm
+    q: np.ndarray
+    qd: np.ndarray
+    ee: np.ndarray
+    torques: np.ndarray
+    energy: tuple
+    target: np.ndarray | None = None
+    cursor: np.ndarray | None = None
+    reach_line: tuple | None = None           # (cursor, closest reachable point)
+    force: np.ndarray | None = None           # force shown in the HUD (N)
+    force_label: str = "force"
+    arrow: tuple | None = None                # (start point, force vector N)
+    wall: tuple | None = None                 # (A, B)
+    wall_preview: tuple | None = None         # (A, cursor) while placing the second end
+    wall_points: tuple = ()                   # fixed wall ends placed so far
+    projected: np.ndarray | None = None       # preview of the projected contact point
+    contact_point: np.ndarray | None = None
+    rest: np.ndarray | None = None
+    spring: tuple | None = None               # (rest, ee) for the zigzag
+    grabbed: bool = False
+    points: np.ndarray | None = None          # workspace sweep (N, 2)
+    boundary: list | None = None              # polylines (M, 2)
+    trail: np.ndarray | None = None
+    instruction: str = ""
+    readouts: list = dataclasses.field(default_factory=list)  # extra (label, text) lines
+
+
+class Scene:
+    """Base class: time keeping, history, trail and the default input handlers."""
+
+    name = ""
+    modes: tuple = ()
+
+    def __init__(self, ctx: LabContext):
+        self.ctx = ctx
+        self.cursor = None
+        self.history = collections.deque(maxlen=int(round(HISTORY_SECONDS / HISTORY_PERIOD)) + 1)
+        self.trail = collections.deque(maxlen=int(round(TRAIL_SECONDS / HISTORY_PERIOD)))
+        self._k = 0
+        self._next_sample = 0
+        self.reset()
+
+    # ----------------------------------------------------------- lifecycle
+    @property
+    def settings(self) -> Settings:
+        return self.ctx.settings
+
+    @property
+    def arm(self) -> Arm:
+        return self.ctx.arm
+
+    @property
+    def mode(self) -> str:
+        return self.settings.mode_of(self.name)
+
+    def reset(self) -> None:
+        """Back to the scene's starting state (key R)."""
+        self._k = 0
+        self._next_sample = 0
+        self.history.clear()
+        self.trail.clear()
+
+    @property
+    def t(self) -> float:
+        """Time since the scene's last reset (s)."""
+        return self._k * self.ctx.dt
+
+    def advance(self, n: int) -> None:
+        """Advance ``n`` physics steps of ``ctx.dt``.
+
+        The steps go to :meth:`_physics` in chunks, so a compiled stepper can
+        run many at once; a chunk ends where a history sample is due or where
+        the scene asked for control back (:meth:`_steps_to_event`).
+        """
+        period = max(int(round(HISTORY_PERIOD / self.ctx.dt)), 1)
+        while n > 0:
+            if self._k >= self._next_sample:
+                self._record()
+                self._next_sample = self._k + period
+            k = max(1, min(n, self._next_sample - self._k, self._steps_to_event()))
+            self._physics(k)
+            self._k += k
+            n -= k
+            self._after_physics()
+
+    def step(self) -> None:
+        """Advance one physics step."""
+        self.advance(1)
+
+    def _physics(self, k: int) -> None:
+        """Run ``k`` physics steps (scenes with dynamics override this)."""
+
+    def _steps_to_event(self) -> int:
+        """Most steps to run before the scene needs control back (e.g. a phase change)."""
+        return 1 << 30
+
+    def _after_physics(self) -> None:
+        """Hook run after each chunk of steps."""
+
+    def _record(self) -> None:
+        st = self.state()
+        target = st["target"]
+        err = np.asarray(st["ee"]) - np.asarray(target) if target is not None else np.full(2, np.nan)
+        force = st.get("force")
+        force = np.zeros(2) if force is None else np.asarray(force, dtype=float)
+        self.history.append((self.t, *st["q"], *st["qd"], *st["torques"], *err, *force))
+        self.trail.append(np.asarray(st["ee"], dtype=float).copy())
+
+    def history_arrays(self) -> dict:
+        """The last 10 s as arrays: t (N,), q, qd, tau, ee_error, force (N, 2)."""
+        h = np.array(self.history, dtype=float).reshape(-1, 11)
+        return {"t": h[:, 0], "q": h[:, 1:3], "qd": h[:, 3:5], "tau": h[:, 5:7],
+                "ee_error": h[:, 7:9], "force": h[:, 9:11], "force_label": self.force_label}
+
+    force_label = "force"
+
+    # ----------------------------------------------------------- input (world coordinates)
+    def on_move(self, p) -> None:
+        self.cursor = np.asarray(p, dtype=float)
+
+    def on_click(self, p) -> None:
+        self.on_move(p)
+
+    def on_right_click(self, p) -> None:
+        self.on_move(p)
+
+    def on_cancel(self) -> None:
+        """Esc: abandon the interaction in progress."""
+
+    def on_tab(self) -> None:
+        """Tab: next mode of the scene (if it has modes)."""
+        if self.modes:
+            cur = self.mode
+            self.settings.set("mode", self.modes[(self.modes.index(cur) + 1) % len(self.modes)])
+            self.on_settings_changed({"mode"})
+            self.ctx.message(f"{self.name}: {self.mode} mode")
+
+    def on_settings_changed(self, names: set) -> None:
+        """Parameters in ``names`` changed; rebuild what depends on them."""
+
+    # ----------------------------------------------------------- output
+    def state(self) -> dict:
+        """Minimal state: q, qd, ee, target, torques, force (SI)."""
+        raise NotImplementedError
+
+    def snapshot(self) -> Snapshot:
+        raise NotImplementedError
+
+    def report(self) -> dict:
+        """The final state for the headless JSON report (SI units, radians)."""
+        st = self.state()
+        return {
+            "scene": self.name,
+            "mode": self.mode,
+            "t": self.t,
+            "q": np.asarray(st["q"], dtype=float).tolist(),
+            "ee": np.asarray(st["ee"], dtype=float).tolist(),
+            "target": None if st["target"] is None else np.asarray(st["target"], dtype=float).tolist(),
+            "torques": np.asarray(st["torques"], dtype=float).tolist(),
+        }
+
+    def is_finite(self) -> bool:
+        """Whether the scene's state holds only finite numbers."""
+        st = self.state()
+        vals = [st["q"], st["qd"], st["ee"], st["torques"]]
+        return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals)
+
+    def _trail_array(self):
+        if not self.settings.trail or len(self.trail) < 2:
+            return None
+        return np.array(self.trail)

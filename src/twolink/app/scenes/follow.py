@@ -1,0 +1,115 @@
+"""Task 1: the arm follows the cursor, kinematically (N steps) or with dynamics (tf).
+
+A small circle marks the cursor. The target is the closest reachable point
+to it (:func:`twolink.workspace.closest_reachable`, under the joint ranges
+when they are switched on); when the cursor is out of reach a dashed line
+joins it to that point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Q_START, Scene, Snapshot
+
+RETARGET_TOL = 1e-5   # m; smaller cursor moves do not replan
+
+
+class FollowScene(Scene):
+    """Follow the cursor. Modes: ``kinematic`` (KinematicFollower) and ``dynamic`` (ComputedTorque)."""
+
+    name = "follow"
+    modes = ("kinematic", "dynamic")
+    force_label = "force"
+
+    def reset(self) -> None:
+        from ...sim import Simulator
+
+        super().reset()
+        self.sim = Simulator(self.arm, None, q0=Q_START, dt=self.ctx.dt)
+        self.aim = None          # the cursor position the controller aims at
+        self._install_controller()
+
+    # ------------------------------------------------------------ control
+    def _make_controller(self):
+        from ...control import ComputedTorque, KinematicFollower
+
+        s = self.settings
+        limits = self.ctx.limits()
+        if self.mode == "kinematic":
+            return KinematicFollower(target=self.aim, steps=s.steps, joint_limits=limits)
+        return ComputedTorque(target=self.aim, tf=s.tf, joint_limits=limits)
+
+    def _install_controller(self) -> None:
+        sim = self.sim
+        sim.arm = self.arm
+        ctrl = self._make_controller()
+        sim.controller = ctrl
+        ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
+
+    def _retarget(self) -> None:
+        sim, ctrl = self.sim, self.sim.controller
+        if self.mode == "kinematic":
+            ctrl.set_target(sim.arm, self.aim, sim.t, sim.q, sim.qd)
+        else:
+            ctrl.set_target(sim.arm, self.aim, sim.t, sim.q, sim.qd, tf=self.settings.tf)
+
+    def on_move(self, p) -> None:
+        super().on_move(p)
+        if self.aim is None or np.hypot(*(self.cursor - self.aim)) > RETARGET_TOL:
+            self.aim = self.cursor.copy()
+            self._retarget()
+
+    def on_cancel(self) -> None:
+        """Esc: stop where the arm is and stop following until the cursor moves again."""
+        sim = self.sim
+        self.aim = np.asarray(sim.arm.fk(sim.q), float)
+        self._retarget()
+        self.ctx.message("follow: stopped; move the mouse to follow again")
+
+    def on_settings_changed(self, names: set) -> None:
+        if names & {"mode", "l1", "l2", "base", "gravity", "use_limits", "q1", "q2", "angles"}:
+            self._install_controller()
+        elif names & {"tf", "steps"}:
+            ctrl = self.sim.controller
+            if self.mode == "kinematic":
+                ctrl.steps = int(self.settings.steps)
+            if self.aim is not None:
+                self._retarget()
+
+    def _physics(self, k: int) -> None:
+        self.sim.step(k)
+
+    # ------------------------------------------------------------ output
+    def _torques(self):
+        sim = self.sim
+        if self.mode == "kinematic":
+            # No dynamics are simulated: show the static torque that would hold the pose.
+            return sim.arm.gravity(sim.q)
+        return sim.tau
+
+    def state(self) -> dict:
+        sim = self.sim
+        reached = getattr(sim.controller, "reached", None)
+        return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": self._torques(),
+                "target": None if self.aim is None else reached, "force": None}
+
+    def snapshot(self) -> Snapshot:
+        sim = self.sim
+        st = self.state()
+        reach_line = None
+        if self.cursor is not None and st["target"] is not None:
+            if np.hypot(*(np.asarray(st["target"]) - self.cursor)) > 1e-6:
+                reach_line = (self.cursor, np.asarray(st["target"]))
+        readouts = []
+        if self.mode == "kinematic":
+            readouts.append(("kinematic:", f"N = {self.settings.steps} steps of 20 ms; tau = static G(q)"))
+        else:
+            readouts.append(("dynamic:", f"quintic of tf = {self.settings.tf:g} s, computed torque"))
+        if reach_line is not None:
+            readouts.append(("out of reach by", f"{np.hypot(*(reach_line[0] - reach_line[1])):.3f} m"))
+        instruction = ("Move the mouse: the arm follows the small circle.  Tab: kinematic / dynamic.")
+        return Snapshot(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
+                        ee=st["ee"], torques=np.asarray(st["torques"]), energy=sim.arm.energy(sim.q, sim.qd),
+                        target=st["target"], cursor=self.cursor, reach_line=reach_line,
+                        trail=self._trail_array(), instruction=instruction, readouts=readouts)

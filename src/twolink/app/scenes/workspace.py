@@ -1,0 +1,119 @@
+"""Task 4: the workspace, as the mini-project's swept points and as its exact boundary.
+
+The joint ranges, their convention (absolute as in the mini-project, or
+relative), the sweep steps dq1 and dq2, the link lengths and the base are
+live: points, boundary and area are recomputed as soon as one changes. The
+arm reaches for the closest point of the workspace to the cursor.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .base import Q_START, Scene, Snapshot
+
+MAX_POINTS = 250_000   # more would only slow the drawing; the sweep is thinned beyond this
+
+
+class WorkspaceScene(Scene):
+    """Swept points and exact boundary for the current limits and angle convention."""
+
+    name = "workspace"
+    force_label = "force"
+
+    def reset(self) -> None:
+        super().reset()
+        self.q = np.array(Q_START, float)
+        self.target = None
+        self._key = None
+        self.points = None
+        self.loops = []
+        self.area = math.nan
+        self.thinned = 1
+        self._recompute()
+        self._reach_to(self.arm.fk(self.q))
+
+    def _limits(self):
+        return self.ctx.limits(force=True)
+
+    def _recompute(self) -> None:
+        from ... import workspace as ws
+
+        s = self.settings
+        key = (s.l1, s.l2, tuple(s.base), tuple(s.q1), tuple(s.q2), s.angles, s.dq1, s.dq2)
+        if key == self._key:
+            return
+        self._key = key
+        arm, limits = self.arm, self._limits()
+        self.points, self.thinned = _sweep(arm, limits, s.dq1, s.dq2)
+        b = ws.boundary(arm, limits)
+        self.loops = [np.asarray(loop, float) for loop in b.loops]
+        self.area = float(b.area)
+        if self.thinned > 1:
+            self.ctx.message(f"workspace: {self.thinned}x thinned to keep {len(self.points)} points on screen")
+
+    def _reach_to(self, p) -> None:
+        from ...workspace import closest_reachable
+
+        r = closest_reachable(self.arm, np.asarray(p, float), self._limits())
+        self.q = np.asarray(r.q, float)
+        self.target = np.asarray(r.point, float)
+
+    def on_move(self, p) -> None:
+        super().on_move(p)
+        self._reach_to(self.cursor)
+
+    def on_settings_changed(self, names: set) -> None:
+        self._recompute()
+        self._reach_to(self.cursor if self.cursor is not None else self.arm.fk(self.q))
+
+    def state(self) -> dict:
+        return {"q": self.q, "qd": np.zeros(2), "ee": self.arm.fk(self.q), "target": self.target,
+                "torques": self.arm.gravity(self.q), "force": None}
+
+    def report(self) -> dict:
+        rep = super().report()
+        rep["points"] = 0 if self.points is None else int(len(self.points) * self.thinned)
+        rep["area"] = self.area
+        rep["limits"] = {"q1": list(self.settings.q1), "q2": list(self.settings.q2),
+                         "convention": self.settings.angles}
+        return rep
+
+    def snapshot(self) -> Snapshot:
+        s = self.settings
+        arm = self.arm
+        reach_line = None
+        if self.cursor is not None and np.hypot(*(self.cursor - self.target)) > 1e-6:
+            reach_line = (self.cursor, self.target)
+        q1d, q2d = np.degrees(s.q1), np.degrees(s.q2)
+        n_pts = 0 if self.points is None else len(self.points) * self.thinned
+        readouts = [
+            ("limits", f"q1 {q1d[0]:.0f}..{q1d[1]:.0f} deg, q2 {q2d[0]:.0f}..{q2d[1]:.0f} deg ({s.angles})"),
+            ("sweep", f"{n_pts} points, dq1 = {math.degrees(s.dq1):.2f}, dq2 = {math.degrees(s.dq2):.2f} deg"),
+            ("area (exact)", f"{self.area:.4f} m^2"),
+        ]
+        return Snapshot(scene=self.name, mode="", t=self.t, arm=arm, q=self.q.copy(), qd=np.zeros(2),
+                        ee=arm.fk(self.q), torques=arm.gravity(self.q), energy=arm.energy(self.q, np.zeros(2)),
+                        target=self.target, cursor=self.cursor, reach_line=reach_line, points=self.points,
+                        boundary=self.loops, readouts=readouts,
+                        instruction="Move the mouse: the arm reaches the closest workspace point. "
+                                    "Edit ranges, dq1, dq2, convention in the panel.")
+
+
+def _sweep(arm, limits, dq1: float, dq2: float):
+    """World points of the joint sweep and the thinning factor applied."""
+    from ... import workspace as ws
+
+    sample = getattr(ws, "sample", None)
+    if sample is not None:
+        pts = np.asarray(sample(arm, limits, dq1, dq2), float).reshape(-1, 2)
+    else:  # until twolink.workspace.sample lands: the same grid in the native convention
+        (a1, b1), (a2, b2) = limits.box()
+        u1 = np.arange(a1, b1 + 1e-12, dq1)
+        u2 = np.arange(a2, b2 + 1e-12, dq2)
+        u = np.stack(np.meshgrid(u1, u2, indexing="ij"), axis=-1).reshape(-1, 2)
+        pts = arm.fk(limits.relative_from_native(u))
+    thin = max(1, int(math.ceil(len(pts) / MAX_POINTS)))
+    return pts[::thin], thin

@@ -1,0 +1,313 @@
+"""The lab's live parameters: values in SI units, specs for the panel and the script.
+
+Every parameter the mini-project made you edit in its code is a field of
+:class:`Settings`. Internally values are SI with radians; the panel and the
+script's ``set`` table speak display units (degrees for angles), converted
+here through :func:`twolink.angles.rad_from_deg` and ``deg_from_rad``.
+
+Out-of-range values are clamped with a message, never refused; values of the
+wrong type raise ``ValueError`` naming the parameter (that is what makes a
+script malformed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ..angles import deg_from_rad, rad_from_deg
+
+FOLLOW_MODES = ("kinematic", "dynamic")
+SPRING_MODES = ("location", "drag")
+SCENES = ("follow", "wall", "spring", "workspace")
+ANGLE_CONVENTIONS = ("absolute", "relative")
+FPS_CHOICES = (30, 60, 144, 0)  # 0 = uncapped
+G_ON = 9.81
+
+
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """How one parameter is shown, adjusted and clamped (display units)."""
+
+    name: str                 # name in a script's ``set`` table (same as the CLI option)
+    label: str
+    unit: str                 # display unit
+    kind: str                 # float | int | choice | bool | vec2 | span
+    lo: float = -math.inf
+    hi: float = math.inf
+    step: float = 1.0         # keyboard step (display units); x10 with Shift
+    log: bool = False         # multiplicative steps (k, b, N)
+    choices: tuple = ()
+    degrees: bool = False     # stored in radians, shown in degrees
+    scenes: tuple = SCENES    # scenes whose panel shows it
+
+
+PARAMS = (
+    Param("mode", "mode", "", "choice", choices=FOLLOW_MODES + SPRING_MODES, scenes=("follow", "spring")),
+    Param("steps", "N (kinematic steps)", "", "int", 1, 2000, 10, log=True, scenes=("follow",)),
+    Param("tf", "tf (motion time)", "s", "float", 0.05, 30.0, 0.1, scenes=("follow", "wall", "spring")),
+    Param("force", "F (push force)", "N", "float", 0.0, 200.0, 1.0, scenes=("wall",)),
+    Param("k", "k (stiffness)", "N/m", "float", 0.0, 10000.0, 50.0, log=True, scenes=("spring",)),
+    Param("b", "b (damping)", "N s/m", "float", 0.0, 300.0, 1.0, log=True, scenes=("spring",)),
+    Param("rest", "equilibrium", "m", "vec2", -5.0, 5.0, 0.05, scenes=("spring",)),
+    Param("dq1", "dq1 (sweep step)", "deg", "float", 0.1, 45.0, 0.5, degrees=True, scenes=("workspace",)),
+    Param("dq2", "dq2 (sweep step)", "deg", "float", 0.1, 45.0, 0.5, degrees=True, scenes=("workspace",)),
+    Param("q1", "q1 range", "deg", "span", -360.0, 360.0, 5.0, degrees=True, scenes=("workspace",)),
+    Param("q2", "q2 range", "deg", "span", -360.0, 360.0, 5.0, degrees=True, scenes=("workspace",)),
+    Param("angles", "angle convention", "", "choice", choices=ANGLE_CONVENTIONS, scenes=("workspace",)),
+    Param("fps", "fps cap", "1/s", "int", 0, 1000, 1, choices=FPS_CHOICES),
+    Param("l1", "l1 (link 1)", "m", "float", 0.1, 3.0, 0.05),
+    Param("l2", "l2 (link 2)", "m", "float", 0.1, 3.0, 0.05),
+    Param("base", "base", "m", "vec2", -3.0, 3.0, 0.05),
+    Param("gravity", "gravity", "", "bool"),
+)
+PARAM_BY_NAME = {p.name: p for p in PARAMS}
+SET_NAMES = tuple(PARAM_BY_NAME)
+
+
+@dataclasses.dataclass
+class Settings:
+    """Current values of every live parameter (SI units, radians)."""
+
+    scene: str = "follow"
+    follow_mode: str = "dynamic"
+    spring_mode: str = "location"
+    steps: int = 60
+    tf: float = 1.0
+    fps: int = 60
+    force: float = 20.0
+    k: float = 1000.0
+    b: float = 30.0
+    rest: tuple = (1.0, 0.6)
+    dq1: float = math.radians(2.0)
+    dq2: float = math.radians(2.0)
+    q1: tuple = (math.radians(35.0), math.radians(145.0))
+    q2: tuple = (math.radians(35.0), math.radians(145.0))
+    angles: str = "absolute"
+    l1: float = 1.0
+    l2: float = 0.7
+    base: tuple = (0.0, 0.0)
+    gravity: bool = True
+    m1: float = 1.0
+    m2: float = 1.0
+    g_on: float = G_ON
+    # Display toggles (keys T, E, B, L)
+    trail: bool = True
+    ellipse: bool = False
+    boundary: bool = False
+    use_limits: bool = False  # apply the joint ranges in follow / wall / spring too
+
+    @property
+    def g(self) -> float:
+        """Gravitational acceleration in use (m/s^2)."""
+        return self.g_on if self.gravity else 0.0
+
+    def mode_of(self, scene: str) -> str:
+        """The mode of ``scene`` ("" for scenes without modes)."""
+        return {"follow": self.follow_mode, "spring": self.spring_mode}.get(scene, "")
+
+    # ------------------------------------------------------------ display values
+    def display(self, name: str):
+        """The value of ``name`` in display units (degrees for angles)."""
+        p = PARAM_BY_NAME[name]
+        if name == "mode":
+            return self.mode_of(self.scene) or self.follow_mode
+        v = getattr(self, name)
+        if p.degrees:
+            if p.kind == "span":
+                return tuple(float(x) for x in deg_from_rad(v))
+            return float(deg_from_rad(v))
+        return v
+
+    def format(self, name: str, index: int | None = None) -> str:
+        """Text for the panel, with the unit."""
+        p = PARAM_BY_NAME[name]
+        v = self.display(name)
+        if p.kind == "bool":
+            return ("on" if v else "off") + (f" (g = {self.g_on:g} m/s^2)" if name == "gravity" and v else "")
+        if name == "fps":
+            return "uncapped" if v == 0 else f"{v:d} {p.unit}"
+        if p.kind in ("vec2", "span"):
+            if index is not None:
+                return f"{v[index]:.{_decimals(p)}f} {p.unit}".strip()
+            return f"({v[0]:.{_decimals(p)}f}, {v[1]:.{_decimals(p)}f}) {p.unit}".strip()
+        if p.kind == "int":
+            return f"{v:d} {p.unit}".strip()
+        if p.kind == "choice":
+            return str(v)
+        return f"{v:.{_decimals(p)}f} {p.unit}".strip()
+
+    # -------------------------------------------------------------- setting
+    def set(self, name: str, value) -> list[str]:
+        """Set ``name`` from a display-unit value (as a script's ``set`` gives it).
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`SET_NAMES`.
+        value
+            Number, string, bool or ``[x, y]`` list in display units.
+
+        Returns
+        -------
+        messages : list of str
+            One line per value that had to be clamped into its safe range.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is unknown or ``value`` has the wrong type or an
+            unknown choice; the message names the parameter.
+        """
+        p = PARAM_BY_NAME.get(name)
+        if p is None:
+            raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(SET_NAMES)}")
+        value = check_value(name, value)
+        messages: list[str] = []
+        if name == "mode":
+            if value in FOLLOW_MODES:
+                self.follow_mode = value
+            else:
+                self.spring_mode = value
+            return messages
+        if p.kind == "choice":
+            setattr(self, name, value)
+            return messages
+        if p.kind == "bool":
+            if isinstance(value, bool):
+                self.gravity = value
+            else:  # a number: g itself
+                g = self._clamp(p, "gravity (g)", float(value), 0.0, 30.0, messages)
+                self.gravity = g > 0.0
+                if g > 0.0:
+                    self.g_on = g
+            return messages
+        if name == "fps":
+            v = int(round(value))
+            if v != 0:
+                v = int(self._clamp(p, "fps", v, 10, p.hi, messages))
+            self.fps = v
+            return messages
+        if p.kind in ("vec2", "span"):
+            lo, hi = p.lo, p.hi
+            v0 = self._clamp(p, f"{name}[0]", float(value[0]), lo, hi, messages)
+            v1 = self._clamp(p, f"{name}[1]", float(value[1]), lo, hi, messages)
+            if p.kind == "span" and v1 - v0 < 1.0:
+                messages.append(f"{name}: range {v0:g}..{v1:g} {p.unit} widened to at least 1 {p.unit}")
+                v1 = min(v0 + 1.0, hi)
+                v0 = v1 - 1.0
+            if p.degrees:
+                v0, v1 = float(rad_from_deg(v0)), float(rad_from_deg(v1))
+            setattr(self, name, (v0, v1))
+            return messages
+        v = self._clamp(p, name, float(value), p.lo, p.hi, messages)
+        if p.kind == "int":
+            v = int(round(v))
+        if p.degrees:
+            v = float(rad_from_deg(v))
+        setattr(self, name, v)
+        return messages
+
+    @staticmethod
+    def _clamp(p: Param, label: str, v: float, lo: float, hi: float, messages: list) -> float:
+        if v < lo or v > hi:
+            c = min(max(v, lo), hi)
+            messages.append(f"{label} = {v:g} {p.unit} is outside the safe range "
+                            f"[{lo:g}, {hi:g}] {p.unit}; clamped to {c:g}".replace("  ", " "))
+            return c
+        return v
+
+    def nudge(self, name: str, direction: int, big: bool = False, index: int | None = None) -> list[str]:
+        """One keyboard/widget step of ``name`` up (+1) or down (-1); returns clamp messages."""
+        p = PARAM_BY_NAME[name]
+        direction = 1 if direction > 0 else -1
+        if name == "mode":
+            modes = SPRING_MODES if self.scene == "spring" else FOLLOW_MODES
+            cur = self.mode_of(self.scene) if self.scene in ("follow", "spring") else self.follow_mode
+            return self.set("mode", modes[(modes.index(cur) + direction) % len(modes)])
+        if p.kind == "choice":
+            cur = getattr(self, name)
+            return self.set(name, p.choices[(p.choices.index(cur) + direction) % len(p.choices)])
+        if p.kind == "bool":
+            return self.set(name, not getattr(self, name))
+        if name == "fps":
+            cur = self.fps if self.fps in FPS_CHOICES else 60
+            return self.set("fps", FPS_CHOICES[(FPS_CHOICES.index(cur) + direction) % len(FPS_CHOICES)])
+        v = self.display(name)
+        if p.kind in ("vec2", "span"):
+            i = 0 if index is None else index
+            parts = list(v)
+            parts[i] = _stepped(p, parts[i], direction, big)
+            return self.set(name, parts)
+        return self.set(name, _stepped(p, v, direction, big))
+
+
+def _stepped(p: Param, v: float, direction: int, big: bool) -> float:
+    if p.log:
+        factor = 2.0 if big else 1.25
+        if v <= 0.0:
+            return p.step if direction > 0 else 0.0
+        out = v * factor if direction > 0 else v / factor
+        if p.kind == "int":
+            out = max(round(out), v + direction) if direction > 0 else min(round(out), v - 1)
+        return 0.0 if (direction < 0 and p.lo == 0.0 and out < p.step / 4) else out
+    step = p.step * (10.0 if big else 1.0)
+    return round((v + direction * step) / p.step) * p.step
+
+
+def _decimals(p: Param) -> int:
+    if p.kind == "int":
+        return 0
+    if p.step >= 1.0 and p.name not in ("force",):
+        return 1 if p.log else 0
+    if p.step >= 0.1:
+        return 1 if p.name not in ("tf", "dq1", "dq2") else 2
+    return 2
+
+
+def check_value(name: str, value):
+    """Check the type of a ``set`` value (display units) and return it normalised.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, the value and what was expected.
+    """
+    p = PARAM_BY_NAME.get(name)
+    if p is None:
+        raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(SET_NAMES)}")
+    if p.kind == "choice":
+        if not isinstance(value, str) or value not in p.choices:
+            raise ValueError(f"{name} must be one of {', '.join(map(repr, p.choices))}, got {value!r}")
+        return value
+    if p.kind == "bool":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("on", "off", "true", "false"):
+            return value.lower() in ("on", "true")
+        if _is_number(value):
+            return float(value)
+        raise ValueError(f"{name} must be true/false (or g in m/s^2), got {value!r}")
+    if p.kind in ("vec2", "span"):
+        if isinstance(value, str) and p.kind == "span" and ":" in value:
+            value = value.split(":")
+            try:
+                value = [float(x) for x in value]
+            except ValueError:
+                raise ValueError(f"{name} must be [min, max] in {p.unit}, got {':'.join(value)!r}") from None
+        if (not isinstance(value, (list, tuple)) or len(value) != 2
+                or not all(_is_number(x) for x in value)):
+            what = "[min, max]" if p.kind == "span" else "[x, y]"
+            raise ValueError(f"{name} must be {what} numbers in {p.unit}, got {value!r}")
+        if p.kind == "span" and value[0] > value[1]:
+            raise ValueError(f"{name} must have min <= max, got {list(value)!r}")
+        return [float(value[0]), float(value[1])]
+    if not _is_number(value):
+        raise ValueError(f"{name} must be a number in {p.unit or 'units'}, got {value!r}".replace(" in units", ""))
+    if p.kind == "int" and float(value) != int(value):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    return float(value)
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

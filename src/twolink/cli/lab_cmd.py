@@ -1,0 +1,210 @@
+"""``twolink lab`` (the interactive pygame-ce lab, or a scripted headless run) and ``twolink demo``.
+
+pygame is imported inside the handlers only, with an install hint if it is
+missing, so ``twolink --help`` never needs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+from ._common import add_arm_args, load_args_config, to_jsonable
+
+SCENE_CHOICES = ("follow", "wall", "spring", "workspace")
+INSTALL_HINT = "the lab needs pygame-ce: pip install 'pygame-ce>=2.4'"
+
+
+def register(subparsers) -> None:
+    """Add the ``lab`` and ``demo`` subcommands."""
+    p = subparsers.add_parser(
+        "lab", help="open the interactive lab (pygame-ce window), or run a script headless",
+        description="The mini-project's four tasks as live scenes. Keys: 1-4 scenes, Tab mode, Space pause, "
+                    "R reset, H help, S screenshot, P figure, Esc cancel, Q quit. With --headless the lab "
+                    "runs off-screen on a simulated clock (deterministic).")
+    p.add_argument("--scene", choices=SCENE_CHOICES, help="starting scene (default: follow, or the script's)")
+    p.add_argument("--headless", action="store_true", help="no window: SDL dummy driver and a simulated clock")
+    p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md)")
+    p.add_argument("--until", type=float, metavar="SECONDS", help="stop at this simulated time (s); "
+                   "headless default: 1 s after the last scripted event")
+    p.add_argument("--report", metavar="OUT.json", help="write the final state as JSON (SI units, radians)")
+    p.add_argument("--screenshot", metavar="OUT.png", help="save the final frame as PNG")
+    p.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), help="window size in pixels (default 1280 780)")
+    p.add_argument("--save-dir", metavar="DIR", default=".", help="where S and P save their files (default .)")
+    p.add_argument("--fallback-demo", metavar="DIR",
+                   help="if no display is available, say so, render the demo into DIR instead and exit 0")
+    g = p.add_argument_group("live parameters (also adjustable in the lab; angles in degrees)")
+    g.add_argument("--mode", choices=("kinematic", "dynamic", "location", "drag"),
+                   help="follow mode (kinematic|dynamic) or spring mode (location|drag)")
+    g.add_argument("--steps", type=int, metavar="N", help="kinematic follow: number of joint steps")
+    g.add_argument("--tf", type=float, metavar="S", help="duration of a dynamic motion (s)")
+    g.add_argument("--fps", type=int, metavar="N", help="frame-rate cap (0 = uncapped)")
+    g.add_argument("--force", type=float, metavar="N", help="wall push force F (N)")
+    g.add_argument("--k", type=float, metavar="N/M", help="spring stiffness (N/m)")
+    g.add_argument("--b", type=float, metavar="NS/M", help="spring damping (N s/m)")
+    g.add_argument("--rest", type=float, nargs=2, metavar=("X", "Y"), help="spring equilibrium (m)")
+    g.add_argument("--dq1", type=float, metavar="DEG", help="workspace sweep step of q1 (deg)")
+    g.add_argument("--dq2", type=float, metavar="DEG", help="workspace sweep step of q2 (deg)")
+    g.add_argument("--q1", metavar="MIN:MAX", help="joint 1 range (deg)")
+    g.add_argument("--q2", metavar="MIN:MAX", help="joint 2 range (deg)")
+    g.add_argument("--angles", choices=("absolute", "relative"), help="convention of the joint ranges")
+    g.add_argument("--gravity", choices=("on", "off"), help="gravity on or off")
+    add_arm_args(p)
+    p.set_defaults(handler=run_lab)
+
+    d = subparsers.add_parser(
+        "demo", help="render a scripted run of each task to DIR/<task>.gif and DIR/<task>.png",
+        description="Runs the four scenes headless from built-in scripts and saves an animated GIF and a "
+                    "final PNG of each.")
+    d.add_argument("--out", metavar="DIR", default="demo", help="output directory (default: demo)")
+    d.add_argument("--tasks", metavar="LIST", default=",".join(SCENE_CHOICES),
+                   help="comma-separated subset of follow,wall,spring,workspace")
+    d.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=(960, 600),
+                   help="frame size in pixels (default 960 600)")
+    d.add_argument("--gif-fps", type=float, default=15.0, metavar="N", help="GIF frame rate (default 15)")
+    d.set_defaults(handler=run_demo)
+
+
+def _import_pygame():
+    try:
+        import pygame  # noqa: F401
+    except ImportError:
+        raise ValueError(INSTALL_HINT) from None
+
+
+def display_available() -> bool:
+    """Whether a window can be opened: a display server on Linux/BSD, any desktop elsewhere."""
+    if os.environ.get("SDL_VIDEODRIVER", "").lower() in ("dummy", "offscreen"):
+        return False
+    if sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def _settings_from_args(args):
+    from ..app.settings import Settings
+
+    settings = Settings()
+    warnings = []
+    config = load_args_config(args)
+    arm_cfg = config.get("arm", {})
+    masses = (float(args.m1 if args.m1 is not None else arm_cfg.get("m1", 1.0)),
+              float(args.m2 if args.m2 is not None else arm_cfg.get("m2", 1.0)))
+    values = {}
+    for key in ("l1", "l2", "base", "g"):
+        v = getattr(args, key, None)
+        if v is None:
+            v = arm_cfg.get(key)
+        if v is not None:
+            values["gravity" if key == "g" else key] = list(v) if key == "base" else v
+    for name in ("mode", "steps", "tf", "fps", "force", "k", "b", "rest", "dq1", "dq2", "q1", "q2", "angles"):
+        v = getattr(args, name, None)
+        if v is not None:
+            values[name] = list(v) if name == "rest" else v
+    if args.gravity is not None:
+        values["gravity"] = args.gravity == "on"
+    for name, v in values.items():
+        warnings += settings.set(name, v)
+    for m, label in zip(masses, ("m1", "m2")):
+        if not (m > 0 and m < 1e3):
+            raise ValueError(f"{label} must be in (0, 1000) kg, got {m:g}")
+    return settings, masses, warnings
+
+
+def run_lab(args) -> int:
+    """Handler of ``twolink lab``."""
+    if args.until is not None and not (args.until >= 0):
+        raise ValueError(f"--until must be a number >= 0 s, got {args.until:g}")
+    if args.size is not None and not all(160 <= v <= 8000 for v in args.size):
+        raise ValueError(f"--size must be two integers in 160..8000 px, got {args.size[0]} {args.size[1]}")
+    script = None
+    if args.script:
+        from ..app.script import load_script
+
+        script = load_script(args.script)
+    headless = bool(args.headless)
+    if not headless and not display_available():
+        if args.fallback_demo:
+            print("twolink lab: no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
+                  "rendering the demo instead.")
+            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0)
+        raise ValueError("no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
+                         "use --headless --script FILE.toml, or `twolink demo --out DIR`")
+    _import_pygame()
+    if headless:
+        os.environ["SDL_VIDEODRIVER"] = "dummy"
+        os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    settings, masses, warnings = _settings_from_args(args)
+    for w in warnings:
+        print(f"twolink lab: {w}", file=sys.stderr)
+    if script is not None:
+        settings.scene = script.scene
+    if args.scene:
+        settings.scene = args.scene
+    size = tuple(args.size) if args.size else (script.size if script is not None and script.size else None)
+
+    import pygame
+
+    from ..app.app import DEFAULT_SIZE, Lab
+
+    try:
+        lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir)
+    except pygame.error as exc:
+        if args.fallback_demo:
+            print(f"twolink lab: cannot open a window ({exc}); rendering the demo instead.")
+            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0)
+        raise ValueError(f"cannot open a window: {exc}; use --headless or `twolink demo`") from None
+    until = args.until
+    if headless and until is None:
+        until = (script.events[-1].t if script is not None and script.events else 0.0) + 1.0
+    try:
+        report = lab.run(until=until, script=script)
+        if args.screenshot:
+            lab.screenshot(args.screenshot)
+    finally:
+        lab.close()
+    if args.report:
+        with open(args.report, "w") as fh:
+            json.dump(_clean(to_jsonable(report)), fh, indent=2, allow_nan=False)
+            fh.write("\n")
+    return 0
+
+
+def _clean(v):
+    import math
+
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_clean(x) for x in v]
+    return v
+
+
+def run_demo(args) -> int:
+    """Handler of ``twolink demo``."""
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    bad = [t for t in tasks if t not in SCENE_CHOICES]
+    if bad or not tasks:
+        raise ValueError(f"--tasks must be a comma-separated subset of {','.join(SCENE_CHOICES)}, got {args.tasks!r}")
+    if not all(320 <= v <= 4000 for v in args.size):
+        raise ValueError(f"--size must be two integers in 320..4000 px, got {args.size[0]} {args.size[1]}")
+    if not (1.0 <= args.gif_fps <= 50.0):
+        raise ValueError(f"--gif-fps must be in 1..50, got {args.gif_fps:g}")
+    return _demo(args.out, tasks, tuple(args.size), args.gif_fps)
+
+
+def _demo(out, tasks, size, gif_fps) -> int:
+    _import_pygame()
+    os.environ["SDL_VIDEODRIVER"] = "dummy"
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    from ..app.demo import render_demo
+
+    paths = render_demo(out, tasks, size=size, gif_fps=gif_fps)
+    print(f"demo files in {os.path.abspath(out)}:")
+    for p in paths:
+        print(f"  {p}")
+    return 0
