@@ -42,10 +42,8 @@ def _lagrangian(absolute: bool):
 
 
 def _to_symbols(expr, funcs):
-    subs = {}
-    for f, qdd, qd, q in zip(funcs, QDD, QD, Q):
-        subs[f.diff(t, 2)] = qdd
-    expr = expr.subs(subs)
+    # second derivatives first, or they would be caught by the first-derivative rule
+    expr = expr.subs({f.diff(t, 2): qdd for f, qdd in zip(funcs, QDD)})
     expr = expr.subs({f.diff(t): qd for f, qd in zip(funcs, QD)})
     return expr.subs({f: q for f, q in zip(funcs, Q)})
 
@@ -253,7 +251,7 @@ EQ6 = {
 @pytest.fixture(scope="module")
 def mini(sym):
     d = sym["abs"]
-    ref = {k: sp.expand(d[k].subs(UNIFORM)) if k in ("K", "V", "L") else None for k in ("K", "V", "L")}
+    ref = {k: sp.expand(d[k].subs(UNIFORM)) for k in ("K", "V", "L")}
     L = ref["L"]
     ref["dL_dqd1"] = L.diff(qd1)
     ref["dL_dqd2"] = L.diff(qd2)
