@@ -681,8 +681,11 @@ class Boundary:
     Attributes
     ----------
     arcs : tuple of Arc
-        Oriented boundary arcs (workspace on the left), grouped loop by loop
-        in drawing order.
+        Oriented boundary arcs (workspace on the left), loop after loop,
+        each loop in drawing order.
+    arc_loops : tuple of tuple of Arc
+        The same arcs split into loops; each arc ends where the next starts
+        and the last ends where the first starts.
     loops : tuple of ndarray, each (M, 2)
         Closed polylines for drawing (m), one per boundary loop, first point
         repeated at the end. Outer loops run counter-clockwise, holes clockwise.
@@ -696,6 +699,7 @@ class Boundary:
     """
 
     arcs: tuple
+    arc_loops: tuple
     loops: tuple
     area: float
     bounds: tuple
@@ -807,7 +811,7 @@ def _boundary(arm, limits) -> Boundary:
                     pieces.append((i, float(ta), float(tb), kind))
                     break
     if not pieces:
-        return _empty_boundary(arm)
+        return _empty_boundary(g)
     # 4. side test just inside and outside each piece's midpoint
     ci = np.array([p[0] for p in pieces])
     tm = np.array([0.5 * (p[1] + p[2]) for p in pieces])
@@ -826,6 +830,8 @@ def _boundary(arm, limits) -> Boundary:
     for n, (i, ta, tb, kind) in enumerate(pieces):
         if on_boundary[n]:
             kept.append([i, ta, tb, bool(inner[n]), kind])
+    if not kept:
+        return _empty_boundary(g)      # a box of zero width: the workspace is a curve
     merged = []
     for i in sorted({k[0] for k in kept}):
         run = [k for k in kept if k[0] == i]
@@ -849,12 +855,20 @@ def _boundary(arm, limits) -> Boundary:
         t0, t1 = (ta, tb) if ccw else (tb, ta)
         area_sum += R * R * (t1 - t0) + R * (cx * (math.sin(t1) - math.sin(t0)) - cy * (math.cos(t1) - math.cos(t0)))
         arcs.append(Arc((cx + g.bx, cy + g.by), R, t0, t1, kind))
-    arcs, loops, closed = _chain(arcs, 1e-6 * L)
-    return Boundary(tuple(arcs), loops, 0.5 * area_sum, _arc_bounds(arcs), closed)
+    arc_loops, loops, closed = _chain(arcs, 1e-6 * L)
+    arcs = tuple(a for loop in arc_loops for a in loop)
+    return Boundary(arcs, arc_loops, loops, 0.5 * area_sum, _candidate_bounds(g), closed)
 
 
-def _empty_boundary(arm):
-    return Boundary((), (), 0.0, ((arm.base[0],) * 2, (arm.base[1],) * 2), True)
+def _empty_boundary(g):
+    return Boundary((), (), (), 0.0, _candidate_bounds(g), True)
+
+
+def _candidate_bounds(g):
+    # The candidate arcs lie in the workspace and contain its boundary, so
+    # they have the same bounding box as the workspace itself.
+    arcs = [Arc((cx + g.bx, cy + g.by), R, t0, t0 + sw, kind) for cx, cy, R, t0, sw, *_, kind in g.arcs]
+    return _arc_bounds(arcs)
 
 
 def _circle_intersections(x1, y1, r1, x2, y2, r2, tol, tangent_tol):
@@ -889,7 +903,7 @@ def _distance_to_other_arcs(g, mx, my, circle_of_point, owner):
 def _chain(arcs, tol):
     """Order arcs into closed loops by matching end points to start points."""
     todo = list(arcs)
-    ordered, loops, closed = [], [], True
+    arc_loops, loops, closed = [], [], True
     while todo:
         loop = [todo.pop(0)]
         first = loop[0].p_start
@@ -902,13 +916,13 @@ def _chain(arcs, tol):
                 closed = closed and bool(np.hypot(*(end - first)) <= tol)
                 break
             loop.append(todo.pop(int(np.argmin(dists))))
-        ordered.extend(loop)
+        arc_loops.append(tuple(loop))
         pts = [loop[0].points()[:1]] + [a.points()[1:] for a in loop]
         poly = np.concatenate(pts)
         poly[-1] = poly[0] if np.hypot(*(poly[-1] - poly[0])) <= tol else poly[-1]
         poly.setflags(write=False)
         loops.append(poly)
-    return ordered, tuple(loops), closed
+    return tuple(arc_loops), tuple(loops), closed
 
 
 def _arc_bounds(arcs):
@@ -936,7 +950,7 @@ def _steps(name, lo, hi, step, free, endpoint):
         if endpoint:
             n = int(math.floor(span / step + 1e-9)) + 1
         else:
-            n = max(1, len(np.arange(lo, hi, step)))
+            n = max(1, int(math.ceil(span / step - 1e-9)))
     return lo + step * np.arange(n)
 
 
@@ -973,8 +987,10 @@ def sample(arm, limits=None, dq1: float = math.radians(1.0), dq2: float = math.r
     endpoint : bool
         ``True`` (default): each range is closed, ``min + k step`` for every
         ``k`` with ``min + k step <= max`` (with 1e-9 relative slack, so
-        35..145 deg in 1 deg steps gives 111 values). ``False``: the
-        half-open ``np.arange(min, max, step)``. A free joint always samples
+        35..145 deg in 1 deg steps gives 111 values). ``False``: half-open,
+        ``min + k step < max`` with the same slack, which is what
+        ``np.arange(35, 145, 1)`` gives in degrees (110 values; ``np.arange``
+        on the radian values can give 111 by rounding). A free joint always samples
         one turn ``[min, min + 2 pi)``, end excluded.
     return_q : bool
         Also return the joint angles.
