@@ -249,3 +249,133 @@ def test_kernels_are_on_in_this_process():
     Arm(1, 1, 1, 1).forward_dynamics(np.zeros(2), np.zeros(2), np.zeros(2))
     assert arm_mod._fast_arm is kernels
     assert twolink._kernels.enabled()
+
+
+# ------------------------------------------------------- simulation loops
+sim = pytest.importorskip("twolink.sim")
+from twolink.control import ComputedTorque, Impedance, WallPush  # noqa: E402
+from twolink.sim import Env, Wall  # noqa: E402
+
+sim_kernels = twolink._kernels.load("sim")
+
+
+def _assert_runs_equal(fast, ref):
+    """Every recorded array agrees to 1e-12 of its own scale (errors of a run accumulate over steps)."""
+    for name in ("q", "qd", "tau", "f_contact", "ee", "ee_vel"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert a.shape == b.shape, name
+        scale = max(1.0, float(np.max(np.abs(b))))
+        err = float(np.max(np.abs(a - b)))
+        assert err <= RTOL * scale, f"{name}: max |fast - reference| = {err:.3g} (scale {scale:.3g})"
+    np.testing.assert_array_equal(fast.saturated, ref.saturated)
+    np.testing.assert_array_equal(fast.t, ref.t)
+    assert fast.substeps == ref.substeps
+
+
+def _both(*args, **kwargs):
+    """The same run through the compiled loop and the numpy reference (controllers built fresh each time)."""
+    make = kwargs.pop("make", lambda: None)
+    fast = sim.simulate(*args, controller=make(), fast=True, **kwargs)
+    ref = sim.simulate(*args, controller=make(), fast=False, **kwargs)
+    return fast, ref
+
+
+def test_fast_paths_are_registered():
+    assert sim_kernels is not None
+    for key in (None, Impedance, ComputedTorque, WallPush):
+        assert key in sim._FAST_PATHS
+
+
+def test_passive_run_equals_reference():
+    arm = ARMS[1]
+    fast, ref = _both(arm, q0=[[0.3, 0.5], [2.0, -1.0], [-0.5, 3.0]], qd0=(0.5, -1.0), duration=0.5, dt=1e-3)
+    _assert_runs_equal(fast, ref)
+    # semi-implicit Euler and a coarser step with substeps
+    fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.3, dt=2e-3, integrator="semi-implicit-euler", substeps=3)
+    _assert_runs_equal(fast, ref)
+
+
+def test_passive_run_conserves_energy_like_rk4_should():
+    # The issue's passive benchmark run; independent of the reference loop.
+    arm = Arm(1.0, 1.0, 1.0, 1.0)
+    res = sim.simulate(arm, None, q0=(0.3, 0.5), duration=10.0, dt=1e-3)
+    e = res.energy()
+    assert np.max(np.abs(e - e[0])) <= 2e-8 * e[0]
+
+
+def test_passive_run_into_a_wall_equals_reference():
+    arm = Arm(1.0, 1.0, 1.0, 1.0)
+    env = Env(walls=[Wall((1.2, -2.0), (1.2, 2.0), damping=20.0), ((-2.0, -1.5), (2.0, -1.5))])
+    fast, ref = _both(arm, q0=(0.2, 0.3), qd0=(-1.0, 0.0), duration=1.0, env=env, dt=1e-3)
+    assert np.max(np.linalg.norm(ref.f_contact, axis=-1)) > 1.0  # it did touch
+    _assert_runs_equal(fast, ref)
+
+
+def test_contact_force_kernel_equals_reference_with_friction():
+    # Whole runs with friction are not compared: regularised Coulomb friction
+    # makes sticking contact stiff enough (mu fn / 1e-3 m/s) that any
+    # rounding difference grows. The force law itself must agree.
+    arm = ARMS[1]
+    env = Env(walls=[Wall((0.2, -2.0), (0.9, 1.0), friction=0.4, damping=30.0),
+                     Wall((-1.0, -1.0), (1.5, -1.1), friction=0.1)])
+    rng = np.random.default_rng(8)
+    q = rng.uniform(-np.pi, np.pi, (4000, 2))
+    qd = rng.normal(0.0, 0.5, (4000, 2))
+    ref = sim._contact(arm, env, q, qd)
+    W = sim_kernels._wall_table(arm, env)
+    fast = np.array([sim_kernels._contact(arm._pa, W, np.sin(a[0]), np.cos(a[0]), np.sin(a[1]), np.cos(a[1]),
+                                          v[0], v[1]) for a, v in zip(q, qd)])
+    touching = np.linalg.norm(ref, axis=-1) > 0
+    assert touching.sum() > 20
+    scale = np.max(np.abs(ref))
+    # Points exactly at a slab edge may fall either side; there are none in a random sample.
+    np.testing.assert_allclose(fast, ref, rtol=1e-10, atol=1e-10 * scale)
+
+
+def test_impedance_batch_equals_reference():
+    arm = ARMS[0]
+    k = np.array([50.0, 200.0, 400.0, 100.0])
+    b = np.array([5.0, 20.0, 1.0, 10.0])
+    model = arm.replace(m2=1.2)
+    fast, ref = _both(arm, q0=np.array([[0.3, 0.5], [1.0, 1.0], [-1.0, 2.0], [0.0, 1.5]]), duration=0.5,
+                      make=lambda: Impedance(k=k, b=b, rest=(1.0, 0.5), model=model), torque_limits=(30.0, 20.0),
+                      control_dt=2e-3)
+    assert np.any(ref.saturated)
+    _assert_runs_equal(fast, ref)
+    # Matrix gains, no gravity compensation.
+    K = np.array([[300.0, 50.0], [50.0, 100.0]])
+    fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.3,
+                      make=lambda: Impedance(k=K, b=np.eye(2) * 10.0, rest=(0.5, 1.0), gravity_compensation=False))
+    _assert_runs_equal(fast, ref)
+
+
+def test_computed_torque_equals_reference_and_records_the_same_events():
+    arm = ARMS[0]
+    model = arm.replace(m1=1.3)
+    fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.8, dt=1e-3,
+                      make=lambda: ComputedTorque(target=(0.5, 1.2), tf=0.5, kp=300.0, ki=50.0, model=model))
+    _assert_runs_equal(fast, ref)
+    assert ref.events and [e[1] for e in ref.events] == ["hold"]
+    fast, ref = _both(arm, q0=[[0.3, 0.5], [1.0, -0.5]], duration=0.4,
+                      make=lambda: ComputedTorque(target=[[0.5, 1.2], [1.5, 0.0]], tf=0.3, kp=[[200.0], [400.0]]))
+    _assert_runs_equal(fast, ref)
+
+
+def test_wall_push_equals_reference():
+    arm = ARMS[0]
+    env = Env(walls=[((1.3, -1.0), (1.3, 1.5))])
+    make = lambda: WallPush(wall=env.walls[0], point=(1.3, 0.6), force=10.0, tf=0.5)  # noqa: E731
+    fast, ref = _both(arm, q0=(0.3, 0.5), duration=3.0, env=env, make=make)
+    assert [e[1] for e in ref.events][:1] == ["approach"]
+    _assert_runs_equal(fast, ref)
+
+
+def test_unsupported_runs_fall_back_to_the_reference():
+    arm = ARMS[0]
+    # dop853 is declined, and so is a diverging run, whose error must come from the reference.
+    fn = sim._FAST_PATHS[None]
+    sm = sim.Simulator(arm, None, q0=(0.3, 0.5), integrator="dop853")
+    assert fn(arm, None, sm.q, sm.qd, 10, 1e-3, "dop853", None, 1, None, None) is None
+    assert fn(arm, None, sm.q, np.array([2e4, 0.0]), 10, 1e-3, "rk4", None, 1, None, None) is None
+    with pytest.raises(sim.SimulationError, match="diverged"):
+        sim.simulate(arm, None, q0=(0.3, 0.5), qd0=(2e4, 0.0), duration=0.5)
