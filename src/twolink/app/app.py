@@ -21,12 +21,13 @@ import numpy as np
 from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock
 from .scenes import SCENE_CLASSES
 from .scenes.base import LabContext
-from .settings import SCENES, Settings
+from .settings import SCENES, SET_NAMES, Settings
 from .view import View
 
 DEFAULT_SIZE = (1280, 780)
 MIN_SIZE = (640, 420)
 ARM_NAMES = {"l1", "l2", "base", "gravity"}
+ALL_NAMES = set(SET_NAMES) | {"use_limits"}
 
 
 class Lab:
@@ -71,6 +72,7 @@ class Lab:
         self.meter = RateMeter(1.0)
         self.render_every_frame = (not headless) if render is None else render
         self.paused = False
+        self.recoveries = 0       # scenes reset after a diverging simulation
         self.paused_time = 0.0
         self.help = False
         self.running = True
@@ -83,13 +85,15 @@ class Lab:
         self._window = None
         self.surface = None
         self._open(size)
-        from .draw import PointLayer
+        from .draw import GridLayer, PointLayer
         from .hud import Fonts, Panel
 
         self.fonts = Fonts()
         self.panel = Panel()
         self.points_layer = PointLayer()
+        self.grid_layer = GridLayer()
         self.scenes: dict = {}
+        self._seen: dict = {}
         self.scene = None
         self.switch(self.settings.scene)
 
@@ -134,15 +138,26 @@ class Lab:
         """Make ``name`` the current scene (creating it the first time)."""
         if name not in SCENES:
             raise ValueError(f"scene must be one of {', '.join(SCENES)}, got {name!r}")
+        if self.scene is not None:
+            self._seen[self.scene.name] = self._values()
         self.settings.scene = name
         if name not in self.scenes:
             self.scenes[name] = SCENE_CLASSES[name](self.ctx)
+            self.scene = self.scenes[name]
         else:
-            # Parameters may have changed while the scene was not shown.
-            self.scenes[name].on_settings_changed({"l1", "l2", "base", "gravity", "tf", "steps", "force",
-                                                   "k", "b", "rest", "dq1", "dq2", "q1", "q2", "angles",
-                                                   "mode", "use_limits"})
-        self.scene = self.scenes[name]
+            self.scene = self.scenes[name]
+            # Tell the scene what changed while it was not shown.
+            before, now = self._seen.get(name, {}), self._values()
+            changed = {k for k in now if before.get(k) != now[k]}
+            if changed:
+                self._guarded(self.scene.on_settings_changed, changed)
+        self.refit()
+
+    def _values(self) -> dict:
+        s = self.settings
+        out = {n: getattr(s, n) for n in ALL_NAMES if n != "mode"}
+        out["mode"] = (s.follow_mode, s.spring_mode)
+        return out
 
     # ------------------------------------------------------------ input
     def world_from_screen(self, pos):
@@ -151,15 +166,15 @@ class Lab:
     def move(self, p_world) -> None:
         """The cursor moved to a world point."""
         self.cursor_screen = tuple(self.view.screen_from_world(p_world))
-        self.scene.on_move(np.asarray(p_world, float))
+        self._guarded(self.scene.on_move, np.asarray(p_world, float))
 
     def click(self, p_world, button: int = 1) -> None:
         """A mouse click at a world point (button 1 left, 3 right)."""
         self.cursor_screen = tuple(self.view.screen_from_world(p_world))
         if button == 3:
-            self.scene.on_right_click(np.asarray(p_world, float))
+            self._guarded(self.scene.on_right_click, np.asarray(p_world, float))
         else:
-            self.scene.on_click(np.asarray(p_world, float))
+            self._guarded(self.scene.on_click, np.asarray(p_world, float))
 
     def apply_set(self, values: dict) -> None:
         """Set parameters from display-unit values (a script's ``set`` table)."""
@@ -171,7 +186,7 @@ class Lab:
         self._changed(changed)
 
     def _changed(self, names: set) -> None:
-        self.scene.on_settings_changed(names)
+        self._guarded(self.scene.on_settings_changed, names)
         if names & ARM_NAMES:
             self.refit()
 
@@ -181,13 +196,13 @@ class Lab:
         if key in ("1", "2", "3", "4"):
             self.switch(SCENES[int(key) - 1])
         elif key == "tab":
-            self.scene.on_tab()
+            self._guarded(self.scene.on_tab)
         elif key == "space":
             self.paused = not self.paused
             self.loop.discard()
             self.ctx.message("paused" if self.paused else "running")
         elif key == "r":
-            self.scene.reset()
+            self._guarded(self.scene.reset)
             self.ctx.message(f"{self.scene.name}: reset")
         elif key == "h":
             self.help = not self.help
@@ -204,7 +219,7 @@ class Lab:
             if self.help:
                 self.help = False
             else:
-                self.scene.on_cancel()
+                self._guarded(self.scene.on_cancel)
         elif key == "q":
             self.running = False
         elif key in ("t", "e", "b", "l"):
@@ -335,7 +350,7 @@ class Lab:
         else:
             n = self.loop.advance(elapsed)
             if not pending:
-                self.scene.advance(n)
+                self._safe_advance(n)
             else:
                 n = self._advance_scripted(n, pending)
         self.ctx.time = self.script_time
@@ -361,11 +376,31 @@ class Lab:
             k = n - done
             if pending:
                 k = min(k, max(1, int(math.ceil((pending[0].t - self.script_time) / dt - 1e-6))))
-            self.scene.advance(k)
+            self._safe_advance(k)
             self.ctx.time = self.script_time
             self.loop.steps += k
             done += k
         return done
+
+    def _safe_advance(self, n: int) -> None:
+        """Advance the scene; a diverging or refused simulation resets the scene with a message."""
+        from ..sim import SimulationError
+
+        try:
+            self.scene.advance(n)
+        except (SimulationError, ValueError) as exc:
+            self.recoveries += 1
+            self.ctx.message(f"{self.scene.name}: {_one_line(exc)}; the scene was reset")
+            self.scene.reset()
+
+    def _guarded(self, fn, *args) -> None:
+        """Run an input handler; bad input becomes a message, never a crash."""
+        from ..sim import SimulationError
+
+        try:
+            fn(*args)
+        except (SimulationError, ValueError) as exc:
+            self.ctx.message(_one_line(exc))
 
     def _deliver(self, pending, now: float) -> None:
         while pending and pending[0].t <= now + 1e-9 and self.running:
@@ -400,7 +435,8 @@ class Lab:
 
         pg = self.pygame
         snap = self.scene.snapshot()
-        draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, self.points_layer)
+        draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, self.points_layer,
+                      self.grid_layer)
         vx, vy, vw, vh = self.view_rect
         draw_readouts(self.surface, (vx + 12, vy + 12), self.fonts, snap, self.meter.fps,
                       self.meter.real_time_factor)
@@ -460,6 +496,10 @@ class Lab:
         if self._window is not None:
             self.pygame.display.quit()
             self._window = None
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def finite(obj) -> bool:

@@ -266,6 +266,23 @@ def draw_wall(surface, view: View, a, b, base) -> None:
     thick_line(surface, WALL, pa, pb, 5)
 
 
+class GridLayer:
+    """Caches the background grid for a view (redrawn only when the view changes)."""
+
+    def __init__(self):
+        self._key = None
+        self._surface = None
+
+    def blit(self, surface, view: View, font=None) -> None:
+        key = (view.viewport, view.scale, view.centre, surface.get_size())
+        if key != self._key:
+            layer = pygame.Surface(surface.get_size())
+            draw_grid(layer, view, font)
+            self._surface, self._key = layer, key
+        left, top, width, height = view.viewport
+        surface.blit(self._surface, (left, top), pygame.Rect(left, top, width, height))
+
+
 class PointLayer:
     """Caches the workspace scatter on its own surface (thousands of dots)."""
 
@@ -291,7 +308,8 @@ class PointLayer:
         surface.blit(self._surface, (0, 0))
 
 
-def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None) -> None:
+def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None,
+                  grid_layer: GridLayer | None = None) -> None:
     """Draw one frame of a scene (everything inside the view's viewport).
 
     Parameters
@@ -308,12 +326,17 @@ def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: 
         Small font for grid labels.
     points_layer : PointLayer, optional
         Cache for the workspace scatter.
+    grid_layer : GridLayer, optional
+        Cache for the background grid.
     """
     left, top, width, height = view.viewport
     clip = surface.get_clip()
     surface.set_clip(pygame.Rect(left, top, width, height))
     try:
-        draw_grid(surface, view, font)
+        if grid_layer is not None:
+            grid_layer.blit(surface, view, font)
+        else:
+            draw_grid(surface, view, font)
         arm = snap.arm
         if snap.points is not None and len(snap.points):
             (points_layer or PointLayer()).blit(surface, view, snap.points)
@@ -346,7 +369,7 @@ def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: 
         draw_arm(surface, view, arm, snap.q)
         if settings.ellipse:
             draw_ellipse(surface, view, arm, snap.q)
-        if snap.target is not None:
+        if snap.target is not None and snap.draw_target:
             draw_crosshair(surface, TARGET, view.screen_from_world(snap.target), 9)
         if snap.projected is not None:
             pp = view.screen_from_world(snap.projected)

@@ -7,6 +7,7 @@ Left/Right (Shift for bigger steps), its - and + buttons, or the mouse wheel.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -82,11 +83,13 @@ class Fonts:
 
 
 class Panel:
-    """The parameter panel: rows, hit regions and drawing."""
+    """The parameter panel: rows, hit regions and drawing (cached until something changes)."""
 
     def __init__(self):
         self.selected = 0
         self.regions: list[tuple[pygame.Rect, tuple]] = []
+        self._key = None
+        self._surface = None
 
     @staticmethod
     def rows(scene: str) -> list[tuple[str, int | None]]:
@@ -108,6 +111,14 @@ class Panel:
         return None
 
     def draw(self, surface, rect: pygame.Rect, fonts: Fonts, settings, scene: str, paused: bool) -> None:
+        key = (tuple(rect), dataclasses.astuple(settings), scene, paused, self.selected, id(fonts))
+        if key != self._key:
+            layer = pygame.Surface(surface.get_size())
+            self._draw(layer, rect, fonts, settings, scene, paused)
+            self._surface, self._key = layer, key
+        surface.blit(self._surface, rect.topleft, rect)
+
+    def _draw(self, surface, rect: pygame.Rect, fonts: Fonts, settings, scene: str, paused: bool) -> None:
         self.regions = []
         surface.fill(PANEL_BG, rect)
         pygame.draw.line(surface, (50, 58, 76), rect.topleft, rect.bottomleft)

@@ -46,7 +46,7 @@ PARAMS = (
     Param("mode", "mode", "", "choice", choices=FOLLOW_MODES + SPRING_MODES, scenes=("follow", "spring")),
     Param("steps", "N (kinematic steps)", "", "int", 1, 2000, 10, log=True, scenes=("follow",)),
     Param("tf", "tf (motion time)", "s", "float", 0.05, 30.0, 0.1, scenes=("follow", "wall", "spring")),
-    Param("force", "F (push force)", "N", "float", 0.0, 200.0, 1.0, scenes=("wall",)),
+    Param("force", "F (push force)", "N", "float", 0.5, 200.0, 1.0, scenes=("wall",)),
     Param("k", "k (stiffness)", "N/m", "float", 0.0, 10000.0, 50.0, log=True, scenes=("spring",)),
     Param("b", "b (damping)", "N s/m", "float", 0.0, 300.0, 1.0, log=True, scenes=("spring",)),
     Param("rest", "equilibrium", "m", "vec2", -5.0, 5.0, 0.05, scenes=("spring",)),

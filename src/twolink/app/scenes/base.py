@@ -98,6 +98,7 @@ class Snapshot:
     torques: np.ndarray
     energy: tuple
     target: np.ndarray | None = None
+    draw_target: bool = True                  # False: show the target in the HUD only
     cursor: np.ndarray | None = None
     reach_line: tuple | None = None           # (cursor, closest reachable point)
     force: np.ndarray | None = None           # force shown in the HUD (N)

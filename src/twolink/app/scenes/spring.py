@@ -8,12 +8,12 @@ Two modes, as in the mini-project:
   to let go, and it springs back.
 
 Right-click anywhere sets the equilibrium. The spring is drawn as a zigzag
-from the equilibrium to the end effector. k and b are live.
+from the equilibrium to the end effector. k and b are live. All of it is one
+:class:`twolink.control.Impedance` controller switching phases
+("spring", "move", "drag").
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -21,9 +21,9 @@ from .base import Scene, Snapshot
 
 INSTRUCTIONS = {
     ("location", "spring"): "Click a target: the arm goes there, then springs back.  Right-click: equilibrium.",
-    ("location", "moving"): "Moving to the target...  Esc lets go at once.",
+    ("location", "move"): "Moving to the target, then letting go...  Esc lets go at once.",
     ("drag", "spring"): "Click to grab the end effector.  Right-click: equilibrium.  Tab: location mode.",
-    ("drag", "grabbed"): "The end effector follows the mouse.  Click again to let go.",
+    ("drag", "drag"): "The end effector follows the mouse.  Click again to let go.",
 }
 
 
@@ -39,123 +39,92 @@ class SpringScene(Scene):
         from ...workspace import closest_reachable
 
         super().reset()
-        arm = self.arm
-        # Start at rest at the equilibrium (or the closest pose to it).
-        q0 = closest_reachable(arm, np.asarray(self.settings.rest, float), None).q
-        self.sim = Simulator(arm, None, q0=q0, dt=self.ctx.dt)
-        self.phase = "spring"
-        self.goal = None
+        # Start at rest at the equilibrium (or the pose closest to it).
+        q0 = closest_reachable(self.arm, self.rest, None).q
+        self.sim = Simulator(self.arm, None, q0=q0, dt=self.ctx.dt)
         self._install()
 
     @property
     def rest(self) -> np.ndarray:
         return np.asarray(self.settings.rest, float)
 
-    # ------------------------------------------------------------ controllers
+    @property
+    def phase(self) -> str:
+        return self.sim.controller.phase
+
     def _install(self) -> None:
-        """The controller for the current phase, started from the current state."""
-        from ...control import ComputedTorque, Impedance
+        """A fresh Impedance controller in its spring phase, started from the current state."""
+        from ...control import Impedance
 
         s, sim = self.settings, self.sim
         sim.arm = self.arm
-        if self.phase == "moving":
-            ctrl = ComputedTorque(target=self.goal, tf=s.tf, joint_limits=self.ctx.limits())
-        elif self.phase == "grabbed":
-            ctrl = Impedance(k=s.k, b=s.b, rest=self.rest)
-            ctrl.grab(self.cursor if self.cursor is not None else sim.arm.fk(sim.q))
-        else:
-            ctrl = Impedance(k=s.k, b=s.b, rest=self.rest)
+        ctrl = Impedance(k=s.k, b=s.b, rest=self.rest, tf=s.tf, joint_limits=self.ctx.limits())
         sim.controller = ctrl
         ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
-
-    def _let_go(self, message: str | None = None) -> None:
-        self.phase = "spring"
-        self.goal = None
-        self._install()
-        if message:
-            self.ctx.message(message)
 
     # ------------------------------------------------------------ input
     def on_move(self, p) -> None:
         super().on_move(p)
-        if self.phase == "grabbed":
-            self.sim.controller.move_grab(self.cursor)
+        if self.phase == "drag":
+            self.sim.controller.drag(self.cursor)
 
     def on_click(self, p) -> None:
         super().on_click(p)
+        sim, ctrl = self.sim, self.sim.controller
         if self.mode == "location":
-            self.goal = self.cursor.copy()
-            self.phase = "moving"
-            self._install()
-        elif self.phase == "grabbed":
-            self._let_go()
+            ctrl.move_to(sim.arm, self.cursor, sim.t, sim.q, sim.qd, tf=self.settings.tf)
+        elif self.phase == "drag":
+            ctrl.release()
         else:
-            self.phase = "grabbed"
-            self._install()
+            ctrl.drag(self.cursor)
 
     def on_right_click(self, p) -> None:
         super().on_right_click(p)
         for msg in self.settings.set("rest", list(self.cursor)):
             self.ctx.message(msg)
-        self._set_rest()
+        self.sim.controller.rest = self.rest.copy()
         self.ctx.message(f"spring: equilibrium at ({self.rest[0]:.3f}, {self.rest[1]:.3f}) m")
 
     def on_cancel(self) -> None:
-        if self.phase in ("moving", "grabbed"):
-            self._let_go("spring: let go")
+        if self.phase in ("move", "drag"):
+            self.sim.controller.release()
+            self.ctx.message("spring: let go")
 
     def on_settings_changed(self, names: set) -> None:
-        if names & {"l1", "l2", "base", "gravity", "mode", "use_limits"}:
-            if "mode" in names and self.phase in ("moving", "grabbed"):
-                self.phase = "spring"
-            self._install()
+        sim, ctrl = self.sim, self.sim.controller
+        if names & {"l1", "l2", "base", "gravity", "mode", "use_limits", "q1", "q2", "angles"}:
+            self._install()     # back to the spring phase with the new arm or mode
             return
-        ctrl = self.sim.controller
-        if names & {"k", "b"} and hasattr(ctrl, "set_gains"):
+        if names & {"k", "b"}:
             ctrl.set_gains(k=self.settings.k, b=self.settings.b)
         if "rest" in names:
-            self._set_rest()
-        if "tf" in names and self.phase == "moving":
-            ctrl.set_target(self.sim.arm, self.goal, self.sim.t, self.sim.q, self.sim.qd, tf=self.settings.tf)
-
-    def _set_rest(self) -> None:
-        ctrl = self.sim.controller
-        if hasattr(ctrl, "set_rest"):
-            ctrl.set_rest(self.rest)
+            ctrl.rest = self.rest.copy()
+        if "tf" in names:
+            ctrl.tf = np.asarray(self.settings.tf, float)
 
     def _physics(self, k: int) -> None:
         self.sim.step(k)
 
-    def _steps_to_event(self) -> int:
-        if self.phase == "moving":
-            left = (self.sim.controller.t_end - self.sim.t) / self.ctx.dt
-            return max(1, int(math.ceil(left - 1e-6)))
-        return 1 << 30
-
-    def _after_physics(self) -> None:
-        if self.phase == "moving" and self.sim.t >= self.sim.controller.t_end - 1e-9:
-            self._let_go()
-
     # ------------------------------------------------------------ output
-    def spring_force(self) -> np.ndarray:
-        """Force of the virtual spring and damper on the end effector (N)."""
-        sim = self.sim
-        if self.phase == "moving":
-            return np.zeros(2)
+    def spring_force(self) -> np.ndarray | None:
+        """Force of the virtual spring (or, while dragging, of the drag coupling) on the end effector (N)."""
+        sim, ctrl = self.sim, self.sim.controller
+        if self.phase == "move":
+            return None
         ee = sim.arm.fk(sim.q)
         v = sim.arm.ee_velocity(sim.q, sim.qd)
-        anchor = self.cursor if self.phase == "grabbed" and self.cursor is not None else self.rest
-        ctrl = sim.controller
-        k = getattr(ctrl, "k_now", self.settings.k)
-        b = getattr(ctrl, "b_now", self.settings.b)
-        return np.asarray(k * (anchor - ee) - b * v, float).reshape(2)
+        if self.phase == "drag":
+            K, B, x0 = ctrl.drag_K, ctrl.drag_B, ctrl.drag_target
+        else:
+            K, B, x0 = ctrl.K, ctrl.B, ctrl.rest
+        return np.asarray(K @ (x0 - ee) - B @ v, float).reshape(2)
 
     def state(self) -> dict:
-        sim = self.sim
-        if self.phase == "moving":
-            target = getattr(sim.controller, "reached", self.goal)
-        elif self.phase == "grabbed":
-            target = self.cursor
+        sim, ctrl = self.sim, self.sim.controller
+        if self.phase == "move":
+            target = getattr(ctrl, "reached", ctrl.location)
+        elif self.phase == "drag":
+            target = ctrl.drag_target
         else:
             target = self.rest
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": sim.tau, "target": target,
@@ -163,11 +132,9 @@ class SpringScene(Scene):
 
     def report(self) -> dict:
         rep = super().report()
-        rep["rest"] = self.rest.tolist()
-        rep["phase"] = self.phase
-        rep["k"] = self.settings.k
-        rep["b"] = self.settings.b
-        rep["spring_force"] = self.spring_force().tolist()
+        f = self.spring_force()
+        rep.update(rest=self.rest.tolist(), phase=self.phase, k=self.settings.k, b=self.settings.b,
+                   spring_force=None if f is None else f.tolist())
         return rep
 
     def snapshot(self) -> Snapshot:
@@ -175,18 +142,17 @@ class SpringScene(Scene):
         st = self.state()
         ee = st["ee"]
         readouts = [("k, b", f"{self.settings.k:g} N/m, {self.settings.b:g} N s/m   phase: {self.phase}")]
-        zeta = getattr(sim.controller, "damping_ratio", None)
-        if callable(zeta):
-            try:
-                readouts.append(("damping ratio", f"{float(np.max(zeta(sim.arm, sim.q))):.2f}"))
-            except (TypeError, ValueError):
-                pass
+        try:
+            zeta = float(sim.controller.damping_ratio(sim.arm))
+            readouts.append(("damping ratio", f"{zeta:.2f} (at the equilibrium)"))
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+        phase = self.phase if self.phase in ("move", "drag") else "spring"
+        key = (self.mode, phase) if (self.mode, phase) in INSTRUCTIONS else (self.mode, "spring")
+        label = "drag force" if phase == "drag" else "spring force"
         return Snapshot(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
                         ee=ee, torques=np.asarray(sim.tau), energy=sim.arm.energy(sim.q, sim.qd),
-                        target=st["target"] if self.phase == "moving" else None, cursor=self.cursor,
-                        force=st["force"], force_label="spring force", rest=self.rest,
-                        spring=(self.rest, ee),
-                        grabbed=self.phase == "grabbed", trail=self._trail_array(),
-                        instruction=INSTRUCTIONS[(self.mode, "moving" if self.phase == "moving" else
-                                                  ("grabbed" if self.phase == "grabbed" else "spring"))],
+                        target=st["target"], draw_target=phase == "move", cursor=self.cursor,
+                        force=st["force"], force_label=label, rest=self.rest, spring=(self.rest, ee),
+                        grabbed=phase == "drag", trail=self._trail_array(), instruction=INSTRUCTIONS[key],
                         readouts=readouts)

@@ -76,8 +76,7 @@ class WallScene(Scene):
         sim = self.sim
         try:
             wall = Wall(tuple(self.a), tuple(self.b))
-            ctrl = WallPush(wall=wall, point=tuple(self.point), force=self.settings.force, tf=self.settings.tf,
-                            joint_limits=self.ctx.limits())
+            ctrl = WallPush(wall=wall, point=tuple(self.point), force=self.settings.force, tf=self.settings.tf)
             env = Env(walls=[wall])
             ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
         except ValueError as exc:
@@ -162,11 +161,7 @@ class WallScene(Scene):
             self._set_force()
 
     def _set_force(self) -> None:
-        ctrl = self.push
-        if hasattr(ctrl, "set_force"):
-            ctrl.set_force(self.settings.force)
-        else:
-            ctrl.force = float(self.settings.force)
+        self.push.set_force(self.settings.force)
 
     def _clear_wall(self) -> None:
         self.sim.env = None

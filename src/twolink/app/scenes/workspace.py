@@ -103,17 +103,16 @@ class WorkspaceScene(Scene):
 
 
 def _sweep(arm, limits, dq1: float, dq2: float):
-    """World points of the joint sweep and the thinning factor applied."""
+    """World points of the joint sweep and the thinning factor applied.
+
+    Steps wider than their joint range are narrowed to the range (one step
+    across it) so every edit gives a picture.
+    """
     from ... import workspace as ws
 
-    sample = getattr(ws, "sample", None)
-    if sample is not None:
-        pts = np.asarray(sample(arm, limits, dq1, dq2), float).reshape(-1, 2)
-    else:  # until twolink.workspace.sample lands: the same grid in the native convention
-        (a1, b1), (a2, b2) = limits.box()
-        u1 = np.arange(a1, b1 + 1e-12, dq1)
-        u2 = np.arange(a2, b2 + 1e-12, dq2)
-        u = np.stack(np.meshgrid(u1, u2, indexing="ij"), axis=-1).reshape(-1, 2)
-        pts = arm.fk(limits.relative_from_native(u))
+    (a1, b1), (a2, b2) = limits.box()
+    dq1 = min(dq1, max(b1 - a1, 1e-9))
+    dq2 = min(dq2, max(b2 - a2, 1e-9))
+    pts = np.asarray(ws.sample(arm, limits, dq1, dq2), float).reshape(-1, 2)
     thin = max(1, int(math.ceil(len(pts) / MAX_POINTS)))
     return pts[::thin], thin
