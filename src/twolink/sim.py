@@ -35,7 +35,8 @@ from ._validate import as_vec2, check_int, check_nonnegative, check_number, chec
 from .arm import Arm, Params, _forward_dynamics, _jacobian, _mass_terms
 
 __all__ = ["simulate", "step", "Simulator", "Snapshot", "Result", "Env", "Wall", "SimulationError",
-           "INTEGRATORS", "stiffness_rate", "choose_substeps", "register_fast_path"]
+           "INTEGRATORS", "stiffness_rate", "contact_rate", "control_rate", "choose_substeps",
+           "check_control_rate", "register_fast_path"]
 
 INTEGRATORS = ("rk4", "semi-implicit-euler", "dop853")
 
@@ -43,6 +44,7 @@ INTEGRATORS = ("rk4", "semi-implicit-euler", "dop853")
 # stable to about 2.8 on both axes; 1.0 keeps its error per step small too.
 _STEP_LIMIT = {"rk4": 1.0, "semi-implicit-euler": 0.5, "dop853": math.inf}
 MAX_SUBSTEPS = 64
+_CONTROL_LIMIT = 2.0  # largest rate * control_dt a held (sampled) control law tolerates
 _QD_LIMIT = 1e4     # rad/s; beyond this a run is treated as diverged
 _V_EPS = 1e-2       # m/s, regularisation of Coulomb friction
 
@@ -326,26 +328,38 @@ def mass_bounds(arm: Arm) -> tuple[float, float]:
     return _mass_bounds_cached(arm.params)
 
 
-def stiffness_rate(arm: Arm, controller=None, env: Env | None = None) -> float:
-    """Fastest closed-loop rate the integrator has to resolve (1/s).
+def contact_rate(arm: Arm, env: Env | None) -> float:
+    """Fastest rate of the contacts that the integrator has to resolve (1/s).
 
-    Combines the controller's and the environment's stiffness (as a squared
-    frequency) and damping (as a rate) with the arm's smallest inertia:
-    ``max(sqrt(sum omega^2), sum gamma)`` bounds the modulus of the
-    linearised eigenvalues in every configuration.
+    ``max(sqrt(sum k / m), sum c / m)`` with ``m`` the arm's smallest
+    effective end-effector mass over all configurations: an upper bound on
+    the modulus of the contact's eigenvalues.
     """
-    w2, gam = 0.0, 0.0
-    if controller is not None and not getattr(controller, "kinematic", False):
-        cw2, cg = controller.rates(arm)
-        w2, gam = w2 + cw2, gam + cg
-    if env is not None:
-        ew2, eg = env.rates(arm)
-        w2, gam = w2 + ew2, gam + eg
+    if env is None or not env.walls:
+        return 0.0
+    w2, gam = env.rates(arm)
     return max(math.sqrt(w2), gam)
+
+
+def control_rate(arm: Arm, controller) -> float:
+    """Fastest closed-loop rate a controller's gains create (1/s), from ``controller.rates(arm)``."""
+    if controller is None or getattr(controller, "kinematic", False):
+        return 0.0
+    w2, gam = controller.rates(arm)
+    return max(math.sqrt(w2), gam)
+
+
+def stiffness_rate(arm: Arm, controller=None, env: Env | None = None) -> float:
+    """The larger of :func:`contact_rate` and :func:`control_rate` (1/s)."""
+    return max(contact_rate(arm, env), control_rate(arm, controller))
 
 
 def choose_substeps(rate: float, dt: float, integrator: str = "rk4", max_substeps: int = MAX_SUBSTEPS) -> int:
     """Number of physics substeps per ``dt`` so that ``rate * dt / n`` stays resolved.
+
+    Only stiffness inside the integrator (contacts) counts: the motor torque
+    is held constant over ``dt``, so the controller's gains do not affect the
+    integrator (see :func:`check_control_rate` for them).
 
     Raises
     ------
@@ -357,10 +371,28 @@ def choose_substeps(rate: float, dt: float, integrator: str = "rk4", max_substep
         return 1
     n = math.ceil(rate * dt / limit)
     if n > max_substeps:
-        raise ValueError(f"the run is too stiff for dt = {dt:g} s: its fastest rate {rate:.4g} 1/s needs "
+        raise ValueError(f"the run is too stiff for dt = {dt:g} s: its fastest contact rate {rate:.4g} 1/s needs "
                          f"{n} substeps (> max_substeps = {max_substeps}); use dt <= {limit / rate:.3g} s "
-                         "or lower the gains, spring k or contact stiffness")
+                         "or lower the contact stiffness")
     return n
+
+
+def check_control_rate(rate: float, control_dt: float) -> None:
+    """Refuse gains the sampled controller cannot stabilise at its period.
+
+    A controller that holds its torque over ``control_dt`` becomes unstable
+    once ``rate * control_dt`` approaches 2 (a spring or damper sampled
+    too slowly); substeps cannot help, because the torque is held.
+
+    Raises
+    ------
+    ValueError
+        If ``rate * control_dt > 2``; the message suggests a period.
+    """
+    if rate * control_dt > _CONTROL_LIMIT:
+        raise ValueError(f"the controller gains are too stiff for a control period of {control_dt:g} s: their "
+                         f"fastest closed-loop rate {rate:.4g} 1/s needs dt (and control_dt) <= "
+                         f"{_CONTROL_LIMIT / rate:.3g} s; lower the gains (k, b, kp, kd) or the time step")
 
 
 # --------------------------------------------------------------- integrators
@@ -504,12 +536,18 @@ class Simulator:
         Per-joint |tau| limits (N m); commands are clipped to them.
     substeps : int, optional
         Physics substeps per ``dt``. By default the stiffness guard picks
-        them from the gains, contacts and the arm's inertia.
+        them from the contact stiffness and damping and the arm's smallest
+        effective mass.
     t0 : float
         Initial time (s).
 
     Notes
     -----
+    The stiffness guard runs at every controller tick: contacts too stiff for
+    ``dt`` get physics substeps (recorded in ``substeps``); gains too stiff
+    for the control period raise ``ValueError`` (substeps cannot help a
+    held torque). A diverging state raises :class:`SimulationError`.
+
     The attributes ``arm``, ``env``, ``controller`` and ``torque_limits`` may
     be changed between steps (the lab does so live). The automatic substep
     count follows them. After a change to the arm, call
@@ -626,7 +664,19 @@ class Simulator:
     def _auto_substeps(self):
         if self._fixed_substeps is not None:
             return self._fixed_substeps
-        return choose_substeps(stiffness_rate(self.arm, self.controller, self.env), self.dt, self.integrator)
+        return choose_substeps(contact_rate(self.arm, self.env), self.dt, self.integrator)
+
+    def check(self):
+        """Apply the stiffness guard now; returns the substeps it chooses.
+
+        Raises
+        ------
+        ValueError
+            If the gains are too stiff for the control period, or the contacts
+            for ``dt`` even with substeps.
+        """
+        check_control_rate(control_rate(self.arm, self.controller), self.control_dt)
+        return self._auto_substeps()
 
     def step(self, n: int = 1):
         """Advance ``n`` physics steps of ``dt``.
@@ -642,8 +692,8 @@ class Simulator:
         p = self.arm.params
         for _ in range(n):
             if self._k % self._m == 0:
+                self.substeps = 1 if kin else self.check()
                 self.command()
-                self.substeps = 1 if kin else self._auto_substeps()
             if kin:
                 q, qd = ctrl.advance(self.arm, self.t, self.q, self.qd, self.dt)
                 q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
@@ -899,6 +949,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     sim = Simulator(arm, controller, q0, qd0, dt=dt, integrator=integrator, env=env, control_dt=control_dt,
                     torque_limits=torque_limits, substeps=substeps, t0=t0)
     duration = check_positive("duration", duration)
+    sim.check()
     n = max(1, int(round(duration / sim.dt)))
     if n > 50_000_000:
         raise ValueError(f"duration / dt = {n} steps is too many (at most 5e7)")
