@@ -303,6 +303,185 @@ def run(P, PM, W, kind, C, REF, n, dt, m, substeps, method, lim, t0, t_end, qd_l
     return 0
 
 
+@nb.njit(**_OPT)
+def impedance_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, tol, qd_limit, out):
+    """Impedance (spring phase) runs that keep only summary numbers, for sweeps.
+
+    ``C`` as for :func:`run` with ``kind == IMPEDANCE``; ``q0``, ``qd0`` (B, 2).
+    ``out`` (B, 4) receives per arm: the settle time (first time after which
+    ``|ee - rest| <= tol`` to the end, s; nan if not settled), the final
+    distance to ``rest``, the largest distance after the start (m) and the
+    largest ``|tau|`` component (N m). Returns 1 if any run diverged.
+    """
+    B = q0.shape[0]
+    W = np.zeros((0, 12))
+    h = dt / substeps
+    status = 0
+    for b in range(B):
+        q1, q2 = q0[b, 0], q0[b, 1]
+        w1, w2 = qd0[b, 0], qd0[b, 1]
+        t1 = 0.0
+        t2 = 0.0
+        rx, ry = C[b, 8], C[b, 9]
+        last_out = -1
+        max_err = 0.0
+        max_tau = 0.0
+        err = 0.0
+        diverged = False
+        for k in range(n + 1):
+            s1, c1, s2, c2 = _sc(q1, q2)
+            # The arm's own end effector, as Result.ee (the simulated arm, not the model).
+            x, y, _vx, _vy = _ee(P, s1, c1, s2, c2, w1, w2)
+            err = math.sqrt((x - rx) * (x - rx) + (y - ry) * (y - ry))
+            if err > tol:
+                last_out = k
+            if k > 0:
+                max_err = max(max_err, err)
+            if k % m == 0:
+                sm1, cm1, sm2, cm2 = _sc(q1, q2)
+                xm, ym, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
+                ex = rx - xm
+                ey = ry - ym
+                f1 = C[b, 0] * ex + C[b, 1] * ey - (C[b, 4] * vx + C[b, 5] * vy)
+                f2 = C[b, 2] * ex + C[b, 3] * ey - (C[b, 6] * vx + C[b, 7] * vy)
+                t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
+                if C[b, 10] != 0.0:
+                    g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
+                    t1 += g1
+                    t2 += g2
+                t1 = min(max(t1, -lim[0]), lim[0])
+                t2 = min(max(t2, -lim[1]), lim[1])
+            if k == n:
+                break
+            max_tau = max(max_tau, abs(t1), abs(t2))
+            for _ in range(substeps):
+                q1, q2, w1, w2 = _step(P, W, method, q1, q2, w1, w2, t1, t2, h)
+            if not (abs(w1) <= qd_limit and abs(w2) <= qd_limit and abs(q1) < math.inf and abs(q2) < math.inf):
+                diverged = True
+                break
+        if diverged:
+            status = 1
+            out[b, 0] = math.nan
+            out[b, 1] = math.nan
+            out[b, 2] = math.nan
+            out[b, 3] = math.nan
+            continue
+        out[b, 0] = (last_out + 1) * dt if last_out + 1 <= n else math.nan
+        out[b, 1] = err
+        out[b, 2] = max_err
+        out[b, 3] = max(max_tau, abs(t1), abs(t2))
+    return status
+
+
+@nb.njit(inline="always", **_OPT)
+def _accel_free(P, q1, q2, w1, w2, t1, t2):
+    """Forward dynamics without contacts, branch-free (vectorises across arms)."""
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(q2)
+    a, b, d, g1, g2 = P[2], P[3], P[4], P[5], P[6]
+    bc = b * c2
+    h = b * s2
+    gg2 = g2 * (c1 * c2 - s1 * s2)
+    r1 = t1 + h * (2.0 * w1 * w2 + w2 * w2) - (g1 * c1 + gg2)
+    r2 = t2 - h * w1 * w1 - gg2
+    m11 = a + 2.0 * bc
+    m12 = d + bc
+    det = m11 * d - m12 * m12
+    return (d * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+
+
+@nb.njit(**_OPT)
+def impedance_metrics_simd(P, PM, C, q0, qd0, n, dt, m, substeps, lim, tol, qd_limit, out):
+    """:func:`impedance_metrics` for RK4 without walls, time outer and arms inner.
+
+    The arms' states live in structure-of-arrays buffers and every inner loop
+    is straight-line code, so LLVM runs several arms per SIMD instruction.
+    Uses the polynomial sincos only, so it returns 2 (and the caller uses
+    the scalar kernel) if an angle leaves its range; 1 if a run diverged.
+    """
+    B = q0.shape[0]
+    h = dt / substeps
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    q1 = q0[:, 0].copy()
+    q2 = q0[:, 1].copy()
+    w1 = qd0[:, 0].copy()
+    w2 = qd0[:, 1].copy()
+    t1 = np.zeros(B)
+    t2 = np.zeros(B)
+    err = np.zeros(B)
+    max_err = np.zeros(B)
+    max_tau = np.zeros(B)
+    last_out = np.full(B, -1, dtype=np.int64)
+    for k in range(n + 1):
+        bad = False
+        for i in range(B):
+            bad |= not (in_range(q1[i]) & in_range(q2[i]) & (abs(w1[i]) <= qd_limit) & (abs(w2[i]) <= qd_limit))
+        if bad:
+            for i in range(B):
+                if not (abs(w1[i]) <= qd_limit and abs(w2[i]) <= qd_limit):
+                    return 1
+            return 2
+        for i in range(B):
+            s1, c1 = sincos(q1[i])
+            s2, c2 = sincos(q2[i])
+            c12 = c1 * c2 - s1 * s2
+            s12 = s1 * c2 + c1 * s2
+            ex = P[7] + P[0] * c1 + P[1] * c12 - C[i, 8]
+            ey = P[8] + P[0] * s1 + P[1] * s12 - C[i, 9]
+            e = math.sqrt(ex * ex + ey * ey)
+            err[i] = e
+            last_out[i] = k if e > tol else last_out[i]
+            max_err[i] = max(max_err[i], e) if k > 0 else max_err[i]
+            if k % m == 0:
+                # The controller sees the model's kinematics.
+                l1, l2 = PM[0], PM[1]
+                xm = PM[7] + l1 * c1 + l2 * c12
+                ym = PM[8] + l1 * s1 + l2 * s12
+                wa = w1[i]
+                w12 = wa + w2[i]
+                vx = -l1 * s1 * wa - l2 * s12 * w12
+                vy = l1 * c1 * wa + l2 * c12 * w12
+                fx = C[i, 8] - xm
+                fy = C[i, 9] - ym
+                f1 = C[i, 0] * fx + C[i, 1] * fy - (C[i, 4] * vx + C[i, 5] * vy)
+                f2 = C[i, 2] * fx + C[i, 3] * fy - (C[i, 6] * vx + C[i, 7] * vy)
+                jx2 = -l2 * s12
+                jy2 = l2 * c12
+                a1 = (jx2 - l1 * s1) * f1 + (jy2 + l1 * c1) * f2
+                a2 = jx2 * f1 + jy2 * f2
+                gg2 = PM[6] * c12
+                gc = C[i, 10] != 0.0
+                a1 = a1 + (PM[5] * c1 + gg2) if gc else a1
+                a2 = a2 + gg2 if gc else a2
+                t1[i] = min(max(a1, -lim[0]), lim[0])
+                t2[i] = min(max(a2, -lim[1]), lim[1])
+            if k < n:
+                max_tau[i] = max(max_tau[i], abs(t1[i]), abs(t2[i]))
+        if k == n:
+            break
+        for _ in range(substeps):
+            for i in range(B):
+                qa, qb, wa, wb, ta, tb = q1[i], q2[i], w1[i], w2[i], t1[i], t2[i]
+                a1, b1 = _accel_free(P, qa, qb, wa, wb, ta, tb)
+                wa2, wb2 = wa + h2 * a1, wb + h2 * b1
+                a2, b2 = _accel_free(P, qa + h2 * wa, qb + h2 * wb, wa2, wb2, ta, tb)
+                wa3, wb3 = wa + h2 * a2, wb + h2 * b2
+                a3, b3 = _accel_free(P, qa + h2 * wa2, qb + h2 * wb2, wa3, wb3, ta, tb)
+                wa4, wb4 = wa + h * a3, wb + h * b3
+                a4, b4 = _accel_free(P, qa + h * wa3, qb + h * wb3, wa4, wb4, ta, tb)
+                q1[i] = qa + h6 * (wa + 2.0 * wa2 + 2.0 * wa3 + wa4)
+                q2[i] = qb + h6 * (wb + 2.0 * wb2 + 2.0 * wb3 + wb4)
+                w1[i] = wa + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+                w2[i] = wb + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    for i in range(B):
+        out[i, 0] = (last_out[i] + 1) * dt if last_out[i] + 1 <= n else math.nan
+        out[i, 1] = err[i]
+        out[i, 2] = max_err[i]
+        out[i, 3] = max(max_tau[i], abs(t1[i]), abs(t2[i]))
+    return 0
+
+
 # -------------------------------------------------------------- wrappers
 def _wall_table(arm, env):
     from .. import sim as _sim
@@ -393,7 +572,8 @@ def _fast_path(kind):
             REF = _plan_samples(controller.plan, n_steps, control_steps, dt, t0, bshape)
             t_end = float(np.max(controller.plan.t_end))
         if substeps is None:
-            substeps = _sim.choose_substeps(_sim.stiffness_rate(arm, controller, env), dt, integrator)
+            # The reference's guard: only contact stiffness sets substeps (the torque is held over dt).
+            substeps = _sim.Simulator(arm, None, q0, qd0, dt=dt, integrator=integrator, env=env)._auto_substeps()
         lim = np.full(2, np.inf) if torque_limits is None else np.broadcast_to(
             np.asarray(torque_limits, dtype=float), (2,)).copy()
         shape = (n_steps + 1, B, 2)
