@@ -73,6 +73,8 @@ class Lab:
         self.render_every_frame = (not headless) if render is None else render
         self.paused = False
         self.recoveries = 0       # scenes reset after a diverging simulation
+        self._until = None
+        self.pending: list = []
         self.paused_time = 0.0
         self.help = False
         self.running = True
@@ -349,6 +351,13 @@ class Lab:
                 self._deliver(pending, self.script_time)
         else:
             n = self.loop.advance(elapsed)
+            if self._until is not None:
+                # Stop exactly at ``until``; the unused time stays in the accumulator.
+                cap = max(0, int(round((self._until - self.script_time) / self.loop.dt)) + n)
+                if n > cap:
+                    self.loop.steps -= n - cap
+                    self.loop.accumulator += (n - cap) * self.loop.dt
+                    n = cap
             if not pending:
                 self._safe_advance(n)
             else:
@@ -414,17 +423,24 @@ class Lab:
         until : float, optional
             Stop once the simulated time reaches this (s).
         script : Script, optional
-            Events to apply at their simulated times.
+            Events to apply at their simulated times. Without one, the events
+            left over from the previous call's script carry on.
         on_frame : callable(lab), optional
             Called after every frame (the demo recorder uses it).
         """
-        pending = list(script.events) if script is not None else None
-        while self.running:
-            if until is not None and self.script_time >= until - 1e-9:
-                break
-            self.frame(pending)
-            if on_frame is not None:
-                on_frame(self)
+        if script is not None:
+            self.pending = list(script.events)
+        pending = self.pending
+        self._until = until
+        try:
+            while self.running:
+                if until is not None and self.script_time >= until - 1e-9:
+                    break
+                self.frame(pending)
+                if on_frame is not None:
+                    on_frame(self)
+        finally:
+            self._until = None
         return self.report()
 
     # ------------------------------------------------------------ output

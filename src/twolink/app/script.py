@@ -112,8 +112,10 @@ def parse_script(data: dict, source: str = "<script>") -> Script:
     size = data.get("size")
     if size is not None:
         if (not isinstance(size, list) or len(size) != 2
-                or not all(isinstance(v, int) and not isinstance(v, bool) and 160 <= v <= 8000 for v in size)):
-            raise ValueError(f"{where}: size must be [width, height] integers in 160..8000 px, got {size!r}")
+                or not all(isinstance(v, int) and not isinstance(v, bool) for v in size)
+                or not (640 <= size[0] <= 8000 and 420 <= size[1] <= 8000)):
+            raise ValueError(f"{where}: size must be [width, height] integers, width 640..8000 and "
+                             f"height 420..8000 px, got {size!r}")
         size = (size[0], size[1])
     raw = data.get("events", [])
     if not isinstance(raw, list):

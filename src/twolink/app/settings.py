@@ -238,6 +238,9 @@ class Settings:
             i = 0 if index is None else index
             parts = list(v)
             parts[i] = _stepped(p, parts[i], direction, big)
+            if p.kind == "span" and parts[0] > parts[1] - 1.0:
+                # A range end cannot pass the other: it stops 1 deg short of it.
+                parts[i] = parts[1] - 1.0 if i == 0 else parts[0] + 1.0
             return self.set(name, parts)
         return self.set(name, _stepped(p, v, direction, big))
 

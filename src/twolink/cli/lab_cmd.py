@@ -117,8 +117,8 @@ def run_lab(args) -> int:
     """Handler of ``twolink lab``."""
     if args.until is not None and not (args.until >= 0):
         raise ValueError(f"--until must be a number >= 0 s, got {args.until:g}")
-    if args.size is not None and not all(160 <= v <= 8000 for v in args.size):
-        raise ValueError(f"--size must be two integers in 160..8000 px, got {args.size[0]} {args.size[1]}")
+    if args.size is not None and not (640 <= args.size[0] <= 8000 and 420 <= args.size[1] <= 8000):
+        raise ValueError(f"--size must be W in 640..8000 and H in 420..8000 px, got {args.size[0]} {args.size[1]}")
     script = None
     if args.script:
         from ..app.script import load_script
@@ -190,8 +190,8 @@ def run_demo(args) -> int:
     bad = [t for t in tasks if t not in SCENE_CHOICES]
     if bad or not tasks:
         raise ValueError(f"--tasks must be a comma-separated subset of {','.join(SCENE_CHOICES)}, got {args.tasks!r}")
-    if not all(320 <= v <= 4000 for v in args.size):
-        raise ValueError(f"--size must be two integers in 320..4000 px, got {args.size[0]} {args.size[1]}")
+    if not (640 <= args.size[0] <= 4000 and 420 <= args.size[1] <= 4000):
+        raise ValueError(f"--size must be W in 640..4000 and H in 420..4000 px, got {args.size[0]} {args.size[1]}")
     if not (1.0 <= args.gif_fps <= 50.0):
         raise ValueError(f"--gif-fps must be in 1..50, got {args.gif_fps:g}")
     return _demo(args.out, tasks, tuple(args.size), args.gif_fps)

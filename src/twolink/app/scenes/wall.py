@@ -123,6 +123,7 @@ class WallScene(Scene):
                 return
             self.stage = 3
         elif self.stage == 3:           # click 4: the point
+            self._point_clicked = p.copy()
             self.point = self._project(p)
             if self._start_push():
                 self.stage = 4
@@ -131,7 +132,7 @@ class WallScene(Scene):
 
     def on_cancel(self) -> None:
         if self.stage == 4:
-            self._clear_wall()
+            self._stop_push()
             self._hold()
             self.stage = 3
             self.ctx.message("wall: push cancelled; click 4 picks a point again")
@@ -149,10 +150,12 @@ class WallScene(Scene):
         if names & {"l1", "l2", "base", "gravity"}:
             self.sim.arm = self.arm
             if self.stage == 4:
-                if not self._start_push():
-                    self._clear_wall()
-                    self._hold()
-                    self.stage = 3
+                self._stop_push()
+                self.point = self._project(self._point_clicked)
+                if self._start_push():
+                    return
+                self._hold()
+                self.stage = 3
             elif self.stage == 0:
                 self._follow_or_hold(self.cursor)
             else:
@@ -163,10 +166,15 @@ class WallScene(Scene):
     def _set_force(self) -> None:
         self.push.set_force(self.settings.force)
 
-    def _clear_wall(self) -> None:
+    def _stop_push(self) -> None:
+        """Remove the contact and the push; the wall's ends stay."""
         self.sim.env = None
         self.push = None
-        self.a = self.b = self.point = None
+        self.point = None
+
+    def _clear_wall(self) -> None:
+        self._stop_push()
+        self.a = self.b = None
 
     def _project(self, p):
         a, b = np.asarray(self.a), np.asarray(self.b)
