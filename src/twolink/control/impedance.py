@@ -111,6 +111,8 @@ class Impedance(Controller):
                                  else drag_b)
         self.kp = _gain("kp", kp, allow_zero=False)
         self.kd = 2.0 * np.sqrt(self.kp) if kd is None else _gain("kd", kd)
+        self._drag_norms = (_norm2(self.drag_K), _norm2(self.drag_B))
+        self._norms = (_norm2(self.K), _norm2(self.B))
         self.joint_limits = joint_limits
         self.drag_target = None
         self.plan = None
@@ -159,6 +161,7 @@ class Impedance(Controller):
             self.K, self.k = _cart_gain("k", k), np.asarray(k, dtype=float)
         if b is not None:
             self.B, self.b = _cart_gain("b", b), np.asarray(b, dtype=float)
+        self._norms = (_norm2(self.K), _norm2(self.B))
 
     # ------------------------------------------------------------- control
     def torque(self, arm, t, q, qd, f_contact, dt):
@@ -182,8 +185,8 @@ class Impedance(Controller):
 
     def rates(self, arm):
         inv_m = mass_bounds(arm)[1]
-        w2 = max(_norm2(self.K), _norm2(self.drag_K)) * inv_m
-        gam = max(_norm2(self.B), _norm2(self.drag_B)) * inv_m
+        w2 = max(self._norms[0], self._drag_norms[0]) * inv_m
+        gam = max(self._norms[1], self._drag_norms[1]) * inv_m
         return max(w2, float(np.max(self.kp))), max(gam, float(np.max(self.kd)))
 
     # ------------------------------------------------------------- analysis

@@ -29,8 +29,8 @@ class PDGravity(Controller):
     kp : float or array_like, shape (2,) or (..., 2)
         Stiffness (N m/rad), > 0.
     kd : float or array_like, optional
-        Damping (N m s/rad), >= 0. Default ``2 sqrt(kp m)`` with ``m`` the
-        largest eigenvalue of ``M`` at the goal, critical for the slowest mode.
+        Damping (N m s/rad), >= 0. Default ``2 sqrt(kp_i M_ii)`` per joint
+        with ``M`` at the goal: each joint critically damped on its own inertia.
     tf : float, optional
         Duration of a quintic reference (s); None steps to the goal.
     model : Arm, optional
@@ -64,8 +64,8 @@ class PDGravity(Controller):
             q_goal = q
         self.q_goal = np.array(q_goal, dtype=float)
         if self.kd_given is None:
-            lam = np.linalg.eigvalsh(model.mass_matrix(self.q_goal))[..., -1]
-            self.kd = 2.0 * np.sqrt(np.max(self.kp) * np.max(lam)) * np.ones_like(self.kp)
+            M = model.mass_matrix(self.q_goal)
+            self.kd = 2.0 * np.sqrt(self.kp * np.stack([M[..., 0, 0], M[..., 1, 1]], axis=-1))
         self.plan = None if self.tf is None else trajectory.quintic(q, self.q_goal, self.tf, t0=t, v0=qd)
         self.phase = "move" if self.plan is not None else "hold"
 

@@ -68,6 +68,8 @@ class WallPush(Controller):
     ------
     UnreachableError
         At reset, if the contact point is out of the arm's reach.
+    ValueError
+        At reset, if the end effector starts behind the wall.
     """
 
     def __init__(self, wall, point, force, tf: float = 1.0, standoff: float = 0.05, approach_speed: float = 0.05,
@@ -150,6 +152,13 @@ class WallPush(Controller):
         self.contact, self.normal, self.tangent = c, n, u
         self.start_point = s
         q = np.asarray(q, dtype=float)
+        ee = model.fk(q)
+        a = np.asarray(self.wall.a)
+        along, depth = (ee - a) @ u, (ee - a) @ n
+        behind = (along >= 0.0) & (along <= self.wall.length) & (depth > 0.0)
+        if np.any(behind):
+            raise ValueError("the end effector starts behind the wall (on the side away from the base); only the "
+                             "end effector touches the wall, so start the arm on the base's side of it")
         q_goal = model.ik_near(s, q)
         self.plan = trajectory.quintic(q, q_goal, self.tf, t0=t, v0=qd)
         self.integral = np.zeros(q.shape[:-1])
