@@ -356,6 +356,7 @@ def test_computed_torque_equals_reference_and_records_the_same_events():
                       make=lambda: ComputedTorque(target=(0.5, 1.2), tf=0.5, kp=300.0, ki=50.0, model=model))
     _assert_runs_equal(fast, ref)
     assert ref.events and [e[1] for e in ref.events] == ["hold"]
+    assert fast.events == ref.events
     fast, ref = _both(arm, q0=[[0.3, 0.5], [1.0, -0.5]], duration=0.4,
                       make=lambda: ComputedTorque(target=[[0.5, 1.2], [1.5, 0.0]], tf=0.3, kp=[[200.0], [400.0]]))
     _assert_runs_equal(fast, ref)
@@ -363,10 +364,11 @@ def test_computed_torque_equals_reference_and_records_the_same_events():
 
 def test_wall_push_equals_reference():
     arm = ARMS[0]
-    env = Env(walls=[((1.3, -1.0), (1.3, 1.5))])
-    make = lambda: WallPush(wall=env.walls[0], point=(1.3, 0.6), force=10.0, tf=0.5)  # noqa: E731
+    env = Env(walls=[((1.8, -1.0), (1.8, 1.5))])
+    make = lambda: WallPush(wall=env.walls[0], point=(1.8, 0.3), force=10.0, tf=0.5)  # noqa: E731
     fast, ref = _both(arm, q0=(0.3, 0.5), duration=3.0, env=env, make=make)
-    assert [e[1] for e in ref.events][:1] == ["approach"]
+    assert [e[1] for e in ref.events] == ["approach", "push"]
+    assert fast.events == ref.events
     _assert_runs_equal(fast, ref)
 
 
@@ -379,3 +381,12 @@ def test_unsupported_runs_fall_back_to_the_reference():
     assert fn(arm, None, sm.q, np.array([2e4, 0.0]), 10, 1e-3, "rk4", None, 1, None, None) is None
     with pytest.raises(sim.SimulationError, match="diverged"):
         sim.simulate(arm, None, q0=(0.3, 0.5), qd0=(2e4, 0.0), duration=0.5)
+
+
+def test_simulate_loads_the_compiled_loops_itself():
+    # In a fresh process simulate() alone must register the fast paths.
+    code = ("import twolink, twolink.sim as s; twolink.simulate(twolink.Arm(1, 1, 1, 1), None, q0=(0.3, 0.5), "
+            "duration=0.01); print(None in s._FAST_PATHS)")
+    r = _run(code)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "True"

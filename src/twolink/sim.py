@@ -956,6 +956,10 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     t = sim.t0 + np.arange(n + 1) * sim.dt
     kin = controller is not None and getattr(controller, "kinematic", False)
 
+    if fast is not False:
+        from . import _kernels
+
+        _kernels.load("sim")  # the compiled loops register themselves on first use (imports numba)
     fn = None if fast is False else _FAST_PATHS.get(type(controller) if controller is not None else None)
     arrays = None
     if fn is not None:
@@ -987,6 +991,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     else:
         Q, QD, TAU, FC, SAT = (arrays[k] for k in ("q", "qd", "tau", "f_contact", "saturated"))
         max_sub = int(arrays.get("substeps", sim._auto_substeps()))
+        events = list(arrays.get("events", []))
         if callback is not None:
             callback(n, n)
     p = arm.params

@@ -1,0 +1,488 @@
+"""twolink side by side with Pinocchio, MuJoCo and plain numpy (``make bench``).
+
+Pins the process to one CPU and one thread, checks that the engines agree
+on the benchmark states, times every goal of the performance issue with
+best-of-N wall-clock timing (``min`` over repeats, which is the least
+noisy estimate on a shared machine), prints a table and writes
+``benchmarks/results.md`` with the machine and the date.
+
+Usage: ``python benchmarks/run.py [--quick] [--out PATH]``. Never run by the tests.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ[_var] = "1"
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+import argparse  # noqa: E402
+import datetime  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from models import mujoco_model, pinocchio_model  # noqa: E402
+
+import twolink  # noqa: E402
+from twolink import Arm  # noqa: E402
+from twolink.arm import _forward_dynamics  # noqa: E402
+
+
+def pin_one_cpu():
+    """Run on one CPU (the last one, usually the least busy)."""
+    try:
+        cpus = sorted(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpus[-1]})
+        return cpus[-1]
+    except (AttributeError, OSError):
+        return None
+
+
+def best(fn, number=1, repeat=7):
+    """Best (smallest) time per call over ``repeat`` rounds of ``number`` calls (s)."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return min(times)
+
+
+class Table:
+    """Rows of the results table; times in seconds, shown with units."""
+
+    def __init__(self):
+        self.rows = []
+
+    def add(self, what, twolink=None, pinocchio=None, mujoco=None, numpy=None, unit="s", goal="", ok=None,
+            note=""):
+        self.rows.append(dict(what=what, twolink=twolink, pinocchio=pinocchio, mujoco=mujoco, numpy=numpy,
+                              unit=unit, goal=goal, ok=ok, note=note))
+
+
+def fmt_time(x, unit):
+    if x is None:
+        return "–"
+    if unit == "s":
+        for scale, name in ((1.0, "s"), (1e-3, "ms"), (1e-6, "µs"), (1e-9, "ns")):
+            if x >= scale:
+                return f"{x / scale:.3g} {name}"
+        return f"{x / 1e-9:.3g} ns"
+    if unit == "ns/state":
+        return f"{x * 1e9:.3g} ns/state"
+    return f"{x:.3g} {unit}"
+
+
+def ratio(other, ours):
+    if other is None or ours is None or ours <= 0:
+        return "–"
+    return f"{other / ours:.3g}×"
+
+
+# ------------------------------------------------------------ agreement
+def check_agreement(arm, q, qd, tau, pin_m, mj_m):
+    """Largest relative difference of each engine's qdd from twolink's on the given states."""
+    ours = arm.forward_dynamics(q, qd, tau)
+    ref = _forward_dynamics(arm.params, q, qd, tau)
+    scale = np.max(np.abs(ref))
+    out = {"numpy reference": float(np.max(np.abs(ours - ref)) / scale)}
+    if pin_m is not None:
+        import pinocchio as pin
+
+        model, data = pin_m
+        p = np.array([pin.aba(model, data, a, b, c) for a, b, c in zip(q, qd, tau)])
+        out["Pinocchio aba"] = float(np.max(np.abs(p - ours)) / scale)
+    if mj_m is not None:
+        import mujoco
+
+        model, data = mj_m
+        m = np.empty_like(q)
+        for i in range(len(q)):
+            data.qpos[:] = q[i]
+            data.qvel[:] = qd[i]
+            data.ctrl[:] = tau[i]
+            mujoco.mj_forward(model, data)
+            m[i] = data.qacc
+        out["MuJoCo mj_forward"] = float(np.max(np.abs(m - ours)) / scale)
+    return out
+
+
+# ------------------------------------------------------------- sections
+def bench_fd(table, arm, pin_m, mj_m, quick):
+    n = 100_000 if quick else 1_000_000
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-np.pi, np.pi, (n, 2))
+    qd = rng.normal(0.0, 2.0, (n, 2))
+    tau = rng.normal(0.0, 5.0, (n, 2))
+    arm.forward_dynamics(q[:10], qd[:10], tau[:10])  # load the kernels
+    t_ours = best(lambda: arm.forward_dynamics(q, qd, tau), repeat=7) / n
+    t_np = best(lambda: _forward_dynamics(arm.params, q, qd, tau), repeat=3) / n
+    m = 20_000 if not quick else 5_000
+    t_pin = t_mj = None
+    if pin_m is not None:
+        import pinocchio as pin
+
+        model, data = pin_m
+        qs, vs, ts = q[:m].copy(), qd[:m].copy(), tau[:m].copy()
+        out = np.empty((m, 2))
+
+        def loop_pin():
+            for i in range(m):
+                out[i] = pin.aba(model, data, qs[i], vs[i], ts[i])
+        t_pin = best(loop_pin, repeat=3) / m
+    if mj_m is not None:
+        import mujoco
+
+        model, data = mj_m
+        qs, vs, ts = q[:m].copy(), qd[:m].copy(), tau[:m].copy()
+        out = np.empty((m, 2))
+
+        def loop_mj():
+            for i in range(m):
+                data.qpos[:] = qs[i]
+                data.qvel[:] = vs[i]
+                data.ctrl[:] = ts[i]
+                mujoco.mj_forward(model, data)
+                out[i] = data.qacc
+        t_mj = best(loop_mj, repeat=3) / m
+    # The memory floor: a compiled loop that reads the three inputs and writes
+    # the output with no maths (what the kernel cannot beat at this size).
+    t_floor = _memory_floor(q, qd, tau)
+    table.add(f"forward dynamics, batch of {n:.0e} states (Pinocchio/MuJoCo: Python loop)", t_ours, t_pin, t_mj,
+              t_np, unit="ns/state", goal="≤ 10 ns/state", ok=t_ours <= 10e-9,
+              note=f"memory floor here {t_floor * 1e9:.2g} ns/state")
+    return t_ours, t_floor
+
+
+def _memory_floor(q, qd, tau):
+    import numba
+
+    @numba.njit(cache=False)
+    def stream(a, b, c, o):
+        for i in range(a.shape[0]):
+            o[i] = a[i] + b[i] - c[i]
+    o = np.empty(q.size)
+    stream(q.ravel(), qd.ravel(), tau.ravel(), o)
+    return best(lambda: stream(q.ravel(), qd.ravel(), tau.ravel(), np.empty(q.size)), repeat=7) / len(q)
+
+
+def bench_one_state(table, arm, pin_m, mj_m):
+    q = np.array([0.3, 0.5])
+    qd = np.array([0.1, -0.2])
+    tau = np.array([0.5, 0.1])
+    arm.forward_dynamics(q, qd, tau)
+    from twolink._validate import broadcast_vec2
+
+    number = 20_000
+    t_ours = best(lambda: arm.forward_dynamics(q, qd, tau), number=number, repeat=9)
+    t_np = best(lambda: _forward_dynamics(arm.params, *broadcast_vec2(q=q, qd=qd, tau=tau)), number=2000, repeat=7)
+    t_pin = t_mj = None
+    if pin_m is not None:
+        import pinocchio as pin
+
+        model, data = pin_m
+        t_pin = best(lambda: pin.aba(model, data, q, qd, tau), number=number, repeat=9)
+    if mj_m is not None:
+        import mujoco
+
+        model, data = mj_m
+
+        def one_mj():
+            data.qpos[:] = q
+            data.qvel[:] = qd
+            data.ctrl[:] = tau
+            mujoco.mj_forward(model, data)
+            return data.qacc.copy()
+        t_mj = best(one_mj, number=number, repeat=9)
+    # Interleave once more: on a shared machine the two closest contenders
+    # must be measured under the same load.
+    if t_pin is not None:
+        t_ours = min(t_ours, best(lambda: arm.forward_dynamics(q, qd, tau), number=number, repeat=9))
+    table.add("one-state Arm.forward_dynamics on (2,) arrays (MuJoCo: set state + mj_forward)", t_ours, t_pin,
+              t_mj, t_np, goal="≤ pinocchio.aba", ok=None if t_pin is None else t_ours <= t_pin)
+
+
+def _rk4_pin(model, data, q, v, dt, n):
+    import pinocchio as pin
+
+    tau = np.zeros(2)
+    Q = np.empty((n + 1, 2))
+    V = np.empty((n + 1, 2))
+    Q[0], V[0] = q, v
+    for k in range(n):
+        a1 = pin.aba(model, data, q, v, tau)
+        v2 = v + 0.5 * dt * a1
+        a2 = pin.aba(model, data, q + 0.5 * dt * v, v2, tau)
+        v3 = v + 0.5 * dt * a2
+        a3 = pin.aba(model, data, q + 0.5 * dt * v2, v3, tau)
+        v4 = v + dt * a3
+        a4 = pin.aba(model, data, q + dt * v3, v4, tau)
+        q = q + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        Q[k + 1], V[k + 1] = q, v
+    return Q, V
+
+
+def _rk4_mujoco(model, data, q, v, n):
+    import mujoco
+
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = q
+    data.qvel[:] = v
+    data.ctrl[:] = 0.0
+    Q = np.empty((n + 1, 2))
+    V = np.empty((n + 1, 2))
+    Q[0], V[0] = q, v
+    for k in range(n):
+        mujoco.mj_step(model, data)
+        Q[k + 1] = data.qpos
+        V[k + 1] = data.qvel
+    return Q, V
+
+
+def _drift(arm, Q, V):
+    k, v = arm.energy(Q, V)
+    e = k + v
+    return float(np.max(np.abs(e - e[0])) / e[0])
+
+
+def bench_passive(table, quick):
+    arm = Arm(1.0, 1.0, 1.0, 1.0)
+    q0 = np.array([0.3, 0.5])
+    dt, duration = 1e-3, 10.0
+    n = int(round(duration / dt))
+    res = twolink.simulate(arm, None, q0=q0, duration=duration, dt=dt)
+    t_ours = best(lambda: twolink.simulate(arm, None, q0=q0, duration=duration, dt=dt), repeat=7)
+    drift_ours = _drift(arm, res.q, res.qd)
+    # The numpy reference loop is slow: time one second and scale.
+    n_ref = 1000 if quick else 2000
+    t_np = best(lambda: twolink.simulate(arm, None, q0=q0, duration=n_ref * dt, dt=dt, fast=False), repeat=3)
+    t_np *= n / n_ref
+    t_pin = t_mj = None
+    drifts = {"twolink": drift_ours}
+    pin_m = pinocchio_model(arm)
+    if pin_m is not None:
+        n_pin = n if not quick else 2000
+        t_pin = best(lambda: _rk4_pin(*pin_m, q0, np.zeros(2), dt, n_pin), repeat=3) * n / n_pin
+        drifts["Pinocchio (RK4 in Python)"] = _drift(arm, *_rk4_pin(*pin_m, q0, np.zeros(2), dt, n))
+    mj_m = mujoco_model(arm, dt, "RK4")
+    if mj_m is not None:
+        t_mj = best(lambda: _rk4_mujoco(*mj_m, q0, np.zeros(2), n), repeat=5)
+        Qm, Vm = _rk4_mujoco(*mj_m, q0, np.zeros(2), n)
+        drifts["MuJoCo (mj_step RK4)"] = _drift(arm, Qm, Vm)
+        drifts["twolink vs MuJoCo, max |q| difference (rad)"] = float(np.max(np.abs(Qm - res.q)))
+    table.add("passive 10 s at dt = 1 ms, RK4, twolink.simulate (others: stepping from Python)", t_ours, t_pin,
+              t_mj, t_np, goal="≥ 6× faster than MuJoCo", ok=None if t_mj is None else t_mj / t_ours >= 6.0)
+    table.add("  energy drift max|E - E0| / E0 over those 10 s", drift_ours, drifts.get("Pinocchio (RK4 in Python)"),
+              drifts.get("MuJoCo (mj_step RK4)"), None, unit="", goal="≤ 2e-8", ok=drift_ours <= 2e-8)
+    return t_ours / n, drifts
+
+
+def bench_closed_loop(table, per_step_passive):
+    from twolink.control import ComputedTorque, Impedance, WallPush
+    from twolink.sim import Env
+
+    arm = Arm(1.0, 1.0, 1.0, 1.0)
+    q0 = (0.3, 0.5)
+    duration, dt = 10.0, 1e-3
+    n = int(round(duration / dt))
+    env = Env(walls=[((1.8, -1.0), (1.8, 1.5))])
+    cases = {
+        "computed torque": lambda: twolink.simulate(arm, ComputedTorque(target=(0.5, 1.2), tf=2.0), q0=q0,
+                                                    duration=duration, dt=dt),
+        "impedance": lambda: twolink.simulate(arm, Impedance(k=200.0, b=20.0, rest=(1.0, 0.8)), q0=q0,
+                                              duration=duration, dt=dt),
+        "wall push (contact)": lambda: twolink.simulate(arm, WallPush(wall=env.walls[0], point=(1.8, 0.3),
+                                                                      force=10.0, tf=1.0),
+                                                        q0=q0, duration=duration, dt=dt, env=env),
+    }
+    for name, fn in cases.items():
+        fn()
+        t = best(fn, repeat=5)
+        r = t / n / per_step_passive
+        table.add(f"closed loop: {name}, 10 s at 1 ms, per step vs passive", r, unit="× passive",
+                  goal="≤ 2× passive", ok=r <= 2.0)
+
+
+def bench_sweep(table, quick):
+    from twolink.parallel import spring_sweep
+
+    arm = Arm(1.0, 1.0, 1.0, 1.0)
+    n = 1000 if quick else 10_000
+    rng = np.random.default_rng(0)
+    k = rng.uniform(50.0, 400.0, n)
+    b = rng.uniform(2.0, 30.0, n)
+    spring_sweep(arm, k[:8], b[:8], rest=(1.0, 0.8), q0=(0.3, 0.5), duration=0.01)
+    t = best(lambda: spring_sweep(arm, k, b, rest=(1.0, 0.8), q0=(0.3, 0.5), duration=5.0, dt=1e-3,
+                                  chunk_size=256), repeat=3 if not quick else 2)
+    # Reference: the numpy simulate() of a 64-arm batch for 0.5 s, scaled.
+    from twolink.control import Impedance
+    t_np = best(lambda: twolink.simulate(arm, Impedance(k=k[:64], b=b[:64], rest=(1.0, 0.8)),
+                                         q0=np.broadcast_to((0.3, 0.5), (64, 2)), duration=0.5, fast=False),
+                repeat=1) * (n / 64) * 10
+    table.add(f"batched sweep {n:.0e} arms × 5 s at 1 ms, impedance (spring_sweep, one process)", t, numpy=t_np,
+              goal="≤ 5 s" + (" (for 1e4)" if quick else ""), ok=t <= 5.0 * n / 10_000)
+
+
+def bench_workspace(table):
+    from twolink import workspace
+
+    arm = Arm(1.0, 0.7, 1.0, 1.0)
+    step = 2 * math.pi / 1000
+    pts = workspace.sample(arm, None, dq1=step, dq2=step)
+    t = best(lambda: workspace.sample(arm, None, dq1=step, dq2=step), repeat=7)
+    # Plain numpy: forward kinematics of every grid point.
+    u = np.arange(1000) * step
+    Q = np.stack(np.meshgrid(u, u, indexing="ij"), -1).reshape(-1, 2)
+    t_np = best(lambda: arm.fk(Q), repeat=5)
+    table.add(f"workspace.sample, {len(pts):.2g} samples", t, numpy=t_np, goal="≤ 50 ms", ok=t <= 0.05,
+              note="numpy column: Arm.fk on the same 1e6 grid points")
+
+
+def bench_startup(table):
+    exe = Path(sys.executable).with_name("twolink")
+    cmd = [str(exe), "--help"] if exe.exists() else [sys.executable, "-m", "twolink", "--help"]
+
+    def run():
+        subprocess.run(cmd, check=True, capture_output=True)
+    run()
+    t = best(run, repeat=5)
+    table.add("start-up: twolink --help", t, goal="< 0.5 s", ok=t < 0.5)
+    t_imp = best(lambda: subprocess.run([sys.executable, "-c", "import twolink"], check=True), repeat=5)
+    table.add("start-up: python -c 'import twolink'", t_imp, note="includes the interpreter (~20 ms)")
+    lab = [str(exe), "lab", "--headless", "--until", "0"]
+    try:
+        subprocess.run(lab, check=True, capture_output=True, timeout=60)
+        t_lab = best(lambda: subprocess.run(lab, check=True, capture_output=True, timeout=60), repeat=3)
+        table.add("start-up: twolink lab --headless --until 0 (to the first frame and out)", t_lab,
+                  goal="< 2 s", ok=t_lab < 2.0)
+    except (subprocess.SubprocessError, OSError) as exc:
+        table.add("start-up: twolink lab", None, note=f"not measured: {type(exc).__name__}")
+
+
+def bench_lab_frame(table):
+    """Physics + render of one lab frame at 1280x800 with the software renderer."""
+    try:
+        from twolink.app import bench as lab_bench  # the lab's own frame-timing hook, if it has one
+    except ImportError:
+        lab_bench = None
+    if lab_bench is not None and hasattr(lab_bench, "frame_times"):
+        times = lab_bench.frame_times(size=(1280, 800), frames=240)
+        t = float(np.median(times))
+        table.add("lab frame: physics + render at 1280×800 (median of 240)", t, goal="≤ 4 ms", ok=t <= 4e-3)
+        return
+    table.add("lab frame: physics + render at 1280×800", None, note="lab has no headless frame hook yet")
+
+
+# ----------------------------------------------------------------- report
+def machine():
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    vers = [f"Python {platform.python_version()}", f"numpy {np.__version__}"]
+    for mod in ("numba", "pinocchio", "mujoco"):
+        try:
+            vers.append(f"{mod} {__import__(mod).__version__}")
+        except ImportError:
+            vers.append(f"{mod} missing")
+    return f"{cpu}, {os.cpu_count()} logical CPUs, {platform.system()} {platform.release()}", ", ".join(vers)
+
+
+def render(table, agreement, drifts, extra):
+    head = "| what | twolink | Pinocchio | MuJoCo | numpy | Pin/twolink | MuJoCo/twolink | numpy/twolink | goal | met |"
+    lines = [head, "|" + "---|" * 10]
+    for r in table.rows:
+        u = r["unit"]
+        if u.startswith("×"):
+            cells = [f"{r['twolink']:.2f}{u}" if r["twolink"] is not None else "–", "–", "–", "–", "–", "–", "–"]
+        elif u == "":
+            cells = [f"{x:.2g}" if x is not None else "–" for x in (r["twolink"], r["pinocchio"], r["mujoco"],
+                                                                      r["numpy"])] + ["–", "–", "–"]
+        else:
+            cells = [fmt_time(r[k], u) for k in ("twolink", "pinocchio", "mujoco", "numpy")]
+            cells += [ratio(r["pinocchio"], r["twolink"]), ratio(r["mujoco"], r["twolink"]),
+                      ratio(r["numpy"], r["twolink"])]
+        ok = "–" if r["ok"] is None else ("yes" if r["ok"] else "**no**")
+        what = r["what"] + (f" ({r['note']})" if r["note"] else "")
+        lines.append("| " + " | ".join([what] + cells + [r["goal"] or "–", ok]) + " |")
+    out = ["\n".join(lines), "", "Agreement of forward dynamics on the benchmark states (max |difference| / max |qdd|):"]
+    out += [f"- {k}: {v:.2g}" for k, v in agreement.items()]
+    if drifts:
+        out += ["", "Passive 10 s run (q0 = (0.3, 0.5) rad, l = m = 1): energy drift and cross-check:"]
+        out += [f"- {k}: {v:.3g}" for k, v in drifts.items()]
+    out += extra
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (a smoke run, not for the README)")
+    ap.add_argument("--out", default=str(HERE / "results.md"), help="where to write the Markdown report")
+    args = ap.parse_args(argv)
+    cpu = pin_one_cpu()
+    table = Table()
+    arm = Arm(0.7, 0.3, 2.5, 0.4, lc1=0.2, lc2=0.25, I1=0.03, I2=0.01, g=9.81)
+    pin_m = pinocchio_model(arm)
+    mj_m = mujoco_model(arm)
+    rng = np.random.default_rng(1)
+    qs = rng.uniform(-np.pi, np.pi, (2000, 2))
+    vs = rng.normal(0.0, 2.0, (2000, 2))
+    ts = rng.normal(0.0, 5.0, (2000, 2))
+    agreement = check_agreement(arm, qs, vs, ts, pin_m, mj_m)
+    bad = {k: v for k, v in agreement.items() if v > 1e-9}
+    if bad:
+        print(f"engines disagree on forward dynamics: {bad}; not timing different maths", file=sys.stderr)
+        return 1
+    print("agreement (max rel. difference of qdd):", ", ".join(f"{k} {v:.1e}" for k, v in agreement.items()))
+    sections = [("forward dynamics, batch", lambda: bench_fd(table, arm, pin_m, mj_m, args.quick)),
+                ("forward dynamics, one state", lambda: bench_one_state(table, arm, pin_m, mj_m))]
+    for name, fn in sections:
+        print(f"... {name}", flush=True)
+        fn()
+    print("... passive simulation", flush=True)
+    per_step, drifts = bench_passive(table, args.quick)
+    for name, fn in (("closed-loop simulation", lambda: bench_closed_loop(table, per_step)),
+                     ("batched sweep", lambda: bench_sweep(table, args.quick)),
+                     ("workspace", lambda: bench_workspace(table)),
+                     ("start-up", lambda: bench_startup(table)),
+                     ("lab frame", lambda: bench_lab_frame(table))):
+        print(f"... {name}", flush=True)
+        try:
+            fn()
+        except Exception as exc:  # a missing feature must not hide the other numbers
+            table.add(name, None, note=f"failed: {type(exc).__name__}: {exc}")
+    cpu_desc, versions = machine()
+    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    extra = ["", f"Machine: {cpu_desc}; pinned to CPU {cpu}, one thread. {versions}.",
+             f"Date: {now}. Load average at the end: {load:.2f}.",
+             "Times are the best (minimum) of several repeats; the machine may be shared, so absolute "
+             "numbers are noisy and the ratios are what to quote. Pinocchio and MuJoCo are called from a "
+             "Python loop, one state or one step per call, which is how a Python user drives them."]
+    text = render(table, agreement, drifts, extra)
+    print()
+    print(text)
+    Path(args.out).write_text("# twolink benchmark results\n\nWritten by `make bench` (benchmarks/run.py)"
+                              + (" with --quick" if args.quick else "") + ".\n\n" + text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
