@@ -68,7 +68,7 @@ def test_dop853_agrees_with_rk4_under_control():
 def test_step_is_a_pure_transition_matching_simulator():
     arm = tl.Arm(1.0, 0.7, 1.0, 1.0)
     q, qd = np.array([0.3, 0.5]), np.zeros(2)
-    res = simulate(arm, None, q, duration=0.05, dt=1e-3)
+    res = simulate(arm, None, q, duration=0.05, dt=1e-3, fast=False)
     for _ in range(50):
         q, qd = step(arm, q, qd, np.zeros(2), 1e-3)
     np.testing.assert_array_equal(q, res.q[-1])
@@ -78,7 +78,7 @@ def test_step_is_a_pure_transition_matching_simulator():
 def test_simulator_steps_equal_simulate_and_time_is_counted():
     arm = tl.Arm(1.0, 0.7, 1.0, 1.0)
     q0 = np.radians([10.0, 80.0])
-    res = simulate(arm, ComputedTorque(target=(1.0, 0.5), tf=0.2), q0, duration=0.25)
+    res = simulate(arm, ComputedTorque(target=(1.0, 0.5), tf=0.2), q0, duration=0.25, fast=False)
     sim = Simulator(arm, ComputedTorque(target=(1.0, 0.5), tf=0.2), q0)
     for _ in range(25):
         sim.step(10)

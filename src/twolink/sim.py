@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 import math
 from typing import Callable, NamedTuple
 
@@ -328,16 +329,23 @@ def mass_bounds(arm: Arm) -> tuple[float, float]:
     return _mass_bounds_cached(arm.params)
 
 
-def contact_rate(arm: Arm, env: Env | None) -> float:
+def contact_rate(arm: Arm, env: Env | None, f_contact=None) -> float:
     """Fastest rate of the contacts that the integrator has to resolve (1/s).
 
     ``max(sqrt(sum k / m), sum c / m)`` with ``m`` the arm's smallest
     effective end-effector mass over all configurations: an upper bound on
-    the modulus of the contact's eigenvalues.
+    the modulus of the contact's eigenvalues. Regularised Coulomb friction
+    acts like a damper of ``mu f_n / v_eps`` while sticking; it counts with
+    twice the current contact force ``f_contact`` (N) when that is given.
     """
     if env is None or not env.walls:
         return 0.0
     w2, gam = env.rates(arm)
+    if f_contact is not None:
+        mu = sum(w.friction for w in env.walls)
+        if mu > 0.0:
+            fmax = float(np.max(np.linalg.norm(np.asarray(f_contact), axis=-1), initial=0.0))
+            gam += 2.0 * mu * fmax / _V_EPS * mass_bounds(arm)[1]
     return max(math.sqrt(w2), gam)
 
 
@@ -617,9 +625,9 @@ class Simulator:
         self.tau = np.zeros_like(self.q)
         self.saturated = np.zeros(self.q.shape, dtype=bool)
         self.substeps = 1
+        self.f_contact = self._sense()
         if self.controller is not None:
             self.controller.reset(self.arm, self.t, self.q, self.qd)
-        self.f_contact = self._sense()
 
     def _sense(self):
         f = _contact(self.arm, self.env, self.q, self.qd)
@@ -664,7 +672,7 @@ class Simulator:
     def _auto_substeps(self):
         if self._fixed_substeps is not None:
             return self._fixed_substeps
-        return choose_substeps(contact_rate(self.arm, self.env), self.dt, self.integrator)
+        return choose_substeps(contact_rate(self.arm, self.env, self.f_contact), self.dt, self.integrator)
 
     def check(self):
         """Apply the stiffness guard now; returns the substeps it chooses.
@@ -874,9 +882,11 @@ def _settle_time(t, err, tol):
 # ------------------------------------------------------------------ simulate
 # Compiled loops register here, keyed by controller type (None for passive).
 # A fast path is called as fn(arm, controller, q0, qd0, n_steps, dt, integrator,
-# env, control_steps, torque_limits, substeps) and returns a dict of arrays
-# {"q", "qd", "tau", "f_contact", "saturated"} of shape (n_steps + 1, ..., 2),
-# or None to decline (then the numpy reference runs).
+# env, control_steps, torque_limits, substeps[, t0=]) and returns a dict of arrays
+# {"q", "qd", "tau", "f_contact", "saturated"} of shape (n_steps + 1, ..., 2)
+# (optionally "substeps" and "events"), or None to decline (then the numpy
+# reference runs). With friction the reference chooses substeps per tick from
+# the measured contact force (contact_rate), which a fast path must match or decline.
 _FAST_PATHS: dict = {}
 
 
@@ -963,8 +973,9 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     fn = None if fast is False else _FAST_PATHS.get(type(controller) if controller is not None else None)
     arrays = None
     if fn is not None:
+        extra = {"t0": sim.t0} if "t0" in inspect.signature(fn).parameters else {}
         arrays = fn(arm, controller, sim.q, sim.qd, n, sim.dt, sim.integrator, env, sim._m, sim.torque_limits,
-                    substeps)
+                    substeps, **extra)
     events = []
     max_sub = 1
     if arrays is None:
