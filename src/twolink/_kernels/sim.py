@@ -45,7 +45,7 @@ RK4, SEMI_IMPLICIT_EULER = 0, 1
 
 
 # ------------------------------------------------------------------ physics
-@nb.njit(**_OPT)
+@nb.njit(inline="always", **_OPT)
 def _sc(q1, q2):
     if in_range(q1) and in_range(q2):
         s1, c1 = sincos(q1)
@@ -54,7 +54,7 @@ def _sc(q1, q2):
     return math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
 
 
-@nb.njit(**_OPT)
+@nb.njit(inline="always", **_OPT)
 def _ee(P, s1, c1, s2, c2, w1, w2):
     """End-effector position and velocity."""
     l1, l2 = P[0], P[1]
@@ -68,7 +68,7 @@ def _ee(P, s1, c1, s2, c2, w1, w2):
     return x, y, vx, vy
 
 
-@nb.njit(**_OPT)
+@nb.njit(inline="always", **_OPT)
 def _jt(P, s1, c1, s2, c2, fx, fy):
     """``J(q)^T f``."""
     l1, l2 = P[0], P[1]
@@ -77,7 +77,7 @@ def _jt(P, s1, c1, s2, c2, fx, fy):
     return (jx2 - l1 * s1) * fx + (jy2 + l1 * c1) * fy, jx2 * fx + jy2 * fy
 
 
-@nb.njit(**_OPT)
+@nb.njit(inline="always", **_OPT)
 def _gravity(P, s1, c1, s2, c2):
     gg2 = P[6] * (c1 * c2 - s1 * s2)
     return P[5] * c1 + gg2, gg2
@@ -166,9 +166,40 @@ def _inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
             m12 * v1 + d * v2 + h * w1 * w1 + g2)
 
 
+@nb.njit(**_OPT)
+def _reference(REF, PL, i, b, t):
+    """Planned (q, qd, qdd) at tick ``i`` / time ``t``: from the quintic's coefficients in ``PL`` if
+    given (rows: c0..c5 of joint 1, c0..c5 of joint 2, T, t0, end1, end2, vend1, vend2, t_end), else
+    from the table ``REF`` sampled in numpy."""
+    if PL.shape[0] == 0:
+        return REF[i, b, 0], REF[i, b, 1], REF[i, b, 2], REF[i, b, 3], REF[i, b, 4], REF[i, b, 5]
+    T = PL[b, 12]
+    s_raw = (t - PL[b, 13]) / T
+    s = min(max(s_raw, 0.0), 1.0)
+    if s_raw > 1.0:
+        extra = t - PL[b, 18]
+        v1 = PL[b, 16] / T
+        v2 = PL[b, 17] / T
+        return PL[b, 14] + v1 * extra, PL[b, 15] + v2 * extra, v1, v2, 0.0, 0.0
+    p1 = PL[b, 5]
+    p2 = PL[b, 11]
+    d1 = 0.0
+    d2 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    for k in range(4, -1, -1):
+        a1 = a1 * s + 2.0 * d1
+        a2 = a2 * s + 2.0 * d2
+        d1 = d1 * s + p1
+        d2 = d2 * s + p2
+        p1 = p1 * s + PL[b, k]
+        p2 = p2 * s + PL[b, 6 + k]
+    return p1, p2, d1 / T, d2 / T, a1 / (T * T), a2 / (T * T)
+
+
 # --------------------------------------------------------------- the loop
 @nb.njit(**_OPT)
-def run(P, PM, W, kind, C, REF, n, dt, m, substeps, method, lim, t0, t_end, qd_limit,
+def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, t_end, qd_limit,
         Q, QD, TAU, FC, SAT, EV):
     """Simulate every arm of the batch; returns 0, or 1 if a run diverged.
 
@@ -178,7 +209,8 @@ def run(P, PM, W, kind, C, REF, n, dt, m, substeps, method, lim, t0, t_end, qd_l
     W : (n_walls, 12) wall table.
     kind : controller kind (PASSIVE, IMPEDANCE, COMPUTED_TORQUE, WALL_PUSH).
     C : (B, nc) per-arm controller constants (see the Python wrappers).
-    REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick (computed torque / wall push).
+    REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick (computed torque / wall push),
+        used when ``PL`` has no rows; PL : (B, 19) the quintic plan (see :func:`_reference`).
     n, dt, m, substeps, method : steps, step (s), controller period in steps, substeps, integrator.
     lim : (2,) torque limits (inf for none).
     t0, t_end : start time and the plan's end time (s).
@@ -221,11 +253,11 @@ def run(P, PM, W, kind, C, REF, n, dt, m, substeps, method, lim, t0, t_end, qd_l
                         t1 += g1
                         t2 += g2
                 elif kind == COMPUTED_TORQUE:
-                    i = k // m
-                    e1 = REF[i, b, 0] - q1
-                    e2 = REF[i, b, 1] - q2
-                    v1 = REF[i, b, 4] + C[b, 2] * (REF[i, b, 2] - w1) + C[b, 0] * e1
-                    v2 = REF[i, b, 5] + C[b, 3] * (REF[i, b, 3] - w2) + C[b, 1] * e2
+                    r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, k // m, b, t)
+                    e1 = r1 - q1
+                    e2 = r2 - q2
+                    v1 = rdd1 + C[b, 2] * (rd1 - w1) + C[b, 0] * e1
+                    v2 = rdd2 + C[b, 3] * (rd2 - w2) + C[b, 1] * e2
                     if C[b, 6] != 0.0:
                         v1 += C[b, 4] * integ1
                         v2 += C[b, 5] * integ2
@@ -241,9 +273,9 @@ def run(P, PM, W, kind, C, REF, n, dt, m, substeps, method, lim, t0, t_end, qd_l
                     sm1, cm1, sm2, cm2 = _sc(q1, q2)
                     if phase == 0:
                         if t < t_end:
-                            i = k // m
-                            v1 = REF[i, b, 4] + C[b, 15] * (REF[i, b, 2] - w1) + C[b, 13] * (REF[i, b, 0] - q1)
-                            v2 = REF[i, b, 5] + C[b, 16] * (REF[i, b, 3] - w2) + C[b, 14] * (REF[i, b, 1] - q2)
+                            r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, k // m, b, t)
+                            v1 = rdd1 + C[b, 15] * (rd1 - w1) + C[b, 13] * (r1 - q1)
+                            v2 = rdd2 + C[b, 16] * (rd2 - w2) + C[b, 14] * (r2 - q2)
                             t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
                         else:
                             phase = 1
@@ -522,6 +554,22 @@ def _plan_samples(plan, n, m, dt, t0, bshape):
     return np.ascontiguousarray(ref.reshape(len(k), -1, 6))
 
 
+def _plan_table(plan, B, bshape):
+    """The quintic's numbers per arm for :func:`_reference`, or None for other plans."""
+    from ..trajectory import Polynomial
+
+    if type(plan) is not Polynomial or plan.coeffs.shape[-2] != 6:
+        return None
+    c = np.broadcast_to(plan.coeffs, bshape + (6, 2)).reshape(B, 6, 2)
+    cols = [c[:, :, 0], c[:, :, 1]]
+    for a in (plan.duration, plan.t0):
+        cols.append(np.broadcast_to(a, bshape).reshape(B, 1))
+    for a in (plan.end, plan._vend):
+        cols.append(np.broadcast_to(a, bshape + (2,)).reshape(B, 2))
+    cols.append(np.broadcast_to(plan.t_end, bshape).reshape(B, 1))
+    return np.ascontiguousarray(np.concatenate(cols, axis=1), dtype=float)
+
+
 def _computed_torque_constants(ctrl, B, bshape):
     if ctrl.plan is None:
         return None
@@ -568,8 +616,12 @@ def _fast_path(kind):
         if C is None:
             return None
         t0 = _start_time(controller)
+        PL = np.zeros((0, 19))
         if kind in (COMPUTED_TORQUE, WALL_PUSH):
-            REF = _plan_samples(controller.plan, n_steps, control_steps, dt, t0, bshape)
+            PL = _plan_table(controller.plan, B, bshape)
+            if PL is None:
+                PL = np.zeros((0, 19))
+                REF = _plan_samples(controller.plan, n_steps, control_steps, dt, t0, bshape)
             t_end = float(np.max(controller.plan.t_end))
         if substeps is None:
             # The reference's guard: only contact stiffness sets substeps (the torque is held over dt).
@@ -582,7 +634,7 @@ def _fast_path(kind):
         Q[0] = q0.reshape(B, 2)
         QD[0] = np.broadcast_to(np.asarray(qd0, dtype=float), q0.shape).reshape(B, 2)
         EV = np.full(4, -1, dtype=np.int64)
-        status = run(arm._pa, model._pa, _wall_table(arm, env), kind, C, REF, n_steps, float(dt),
+        status = run(arm._pa, model._pa, _wall_table(arm, env), kind, C, REF, PL, n_steps, float(dt),
                      int(control_steps), int(substeps), method, lim, float(t0), t_end, float(_sim._QD_LIMIT),
                      Q, QD, TAU, FC, SAT, EV)
         if status != 0:
