@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/twolink --help
+	$(VENV)/bin/twolink lab --fallback-demo demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2

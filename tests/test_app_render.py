@@ -39,7 +39,9 @@ def test_screenshot_shows_the_links_at_their_fk_positions(tmp_path, q_deg, size)
     # Scale check independent of the view's own maths: the shoulder-to-elbow pixel distance is l1 * scale.
     p0, p1 = lab.view.screen_from_world(joints[:2])
     assert math.hypot(*(p1 - p0)) == pytest.approx(1.0 * lab.view.scale, rel=1e-12)
-    assert lab.view.scale > 100  # auto-fit: the 1.7 m reach fills most of the view
+    # Auto-fit: the reach disc (1.7 m radius) fills most of the shorter side of the view.
+    _, _, vw, vh = lab.view.viewport
+    assert 2 * 1.7 * lab.view.scale >= 0.75 * min(vw, vh)
 
 
 def test_resize_refits_the_view():

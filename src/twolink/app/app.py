@@ -81,16 +81,16 @@ class Lab:
         self.frames = 0
         self.events_handled = 0
         self.shift = False
-        self.cursor_screen = None
+        self.cursor_world = None
         self._shot_count = 0
         self._fig_count = 0
         self._window = None
         self.surface = None
+        self.fonts = None
         self._open(size)
         from .draw import GridLayer, PointLayer
-        from .hud import Fonts, Panel
+        from .hud import Panel
 
-        self.fonts = Fonts()
         self.panel = Panel()
         self.points_layer = PointLayer()
         self.grid_layer = GridLayer()
@@ -117,8 +117,13 @@ class Lab:
     def _layout(self) -> None:
         from .hud import PANEL_W
 
+        from .hud import Fonts
+
         w, h = self.size
-        panel_w = PANEL_W if w >= 900 else max(240, w // 3)
+        scale = round(min(max(min(w / 1280.0, h / 780.0), 0.8), 1.3), 2)
+        if getattr(self, "fonts", None) is None or self.fonts.scale != scale:
+            self.fonts = Fonts(scale)
+        panel_w = int(PANEL_W * scale) if w >= 900 else max(240, w // 3)
         self.view_rect = (0, 0, w - panel_w, h)
         self.panel_rect = (w - panel_w, 0, panel_w, h)
         self.refit()
@@ -129,7 +134,7 @@ class Lab:
 
         arm = self.ctx.arm
         # Keep the reach disc clear of the readout box when the window is wide enough.
-        self.view = View.fit(self.view_rect, arm.base, arm.reach[1] * 1.12, clear_left=READOUT_W)
+        self.view = View.fit(self.view_rect, arm.base, arm.reach[1] * 1.2, clear_left=READOUT_W * self.fonts.scale)
 
     def resize(self, w: int, h: int) -> None:
         """Handle a window resize (also used by tests and the fuzzer)."""
@@ -154,6 +159,9 @@ class Lab:
             if changed:
                 self._guarded(self.scene.on_settings_changed, changed)
         self.refit()
+        if self.cursor_world is not None:
+            # The new scene learns where the mouse is without waiting for it to move.
+            self._guarded(self.scene.on_move, self.cursor_world.copy())
 
     def _values(self) -> dict:
         s = self.settings
@@ -167,12 +175,12 @@ class Lab:
 
     def move(self, p_world) -> None:
         """The cursor moved to a world point."""
-        self.cursor_screen = tuple(self.view.screen_from_world(p_world))
+        self.cursor_world = np.asarray(p_world, float)
         self._guarded(self.scene.on_move, np.asarray(p_world, float))
 
     def click(self, p_world, button: int = 1) -> None:
         """A mouse click at a world point (button 1 left, 3 right)."""
-        self.cursor_screen = tuple(self.view.screen_from_world(p_world))
+        self.cursor_world = np.asarray(p_world, float)
         if button == 3:
             self._guarded(self.scene.on_right_click, np.asarray(p_world, float))
         else:
@@ -454,8 +462,11 @@ class Lab:
         draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, self.points_layer,
                       self.grid_layer)
         vx, vy, vw, vh = self.view_rect
+        avoid = list(self.view.screen_from_world(snap.arm.joint_positions(snap.q)))
+        if snap.cursor is not None:
+            avoid.append(self.view.screen_from_world(snap.cursor))
         draw_readouts(self.surface, (vx + 12, vy + 12), self.fonts, snap, self.meter.fps,
-                      self.meter.real_time_factor)
+                      self.meter.real_time_factor, avoid)
         draw_bottom(self.surface, pg.Rect(self.view_rect), self.fonts, snap.instruction,
                     self.ctx.messages, self.script_time)
         self.panel.draw(self.surface, pg.Rect(self.panel_rect), self.fonts, self.settings, self.settings.scene,

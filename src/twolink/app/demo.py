@@ -43,7 +43,7 @@ def follow_script() -> tuple[Script, float]:
     ev += _path(0.2, 5.0, loop, 40)
     ev += [Event(5.2, "key", "tab"), Event(5.2, "set", {"steps": 25})]
     ev += _path(5.4, 7.8, _line((0.2 + 1.5, 0.5), (-0.6, 1.3)), 30)
-    ev += _path(8.0, 9.0, _line((-0.6, 1.3), (2.4, 0.8)), 30)   # out of reach: the dashed line
+    ev += _path(8.0, 9.0, _line((-0.6, 1.3), (1.3, 1.55)), 30)  # out of reach: the dashed line
     return _script("follow", ev), 10.5
 
 

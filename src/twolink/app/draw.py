@@ -171,17 +171,17 @@ def draw_grid(surface, view: View, font=None) -> None:
         pygame.draw.line(surface, AXIS, (left, oy), (left + width, oy))
     if font is not None:
         for gx in np.arange(math.floor(x0 / major) * major, x1 + major, major):
-            if abs(gx) < 1e-9:
-                continue
             sx, _ = view.screen_from_world([gx, 0.0])
-            label = font.render(f"{gx:g}", True, GRID_TEXT)
+            if abs(gx) < 1e-9 or sx > left + width - 40:
+                continue
+            label = font.render(f"{gx + 0.0:g}", True, GRID_TEXT)
             ly = min(max(oy + 3, top + 2), top + height - label.get_height() - 2)
             surface.blit(label, (sx + 3, ly))
         for gy in np.arange(math.floor(y0 / major) * major, y1 + major, major):
-            if abs(gy) < 1e-9:
-                continue
             _, sy = view.screen_from_world([0.0, gy])
-            label = font.render(f"{gy:g}", True, GRID_TEXT)
+            if abs(gy) < 1e-9 or sy > top + height - 20:
+                continue
+            label = font.render(f"{gy + 0.0:g}", True, GRID_TEXT)
             lx = min(max(ox + 4, left + 2), left + width - label.get_width() - 2)
             surface.blit(label, (lx, sy + 2))
         unit = font.render("m", True, GRID_TEXT)

@@ -53,7 +53,7 @@ HELP = [
     ("L", "apply the joint ranges (workspace panel) in every scene"),
     ("G", "gravity on / off"),
     ("Up Down", "select a parameter in the panel"),
-    ("Left Right", "change it (hold Shift for big steps); or - / + buttons, wheel"),
+    ("Left Right", "change it (Shift or PgUp / PgDn: big steps); or its - / + buttons, or the wheel"),
     ("", ""),
     ("follow", "move the mouse: the arm follows; out of reach it goes to the closest point"),
     ("wall", "click 1 stops the arm, 2 and 3 place the wall, 4 picks the point, 5 starts over"),
@@ -76,6 +76,7 @@ class Fonts:
 
     def __init__(self, scale: float = 1.0):
         pygame.font.init()
+        self.scale = scale
         self.small = pygame.font.SysFont("dejavusans,freesans,arial", max(int(12 * scale), 9))
         self.normal = pygame.font.SysFont("dejavusans,freesans,arial", max(int(14 * scale), 10))
         self.mono = pygame.font.SysFont("dejavusansmono,freemono,monospace", max(int(13 * scale), 9))
@@ -140,7 +141,7 @@ class Panel:
         y += 28
         rows = self.rows(scene)
         self.selected %= len(rows)
-        row_h = 25
+        row_h = max(20, int(round(25 * fonts.scale)))
         for i, (name, index) in enumerate(rows):
             if i == len(SCENE_ROWS[scene]):
                 y += 6
@@ -203,13 +204,13 @@ def _vec(v, fmt="{:7.3f}") -> str:
     if v is None:
         return "    --"
     v = np.asarray(v, float)
-    return "(" + ", ".join(fmt.format(x) for x in v) + ")"
+    return "(" + ", ".join(fmt.format(x + 0.0) for x in np.round(v, 6)) + ")"
 
 
 def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     """Text lines of the readout box, each with its colour."""
-    q_deg = deg_from_rad(snap.q)
-    tau = np.asarray(snap.torques, float)
+    q_deg = deg_from_rad(snap.q) + 0.0
+    tau = np.asarray(snap.torques, float) + 0.0
     k, v = (float(x) for x in snap.energy)
     lines = [
         (f"q1 {q_deg[0]:8.2f} deg    q2 {q_deg[1]:8.2f} deg", TEXT),
@@ -218,7 +219,7 @@ def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
         (f"tau1 {tau[0]:8.3f} N m  tau2 {tau[1]:8.3f} N m", TEXT),
     ]
     if snap.force is not None:
-        f = np.asarray(snap.force, float)
+        f = np.round(np.asarray(snap.force, float), 6) + 0.0
         lines.append((f"Fx {f[0]:8.3f} N   Fy {f[1]:8.3f} N", TEXT))
         lines.append((f"{snap.force_label} {math.hypot(*f):8.3f} N", TEXT))
     else:
@@ -231,8 +232,12 @@ def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     return lines
 
 
-def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float) -> pygame.Rect:
-    """The readout box in the top-left corner of the world view."""
+def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float, avoid=()) -> pygame.Rect:
+    """The readout box in the top-left corner of the world view.
+
+    ``avoid`` lists screen points (the arm's joints, the cursor); when one
+    falls under the box it is drawn more transparent so the arm shows through.
+    """
     lines = readout_lines(snap, fps, rtf)
     mode = f"  ·  {snap.mode}" if snap.mode else ""
     title = fonts.title.render(f"{snap.scene}{mode}", True, ACCENT)
@@ -240,8 +245,10 @@ def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float) -
     rendered = [fonts.mono.render(text, True, colour) for text, colour in lines]
     width = max([title.get_width() + tline.get_width() + 24] + [r.get_width() for r in rendered]) + 20
     height = 14 + title.get_height() + 6 + sum(r.get_height() + 2 for r in rendered) + 8
+    rect = pygame.Rect(origin, (width, height))
+    covered = any(rect.collidepoint(float(p[0]), float(p[1])) for p in avoid)
     box = pygame.Surface((width, height), pygame.SRCALPHA)
-    box.fill(BOX_BG)
+    box.fill(BOX_BG[:3] + ((110,) if covered else BOX_BG[3:]))
     surface.blit(box, origin)
     x, y = origin[0] + 10, origin[1] + 8
     surface.blit(title, (x, y))
@@ -255,25 +262,46 @@ def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float) -
 
 def draw_bottom(surface, view_rect: pygame.Rect, fonts: Fonts, instruction: str, messages, now: float) -> None:
     """Instruction bar and recent messages at the bottom of the world view."""
-    y = view_rect.bottom - 34
+    y = view_rect.bottom - 8
     if instruction:
-        s = fonts.normal.render(instruction, True, TEXT)
-        bar = pygame.Surface((s.get_width() + 24, 28), pygame.SRCALPHA)
+        lines = _wrap(instruction, fonts.normal, view_rect.width - 40)
+        line_h = fonts.normal.get_linesize()
+        rendered = [fonts.normal.render(t, True, TEXT) for t in lines]
+        w = max(r.get_width() for r in rendered) + 24
+        h = line_h * len(lines) + 10
+        y -= h
+        bar = pygame.Surface((w, h), pygame.SRCALPHA)
         bar.fill(BOX_BG)
-        x = view_rect.left + (view_rect.width - bar.get_width()) // 2
+        x = view_rect.left + (view_rect.width - w) // 2
         surface.blit(bar, (x, y))
-        surface.blit(s, (x + 12, y + 5))
+        for i, r in enumerate(rendered):
+            surface.blit(r, (x + (w - r.get_width()) // 2, y + 5 + i * line_h))
     recent = [(t, m) for t, m in messages if now - t < 5.0][-3:]
     for t, m in reversed(recent):
-        y -= 28
+        y -= 30
         age = now - t
         alpha = 255 if age < 4.0 else int(255 * (5.0 - age))
+        m = _wrap(m, fonts.normal, view_rect.width - 40)[0] + ("..." if fonts.normal.size(m)[0] > view_rect.width - 40 else "")
         s = fonts.normal.render(m, True, ACCENT)
         bar = pygame.Surface((s.get_width() + 20, 25), pygame.SRCALPHA)
         bar.fill((60, 40, 10, min(alpha, 210)))
         bar.blit(s, (10, 4))
         bar.set_alpha(alpha)
         surface.blit(bar, (view_rect.left + (view_rect.width - bar.get_width()) // 2, y))
+
+
+def _wrap(text: str, font, width: int) -> list[str]:
+    """Greedy word wrap of ``text`` into lines at most ``width`` px wide."""
+    words = text.split()
+    lines, cur = [], ""
+    for w in words:
+        trial = (cur + " " + w).strip()
+        if cur and font.size(trial)[0] > width:
+            lines.append(cur)
+            cur = w
+        else:
+            cur = trial
+    return lines + [cur] if cur else (lines or [""])
 
 
 def draw_help(surface, rect: pygame.Rect, fonts: Fonts) -> None:

@@ -124,7 +124,7 @@ class Settings:
         p = PARAM_BY_NAME[name]
         v = self.display(name)
         if p.kind == "bool":
-            return ("on" if v else "off") + (f" (g = {self.g_on:g} m/s^2)" if name == "gravity" and v else "")
+            return ("on" if v else "off") + (f" ({self.g_on:g} m/s^2)" if name == "gravity" and v else "")
         if name == "fps":
             return "uncapped" if v == 0 else f"{v:d} {p.unit}"
         if p.kind in ("vec2", "span"):

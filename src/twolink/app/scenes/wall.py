@@ -229,7 +229,8 @@ class WallScene(Scene):
             projected = self._project(self.cursor)
         arrow = None
         f = np.asarray(sim.f_contact, float)
-        readouts = [("stage", f"{self.stage}/4  ({getattr(sim.controller, 'phase', '')})")]
+        phase = getattr(sim.controller, "phase", "")
+        readouts = [("clicks", f"{self.stage} of 4  (controller: {phase})")]
         if self.stage == 4:
             start = self.point
             if np.hypot(*f) > 1e-6:
