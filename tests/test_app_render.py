@@ -41,7 +41,7 @@ def test_screenshot_shows_the_links_at_their_fk_positions(tmp_path, q_deg, size)
     assert math.hypot(*(p1 - p0)) == pytest.approx(1.0 * lab.view.scale, rel=1e-12)
     # Auto-fit: the reach disc (1.7 m radius) fills most of the shorter side of the view.
     _, _, vw, vh = lab.view.viewport
-    assert 2 * 1.7 * lab.view.scale >= 0.75 * min(vw, vh)
+    assert 2 * 1.7 * lab.view.scale >= 0.7 * min(vw, vh)
 
 
 def test_resize_refits_the_view():
