@@ -143,6 +143,7 @@ def _run_dask(func, chunks, dask, callback):
 
 # ------------------------------------------------------------ spring sweep
 SWEEP_METRICS = ("settle_time", "final_error", "max_error", "max_torque")
+_BLOCK = 256  # arms per compiled call inside a chunk (cache blocking)
 
 
 def spring_sweep(arm, k, b, rest, q0, qd0=None, duration: float = 5.0, dt: float = 1e-3, tol: float = 0.01,
@@ -252,8 +253,11 @@ def _spring_chunk(chunk, arm, rest, n_steps, dt, tol, model, gravity_compensatio
         pm = (model if model is not None else arm)._pa
         from . import sim
 
-        status = kern.impedance_metrics_simd(arm._pa, pm, C, q0, qd0, n_steps, dt, 1, substeps, lim, tol,
-                                             float(sim._QD_LIMIT), out)
+        status = 0
+        # Blocks of arms small enough that their state stays in L1/L2 over the whole run.
+        for s in chunk_slices(len(k), _BLOCK):
+            status = max(status, kern.impedance_metrics_simd(arm._pa, pm, C[s], q0[s], qd0[s], n_steps, dt, 1,
+                                                             substeps, lim, tol, float(sim._QD_LIMIT), out[s]))
         if status == 2:  # an angle beyond the polynomial sincos' range: the scalar kernel handles it
             status = kern.impedance_metrics(arm._pa, pm, C, q0, qd0, n_steps, dt, 1, substeps, kern.RK4, lim,
                                             tol, float(sim._QD_LIMIT), out)

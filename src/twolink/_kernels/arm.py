@@ -54,8 +54,8 @@ def _jt_f(P, s1, c1, s2, c2, fx, fy):
 @nb.njit(inline="always", **_OPT)
 def _solve(m11, m12, m22, r1, r2):
     """``M^{-1} r`` for symmetric 2x2 ``M`` by Cramer's rule."""
-    det = m11 * m22 - m12 * m12
-    return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+    inv = 1.0 / (m11 * m22 - m12 * m12)  # one division instead of two
+    return (m22 * r1 - m12 * r2) * inv, (m11 * r2 - m12 * r1) * inv
 
 
 @nb.njit(inline="always", **_OPT)

@@ -418,8 +418,8 @@ def _accel_free(P, q1, q2, w1, w2, t1, t2):
     r2 = t2 - h * w1 * w1 - gg2
     m11 = a + 2.0 * bc
     m12 = d + bc
-    det = m11 * d - m12 * m12
-    return (d * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+    inv = 1.0 / (m11 * d - m12 * m12)  # one division instead of two
+    return (d * r1 - m12 * r2) * inv, (m11 * r2 - m12 * r1) * inv
 
 
 @nb.njit(**_OPT)
