@@ -165,6 +165,7 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
     -------
     fig : matplotlib Figure
     """
+    import matplotlib
     from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
 
@@ -195,8 +196,7 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
             if pos.size and pos.max() / max(pos.min(), 1e-12) > 100:
                 norm = LogNorm(vmin=max(pos.min(), pos.max() * 1e-4), vmax=pos.max())
                 masked = np.ma.masked_where(~np.isfinite(data) | (data <= 0), data)
-        cm = __import__("matplotlib").colormaps[cmap].copy()
-        cm.set_bad("0.8")
+        cm = matplotlib.colormaps[cmap].with_extremes(bad="0.8")
         mesh = ax.pcolormesh(ke, be, masked, cmap=cm, norm=norm, shading="flat")
         cb = fig.colorbar(mesh, ax=ax)
         cb.set_label(label)
