@@ -373,17 +373,41 @@ def bench_startup(table):
 
 
 def bench_lab_frame(table):
-    """Physics + render of one lab frame at 1280x800 with the software renderer."""
+    """Physics + render of one lab frame at 1280x800 with the software renderer (SDL dummy driver).
+
+    The lab runs headless on its simulated clock at the default 60 fps cap, so each frame advances
+    1/60 s of physics (about 17 steps of 1 ms) and draws the scene and HUD; each scene gets a click
+    to set it moving. Reports the median and the 95th percentile over the timed frames.
+    """
+    from twolink.app.app import Lab
+
+    lab = Lab(headless=True, size=(1280, 800), render=True)
     try:
-        from twolink.app import bench as lab_bench  # the lab's own frame-timing hook, if it has one
-    except ImportError:
-        lab_bench = None
-    if lab_bench is not None and hasattr(lab_bench, "frame_times"):
-        times = lab_bench.frame_times(size=(1280, 800), frames=240)
-        t = float(np.median(times))
-        table.add("lab frame: physics + render at 1280×800 (median of 240)", t, goal="≤ 4 ms", ok=t <= 4e-3)
-        return
-    table.add("lab frame: physics + render at 1280×800", None, note="lab has no headless frame hook yet")
+        worst = 0.0
+        for scene, click in (("follow", (1.0, 0.8)), ("wall", None), ("spring", (0.6, 1.2)),
+                             ("workspace", None)):
+            lab.switch(scene)
+            if click is not None:
+                lab.click(click)
+            for _ in range(10):
+                lab.frame()
+            times = []
+            for _ in range(120):
+                t0 = time.perf_counter()
+                lab.frame()
+                times.append(time.perf_counter() - t0)
+            draw = []
+            for _ in range(60):
+                t0 = time.perf_counter()
+                lab.render()
+                draw.append(time.perf_counter() - t0)
+            med, p95 = float(np.median(times)), float(np.percentile(times, 95))
+            worst = max(worst, med)
+            table.add(f"lab frame, {scene} scene: physics 1/60 s + render at 1280×800 (median; p95 "
+                      f"{p95 * 1e3:.2g} ms; render alone {np.median(draw) * 1e3:.2g} ms)", med, goal="≤ 4 ms",
+                      ok=med <= 4e-3)
+    finally:
+        lab.close()
 
 
 # ----------------------------------------------------------------- report
