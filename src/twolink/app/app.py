@@ -133,8 +133,13 @@ class Lab:
         from .hud import READOUT_W
 
         arm = self.ctx.arm
-        # Keep the reach disc clear of the readout box when the window is wide enough.
-        self.view = View.fit(self.view_rect, arm.base, arm.reach[1] * 1.2, clear_left=READOUT_W * self.fonts.scale)
+        scene = getattr(self, "scene", None)
+        box = scene.fit_box() if scene is not None else None
+        if box is None:  # the reach disc, with room around it for out-of-reach targets
+            r = arm.reach[1] * 1.2
+            box = (arm.base[0] - r, arm.base[1] - r, arm.base[0] + r, arm.base[1] + r)
+        # Keep the picture clear of the readout box when the window is wide enough.
+        self.view = View.fit_box(self.view_rect, box, clear_left=READOUT_W * self.fonts.scale)
 
     def resize(self, w: int, h: int) -> None:
         """Handle a window resize (also used by tests and the fuzzer)."""
@@ -197,7 +202,7 @@ class Lab:
 
     def _changed(self, names: set) -> None:
         self._guarded(self.scene.on_settings_changed, names)
-        if names & ARM_NAMES:
+        if names & (ARM_NAMES | self.scene.fit_names):
             self.refit()
 
     def press(self, key: str, shift: bool = False) -> None:
@@ -465,14 +470,39 @@ class Lab:
         avoid = list(self.view.screen_from_world(snap.arm.joint_positions(snap.q)))
         if snap.cursor is not None:
             avoid.append(self.view.screen_from_world(snap.cursor))
-        draw_readouts(self.surface, (vx + 12, vy + 12), self.fonts, snap, self.meter.fps,
-                      self.meter.real_time_factor, avoid)
+        origin = self._readout_origin(snap)
+        draw_readouts(self.surface, origin, self.fonts, snap, self.meter.fps, self.meter.real_time_factor, avoid)
         draw_bottom(self.surface, pg.Rect(self.view_rect), self.fonts, snap.instruction,
                     self.ctx.messages, self.script_time)
         self.panel.draw(self.surface, pg.Rect(self.panel_rect), self.fonts, self.settings, self.settings.scene,
                         self.paused)
         if self.help:
             draw_help(self.surface, pg.Rect(0, 0, *self.size), self.fonts)
+
+    def _readout_origin(self, snap):
+        """Top-left or bottom-left corner for the readouts, whichever hides less of the scene's fixed content."""
+        from .hud import readout_size
+
+        vx, vy, vw, vh = self.view_rect
+        w, h = readout_size(self.fonts, snap, self.meter.fps, self.meter.real_time_factor)
+        top = (vx + 12, vy + 12)
+        bottom = (vx + 12, vy + vh - h - 12 - 2 * self.fonts.normal.get_linesize() - 20)
+        if bottom[1] <= top[1] + h:
+            return top
+        pts = [np.asarray(line, float)[::4] for line in (snap.boundary or [])]
+        if snap.points is not None and len(snap.points):
+            pts.append(np.asarray(snap.points, float)[:: max(1, len(snap.points) // 400)])
+        for p in (snap.wall or ()) + ((snap.rest,) if snap.rest is not None else ()):
+            pts.append(np.asarray(p, float)[None, :])
+        if not pts:
+            return top
+        px = self.view.screen_from_world(np.concatenate(pts, axis=0))
+
+        def covered(o):
+            return int(np.count_nonzero((px[:, 0] >= o[0]) & (px[:, 0] <= o[0] + w)
+                                        & (px[:, 1] >= o[1]) & (px[:, 1] <= o[1] + h)))
+
+        return bottom if covered(bottom) < covered(top) else top
 
     def _next_path(self, stem: str, ext: str, count: int) -> Path:
         self.save_dir.mkdir(parents=True, exist_ok=True)

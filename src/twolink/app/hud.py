@@ -204,13 +204,13 @@ def _vec(v, fmt="{:7.3f}") -> str:
     if v is None:
         return "    --"
     v = np.asarray(v, float)
-    return "(" + ", ".join(fmt.format(x + 0.0) for x in np.round(v, 6)) + ")"
+    return "(" + ", ".join(fmt.format(x + 0.0) for x in np.round(v, 3)) + ")"
 
 
 def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     """Text lines of the readout box, each with its colour."""
-    q_deg = deg_from_rad(snap.q) + 0.0
-    tau = np.asarray(snap.torques, float) + 0.0
+    q_deg = np.round(deg_from_rad(snap.q), 2) + 0.0
+    tau = np.round(np.asarray(snap.torques, float), 3) + 0.0
     k, v = (float(x) for x in snap.energy)
     lines = [
         (f"q1 {q_deg[0]:8.2f} deg    q2 {q_deg[1]:8.2f} deg", TEXT),
@@ -219,7 +219,7 @@ def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
         (f"tau1 {tau[0]:8.3f} N m  tau2 {tau[1]:8.3f} N m", TEXT),
     ]
     if snap.force is not None:
-        f = np.round(np.asarray(snap.force, float), 6) + 0.0
+        f = np.round(np.asarray(snap.force, float), 3) + 0.0
         lines.append((f"Fx {f[0]:8.3f} N   Fy {f[1]:8.3f} N", TEXT))
         lines.append((f"{snap.force_label} {math.hypot(*f):8.3f} N", TEXT))
     else:
@@ -232,8 +232,18 @@ def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     return lines
 
 
+def readout_size(fonts: Fonts, snap, fps: float, rtf: float) -> tuple[int, int]:
+    """Width and height (px) of the readout box for ``snap``."""
+    lines = readout_lines(snap, fps, rtf)
+    mode = f"  ·  {snap.mode}" if snap.mode else ""
+    w_title = fonts.title.size(f"{snap.scene}{mode}")[0] + fonts.mono.size(f"t = {snap.t:.2f} s")[0] + 24
+    width = max([w_title] + [fonts.mono.size(t)[0] for t, _ in lines]) + 20
+    height = 14 + fonts.title.get_linesize() + 6 + len(lines) * (fonts.mono.get_linesize() + 2) + 8
+    return width, height
+
+
 def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float, avoid=()) -> pygame.Rect:
-    """The readout box in the top-left corner of the world view.
+    """The readout box with its top-left corner at ``origin``.
 
     ``avoid`` lists screen points (the arm's joints, the cursor); when one
     falls under the box it is drawn more transparent so the arm shows through.

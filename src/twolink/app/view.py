@@ -54,14 +54,34 @@ class View:
             if there is room: the disc moves right (up to the viewport's
             edge) instead of shrinking.
         """
+        r = max(float(radius), 1e-6)
+        cx, cy = float(centre[0]), float(centre[1])
+        return cls.fit_box(viewport, (cx - r, cy - r, cx + r, cy + r), margin, clear_left)
+
+    @classmethod
+    def fit_box(cls, viewport, box, margin: float = 0.06, clear_left: float = 0.0) -> "View":
+        """The view that shows the world rectangle ``box`` as large as fits.
+
+        Parameters
+        ----------
+        viewport : (int, int, int, int)
+            ``(left, top, width, height)`` of the drawing area (px).
+        box : (float, float, float, float)
+            ``(xmin, ymin, xmax, ymax)`` to show (m).
+        margin : float
+            Fraction of the shorter side kept free on each side.
+        clear_left : float
+            Width (px) of a strip at the left to keep clear when there is room.
+        """
         _, _, width, height = viewport
-        usable = max(min(width, height) * (1.0 - 2.0 * margin), 1.0)
-        radius = max(float(radius), 1e-6)
-        scale = usable / (2.0 * radius)
-        # Horizontal room either side of the centred disc, and how far right it may move.
-        room = (width - usable) / 2.0
-        shift = min(max(clear_left - room, 0.0), max(room - margin * min(width, height), 0.0))
-        centre = (float(centre[0]) - shift / scale, float(centre[1]))
+        x0, y0, x1, y1 = (float(v) for v in box)
+        bw, bh = max(x1 - x0, 1e-6), max(y1 - y0, 1e-6)
+        pad = margin * min(width, height)
+        scale = max(min((width - 2 * pad) / bw, (height - 2 * pad) / bh), 1e-6)
+        # Horizontal room either side of the centred box, and how far right it may move.
+        room = (width - bw * scale) / 2.0
+        shift = min(max(clear_left - room, 0.0), max(room - pad, 0.0))
+        centre = ((x0 + x1) / 2.0 - shift / scale, (y0 + y1) / 2.0)
         return cls(viewport, scale, centre)
 
     @property

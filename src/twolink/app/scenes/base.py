@@ -232,6 +232,13 @@ class Scene:
     def on_settings_changed(self, names: set) -> None:
         """Parameters in ``names`` changed; rebuild what depends on them."""
 
+    #: Parameters whose change moves what :meth:`fit_box` returns.
+    fit_names: frozenset = frozenset()
+
+    def fit_box(self):
+        """World rectangle ``(xmin, ymin, xmax, ymax)`` the view should show, or None for the reach disc."""
+        return None
+
     # ----------------------------------------------------------- output
     def state(self) -> dict:
         """Minimal state: q, qd, ee, target, torques, force (SI)."""

@@ -31,6 +31,7 @@ class WorkspaceScene(Scene):
         self.points = None
         self.loops = []
         self.area = math.nan
+        self.bounds = None
         self.thinned = 1
         self._recompute()
         self._reach_to(self.arm.fk(self.q))
@@ -51,6 +52,7 @@ class WorkspaceScene(Scene):
         b = ws.boundary(arm, limits)
         self.loops = [np.asarray(loop, float) for loop in b.loops]
         self.area = float(b.area)
+        self.bounds = b.bounds if b.arcs else None
         if self.thinned > 1:
             self.ctx.message(f"workspace: {self.thinned}x thinned to keep {len(self.points)} points on screen")
 
@@ -64,6 +66,18 @@ class WorkspaceScene(Scene):
     def on_move(self, p) -> None:
         super().on_move(p)
         self._reach_to(self.cursor)
+
+    fit_names = frozenset({"q1", "q2", "angles"})
+
+    def fit_box(self):
+        """The workspace's exact bounds and the base, with a margin."""
+        if self.bounds is None:
+            return None
+        (x0, x1), (y0, y1) = self.bounds
+        bx, by = self.arm.base
+        x0, x1, y0, y1 = min(x0, bx), max(x1, bx), min(y0, by), max(y1, by)
+        pad = 0.15 * max(x1 - x0, y1 - y0, 0.2)
+        return (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
 
     def on_settings_changed(self, names: set) -> None:
         self._recompute()
