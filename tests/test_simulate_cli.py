@@ -193,3 +193,19 @@ def test_unreadable_config_exits_2(tmp_path, capsys):
     rc = main(["simulate", "follow", "--target", "1", "0", "--config", str(tmp_path / "missing.toml")])
     _, err = capsys.readouterr()
     assert rc == 2 and err.count("\n") == 1 and "cannot be read" in err
+
+
+def test_diverging_run_exits_1_with_one_line(capsys):
+    # An undamped spring sampled at 7 ms: allowed by the guard (rate * dt < 2) but a held
+    # undamped spring gains energy every step, so the run diverges.
+    rc = main(["simulate", "spring", "--k", "20000", "--b", "0", "--rest", "0.9", "0.4", "--start", "1.1", "0.2",
+               "--dt", "0.007", "--duration", "5"])
+    _, err = capsys.readouterr()
+    assert rc == 1
+    assert err.count("\n") == 1 and "simulation failed" in err and "diverged at t = " in err
+
+
+def test_gains_too_stiff_for_dt_exit_2(capsys):
+    rc = main(["simulate", "spring", "--k", "1e7", "--b", "0", "--rest", "0.9", "0.4", "--start", "1.1", "0.2"])
+    _, err = capsys.readouterr()
+    assert rc == 2 and err.count("\n") == 1 and "too stiff for a control period of 0.001 s" in err

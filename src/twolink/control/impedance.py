@@ -184,10 +184,12 @@ class Impedance(Controller):
         return tau
 
     def rates(self, arm):
+        # Only the active phase's gains act; the guard runs at every tick, so a phase change is checked too.
+        if self.phase == "move":
+            return float(np.max(self.kp)), float(np.max(self.kd))
         inv_m = mass_bounds(arm)[1]
-        w2 = max(self._norms[0], self._drag_norms[0]) * inv_m
-        gam = max(self._norms[1], self._drag_norms[1]) * inv_m
-        return max(w2, float(np.max(self.kp))), max(gam, float(np.max(self.kd)))
+        k, b = self._drag_norms if self.phase == "drag" else self._norms
+        return k * inv_m, b * inv_m
 
     # ------------------------------------------------------------- analysis
     def rest_pose(self, arm, q_ref=None):
