@@ -267,3 +267,14 @@ def test_wall_validation():
     np.testing.assert_allclose(w.normal((0.0, 0.0)), [1.0, 0.0])
     np.testing.assert_allclose(w.normal((2.0, 0.0)), [-1.0, 0.0])
     np.testing.assert_allclose(w.project([[0.0, 5.0], [3.0, 0.2]]), [[1.0, 1.0], [1.0, 0.2]])
+
+
+def test_docstring_examples():
+    import doctest
+
+    import twolink.sim
+    import twolink.trajectory
+
+    for mod in (twolink.sim, twolink.trajectory):
+        result = doctest.testmod(mod)
+        assert result.attempted > 0 and result.failed == 0, mod.__name__

@@ -953,7 +953,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     --------
     >>> from twolink import Arm
     >>> res = simulate(Arm(1.0, 1.0, 1.0, 1.0), None, q0=(0.3, 0.5), duration=0.1)
-    >>> res.q.shape, res.t[-1]
+    >>> res.q.shape, float(res.t[-1])
     ((101, 2), 0.1)
     """
     sim = Simulator(arm, controller, q0, qd0, dt=dt, integrator=integrator, env=env, control_dt=control_dt,
