@@ -110,26 +110,37 @@ class Lab:
                 pg.display.init()
                 pg.display.set_caption("twolink lab")
             self._window = pg.display.set_mode((w, h), pg.RESIZABLE)
+            try:  # pygame-ce >= 2.5: let the window manager enforce the minimum size
+                pg.Window.from_display_module().minimum_size = MIN_SIZE
+            except (AttributeError, pg.error):
+                pass
             self.surface = self._window
         self.size = (w, h)
         self._layout()
 
+    def _adopt_window_size(self) -> None:
+        """The user resized the window: pygame already resized the display surface."""
+        surface = self.pygame.display.get_surface()
+        if surface is None:
+            return
+        self._window = self.surface = surface
+        self.size = surface.get_size()
+        self._layout()
+
     def _layout(self) -> None:
-        from .hud import PANEL_W
+        from .hud import PANEL_W, Fonts
 
-        from .hud import Fonts
-
-        w, h = self.size
+        w, h = max(self.size[0], 2), max(self.size[1], 1)
         scale = round(min(max(min(w / 1280.0, h / 780.0), 0.8), 1.3), 2)
         if getattr(self, "fonts", None) is None or self.fonts.scale != scale:
             self.fonts = Fonts(scale)
-        panel_w = int(PANEL_W * scale) if w >= 900 else max(240, w // 3)
+        panel_w = int(PANEL_W * scale) if w >= 900 else min(max(240, w // 3), w // 2)
         self.view_rect = (0, 0, w - panel_w, h)
         self.panel_rect = (w - panel_w, 0, panel_w, h)
         self.refit()
 
     def refit(self) -> None:
-        """Auto-fit the view to the arm's reach around its base."""
+        """Auto-fit the view to the arm's reach around its base (or to the scene's own region)."""
         from .hud import READOUT_W
 
         arm = self.ctx.arm
@@ -288,7 +299,7 @@ class Lab:
         if ev.type == pg.QUIT:
             self.running = False
         elif ev.type == pg.VIDEORESIZE:
-            self.resize(ev.w, ev.h)
+            self._adopt_window_size()
         elif ev.type == pg.MOUSEMOTION:
             if not self.in_panel(ev.pos):
                 self.move(self.world_from_screen(ev.pos))
@@ -467,7 +478,9 @@ class Lab:
         draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, self.points_layer,
                       self.grid_layer)
         vx, vy, vw, vh = self.view_rect
-        avoid = list(self.view.screen_from_world(snap.arm.joint_positions(snap.q)))
+        joints = snap.arm.joint_positions(snap.q)
+        along = np.concatenate([joints[:-1] + f * (joints[1:] - joints[:-1]) for f in (0.25, 0.5, 0.75)])
+        avoid = list(self.view.screen_from_world(np.concatenate([joints, along])))
         if snap.cursor is not None:
             avoid.append(self.view.screen_from_world(snap.cursor))
         origin = self._readout_origin(snap)
