@@ -61,8 +61,8 @@ def test_dop853_agrees_with_rk4_under_control():
     for integ in ("rk4", "dop853"):
         ctrl = ComputedTorque(target=(0.6, -0.8), tf=0.3)
         runs[integ] = simulate(arm, ctrl, np.radians([0.0, 90.0]), duration=0.3, dt=2e-3, integrator=integ)
-    np.testing.assert_allclose(runs["rk4"].q, runs["dop853"].q, atol=1e-9)
-    np.testing.assert_allclose(runs["rk4"].qd, runs["dop853"].qd, atol=1e-7)
+    np.testing.assert_allclose(runs["rk4"].q, runs["dop853"].q, rtol=0, atol=2e-8)
+    np.testing.assert_allclose(runs["rk4"].qd, runs["dop853"].qd, rtol=0, atol=2e-7)
 
 
 def test_step_is_a_pure_transition_matching_simulator():
