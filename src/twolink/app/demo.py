@@ -115,6 +115,7 @@ def render_demo(out, tasks=tuple(SCRIPTS), size=(960, 600), gif_fps: float = 15.
         frames = []
         period = 1.0 / gif_fps
         next_t = [0.0]
+        palette = []
 
         def grab(lab_):
             if lab_.script_time + 1e-9 >= next_t[0]:
@@ -122,7 +123,10 @@ def render_demo(out, tasks=tuple(SCRIPTS), size=(960, 600), gif_fps: float = 15.
                 lab_.render()
                 raw = pygame.image.tobytes(lab_.surface, "RGB")
                 img = Image.frombytes("RGB", lab_.surface.get_size(), raw)
-                frames.append(img.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+                if not palette:
+                    palette.append(_palette(img))
+                # Mapping onto one fixed palette is fast and keeps colours steady between frames.
+                frames.append(img.quantize(palette=palette[0], dither=Image.Dither.NONE))
 
         lab.run(until=until, script=script, on_frame=grab)
         gif = out / f"{task}.gif"
@@ -132,3 +136,28 @@ def render_demo(out, tasks=tuple(SCRIPTS), size=(960, 600), gif_fps: float = 15.
         lab.close()
         paths += [gif, png]
     return paths
+
+
+def _palette(first):
+    """A 256-colour palette image: the theme's colours (with shades) plus those of the first frame."""
+    from PIL import Image
+
+    from . import draw, hud
+
+    def colours(mod):
+        return [tuple(v[:3]) for k, v in vars(mod).items() if k.isupper() and isinstance(v, tuple)
+                and len(v) in (3, 4) and all(isinstance(x, int) for x in v)]
+
+    theme = colours(draw) + colours(hud)
+    shades = []
+    for c in theme:  # anti-aliased edges blend each colour into the background
+        for f in (0.25, 0.5, 0.75, 1.0):
+            shades.append(tuple(int(draw.BG[i] + (c[i] - draw.BG[i]) * f) for i in range(3)))
+    strip = Image.new("RGB", (len(shades), 8))
+    for i, c in enumerate(shades):
+        strip.paste(c, (i, 0, i + 1, 8))
+    w, h = first.size
+    both = Image.new("RGB", (w, h + 8))
+    both.paste(first, (0, 0))
+    both.paste(strip.resize((w, 8)), (0, h))
+    return both.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)

@@ -206,5 +206,5 @@ def _demo(out, tasks, size, gif_fps) -> int:
     paths = render_demo(out, tasks, size=size, gif_fps=gif_fps)
     print(f"demo files in {os.path.abspath(out)}:")
     for p in paths:
-        print(f"  {p}")
+        print(f"  {os.path.abspath(p)}")
     return 0
