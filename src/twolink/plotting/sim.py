@@ -200,7 +200,7 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
         mesh = ax.pcolormesh(ke, be, masked, cmap=cm, norm=norm, shading="flat")
         cb = fig.colorbar(mesh, ax=ax)
         cb.set_label(label)
-        grey = {"settle_time": "grey: not settled", "overshoot": "grey: none (log scale)" if norm else None}
+        grey = {"settle_time": "grey: not settled", "overshoot": "grey: none; log scale" if norm else None}
         for j, (name, m) in enumerate((critical or {}).items()):
             ax.plot(kk, 2.0 * np.sqrt(kk * m), color="white" if j == 0 else "tab:red", lw=2 if j == 0 else 1.2,
                     ls="-" if j == 0 else "--", label=f"critical damping, {name} (m = {m:.3g} kg)")
