@@ -93,7 +93,8 @@ def ring(surface, colour, centre, radius: float, width: int = 1) -> None:
 
 def polyline(surface, colour, points, width: int = 1, closed: bool = False) -> None:
     """An anti-aliased polyline of screen points (N, 2)."""
-    pts = [_pt(p) for p in np.asarray(points, float) if np.all(np.isfinite(p))]
+    arr = np.asarray(points, float).reshape(-1, 2)
+    pts = arr[np.all(np.isfinite(arr), axis=1)].tolist()
     if len(pts) < 2:
         return
     if width <= 1:
@@ -284,28 +285,36 @@ class GridLayer:
 
 
 class PointLayer:
-    """Caches the workspace scatter on its own surface (thousands of dots)."""
+    """Caches the workspace scatter on its own surface (thousands of dots), cropped to the dots."""
 
     def __init__(self):
         self._key = None
         self._surface = None
+        self._offset = (0, 0)
 
     def blit(self, surface, view: View, points) -> None:
         key = (id(points), len(points), view.viewport, view.scale, view.centre, surface.get_size())
         if key != self._key:
-            layer = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
+            self._key = key
+            self._surface = None
             px = np.round(view.screen_from_world(points)).astype(int)
             w, h = surface.get_size()
             ok = (px[:, 0] >= 0) & (px[:, 0] < w - 1) & (px[:, 1] >= 0) & (px[:, 1] < h - 1)
             px = px[ok]
-            arr = pygame.surfarray.pixels3d(layer)
-            alpha = pygame.surfarray.pixels_alpha(layer)
-            for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
-                arr[px[:, 0] + dx, px[:, 1] + dy] = WORKSPACE_PTS
-                alpha[px[:, 0] + dx, px[:, 1] + dy] = 200
-            del arr, alpha
-            self._surface, self._key = layer, key
-        surface.blit(self._surface, (0, 0))
+            if len(px):
+                x0, y0 = px.min(axis=0)
+                x1, y1 = px.max(axis=0) + 2
+                layer = pygame.Surface((int(x1 - x0), int(y1 - y0)), pygame.SRCALPHA)
+                local = px - (x0, y0)
+                arr = pygame.surfarray.pixels3d(layer)
+                alpha = pygame.surfarray.pixels_alpha(layer)
+                for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
+                    arr[local[:, 0] + dx, local[:, 1] + dy] = WORKSPACE_PTS
+                    alpha[local[:, 0] + dx, local[:, 1] + dy] = 200
+                del arr, alpha
+                self._surface, self._offset = layer, (int(x0), int(y0))
+        if self._surface is not None:
+            surface.blit(self._surface, self._offset)
 
 
 def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None,
