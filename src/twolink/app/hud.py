@@ -150,7 +150,6 @@ class Panel:
             if i == self.selected:
                 pygame.draw.rect(surface, ROW_SEL, r, border_radius=4)
             self.regions.append((pygame.Rect(r.left, r.top, r.width - 60, r.height), ("select", i)))
-            p = PARAM_BY_NAME[name]
             enabled = _row_enabled(settings, scene, name)
             colour = TEXT if enabled else DIM
             surface.blit(fonts.normal.render(row_label(name, index), True, colour), (x0, y + 3))
@@ -163,7 +162,6 @@ class Panel:
                 s = fonts.normal.render(sym, True, TEXT)
                 surface.blit(s, s.get_rect(center=b.center))
                 self.regions.append((b, ("nudge", name, index, direction)))
-            del p
             y += row_h
         y += 10
         surface.blit(fonts.title.render("Show", True, TEXT), (x0, y))
@@ -291,7 +289,8 @@ def draw_bottom(surface, view_rect: pygame.Rect, fonts: Fonts, instruction: str,
         y -= 30
         age = now - t
         alpha = 255 if age < 4.0 else int(255 * (5.0 - age))
-        m = _wrap(m, fonts.normal, view_rect.width - 40)[0] + ("..." if fonts.normal.size(m)[0] > view_rect.width - 40 else "")
+        lines = _wrap(m, fonts.normal, view_rect.width - 40)
+        m = lines[0] + (" ..." if len(lines) > 1 else "")
         s = fonts.normal.render(m, True, ACCENT)
         bar = pygame.Surface((s.get_width() + 20, 25), pygame.SRCALPHA)
         bar.fill((60, 40, 10, min(alpha, 210)))

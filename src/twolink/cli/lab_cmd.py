@@ -6,7 +6,6 @@ missing, so ``twolink --help`` never needs it.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -69,7 +68,7 @@ def register(subparsers) -> None:
 
 def _import_pygame():
     try:
-        import pygame  # noqa: F401
+        import pygame  # noqa: F401  (only checking that it is installed)
     except ImportError:
         raise ValueError(INSTALL_HINT) from None
 

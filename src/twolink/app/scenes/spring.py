@@ -91,7 +91,7 @@ class SpringScene(Scene):
             self.ctx.message("spring: let go")
 
     def on_settings_changed(self, names: set) -> None:
-        sim, ctrl = self.sim, self.sim.controller
+        ctrl = self.sim.controller
         if names & {"l1", "l2", "base", "gravity", "mode", "use_limits", "q1", "q2", "angles"}:
             self._install()     # back to the spring phase with the new arm or mode
             return
