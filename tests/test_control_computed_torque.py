@@ -100,10 +100,10 @@ def test_tf_scales_the_motion_time():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(tf=0.0), r"tf must be a finite number in \(0, inf\)"),
-    (dict(tf=-1.0), r"tf must be a finite number in \(0, inf\)"),
-    (dict(kp=-5.0), r"kp must be a finite number in \(0, inf\)"),
-    (dict(kd=-1.0), r"kd must be a finite number in \[0, inf\)"),
+    (dict(tf=0.0), r"tf must be in \(0, inf\)"),
+    (dict(tf=-1.0), r"tf must be in \(0, inf\)"),
+    (dict(kp=-5.0), r"kp must be in \(0, inf\)"),
+    (dict(kd=-1.0), r"kd must be in \[0, inf\)"),
     (dict(target=(np.nan, 0.0)), "target must be a finite point"),
 ])
 def test_bad_parameters(kwargs, match):

@@ -128,8 +128,8 @@ def test_batched_gains_equal_single_runs():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(k=-1.0), r"k must be a finite number in \[0, inf\)"),
-    (dict(b=-0.5), r"b must be a finite number in \[0, inf\)"),
+    (dict(k=-1.0), r"k must be in \[0, inf\)"),
+    (dict(b=-0.5), r"b must be in \[0, inf\)"),
     (dict(k=[[1.0, 2.0], [0.0, 1.0]]), "must be symmetric"),
     (dict(k=[[1.0, 0.0], [0.0, -1.0]]), "positive semi-definite"),
     (dict(rest=(np.inf, 0.0)), "rest must be a finite point"),

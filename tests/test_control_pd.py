@@ -40,7 +40,7 @@ def test_hold_here_default():
 
 
 def test_bad_gains():
-    with pytest.raises(ValueError, match=r"kp must be a finite number in \(0, inf\)"):
+    with pytest.raises(ValueError, match=r"kp must be in \(0, inf\)"):
         PDGravity(kp=0.0)
     with pytest.raises(ValueError, match="either q_goal or target"):
         PDGravity(q_goal=(0, 0), target=(1, 0))

@@ -120,7 +120,7 @@ def test_console_script_exit_status_and_one_line():
                            "--rest", "1", "0", "--start", "1.2", "0"], capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
-    assert "k must be a finite number in [0, inf), got -5" in proc.stderr
+    assert "k must be in [0, inf), got -5" in proc.stderr
 
 
 BAD = [
@@ -135,9 +135,9 @@ BAD = [
     (["simulate", "follow", "--target", "1", "0", "--steps", "2.5", "--mode", "kinematic"], "invalid int value"),
     # negative k or b
     (["simulate", "spring", "--k", "-1", "--b", "1", "--rest", "1", "0", "--start", "1.2", "0"],
-     r"k must be a finite number in [0, inf), got -1"),
+     r"k must be in [0, inf), got -1"),
     (["simulate", "spring", "--k", "1", "--b", "-2", "--rest", "1", "0", "--start", "1.2", "0"],
-     r"b must be a finite number in [0, inf), got -2"),
+     r"b must be in [0, inf), got -2"),
     # dt <= 0
     (["simulate", "follow", "--target", "1", "0", "--dt", "0"], "dt must be in (0, inf), got 0"),
     (["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0", "--force", "5", "--dt", "-0.001"],
@@ -152,7 +152,7 @@ BAD = [
     (["simulate", "follow", "--target", "1", "0", "--tf", "0"], "tf must be in (0, inf), got 0"),
     (["simulate", "follow", "--target", "1", "0", "--tf", "-1"], "tf must be in (0, inf), got -1"),
     (["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0", "--force", "5", "--tf", "0"],
-     r"tf must be a finite number in (0, inf)"),
+     r"tf must be in (0, inf)"),
     # other bad values
     (["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0", "--force", "0"],
      "force must be in (0, inf), got 0"),

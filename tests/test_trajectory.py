@@ -139,7 +139,7 @@ def test_cartesian_line_is_straight_and_ends_at_rest():
 
 @pytest.mark.parametrize("tf", [0.0, -1.0, np.nan])
 def test_bad_duration(tf):
-    with pytest.raises(ValueError, match=r"tf must be a finite number in \(0, inf\)"):
+    with pytest.raises(ValueError, match=r"tf must be (a finite number )?in \(0, inf\)"):
         tr.quintic([0, 0], [1, 1], tf)
 
 

@@ -24,8 +24,13 @@ def _bound(x: float) -> str:
     return f"{x:g}"
 
 
+def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
+    return (("(" if lo_open or lo == -math.inf else "[") + _bound(lo) + ", "
+            + _bound(hi) + (")" if hi_open or hi == math.inf else "]"))
+
+
 def check_number(name: str, value, lo: float = -math.inf, hi: float = math.inf,
-                 lo_open: bool = False, hi_open: bool = False) -> float:
+                 lo_open: bool = False, hi_open: bool = False, hint: str = "") -> float:
     """Return ``value`` as a float after checking it is finite and in range.
 
     Parameters
@@ -38,14 +43,15 @@ def check_number(name: str, value, lo: float = -math.inf, hi: float = math.inf,
         Bounds of the allowed interval.
     lo_open, hi_open : bool
         Whether the bounds themselves are excluded.
+    hint : str
+        Optional words after the interval, e.g. ``"(the motion's duration in s)"``.
 
     Raises
     ------
     ValueError
         ``"<name> must be in <interval>, got <value>"``.
     """
-    interval = (("(" if lo_open or lo == -math.inf else "[") + _bound(lo) + ", "
-                + _bound(hi) + (")" if hi_open or hi == math.inf else "]"))
+    interval = _interval(lo, hi, lo_open, hi_open) + (f" {hint}" if hint else "")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -55,6 +61,34 @@ def check_number(name: str, value, lo: float = -math.inf, hi: float = math.inf,
     if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
         raise ValueError(f"{name} must be in {interval}, got {x:g}")
     return x
+
+
+def check_array(name: str, value, lo: float = -math.inf, hi: float = math.inf,
+                lo_open: bool = False, hi_open: bool = False, hint: str = "") -> np.ndarray:
+    """``value`` as a float array after checking every element as :func:`check_number` does.
+
+    Use it for parameters that may be scalars or per-batch / per-joint arrays
+    (gains, durations, limits). The message names the first offending element.
+
+    Returns
+    -------
+    arr : ndarray
+        ``np.asarray(value, dtype=float)``, any shape.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or an array of numbers in "
+                         f"{_interval(lo, hi, lo_open, hi_open)}, got {_fmt(value)}") from None
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(arr) & (arr >= lo) & (arr <= hi)
+        if lo_open:
+            ok &= arr > lo
+        if hi_open:
+            ok &= arr < hi
+    if not np.all(ok):
+        check_number(name, arr[~ok].ravel()[0], lo, hi, lo_open, hi_open, hint)
+    return arr
 
 
 def check_positive(name: str, value) -> float:

@@ -31,26 +31,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import as_vec2, broadcast_vec2
+from ._validate import as_vec2, broadcast_vec2, check_array
 
 __all__ = ["Polynomial", "Trapezoid", "CartesianLine", "cubic", "quintic", "trapezoid", "line", "replan",
            "minimum_jerk"]
 
 
 def _positive_array(name, value):
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
-        bad = arr[~(np.isfinite(arr) & (arr > 0.0))] if arr.ndim else arr
-        raise ValueError(f"{name} must be a finite number in (0, inf), got {np.asarray(bad).ravel()[0]:g}"
-                         if np.size(bad) else f"{name} must be > 0")
-    return arr
+    return check_array(name, value, 0.0, lo_open=True)
 
 
 def _finite_array(name, value):
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
+    return check_array(name, value)
 
 
 class Polynomial:

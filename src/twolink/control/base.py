@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import as_vec2
+from .._validate import as_vec2, check_array
 from ..arm import Arm, _coriolis_terms, _gravity_terms, _mass_terms
 
 __all__ = ["Controller", "reachable_point", "goal_from_target"]
@@ -66,13 +66,7 @@ class Controller:
 # ------------------------------------------------------------------ helpers
 def _gain(name, value, allow_zero=True):
     """A non-negative gain, scalar or per batch / per joint; returned as an array."""
-    arr = np.asarray(value, dtype=float)
-    ok = np.isfinite(arr) & ((arr >= 0.0) if allow_zero else (arr > 0.0))
-    if not np.all(ok):
-        bad = float(np.asarray(arr)[~ok].ravel()[0]) if arr.ndim else float(arr)
-        rng = "[0, inf)" if allow_zero else "(0, inf)"
-        raise ValueError(f"{name} must be a finite number in {rng}, got {bad:g}")
-    return arr
+    return check_array(name, value, 0.0, lo_open=not allow_zero)
 
 
 def _cart_gain(name, value):
@@ -96,11 +90,7 @@ def _norm2(mat) -> float:
 
 
 def _tf(value, name="tf"):
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
-        bad = float(arr.ravel()[~(np.isfinite(arr.ravel()) & (arr.ravel() > 0))][0])
-        raise ValueError(f"{name} must be a finite number in (0, inf) (the motion's duration in s), got {bad:g}")
-    return arr
+    return check_array(name, value, 0.0, lo_open=True, hint="(the motion's duration in s)")
 
 
 def reachable_point(arm: Arm, p, limits=None):
