@@ -10,3 +10,9 @@ so they can be tested without a display.
 Physics and control come from :mod:`twolink.sim` and :mod:`twolink.control`;
 the scenes only read their state and forward the user's input to them.
 """
+
+import os
+
+# pygame prints a greeting on import; the CLI's stdout is for results only.
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+

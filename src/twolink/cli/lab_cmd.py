@@ -67,6 +67,8 @@ def register(subparsers) -> None:
 
 
 def _import_pygame():
+    from .. import app  # noqa: F401  (quiets pygame's import greeting)
+
     try:
         import pygame  # noqa: F401  (only checking that it is installed)
     except ImportError:
