@@ -37,7 +37,7 @@ from .arm import Arm, Params, _forward_dynamics, _jacobian, _mass_terms
 
 __all__ = ["simulate", "step", "Simulator", "Snapshot", "Result", "Env", "Wall", "SimulationError",
            "INTEGRATORS", "stiffness_rate", "contact_rate", "control_rate", "choose_substeps",
-           "check_control_rate", "register_fast_path"]
+           "check_control_rate", "register_fast_path", "register_step_path"]
 
 INTEGRATORS = ("rk4", "semi-implicit-euler", "dop853")
 
@@ -548,6 +548,10 @@ class Simulator:
         effective mass.
     t0 : float
         Initial time (s).
+    fast : bool, optional
+        Let :meth:`step` hand whole chunks of steps to a compiled path
+        registered for the controller's type (default). ``False`` always runs
+        the numpy reference loop; may be changed between steps.
 
     Notes
     -----
@@ -565,7 +569,7 @@ class Simulator:
 
     def __init__(self, arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, dt: float = 1e-3,
                  integrator: str = "rk4", env: Env | None = None, control_dt: float | None = None,
-                 torque_limits=None, substeps: int | None = None, t0: float = 0.0):
+                 torque_limits=None, substeps: int | None = None, t0: float = 0.0, fast: bool | None = None):
         if not isinstance(arm, Arm):
             raise ValueError(f"arm must be a twolink.Arm, got {type(arm).__name__}")
         self.dt = check_positive("dt", dt)
@@ -585,6 +589,7 @@ class Simulator:
         self.env = env
         self.controller = controller
         self.torque_limits = torque_limits
+        self.fast = fast
         self.reset(q0, qd0, t0)
 
     # ---------------------------------------------------------------- state
@@ -689,11 +694,22 @@ class Simulator:
     def step(self, n: int = 1):
         """Advance ``n`` physics steps of ``dt``.
 
+        A compiled path registered for the controller's type (see
+        :func:`register_step_path`) runs as many of the steps as it covers;
+        the numpy reference loop runs the rest. Both give the same states,
+        torques, phases and errors (to rounding).
+
         Raises
         ------
         SimulationError
             If the state becomes non-finite or runs away (|qd| > 1e4 rad/s).
+        ValueError
+            From the stiffness guard, at the controller tick where it trips.
         """
+        if n > 0 and self.fast is not False:
+            fn = _step_path(self)
+            if fn is not None:
+                n -= fn(self, n)
         ctrl = self.controller
         kin = ctrl is not None and getattr(ctrl, "kinematic", False)
         stepper = _STEPPERS[self.integrator]
@@ -719,6 +735,42 @@ class Simulator:
             self.q, self.qd = q, qd
             self.f_contact = self._sense()
         return self
+
+
+# Compiled chunks of Simulator.step register here, keyed by controller type
+# (None for passive). fn(simulator, n) advances the simulator by up to n steps
+# exactly as the reference loop would (state, latched torque, saturation,
+# substeps, f_contact, the controller's phase and internal state) and returns
+# how many it ran; 0 declines. The reference loop then runs the remaining
+# steps, so a path may stop early wherever the reference must take over: at an
+# unsupported case, just before a step that diverges (the reference raises
+# SimulationError there), or before a controller tick the stiffness guard
+# refuses (the reference raises ValueError there).
+_STEP_PATHS: dict = {}
+_step_paths_loaded = False
+
+
+def register_step_path(controller_type, fn: Callable) -> None:
+    """Plug a compiled chunk stepper in for one controller type (``None``: passive).
+
+    ``fn(simulator, n) -> int`` must reproduce :meth:`Simulator.step` for the
+    steps it runs (to rounding error) and return how many it ran (0 to decline).
+    """
+    _STEP_PATHS[controller_type] = fn
+
+
+def _step_path(sim: Simulator):
+    """The registered chunk stepper for ``sim``'s controller, or None (single arms only)."""
+    global _step_paths_loaded
+    if sim.q.shape != (2,):
+        return None
+    if not _step_paths_loaded:
+        _step_paths_loaded = True
+        from . import _kernels
+
+        _kernels.load("step")  # registers the compiled chunk steppers (imports numba)
+    ctrl = sim.controller
+    return _STEP_PATHS.get(None if ctrl is None else type(ctrl))
 
 
 # -------------------------------------------------------------------- result
@@ -936,7 +988,9 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
         run (for progress bars).
     fast : bool, optional
         Use a registered compiled loop for this controller type when one
-        exists (default). ``False`` forces the numpy reference.
+        exists (default); where none covers the run, the per-step loop still
+        uses the compiled chunk steppers of :meth:`Simulator.step`. ``False``
+        forces the numpy reference throughout.
 
     Returns
     -------
@@ -957,7 +1011,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     ((101, 2), 0.1)
     """
     sim = Simulator(arm, controller, q0, qd0, dt=dt, integrator=integrator, env=env, control_dt=control_dt,
-                    torque_limits=torque_limits, substeps=substeps, t0=t0)
+                    torque_limits=torque_limits, substeps=substeps, t0=t0, fast=fast)
     duration = check_positive("duration", duration)
     sim.check()
     n = max(1, int(round(duration / sim.dt)))

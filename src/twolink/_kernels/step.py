@@ -1,0 +1,517 @@
+"""Compiled chunks of :meth:`twolink.sim.Simulator.step` for one arm.
+
+Importing this module registers chunk steppers with
+:func:`twolink.sim.register_step_path`. The interactive lab calls
+``Simulator.step(k)`` with ``k`` of a few steps many times per frame and edits
+the controller between calls (new targets, gains, rest point, drag point), so
+a stepper reads the simulator and its controller afresh at every call, runs
+the steps in numba and writes everything back: the state, the latched torque
+and its saturation, the substeps, the sensed contact force, the controller's
+phase and its integral term. Nothing is cached except by object identity of
+immutable things (the quintic plans, the arm and the environment).
+
+The per-step law of every controller is the one of its ``torque`` method,
+written out with the scalar helpers of :mod:`twolink._kernels.sim`; results
+equal the numpy reference loop to rounding (tests/test_step_paths.py checks
+1e-12).
+
+The kernel stops early, and the reference loop takes the remaining steps,
+
+* after a controller tick that changed the phase (the wrapper then writes
+  the new phase back and runs the stiffness guard for it before going on),
+* before a step that diverges, with the controller's state from before that
+  step's tick, so that the reference redoes the step and raises
+  :class:`twolink.SimulationError` itself.
+
+A stepper declines (returns 0) for what it does not cover: batches, the
+dop853 integrator, walls with friction (the reference picks substeps per
+tick from the measured force), plans other than quintics, gains that do not
+broadcast to one arm, or a guard that refuses the gains (the reference then
+raises its ValueError at the right tick).
+
+Covered: passive (``None``), :class:`~twolink.control.ComputedTorque` (move
+and hold), :class:`~twolink.control.PDGravity` (step or quintic reference),
+:class:`~twolink.control.Impedance` (spring, move, drag),
+:class:`~twolink.control.WallPush` (move, approach, push; the walls of the
+Env as contacts) and :class:`~twolink.control.KinematicFollower` (plain
+Python: its state depends only on time, so a chunk needs one evaluation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from . import JIT_OPTIONS
+from .sim import RK4, SEMI_IMPLICIT_EULER, _contact, _ee, _gravity, _inverse_dynamics, _jt, _reference, _sc, _step
+
+_OPT = JIT_OPTIONS
+
+PASSIVE, COMPUTED_TORQUE, PD_GRAVITY, IMPEDANCE, WALL_PUSH = 0, 1, 2, 3, 4
+
+# Layout of the state vector S (float64) shared with the wrappers.
+_Q, _QD, _TAU, _FC, _SAT = 0, 2, 4, 6, 8
+_PHASE, _INTEG, _SUB, _TICKED, _STATUS = 10, 11, 13, 14, 15
+S_SIZE = 16
+DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
+
+# Controller constants C, per kind (indices into C):
+#   COMPUTED_TORQUE: kp1 kp2 kd1 kd2 ki1 ki2 any_ki t_end
+#   PD_GRAVITY:      kp1 kp2 kd1 kd2 has_plan qg1 qg2 t_end
+#   IMPEDANCE:       K(4) B(4) rest(2) dragK(4) dragB(4) drag_target(2) gc kp1 kp2 kd1 kd2 release_at
+#                    (0-3, 4-7, 8-9, 10-13, 14-17, 18-19, 20, 21-22, 23-24, 25)
+#   WALL_PUSH:       force kf ki bn kt bt threshold cx cy nx ny ux uy kp kd approach_speed t_end
+# Phase codes: ComputedTorque / PDGravity 0 move 1 hold; Impedance 0 spring 1 move 2 drag;
+# WallPush 0 move 1 approach 2 push.
+
+_NO_REF = np.zeros((1, 1, 6))
+
+
+@nb.njit(**_OPT)
+def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, lim, qd_limit):
+    """Run up to ``n`` steps from step index ``k0``; returns the steps run, ``S`` updated in place.
+
+    Parameters (all trusted)
+    ------------------------
+    P, PM : (9,) packed parameters of the simulated arm and of the controller's model.
+    W : (n_walls, 12) wall table (see :func:`twolink._kernels.sim._contact`).
+    kind : controller kind; C : its constants (see the table above).
+    PL : (1, 19) the quintic plan (see :func:`twolink._kernels.sim._reference`); REF : unused table.
+    S : (16,) state in and out: q, qd, tau, f_contact (sensed, by the arm), saturated (0/1), phase code,
+        integral (2), substeps in effect, out: whether a tick ran, the status (DONE, PHASE_CHANGED, DIVERGED).
+    n, k0, m : steps, index of the first one, controller period in steps.
+    dt, t0 : step and the simulator's start time (s); tick time ``t0 + k dt`` as in the reference.
+    sub_tick : substeps the guard chose for ticks in this call.
+    method : RK4 or SEMI_IMPLICIT_EULER; lim : (2,) torque limits (inf for none).
+    qd_limit : joint rate beyond which the run counts as diverged (rad/s).
+    """
+    q1, q2, w1, w2 = S[0], S[1], S[2], S[3]
+    t1, t2 = S[4], S[5]
+    fcx, fcy = S[6], S[7]
+    sat1, sat2 = S[8], S[9]
+    phase = np.int64(S[10])
+    i1, i2 = S[11], S[12]
+    sub = np.int64(S[13])
+    ticked = S[14]
+    status = DONE
+    cdt = m * dt
+    done = 0
+    for j in range(n):
+        k = k0 + j
+        # What a diverging step must leave untouched (the reference redoes its tick).
+        b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub = t1, t2, sat1, sat2, phase, i1, i2, sub
+        old_phase = phase
+        tick = k % m == 0
+        if tick:
+            sub = sub_tick
+            t = t0 + k * dt
+            sm1, cm1, sm2, cm2 = _sc(q1, q2)
+            if kind == COMPUTED_TORQUE:
+                r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, 0, 0, t)
+                e1 = r1 - q1
+                e2 = r2 - q2
+                v1 = rdd1 + C[2] * (rd1 - w1) + C[0] * e1
+                v2 = rdd2 + C[3] * (rd2 - w2) + C[1] * e2
+                if C[6] != 0.0:
+                    v1 += C[4] * i1
+                    v2 += C[5] * i2
+                    i1 = i1 + e1 * cdt
+                    i2 = i2 + e2 * cdt
+                if t >= C[7]:
+                    phase = 1
+                t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
+            elif kind == PD_GRAVITY:
+                if C[4] != 0.0:
+                    r1, r2, rd1, rd2, _a1, _a2 = _reference(REF, PL, 0, 0, t)
+                    if t >= C[7]:
+                        phase = 1
+                else:
+                    r1, r2, rd1, rd2 = C[5], C[6], 0.0, 0.0
+                g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
+                t1 = C[0] * (r1 - q1) + C[2] * (rd1 - w1) + g1
+                t2 = C[1] * (r2 - q2) + C[3] * (rd2 - w2) + g2
+            elif kind == IMPEDANCE:
+                if phase == 1:
+                    r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, 0, 0, t)
+                    v1 = rdd1 + C[23] * (rd1 - w1) + C[21] * (r1 - q1)
+                    v2 = rdd2 + C[24] * (rd2 - w2) + C[22] * (r2 - q2)
+                    t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
+                    if t >= C[25]:
+                        phase = 0
+                else:
+                    o = 10 if phase == 2 else 0  # the drag coupling or the spring
+                    x0 = C[18] if phase == 2 else C[8]
+                    y0 = C[19] if phase == 2 else C[9]
+                    x, y, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
+                    ex = x0 - x
+                    ey = y0 - y
+                    f1 = C[o] * ex + C[o + 1] * ey - (C[o + 4] * vx + C[o + 5] * vy)
+                    f2 = C[o + 2] * ex + C[o + 3] * ey - (C[o + 6] * vx + C[o + 7] * vy)
+                    t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
+                    if C[20] != 0.0:
+                        g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
+                        t1 += g1
+                        t2 += g2
+            elif kind == WALL_PUSH:
+                moving = False
+                if phase == 0:
+                    if t < C[16]:
+                        r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, 0, 0, t)
+                        v1 = rdd1 + C[14] * (rd1 - w1) + C[13] * (r1 - q1)
+                        v2 = rdd2 + C[14] * (rd2 - w2) + C[13] * (r2 - q2)
+                        t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
+                        moving = True
+                    else:
+                        phase = 1
+                if not moving:
+                    nx, ny, ux, uy = C[9], C[10], C[11], C[12]
+                    x, y, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
+                    f_meas = fcx * nx + fcy * ny
+                    vn = vx * nx + vy * ny
+                    vt = vx * ux + vy * uy
+                    f_t = C[4] * ((C[7] - x) * ux + (C[8] - y) * uy) - C[5] * vt
+                    f_n = 0.0
+                    if phase == 1:
+                        if f_meas > C[6]:
+                            phase = 2
+                            i1 = 0.0
+                        else:
+                            f_n = C[3] * (C[15] - vn)
+                    if phase == 2:
+                        force = C[0]
+                        err = force - f_meas
+                        f_n = force + C[1] * err + C[2] * i1 - C[3] * vn
+                        lim_i = force / C[2] if C[2] > 0.0 else 0.0
+                        i1 = min(max(i1 + err * cdt, -lim_i), lim_i)
+                    f1 = f_n * nx + f_t * ux
+                    f2 = f_n * ny + f_t * uy
+                    t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
+                    g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
+                    t1 += g1
+                    t2 += g2
+            else:
+                t1 = 0.0
+                t2 = 0.0
+            sat1 = 1.0 if abs(t1) > lim[0] else 0.0
+            sat2 = 1.0 if abs(t2) > lim[1] else 0.0
+            t1 = min(max(t1, -lim[0]), lim[0])
+            t2 = min(max(t2, -lim[1]), lim[1])
+        h = dt / sub
+        n1, n2, u1, u2 = q1, q2, w1, w2
+        for _ in range(sub):
+            n1, n2, u1, u2 = _step(P, W, method, n1, n2, u1, u2, t1, t2, h)
+        if not (abs(u1) <= qd_limit and abs(u2) <= qd_limit and abs(n1) < math.inf and abs(n2) < math.inf):
+            t1, t2, sat1, sat2, phase, i1, i2, sub = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub
+            status = DIVERGED
+            break
+        if tick:
+            ticked = 1.0
+        q1, q2, w1, w2 = n1, n2, u1, u2
+        if W.shape[0] > 0:
+            s1, c1, s2, c2 = _sc(q1, q2)
+            fx, fy = _contact(P, W, s1, c1, s2, c2, w1, w2)
+            fcx, fcy = -fx, -fy
+        done += 1
+        if phase != old_phase:
+            status = PHASE_CHANGED
+            break
+    S[0], S[1], S[2], S[3] = q1, q2, w1, w2
+    S[4], S[5] = t1, t2
+    S[6], S[7] = fcx, fcy
+    S[8], S[9] = sat1, sat2
+    S[10] = phase
+    S[11], S[12] = i1, i2
+    S[13] = sub
+    S[14] = ticked
+    S[15] = status
+    return done
+
+
+# -------------------------------------------------------------- wrappers
+_METHODS = {"rk4": RK4, "semi-implicit-euler": SEMI_IMPLICIT_EULER}
+_INF2 = np.full(2, np.inf)
+
+
+class _Identity:
+    """A one-entry cache keyed by object identity (it keeps the object alive, so its id cannot be reused)."""
+
+    __slots__ = ("obj", "value")
+
+    def __init__(self):
+        self.obj = self.value = None
+
+    def get(self, obj, make):
+        if obj is not self.obj:
+            self.value = make(obj)
+            self.obj = obj
+        return self.value
+
+
+_plans = _Identity()
+_walls = [None, None, None]  # arm, env, table: both are frozen, kept alive here so their ids stay unique
+
+
+def _walls_for(arm, env):
+    """The wall table for ``(arm, env)``, or None when a wall has friction."""
+    if _walls[0] is not arm or _walls[1] is not env:
+        _walls[:] = [arm, env, _wall_table(arm, env)]
+    return _walls[2]
+
+
+def _wall_table(arm, env):
+    from .. import sim as _sim
+
+    if env is None or not env.walls:
+        return np.zeros((0, 12))
+    if any(w.friction > 0.0 for w in env.walls):
+        return None
+    rows = []
+    for w in env.walls:
+        a, u = np.asarray(w.a, dtype=float), w.tangent
+        nrm = w.normal(arm.base)
+        rows.append([a[0], a[1], u[0], u[1], nrm[0], nrm[1], w.length, w.thickness, w.stiffness, w.damping,
+                     w.friction, _sim._V_EPS])
+    return np.array(rows, dtype=float)
+
+
+def _plan_row(plan):
+    """The quintic's numbers for :func:`_reference`, shape (1, 19), or None for other plans."""
+    from ..trajectory import Polynomial
+
+    if type(plan) is not Polynomial or plan.coeffs.shape != (6, 2) or plan.t0.shape or plan.duration.shape:
+        return None
+    c = plan.coeffs
+    row = np.concatenate([c[:, 0], c[:, 1], [plan.duration, plan.t0], plan.end, plan._vend, [plan.t_end]])
+    return np.ascontiguousarray(row.reshape(1, 19), dtype=float)
+
+
+def _pair(x):
+    """A gain as two floats (per joint), or None if it is not one scalar or one per joint."""
+    a = np.asarray(x, dtype=float)
+    if a.shape == () or a.shape == (1,):
+        v = float(a.reshape(()))
+        return v, v
+    if a.shape == (2,):
+        return float(a[0]), float(a[1])
+    return None
+
+
+def _mat(x):
+    a = np.asarray(x, dtype=float)
+    return None if a.shape != (2, 2) else a.ravel().tolist()
+
+
+def _point(x):
+    a = None if x is None else np.asarray(x, dtype=float)
+    return None if a is None or a.shape != (2,) else a.tolist()
+
+
+def _chunks(sim, n, kind, C, PL, phase, integ, phases, on_phase):
+    """Run ``advance`` over ``n`` steps in as many calls as there are phase changes; returns the steps run.
+
+    ``phase`` (code) and ``integ`` (two floats) are the controller's state;
+    ``phases`` maps codes to names; ``on_phase(code, S)`` writes the
+    controller's state back after each call.
+    """
+    from .. import sim as _sim
+
+    method = _METHODS.get(sim.integrator)
+    if method is None or (sim._limits is not None and sim._limits.shape != (2,)):
+        return 0
+    arm = sim.arm
+    W = _walls_for(arm, sim.env)
+    if W is None:
+        return 0
+    ctrl = sim.controller
+    model = arm if ctrl is None or ctrl.model is None else ctrl.model
+    lim = _INF2 if sim._limits is None else sim._limits
+    S = np.empty(S_SIZE)
+    S[0:2] = sim.q
+    S[2:4] = sim.qd
+    S[4:6] = sim.tau
+    S[6:8] = sim.f_contact
+    S[8:10] = sim.saturated
+    S[10] = phase
+    S[11], S[12] = integ
+    S[13] = sim.substeps
+    m = sim._m
+    total = 0
+    while total < n:
+        k0 = sim._k
+        left = n - total
+        if -k0 % m < left:  # a controller tick comes in this call: the reference's guard runs there
+            try:
+                _sim.check_control_rate(_sim.control_rate(arm, ctrl), sim.control_dt)
+                sub_tick = sim._auto_substeps()
+            except ValueError:
+                break  # the reference raises it at that tick
+        else:
+            sub_tick = sim.substeps
+        S[14] = 0.0
+        done = advance(arm._pa, model._pa, W, kind, C, PL, _NO_REF, S, left, k0, m, sim.dt, sim.t0, sub_tick,
+                       method, lim, _sim._QD_LIMIT)
+        if done:
+            sim.q = S[0:2].copy()
+            sim.qd = S[2:4].copy()
+            if S[14]:
+                sim.tau = S[4:6].copy()
+                sim.saturated = S[8:10] != 0.0
+                sim.substeps = int(S[13])
+            sim.f_contact = S[6:8].copy() if W.shape[0] else np.zeros(2)
+            sim._k = k0 + done
+            total += done
+            if on_phase is not None:
+                on_phase(int(S[10]), S)
+            if ctrl is not None:
+                ctrl.phase = phases[int(S[10])]
+        if S[15] != PHASE_CHANGED:
+            break
+    return total
+
+
+# Each stepper reads the controller as its torque() method would, at every call.
+def _passive(sim, n):
+    return _chunks(sim, n, PASSIVE, _INF2, _NO_PLAN, 0, (0.0, 0.0), None, None)
+
+
+_NO_PLAN = np.zeros((1, 19))
+_HOLD_PHASES = ("move", "hold")
+
+
+def _computed_torque(sim, n):
+    ctrl = sim.controller
+    if ctrl.plan is None or ctrl.phase not in _HOLD_PHASES:
+        return 0
+    PL = _plans.get(ctrl.plan, _plan_row)
+    kp, kd, ki = _pair(ctrl.kp), _pair(ctrl.kd), _pair(ctrl.ki)
+    integ = _pair(ctrl.integral)
+    if PL is None or kp is None or kd is None or ki is None or integ is None:
+        return 0
+    any_ki = ki[0] != 0.0 or ki[1] != 0.0  # np.any(ki) for one arm
+    C = np.array([kp[0], kp[1], kd[0], kd[1], ki[0], ki[1], 1.0 if any_ki else 0.0, float(PL[0, 18])])
+
+    def write(code, S):
+        if any_ki and S[14]:
+            ctrl.integral = S[11:13].copy()
+
+    return _chunks(sim, n, COMPUTED_TORQUE, C, PL, _HOLD_PHASES.index(ctrl.phase), integ, _HOLD_PHASES, write)
+
+
+def _pd_gravity(sim, n):
+    ctrl = sim.controller
+    if ctrl.phase not in _HOLD_PHASES or ctrl.kd is None:
+        return 0
+    kp, kd = _pair(ctrl.kp), _pair(ctrl.kd)
+    if kp is None or kd is None:
+        return 0
+    if ctrl.plan is None:
+        PL, qg = _NO_PLAN, _point(ctrl.q_goal)
+        if qg is None:
+            return 0
+        C = np.array([kp[0], kp[1], kd[0], kd[1], 0.0, qg[0], qg[1], math.inf])
+    else:
+        PL = _plans.get(ctrl.plan, _plan_row)
+        if PL is None:
+            return 0
+        C = np.array([kp[0], kp[1], kd[0], kd[1], 1.0, 0.0, 0.0, float(PL[0, 18])])
+    return _chunks(sim, n, PD_GRAVITY, C, PL, _HOLD_PHASES.index(ctrl.phase), (0.0, 0.0), _HOLD_PHASES, None)
+
+
+_IMPEDANCE_PHASES = ("spring", "move", "drag")
+
+
+def _impedance(sim, n):
+    ctrl = sim.controller
+    if ctrl.phase not in _IMPEDANCE_PHASES:
+        return 0
+    K, B, rest = _mat(ctrl.K), _mat(ctrl.B), _point(ctrl.rest)
+    dK, dB = _mat(ctrl.drag_K), _mat(ctrl.drag_B)
+    if K is None or B is None or rest is None or dK is None or dB is None:
+        return 0
+    target = (0.0, 0.0)
+    if ctrl.phase == "drag":
+        target = _point(ctrl.drag_target)
+        if target is None:
+            return 0
+    PL, kp, kd, release = _NO_PLAN, (0.0, 0.0), (0.0, 0.0), math.inf
+    if ctrl.phase == "move":
+        PL = None if ctrl.plan is None else _plans.get(ctrl.plan, _plan_row)
+        kp, kd = _pair(ctrl.kp), _pair(ctrl.kd)
+        if PL is None or kp is None or kd is None or ctrl.release_at is None:
+            return 0
+        release = float(ctrl.release_at)
+    C = np.array(K + B + rest + dK + dB + list(target)
+                 + [1.0 if ctrl.gravity_compensation else 0.0, kp[0], kp[1], kd[0], kd[1], release])
+    return _chunks(sim, n, IMPEDANCE, C, PL, _IMPEDANCE_PHASES.index(ctrl.phase), (0.0, 0.0), _IMPEDANCE_PHASES,
+                   None)
+
+
+_WALL_PHASES = ("move", "approach", "push")
+
+
+def _wall_push(sim, n):
+    ctrl = sim.controller
+    if ctrl.phase not in _WALL_PHASES or getattr(ctrl, "contact", None) is None or ctrl.plan is None:
+        return 0
+    PL = _plans.get(ctrl.plan, _plan_row)
+    integ = np.asarray(ctrl.integral, dtype=float)
+    if PL is None or integ.shape != () or np.shape(ctrl.kp) or np.shape(ctrl.kd):
+        return 0
+    c, nrm, u = ctrl.contact, ctrl.normal, ctrl.tangent
+    C = np.array([ctrl.force, ctrl.kf, ctrl.ki, ctrl.bn, ctrl.kt, ctrl.bt, ctrl.threshold, c[0], c[1], nrm[0],
+                  nrm[1], u[0], u[1], ctrl.kp, ctrl.kd, ctrl.approach_speed, float(PL[0, 18])], dtype=float)
+    start = _WALL_PHASES.index(ctrl.phase)
+
+    def write(code, S):
+        # The reference keeps the integral as a numpy scalar; it starts (at zero) on entering the push.
+        if code == 2 and S[14]:
+            ctrl.integral = np.float64(S[11])
+
+    return _chunks(sim, n, WALL_PUSH, C, PL, start, (float(integ), 0.0), _WALL_PHASES, write)
+
+
+def _kinematic(sim, n):
+    """KinematicFollower: the state after a step depends only on the time, so run the chunk's last step."""
+    ctrl, arm, dt = sim.controller, sim.arm, sim.dt
+    k0 = sim._k
+    first = ctrl.advance(arm, sim.t0 + k0 * dt, sim.q, sim.qd, dt)
+    if not _ok(first):
+        return 0  # the reference redoes this step and raises (advance changed nothing while moving)
+    q, qd = first if n == 1 else ctrl.advance(arm, sim.t0 + (k0 + n - 1) * dt, sim.q, sim.qd, dt)
+    # While moving the rate is the same at every step, and q lies between q_start and q_goal: checking the
+    # chunk's first and last steps covers the ones in between.
+    if not _ok((q, qd)):
+        return 0
+    if -k0 % sim._m < n:
+        sim.substeps = 1
+        sim.tau = np.zeros(2)
+        sim.saturated = np.zeros(2, dtype=bool)
+    sim.q, sim.qd = np.array(q, dtype=float), np.array(qd, dtype=float)
+    sim._k = k0 + n
+    sim.f_contact = sim._sense()
+    return n
+
+
+def _ok(state):
+    from .. import sim as _sim
+
+    q, qd = (np.asarray(x, dtype=float) for x in state)
+    return q.shape == (2,) and qd.shape == (2,) and bool(np.all(np.isfinite(q)) and np.all(np.isfinite(qd))
+                                                         and np.max(np.abs(qd)) <= _sim._QD_LIMIT)
+
+
+def _register():
+    from .. import sim as _sim
+    from ..control import ComputedTorque, Impedance, KinematicFollower, PDGravity, WallPush
+
+    _sim.register_step_path(None, _passive)
+    _sim.register_step_path(ComputedTorque, _computed_torque)
+    _sim.register_step_path(PDGravity, _pd_gravity)
+    _sim.register_step_path(Impedance, _impedance)
+    _sim.register_step_path(WallPush, _wall_push)
+    _sim.register_step_path(KinematicFollower, _kinematic)
+
+
+_register()
