@@ -317,23 +317,23 @@ def bench_closed_loop(table, per_step_passive):
 
 
 def bench_sweep(table, quick):
-    from twolink.parallel import spring_sweep
+    from twolink.sweep import spring_sweep
 
     arm = Arm(1.0, 1.0, 1.0, 1.0)
     n = 1000 if quick else 10_000
     rng = np.random.default_rng(0)
     k = rng.uniform(50.0, 400.0, n)
     b = rng.uniform(2.0, 30.0, n)
-    spring_sweep(arm, k[:8], b[:8], rest=(1.0, 0.8), q0=(0.3, 0.5), duration=0.01)
-    t = best(lambda: spring_sweep(arm, k, b, rest=(1.0, 0.8), q0=(0.3, 0.5), duration=5.0, dt=1e-3,
-                                  chunk_size=256), repeat=3 if not quick else 2)
+    rest, start = (1.0, 0.8), tuple(arm.fk(np.array([0.3, 0.5])))
+    spring_sweep(arm, k[:8], b[:8], rest, start, duration=0.01)
+    t = best(lambda: spring_sweep(arm, k, b, rest, start, duration=5.0, dt=1e-3), repeat=3 if not quick else 2)
     # Reference: the numpy simulate() of a 64-arm batch for 0.5 s, scaled.
     from twolink.control import Impedance
-    t_np = best(lambda: twolink.simulate(arm, Impedance(k=k[:64], b=b[:64], rest=(1.0, 0.8)),
+    t_np = best(lambda: twolink.simulate(arm, Impedance(k=k[:64], b=b[:64], rest=rest),
                                          q0=np.broadcast_to((0.3, 0.5), (64, 2)), duration=0.5, fast=False),
                 repeat=1) * (n / 64) * 10
-    table.add(f"batched sweep {n:.0e} arms × 5 s at 1 ms, impedance (spring_sweep, one process)", t, numpy=t_np,
-              goal="≤ 5 s" + (" (for 1e4)" if quick else ""), ok=t <= 5.0 * n / 10_000)
+    table.add(f"batched sweep {n:.0e} arms × 5 s at 1 ms, impedance (twolink.sweep.spring_sweep, one process)", t,
+              numpy=t_np, goal="≤ 5 s" + (" (for 1e4)" if quick else ""), ok=t <= 5.0 * n / 10_000)
 
 
 def bench_workspace(table):

@@ -13,7 +13,6 @@ import sys
 from ._common import add_arm_args, add_output_args, arm_from_args, load_args_config, print_json, rad
 
 SETTLE_TOL = 1e-3   # m: follow and wall settle when within 1 mm of the goal
-SPRING_BAND = 0.02  # spring settles within 2 % of the initial displacement (at least 0.5 mm)
 
 
 def add_sim_args(parser: argparse.ArgumentParser) -> None:
@@ -281,68 +280,11 @@ def run_wall(args) -> int:
 
 
 # ------------------------------------------------------------------ spring
-def spring_metrics(t, ee, tau, rest, start):
-    """Settling time, overshoot, final error and peak torque of spring runs.
-
-    Parameters
-    ----------
-    t : ndarray, shape (N,)
-    ee : ndarray, shape (N, ..., 2)
-        End-effector positions (m).
-    tau : ndarray, shape (N, ..., 2)
-        Motor torques (N m).
-    rest, start : array_like, shape (2,)
-        Rest and release points (m).
-
-    Returns
-    -------
-    dict
-        ``settle_time`` (s, NaN if not settled within the band of 2 % of
-        ``|start - rest|``, at least 0.5 mm), ``overshoot`` (m, how far the
-        end effector passes the rest point, along the release direction),
-        ``final_error`` (m), ``peak_torque`` (N m); each of shape (...).
-    """
-    import numpy as np
-
-    from ..sim import _settle_time
-
-    rest = np.asarray(rest, dtype=float)
-    d0 = np.asarray(start, dtype=float) - rest
-    dist = float(np.linalg.norm(d0))
-    band = max(SPRING_BAND * dist, 5e-4)
-    rel = ee - rest
-    err = np.linalg.norm(rel, axis=-1)
-    u = d0 / dist if dist > 0 else np.zeros(2)
-    overshoot = np.maximum(0.0, np.max(-(rel @ u), axis=0))
-    return {"settle_time": _settle_time(t, err, band), "overshoot": overshoot, "final_error": err[-1],
-            "peak_torque": np.max(np.abs(tau), axis=(0, -1)), "band": band}
-
-
-def spring_setup(arm, k, b, rest, start, elbow="down", gravity_compensation=True):
-    """Controller and start angles of a spring run; ValueError for unreachable points."""
-    import numpy as np
-
-    from ..arm import UnreachableError
-    from ..control import Impedance
-
-    rest = np.array(rest, dtype=float)
-    start = np.array(start, dtype=float)
-    try:
-        q0 = arm.ik(start, elbow=elbow)
-    except UnreachableError as exc:
-        raise ValueError(f"start: {exc}") from None
-    try:
-        arm.ik(rest)
-    except UnreachableError as exc:
-        raise ValueError(f"rest: {exc}") from None
-    ctrl = Impedance(k, b, rest, gravity_compensation=gravity_compensation)
-    return ctrl, q0
-
-
 def run_spring(args) -> int:
     import numpy as np
 
     from ..sim import SimulationError
+    from ..sweep import spring_metrics, spring_setup  # the metrics `sweep spring` maps, defined once
 
     arm = arm_from_args(args)
     ctrl, q0 = spring_setup(arm, args.k, args.b, args.rest, args.start, args.elbow,
@@ -363,7 +305,8 @@ def run_spring(args) -> int:
         "damping_ratio": zeta if math.isfinite(zeta) else None,
         "damping_ratios": modes["damping_ratio"], "natural_frequencies": modes["natural_frequency"],
         "effective_mass": modes["effective_mass"], "mode_directions": np.swapaxes(modes["directions"], -1, -2),
-        "settle_band": m["band"], "peak_torque": float(m["peak_torque"]), "k": args.k, "b": args.b,
+        "settle_band": m["band"], "peak_torque": float(m["peak_torque"]),
+        "max_error": float(m["max_error"]), "k": args.k, "b": args.b,
         "duration": float(res.t[-1] - res.t[0]), "dt": res.dt, "integrator": res.integrator,
         "substeps": res.substeps,
     }

@@ -1,0 +1,450 @@
+"""Virtual-spring gain sweeps: the metrics of a spring run and the chunked (k, b) sweep.
+
+A *spring run* releases the arm at rest from a start point on the impedance
+controller ``Impedance(k, b, rest)`` (spring phase, gravity compensated by
+default). Its metrics are defined here once, by :class:`SpringMeter`:
+
+* ``settle_time`` (s): the first sample time after which the end effector
+  stays within the *settling band* of the rest point to the end of the run,
+  NaN if it is outside at the end. The band is 2 % of the release distance
+  ``|start - rest|``, at least 0.5 mm (:func:`settle_band`).
+* ``overshoot`` (m): how far the end effector passes the rest point along
+  the release direction ``u = (start - rest) / |start - rest|``, i.e.
+  ``max(0, max_t -(ee - rest) . u)``; 0 when start == rest.
+* ``peak_torque`` (N m): the largest ``|tau|`` component over every row
+  (the applied, clipped motor torques, including the command at the final state).
+* ``final_error`` (m): ``|ee - rest|`` at the end.
+* ``max_error`` (m): the largest ``|ee - rest|`` after the start sample.
+
+``twolink simulate spring`` applies :func:`spring_metrics` to a stored
+:class:`~twolink.sim.Result`. :func:`spring_sweep` runs many (k, b) pairs
+without storing trajectories: the pairs are split into chunks, each chunk
+runs the compiled kernel (``twolink._kernels.sweep``, the compiled twin of
+the meter) or, as the reference and fallback, a lockstep numpy
+:class:`~twolink.sim.Simulator` batch feeding a :class:`SpringMeter`, and
+:func:`twolink.parallel.run_chunks` decides where the chunks run (this
+process, local processes or a Dask cluster). The result does not depend on
+the split.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+__all__ = ["METRICS", "SPRING_BAND", "MIN_BAND", "SpringMeter", "settle_band", "release_direction",
+           "spring_metrics", "spring_setup", "spring_sweep", "release_mass"]
+
+SPRING_BAND = 0.02  # settling band: this fraction of the release distance ...
+MIN_BAND = 5e-4     # ... but at least this many metres
+METRICS = ("settle_time", "overshoot", "peak_torque", "final_error", "max_error")
+_BLOCK = 256        # arms per compiled call inside a chunk: their state stays in L1/L2 over the run
+_MAX_STEPS = 50_000_000
+
+
+def settle_band(rest, start) -> float:
+    """Radius of the settling band of a spring run (m): 2 % of ``|start - rest|``, at least 0.5 mm.
+
+    Parameters
+    ----------
+    rest, start : array_like, shape (2,)
+        Rest and release points (m).
+    """
+    dist = float(np.linalg.norm(np.asarray(start, dtype=float) - np.asarray(rest, dtype=float)))
+    return max(SPRING_BAND * dist, MIN_BAND)
+
+
+def release_direction(rest, start) -> np.ndarray:
+    """Unit vector from ``rest`` to ``start``, shape (2,); zeros if they coincide."""
+    d0 = np.asarray(start, dtype=float) - np.asarray(rest, dtype=float)
+    dist = float(np.linalg.norm(d0))
+    return d0 / dist if dist > 0 else np.zeros(2)
+
+
+class SpringMeter:
+    """Streaming metrics of spring runs (see the module docstring for the definitions).
+
+    Feed the rows of a run in time order with :meth:`update`, any number of
+    rows per call; :meth:`result` gives the metrics. No trajectory is kept.
+
+    Parameters
+    ----------
+    rest, start : array_like, shape (2,)
+        Rest and release points (m).
+    shape : tuple of int
+        Batch shape of the runs (``()`` for one run).
+    """
+
+    def __init__(self, rest, start, shape=()):
+        self.rest = np.asarray(rest, dtype=float).reshape(2)
+        self.u = release_direction(rest, start)
+        self.band = settle_band(rest, start)
+        self.shape = tuple(shape)
+        self.rows = 0
+        self._last_out = np.full(self.shape, -1, dtype=np.int64)
+        self._over = np.zeros(self.shape)
+        self._peak = np.zeros(self.shape)
+        self._max_err = np.zeros(self.shape)
+        self._err = np.full(self.shape, np.nan)
+
+    def update(self, ee, tau) -> None:
+        """Add rows: ``ee`` and ``tau`` of shape (T, *shape, 2) (m, N m), row i = the state at its
+        sample time and the torque applied from then on."""
+        ee = np.asarray(ee, dtype=float)
+        tau = np.asarray(tau, dtype=float)
+        T = ee.shape[0]
+        if T == 0:
+            return
+        rel = ee - self.rest
+        err = np.linalg.norm(rel, axis=-1)
+        outside = err > self.band
+        rev = outside[::-1]
+        self._last_out = np.where(rev.any(axis=0), self.rows + T - 1 - np.argmax(rev, axis=0), self._last_out)
+        np.maximum(self._over, np.max(-(rel @ self.u), axis=0), out=self._over)
+        np.maximum(self._peak, np.max(np.abs(tau), axis=(0, -1)), out=self._peak)
+        after = err[1:] if self.rows == 0 else err
+        if after.shape[0]:
+            np.maximum(self._max_err, np.max(after, axis=0), out=self._max_err)
+        self._err = err[-1]
+        self.rows += T
+
+    def result(self, t) -> dict:
+        """The metrics, each of shape ``shape``, plus ``band`` (m).
+
+        Parameters
+        ----------
+        t : ndarray, shape (rows,)
+            Sample times of the rows fed so far (s).
+        """
+        t = np.asarray(t, dtype=float)
+        if t.shape != (self.rows,):
+            raise ValueError(f"t must have shape ({self.rows},), one time per row, got {t.shape}")
+        idx = self._last_out + 1
+        settle = np.where(idx < self.rows, t[np.minimum(idx, self.rows - 1)] - t[0], np.nan)
+        return {"settle_time": settle, "overshoot": self._over.copy(), "peak_torque": self._peak.copy(),
+                "final_error": np.array(self._err, dtype=float), "max_error": self._max_err.copy(),
+                "band": self.band}
+
+
+def spring_metrics(t, ee, tau, rest, start) -> dict:
+    """Metrics of stored spring runs (the module docstring defines them).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times (s).
+    ee : ndarray, shape (N, ..., 2)
+        End-effector positions (m).
+    tau : ndarray, shape (N, ..., 2)
+        Applied motor torques (N m).
+    rest, start : array_like, shape (2,)
+        Rest and release points (m).
+
+    Returns
+    -------
+    dict
+        ``settle_time`` (s, NaN if not settled), ``overshoot``, ``final_error``,
+        ``max_error`` (m), ``peak_torque`` (N m), each of shape (...), and ``band`` (m).
+    """
+    ee = np.asarray(ee, dtype=float)
+    meter = SpringMeter(rest, start, ee.shape[1:-1])
+    meter.update(ee, tau)
+    return meter.result(t)
+
+
+def spring_setup(arm, k, b, rest, start, elbow: str = "down", gravity_compensation: bool = True, model=None):
+    """The controller and start angles of spring runs.
+
+    Parameters
+    ----------
+    arm : Arm
+    k, b : float or array_like, shape (B,)
+        Stiffness (N/m) and damping (N s/m), >= 0.
+    rest, start : array_like, shape (2,)
+        Rest and release points (m); both must be reachable.
+    elbow : {"down", "up"}
+        IK branch at the start.
+    gravity_compensation : bool
+    model : Arm, optional
+        The controller's model of the arm (default: the arm itself).
+
+    Returns
+    -------
+    ctrl : Impedance
+    q0 : ndarray, shape (2,)
+        Start angles (rad).
+
+    Raises
+    ------
+    ValueError
+        For an unreachable point (naming ``start`` or ``rest``) or bad gains.
+    """
+    from .arm import UnreachableError
+    from .control import Impedance
+
+    rest = np.array(rest, dtype=float)
+    start = np.array(start, dtype=float)
+    if elbow not in ("down", "up"):
+        raise ValueError(f"elbow must be 'down' or 'up', got {elbow!r}")
+    try:
+        q0 = arm.ik(start, elbow=elbow)
+    except UnreachableError as exc:
+        raise ValueError(f"start: {exc}") from None
+    try:
+        arm.ik(rest)
+    except UnreachableError as exc:
+        raise ValueError(f"rest: {exc}") from None
+    ctrl = Impedance(k, b, rest, gravity_compensation=gravity_compensation, model=model)
+    return ctrl, q0
+
+
+def release_mass(arm, rest, start, q_ref=None) -> float:
+    """Effective mass the spring feels along the release direction at the rest pose (kg).
+
+    ``1 / (u^T Lambda^-1 u)`` with ``Lambda`` the end-effector mass matrix at
+    the rest pose nearest ``q_ref`` and ``u`` the release direction (Lambda's
+    lightest axis if start == rest). Critical damping of that motion is
+    ``b = 2 sqrt(k m)``.
+    """
+    from .control import effective_mass
+
+    q_rest = arm.ik_near(np.asarray(rest, dtype=float), q_ref) if q_ref is not None else arm.ik(rest)
+    masses, dirs = effective_mass(arm, q_rest)
+    u = release_direction(rest, start)
+    if not np.any(u):
+        u = dirs[:, 0]
+    lam_inv = dirs @ np.diag(1.0 / masses) @ dirs.T
+    return float(1.0 / (u @ lam_inv @ u))
+
+
+def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1e-3, integrator: str = "rk4",
+                 control_dt: float | None = None, torque_limits=None, elbow: str = "down",
+                 gravity_compensation: bool = True, model=None, workers: int = 1, dask=None,
+                 chunk_size: int | None = None, callback=None, fast: bool | None = None) -> dict:
+    """Spring runs for many (k, b) pairs, summarised per run, in chunks.
+
+    Each run is ``simulate(arm, Impedance(k, b, rest), q0)`` with ``q0`` the IK
+    of ``start`` (as ``twolink simulate spring`` runs it), but only the
+    metrics of :class:`SpringMeter` are kept. The pairs are split into
+    chunks of ``chunk_size`` runs and handed to
+    :func:`twolink.parallel.run_chunks`; each chunk runs the compiled kernel
+    in blocks of 256 arms, or the numpy lockstep reference (``fast=False``,
+    numba missing, ``TWOLINK_JIT=0``, or ``integrator="dop853"``). The
+    result does not depend on the split or on where the chunks run.
+
+    Parameters
+    ----------
+    arm : Arm
+    k, b : array_like
+        Stiffness (N/m) and damping (N s/m), >= 0. They broadcast against
+        each other: equal shapes give pairs, ``k[np.newaxis, :]`` and
+        ``b[:, np.newaxis]`` a (Nb, Nk) grid.
+    rest, start : array_like, shape (2,)
+        Rest and release points (m).
+    duration, dt : float
+        Simulated time per run and physics step (s), > 0.
+    integrator : {"rk4", "semi-implicit-euler", "dop853"}
+    control_dt : float, optional
+        Controller period (s), a multiple of ``dt``; default ``dt``.
+    torque_limits : array_like, shape (2,), optional
+        Per-joint motor torque limits (N m).
+    elbow : {"down", "up"}
+        IK branch at the start.
+    gravity_compensation : bool
+    model : Arm, optional
+        The controller's model of the arm.
+    workers : int
+        Local worker processes, >= 1 (see :func:`twolink.parallel.run_chunks`).
+    dask : str or distributed.Client, optional
+        Scheduler address or client; the chunks then run on that cluster.
+    chunk_size : int, optional
+        Runs per chunk, >= 1; default :func:`twolink.parallel.default_chunk_size`.
+    callback : callable, optional
+        ``callback(done, total, runs)`` as each chunk finishes (``runs``: its
+        number of runs), in completion order; feed a progress bar from it.
+    fast : bool, optional
+        ``False`` forces the numpy reference.
+
+    Returns
+    -------
+    dict
+        ``settle_time``, ``overshoot``, ``peak_torque``, ``final_error``,
+        ``max_error`` (see the module docstring), each of the broadcast shape
+        S of ``k`` and ``b``; ``final_q``, ``final_qd`` (S + (2,), rad,
+        rad/s); ``k``, ``b`` (S); ``band`` (m), ``q0`` (2,), ``steps``,
+        ``dt``, ``duration`` (s), ``substeps``, ``chunks``.
+
+    Raises
+    ------
+    ValueError
+        For bad parameters, checked once for the whole sweep before any
+        chunk runs (including the stiffness guard for the stiffest pair).
+    SimulationError
+        If a run diverges; the message names its (k, b).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from twolink import Arm
+    >>> from twolink.sweep import spring_sweep
+    >>> res = spring_sweep(Arm(1.0, 0.7, 1.0, 1.0), k=np.array([[100.0, 400.0]]),
+    ...                    b=np.array([[5.0], [20.0]]), rest=(0.9, 0.4), start=(1.2, 0.0), duration=0.5)
+    >>> res["overshoot"].shape
+    (2, 2)
+    """
+    from . import sim
+    from ._validate import check_int, check_positive
+    from .parallel import chunk_slices, default_chunk_size, run_chunks
+
+    k = np.asarray(k, dtype=float)
+    b = np.asarray(b, dtype=float)
+    try:
+        kb, bb = np.broadcast_arrays(k, b)
+    except ValueError:
+        raise ValueError(f"k and b must broadcast against each other, got shapes {k.shape} and {b.shape}") from None
+    shape = kb.shape
+    k_flat = np.ascontiguousarray(kb.ravel())
+    b_flat = np.ascontiguousarray(bb.ravel())
+    n_runs = k_flat.size
+    if n_runs == 0:
+        raise ValueError(f"k and b must hold at least one (k, b) pair, got shape {shape}")
+    workers = check_int("workers", workers, 1)
+    if chunk_size is not None:
+        chunk_size = check_int("chunk_size", chunk_size, 1)
+    # Validate everything once on the whole sweep, as simulate() would, so that
+    # every chunk runs with settings already accepted.
+    ctrl, q0 = spring_setup(arm, k_flat, b_flat, rest, start, elbow, gravity_compensation, model)
+    whole = sim.Simulator(arm, ctrl, np.broadcast_to(q0, (n_runs, 2)), dt=dt, integrator=integrator,
+                          control_dt=control_dt, torque_limits=torque_limits)
+    substeps = whole.check()
+    steps = max(1, int(round(check_positive("duration", duration) / whole.dt)))
+    if steps > _MAX_STEPS:
+        raise ValueError(f"duration / dt = {steps} steps is too many (at most {_MAX_STEPS:.0e})")
+    settings = dict(arm=arm, rest=tuple(np.asarray(rest, dtype=float)), start=tuple(np.asarray(start, dtype=float)),
+                    q0=tuple(q0), steps=steps, dt=whole.dt, control_steps=int(round(whole.control_dt / whole.dt)),
+                    integrator=whole.integrator, substeps=int(substeps),
+                    torque_limits=None if whole.torque_limits is None else tuple(np.broadcast_to(
+                        np.asarray(whole.torque_limits, dtype=float), (2,))),
+                    gravity_compensation=bool(gravity_compensation), model=model, fast=fast)
+    if chunk_size is None:
+        chunk_size = default_chunk_size(n_runs, 1 if dask is not None else workers)
+    slices = chunk_slices(n_runs, chunk_size)
+    chunks = [(k_flat[s], b_flat[s]) for s in slices]
+    user_cb = None
+    if callback is not None:
+        def user_cb(done, total, part):
+            callback(done, total, len(part[0]))
+    parts = run_chunks(functools.partial(_spring_chunk, **settings), chunks, workers=workers, dask=dask,
+                       callback=user_cb)
+    metrics = np.concatenate([p[0] for p in parts], axis=0)
+    state = np.concatenate([p[1] for p in parts], axis=0)
+    for s, (_m, _s, failure) in zip(slices, parts):
+        if failure is not None:
+            i, t_fail = failure
+            if i >= 0:
+                which = f"k = {k_flat[s][i]:g} N/m, b = {b_flat[s][i]:g} N s/m"
+            else:
+                which = (f"one of k in [{k_flat[s].min():g}, {k_flat[s].max():g}] N/m, b in "
+                         f"[{b_flat[s].min():g}, {b_flat[s].max():g}] N s/m")
+            raise sim.SimulationError(
+                f"the spring run with {which} diverged at t = {t_fail:.6g} s (joint rates beyond "
+                f"{sim._QD_LIMIT:g} rad/s or not finite) with dt = {whole.dt:g} s and integrator "
+                f"{whole.integrator!r}; lower dt or the gains", t=t_fail)
+    out = {name: metrics[:, i].reshape(shape) for i, name in enumerate(METRICS)}
+    out.update(final_q=state[:, :2].reshape(shape + (2,)), final_qd=state[:, 2:].reshape(shape + (2,)),
+               k=kb.copy(), b=bb.copy(), band=settle_band(rest, start), q0=np.asarray(q0, dtype=float),
+               steps=steps, dt=whole.dt, duration=steps * whole.dt, substeps=int(substeps), chunks=len(slices))
+    return out
+
+
+def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integrator, substeps, torque_limits,
+                  gravity_compensation, model, fast):
+    """One chunk of :func:`spring_sweep` (module level, so that it pickles).
+
+    Returns ``(metrics (m, 5), state (m, 4), failure)`` with ``failure`` None
+    or ``(index in the chunk or -1, time in s)`` of the first diverged run.
+    """
+    from . import _kernels
+    from .control import Impedance
+    from .parallel import chunk_slices
+
+    k, b = chunk
+    m = len(k)
+    ctrl = Impedance(k, b, rest, gravity_compensation=gravity_compensation, model=model)
+    metrics = np.empty((m, len(METRICS)))
+    state = np.empty((m, 4))
+    kern = None
+    if fast is not False and integrator in ("rk4", "semi-implicit-euler"):
+        kern = _kernels.load("sweep")
+    if kern is None:
+        return _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integrator, substeps,
+                            torque_limits)
+    from . import sim
+
+    C = np.ascontiguousarray(np.concatenate(
+        [ctrl.K.reshape(m, 4), ctrl.B.reshape(m, 4),
+         np.full((m, 1), 1.0 if gravity_compensation else 0.0)], axis=1))
+    # Fresh writable arrays: a read-only input would compile (and cache) a second signature.
+    P = np.array(arm._pa, dtype=float)
+    PM = np.array((model if model is not None else arm)._pa, dtype=float)
+    q0s = np.empty((m, 2))
+    q0s[:] = q0
+    qd0s = np.zeros((m, 2))
+    lim = np.full(2, np.inf) if torque_limits is None else np.array(torque_limits, dtype=float)
+    rest_a = np.asarray(rest, dtype=float)
+    u = release_direction(rest, start)
+    band = settle_band(rest, start)
+    method = kern.RK4 if integrator == "rk4" else kern.SEMI_IMPLICIT_EULER
+    for s in chunk_slices(m, _BLOCK):
+        status, i, row = kern.spring_metrics(P, PM, C[s], q0s[s], qd0s[s], steps, dt, control_steps, substeps,
+                                             method, lim, rest_a, u, band, float(sim._QD_LIMIT), metrics[s],
+                                             state[s])
+        if status == 1:
+            return metrics, state, (s.start + i, row * dt)
+        if status == 2:  # an angle beyond the polynomial sincos' range: rerun this block in numpy
+            sub = Impedance(k[s], b[s], rest, gravity_compensation=gravity_compensation, model=model)
+            mb, sb, failure = _numpy_block(arm, sub, s.stop - s.start, q0, rest, start, steps, dt, control_steps,
+                                           integrator, substeps, torque_limits)
+            if failure is not None:
+                return metrics, state, (-1, failure[1])
+            metrics[s], state[s] = mb, sb
+    return metrics, state, None
+
+
+def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integrator, substeps, torque_limits):
+    """The reference: one lockstep :class:`~twolink.sim.Simulator` batch feeding a :class:`SpringMeter`.
+
+    Steps exactly as :func:`twolink.simulate` does (same rows, same final
+    command), buffering a few hundred rows between meter updates.
+    """
+    from . import sim
+
+    q0s = np.broadcast_to(np.asarray(q0, dtype=float), (m, 2))
+    stepper = sim.Simulator(arm, ctrl, q0s, dt=dt, integrator=integrator, control_dt=control_steps * dt,
+                            torque_limits=torque_limits, substeps=substeps)
+    meter = SpringMeter(rest, start, (m,))
+    p = arm.params
+    rows = max(1, min(256, (1 << 20) // (4 * m)))
+    ee_buf = np.empty((rows, m, 2))
+    tau_buf = np.empty((rows, m, 2))
+    j = 0
+    try:
+        for _ in range(steps):
+            ee_buf[j] = sim._ee_state(p, stepper.q, stepper.qd)[0]
+            stepper.step()
+            tau_buf[j] = stepper.tau
+            j += 1
+            if j == rows:
+                meter.update(ee_buf, tau_buf)
+                j = 0
+    except sim.SimulationError as exc:
+        return np.full((m, len(METRICS)), np.nan), np.full((m, 4), np.nan), (-1, float(exc.t))
+    meter.update(ee_buf[:j], tau_buf[:j])
+    if steps % control_steps == 0:
+        stepper.command()  # the torque commanded at the final state, as simulate() records it
+    meter.update(sim._ee_state(p, stepper.q, stepper.qd)[0][None], stepper.tau[None])
+    res = meter.result(np.arange(steps + 1) * dt)
+    metrics = np.stack([res[name] for name in METRICS], axis=-1)
+    return metrics, np.concatenate([stepper.q, stepper.qd], axis=-1), None
