@@ -13,8 +13,10 @@ import sys
 from ._common import add_arm_args, arm_from_args, parse_grid, print_json
 from .simulate_cmd import add_sim_args
 
-# Show a progress bar from this many simulated arm-steps on (about half a second of work).
+# Show a progress bar from this many simulated arm-steps on: about half a second of work for the
+# compiled kernel; the numpy reference is about 20x slower per arm-step.
 _PROGRESS_FROM = 2_000_000
+_PROGRESS_FROM_NUMPY = 100_000
 
 
 def register(subparsers) -> None:
@@ -79,7 +81,11 @@ def run_spring_sweep(args) -> int:
     arm = arm_from_args(args)
     settings = sim_settings(args, 3.0)
     n_steps = max(1, int(round(settings["duration"] / settings["dt"])))
-    show_bar = not args.json and sys.stderr.isatty() and n_steps * runs >= _PROGRESS_FROM
+    from .. import _kernels
+
+    compiled = _kernels.enabled() and settings["integrator"] in ("rk4", "semi-implicit-euler")
+    show_bar = (not args.json and sys.stderr.isatty()
+                and n_steps * runs >= (_PROGRESS_FROM if compiled else _PROGRESS_FROM_NUMPY))
     chunk_size = args.chunk_size
     if chunk_size is None:
         # More, smaller chunks when a bar is shown, so that it moves; the map does not depend on it.
