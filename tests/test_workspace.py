@@ -217,6 +217,25 @@ def test_boundary_arcs_are_continuous_closed_and_separate_inside_from_outside():
         assert shoelace == pytest.approx(b.area, rel=2e-4, abs=1e-9)
 
 
+@pytest.mark.parametrize("arm, lim", [
+    # thin absolute boxes across the folded pose of nearly equal links: features of ~1e-7 m
+    (Arm(1.3633291095116316, 1.3699235278365378, 1, 1, base=(-0.283, 0.351)),
+     JointLimits((-6.566565297178517, -6.565565297178517), (-6.261140212404026, -2.0951187066247154), "absolute")),
+    (Arm(1.2993973170308877, 1.342464044312804, 1, 1, base=(-0.751, 0.262)),
+     JointLimits((6.377936090028644, 6.378036090028644), (6.535693645466232, 11.6548593429601), "absolute")),
+])
+def test_thin_strips_close_and_have_the_strip_area(arm, lim):
+    # a strip of width w in th1 covers w * integral of |det J| = l1 l2 |sin(th2 - th1)|
+    # over th2, up to its O(w^2) self-overlap near the fold
+    b = ws.boundary(arm, lim)
+    assert b.closed
+    (a1, b1), (a2, b2) = lim.box()
+    th2 = np.linspace(a2, b2, 200001)
+    f = arm.l1 * arm.l2 * np.abs(np.sin(th2 - 0.5 * (a1 + b1)))
+    strip = (b1 - a1) * np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(th2))
+    assert b.area == pytest.approx(strip, rel=2 * (b1 - a1) + 1e-6)
+
+
 def test_mini_project_boundary_pieces():
     b = ws.boundary(ARM, MINI_PROJECT)
     # outer stretched arc, two shoulder-limit arcs (link 2 about the elbow at 35 and 145 deg),

@@ -63,6 +63,7 @@ _FULL = TWO_PI * (1.0 - 1e-12)   # spans at least this wide mean free rotation
 _TOL_ANGLE = 1e-9                # rad: joint-limit slack for points on the boundary
 _TOL_LEN = 1e-9                  # times (l1 + l2): geometric slack
 _MAX_POINTS = 50_000_000         # sample() refuses bigger grids (memory)
+_MIN_SPAN = 1e-6                 # rad: narrower ranges are one value for boundary() (see there)
 _CONVENTIONS = ("relative", "absolute")
 
 
@@ -737,7 +738,13 @@ def boundary(arm, limits=None) -> Boundary:
     -------
     Boundary
         Arcs, drawing polylines, area (m^2) and bounds (m). A box of zero
-        width in a joint maps to a curve: no arcs and zero area.
+        width in a joint maps to a curve: no arcs and zero area. Ranges
+        narrower than 1e-6 rad are treated the same way, since the boundary
+        pieces are then closer together than double precision can separate;
+        the area left out is below ``4 l1 l2`` times the width. Randomised
+        checks against Monte Carlo pass for all widths from 1e-4 rad up;
+        between 1e-6 and 1e-4 rad a box that grazes the folded
+        configuration of nearly equal links can leave ``closed`` False.
 
     Examples
     --------
@@ -772,6 +779,10 @@ def area(arm, limits=None) -> float:
 def _boundary(arm, limits) -> Boundary:
     g = _geom(arm, limits)
     L, tol = g.scale, g.tol
+    if min(g.span) < _MIN_SPAN:
+        # Thinner than the geometric tolerances can resolve: a curve, no area
+        # (the area left out is below 4 l1 l2 * span).
+        return _empty_boundary(g)
     # 1. candidate arcs grouped by circle
     circles = []   # [cx, cy, R, [(t0, sweep, kind), ...], [candidate indices]]
     owner = np.full(len(g.arcs), -1)
@@ -821,7 +832,7 @@ def _boundary(arm, limits) -> Boundary:
     nx, ny = np.cos(tm), np.sin(tm)
     mx, my = cxs + Rs * nx, cys + Rs * ny
     eps = np.minimum(0.25 * _distance_to_other_arcs(g, mx, my, ci, owner), 1e-6 * L)
-    eps = np.minimum(np.maximum(eps, 1e-10 * L), 0.5 * Rs)
+    eps = np.minimum(np.maximum(eps, 1e-13 * L), 0.5 * Rs)
     inner, _ = _ik_in_box(g, mx - eps * nx, my - eps * ny, 0.0, 0.0)
     outer, _ = _ik_in_box(g, mx + eps * nx, my + eps * ny, 0.0, 0.0)
     on_boundary = inner != outer
@@ -901,7 +912,12 @@ def _distance_to_other_arcs(g, mx, my, circle_of_point, owner):
 
 
 def _chain(arcs, tol):
-    """Order arcs into closed loops by matching end points to start points."""
+    """Order arcs into closed loops by matching end points to start points.
+
+    The next arc is the one starting nearest the current end; a loop closes
+    only when its own start is nearer still, so tiny features (shorter than
+    ``tol``) next to a loop's start do not end it early.
+    """
     todo = list(arcs)
     arc_loops, loops, closed = [], [], True
     while todo:
@@ -909,17 +925,21 @@ def _chain(arcs, tol):
         first = loop[0].p_start
         while True:
             end = loop[-1].p_end
-            if np.hypot(*(end - first)) <= tol and (len(loop) > 1 or abs(loop[0].sweep) > math.pi):
-                break
+            d_first = float(np.hypot(*(end - first)))
+            if len(loop) == 1 and abs(loop[0].sweep) < math.pi:
+                d_first = math.inf           # a single short arc cannot close on itself
             dists = [float(np.hypot(*(a.p_start - end))) for a in todo]
-            if not dists or min(dists) > tol:
-                closed = closed and bool(np.hypot(*(end - first)) <= tol)
-                break
-            loop.append(todo.pop(int(np.argmin(dists))))
+            k = int(np.argmin(dists)) if dists else -1
+            if k >= 0 and dists[k] <= tol and dists[k] < d_first:
+                loop.append(todo.pop(k))
+                continue
+            closed = closed and d_first <= tol
+            break
         arc_loops.append(tuple(loop))
         pts = [loop[0].points()[:1]] + [a.points()[1:] for a in loop]
         poly = np.concatenate(pts)
-        poly[-1] = poly[0] if np.hypot(*(poly[-1] - poly[0])) <= tol else poly[-1]
+        if np.hypot(*(poly[-1] - poly[0])) <= tol:
+            poly[-1] = poly[0]
         poly.setflags(write=False)
         loops.append(poly)
     return tuple(arc_loops), tuple(loops), closed
