@@ -88,12 +88,11 @@ class Lab:
         self.surface = None
         self.fonts = None
         self._open(size)
-        from .draw import GridLayer, PointLayer
+        from .draw import BackgroundLayer
         from .hud import Panel
 
         self.panel = Panel()
-        self.points_layer = PointLayer()
-        self.grid_layer = GridLayer()
+        self.background = BackgroundLayer()   # grid, workspace points and boundary, wall: redrawn on change only
         self.scenes: dict = {}
         self._seen: dict = {}
         self.scene = None
@@ -475,8 +474,7 @@ class Lab:
 
         pg = self.pygame
         snap = self.scene.snapshot()
-        draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, self.points_layer,
-                      self.grid_layer)
+        draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, background=self.background)
         vx, vy, vw, vh = self.view_rect
         joints = snap.arm.joint_positions(snap.q)
         along = np.concatenate([joints[:-1] + f * (joints[1:] - joints[:-1]) for f in (0.25, 0.5, 0.75)])

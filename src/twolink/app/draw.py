@@ -53,20 +53,21 @@ def _pt(p):
 
 def thick_line(surface, colour, p0, p1, width: float) -> None:
     """An anti-aliased line ``width`` pixels wide with round caps."""
-    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
-    d = p1 - p0
-    length = math.hypot(d[0], d[1])
+    # Plain floats: the same arithmetic as on (2,) arrays, without their per-operation cost.
+    x0, y0, x1, y1 = float(p0[0]), float(p0[1]), float(p1[0]), float(p1[1])
+    dx, dy = x1 - x0, y1 - y0
+    length = math.hypot(dx, dy)
     if width <= 1.5:
-        pygame.draw.aaline(surface, colour, _pt(p0), _pt(p1))
+        pygame.draw.aaline(surface, colour, (x0, y0), (x1, y1))
         return
     r = width / 2.0
     if length > 1e-9:
-        n = np.array([-d[1], d[0]]) / length * r
-        quad = [_pt(p0 + n), _pt(p1 + n), _pt(p1 - n), _pt(p0 - n)]
+        nx, ny = -dy / length * r, dx / length * r
+        quad = [(x0 + nx, y0 + ny), (x1 + nx, y1 + ny), (x1 - nx, y1 - ny), (x0 - nx, y0 - ny)]
         pygame.draw.polygon(surface, colour, quad)
         pygame.draw.aalines(surface, colour, True, quad)
-    disc(surface, colour, p0, r)
-    disc(surface, colour, p1, r)
+    disc(surface, colour, (x0, y0), r)
+    disc(surface, colour, (x1, y1), r)
 
 
 def disc(surface, colour, centre, radius: float) -> None:
@@ -284,6 +285,40 @@ class GridLayer:
         surface.blit(self._surface, (left, top), pygame.Rect(left, top, width, height))
 
 
+class BackgroundLayer:
+    """Caches everything drawn under the moving parts of a frame, as one surface.
+
+    That is the grid, the workspace points and boundary, the reach annulus
+    and the wall: all of it comes before the first moving part in the
+    drawing order, so the cached picture is the same as drawing it afresh.
+    It is redrawn only when the view, the window, the wall, the base or the
+    scene's point and boundary arrays (compared by identity) change.
+    """
+
+    def __init__(self):
+        self._key = None
+        self._objs = (None, None)
+        self._surface = None
+        self.points_layer = PointLayer()
+
+    def blit(self, surface, view: View, snap, settings, font=None) -> None:
+        arm = snap.arm
+        wall = None if snap.wall is None else tuple(float(v) for p in snap.wall for v in p)
+        annulus = arm.reach if settings.boundary and not snap.boundary else None
+        key = (view.viewport, view.scale, view.centre, surface.get_size(), surface.get_bitsize(), font, wall,
+               tuple(arm.base), annulus)
+        points, boundary = snap.points, snap.boundary
+        if (self._surface is None or key != self._key or points is not self._objs[0]
+                or boundary is not self._objs[1]):
+            layer = pygame.Surface(surface.get_size(), 0, surface)
+            layer.set_clip(pygame.Rect(view.viewport))
+            draw_grid(layer, view, font)
+            _draw_static(layer, view, snap, settings, self.points_layer)
+            self._surface, self._key, self._objs = layer, key, (points, boundary)
+        left, top, width, height = view.viewport
+        surface.blit(self._surface, (left, top), pygame.Rect(left, top, width, height))
+
+
 class PointLayer:
     """Caches the workspace scatter on its own surface (thousands of dots), cropped to the dots."""
 
@@ -317,8 +352,26 @@ class PointLayer:
             surface.blit(self._surface, self._offset)
 
 
+def _draw_static(surface, view: View, snap, settings, points_layer: PointLayer | None = None) -> None:
+    """The parts of a frame under every moving part: workspace points and boundary, annulus, wall."""
+    arm = snap.arm
+    if snap.points is not None and len(snap.points):
+        (points_layer or PointLayer()).blit(surface, view, snap.points)
+    if snap.boundary:
+        for line in snap.boundary:
+            polyline(surface, BOUNDARY, view.screen_from_world(line), width=2)
+    elif settings.boundary:
+        lo, hi = arm.reach
+        c = view.screen_from_world(arm.base)
+        for r in (lo, hi):
+            if r > 0:
+                ring(surface, ANNULUS, c, view.px_from_m(r))
+    if snap.wall is not None:
+        draw_wall(surface, view, *snap.wall, arm.base)
+
+
 def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None,
-                  grid_layer: GridLayer | None = None) -> None:
+                  grid_layer: GridLayer | None = None, background: BackgroundLayer | None = None) -> None:
     """Draw one frame of a scene (everything inside the view's viewport).
 
     Parameters
@@ -337,29 +390,23 @@ def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: 
         Cache for the workspace scatter.
     grid_layer : GridLayer, optional
         Cache for the background grid.
+    background : BackgroundLayer, optional
+        Cache for grid, points, boundary, annulus and wall together (used
+        instead of ``points_layer`` and ``grid_layer`` when given).
     """
     left, top, width, height = view.viewport
     clip = surface.get_clip()
     surface.set_clip(pygame.Rect(left, top, width, height))
     try:
-        if grid_layer is not None:
-            grid_layer.blit(surface, view, font)
+        if background is not None:
+            background.blit(surface, view, snap, settings, font)
         else:
-            draw_grid(surface, view, font)
+            if grid_layer is not None:
+                grid_layer.blit(surface, view, font)
+            else:
+                draw_grid(surface, view, font)
+            _draw_static(surface, view, snap, settings, points_layer)
         arm = snap.arm
-        if snap.points is not None and len(snap.points):
-            (points_layer or PointLayer()).blit(surface, view, snap.points)
-        if snap.boundary:
-            for line in snap.boundary:
-                polyline(surface, BOUNDARY, view.screen_from_world(line), width=2)
-        elif settings.boundary:
-            lo, hi = arm.reach
-            c = view.screen_from_world(arm.base)
-            for r in (lo, hi):
-                if r > 0:
-                    ring(surface, ANNULUS, c, view.px_from_m(r))
-        if snap.wall is not None:
-            draw_wall(surface, view, *snap.wall, arm.base)
         for p in snap.wall_points:
             disc(surface, WALL, view.screen_from_world(p), 4)
         if snap.wall_preview is not None:
@@ -403,9 +450,28 @@ def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: 
         surface.set_clip(clip)
 
 
+def _trail_colours(n: int) -> list:
+    """Colour of each trail segment, fading from the background (oldest) to 80 % of TRAIL."""
+    cols = _TRAIL_COLOURS.get(n)
+    if cols is None:
+        cols = [tuple(int(BG[c] + (TRAIL[c] - BG[c]) * (i / n) * 0.8) for c in range(3)) for i in range(n)]
+        _TRAIL_COLOURS[n] = cols
+    return cols
+
+
+_TRAIL_COLOURS: dict = {}
+
+
 def _draw_trail(surface, pts) -> None:
+    pts = np.asarray(pts, float)
     n = len(pts)
-    for i in range(1, n):
-        f = i / n
-        colour = tuple(int(BG[c] + (TRAIL[c] - BG[c]) * f * 0.8) for c in range(3))
-        pygame.draw.aaline(surface, colour, _pt(pts[i - 1]), _pt(pts[i]))
+    cols = _trail_colours(n)
+    # A zero-length aaline sets one pixel to its colour outright, so in a run of segments that are all
+    # the same single point (an arm at rest) only the last one shows: the others are skipped.
+    point = np.all(pts[1:] == pts[:-1], axis=1)
+    hidden = np.zeros(n - 1, dtype=bool)
+    hidden[:-1] = point[:-1] & point[1:]
+    pts = pts.tolist()
+    aaline = pygame.draw.aaline
+    for i in np.flatnonzero(~hidden).tolist():
+        aaline(surface, cols[i + 1], pts[i], pts[i + 1])

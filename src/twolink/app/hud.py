@@ -7,7 +7,6 @@ Left/Right (Shift for bigger steps), its - and + buttons, or the mouse wheel.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -63,6 +62,49 @@ HELP = [
 ]
 
 
+# Rendered text by (font, text, colour): most lines on screen do not change from frame to frame. The
+# key holds the font object itself, so a font freed after a resize cannot alias a new one.
+_TEXT: dict = {}
+_SIZE: dict = {}
+_WRAP: dict = {}
+_BOXES: dict = {}
+_CACHE_MAX = 400
+
+
+def render_text(font, string: str, colour):
+    """``font.render(string, True, colour)``, cached; the surface is shared, only blit it."""
+    key = (font, string, colour)
+    surf = _TEXT.get(key)
+    if surf is None:
+        if len(_TEXT) >= _CACHE_MAX:
+            _TEXT.clear()
+        surf = _TEXT[key] = font.render(string, True, colour)
+    return surf
+
+
+def text_size(font, string: str) -> tuple[int, int]:
+    """``font.size(string)``, cached."""
+    key = (font, string)
+    size = _SIZE.get(key)
+    if size is None:
+        if len(_SIZE) >= _CACHE_MAX:
+            _SIZE.clear()
+        size = _SIZE[key] = font.size(string)
+    return size
+
+
+def _box(width: int, height: int, colour) -> pygame.Surface:
+    """A translucent filled rectangle (SRCALPHA), cached by size and colour; only blit it."""
+    key = (width, height, colour)
+    box = _BOXES.get(key)
+    if box is None:
+        if len(_BOXES) >= 64:
+            _BOXES.clear()
+        box = _BOXES[key] = pygame.Surface((width, height), pygame.SRCALPHA)
+        box.fill(colour)
+    return box
+
+
 def row_label(name: str, index) -> str:
     p = PARAM_BY_NAME[name]
     if index is None:
@@ -112,9 +154,11 @@ class Panel:
         return None
 
     def draw(self, surface, rect: pygame.Rect, fonts: Fonts, settings, scene: str, paused: bool) -> None:
-        key = (tuple(rect), dataclasses.astuple(settings), scene, paused, self.selected, id(fonts))
+        # The settings hold only immutable values, so a shallow tuple of them is a safe key.
+        key = (tuple(rect), tuple(vars(settings).values()), scene, paused, self.selected, fonts,
+               surface.get_size(), surface.get_bitsize())
         if key != self._key:
-            layer = pygame.Surface(surface.get_size())
+            layer = pygame.Surface(surface.get_size(), 0, surface)
             self._draw(layer, rect, fonts, settings, scene, paused)
             self._surface, self._key = layer, key
         surface.blit(self._surface, rect.topleft, rect)
@@ -207,6 +251,18 @@ def _vec(v, fmt="{:7.3f}") -> str:
 
 def readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     """Text lines of the readout box, each with its colour."""
+    last = _LAST_LINES
+    if last[0] is snap and last[1] == fps and last[2] == rtf:
+        return last[3]
+    lines = _readout_lines(snap, fps, rtf)
+    last[:] = [snap, fps, rtf, lines]   # the app asks twice per frame (box size, then drawing)
+    return lines
+
+
+_LAST_LINES: list = [None, None, None, None]
+
+
+def _readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     q_deg = np.round(deg_from_rad(snap.q), 2) + 0.0
     tau = np.round(np.asarray(snap.torques, float), 3) + 0.0
     k, v = (float(x) for x in snap.energy)
@@ -234,8 +290,8 @@ def readout_size(fonts: Fonts, snap, fps: float, rtf: float) -> tuple[int, int]:
     """Width and height (px) of the readout box for ``snap``."""
     lines = readout_lines(snap, fps, rtf)
     mode = f"  ·  {snap.mode}" if snap.mode else ""
-    w_title = fonts.title.size(f"{snap.scene}{mode}")[0] + fonts.mono.size(f"t = {snap.t:.2f} s")[0] + 24
-    width = max([w_title] + [fonts.mono.size(t)[0] for t, _ in lines]) + 20
+    w_title = text_size(fonts.title, f"{snap.scene}{mode}")[0] + text_size(fonts.mono, f"t = {snap.t:.2f} s")[0] + 24
+    width = max([w_title] + [text_size(fonts.mono, t)[0] for t, _ in lines]) + 20
     height = 14 + fonts.title.get_linesize() + 6 + len(lines) * (fonts.mono.get_linesize() + 2) + 8
     return width, height
 
@@ -248,16 +304,14 @@ def draw_readouts(surface, origin, fonts: Fonts, snap, fps: float, rtf: float, a
     """
     lines = readout_lines(snap, fps, rtf)
     mode = f"  ·  {snap.mode}" if snap.mode else ""
-    title = fonts.title.render(f"{snap.scene}{mode}", True, ACCENT)
-    tline = fonts.mono.render(f"t = {snap.t:.2f} s", True, DIM)
-    rendered = [fonts.mono.render(text, True, colour) for text, colour in lines]
+    title = render_text(fonts.title, f"{snap.scene}{mode}", ACCENT)
+    tline = render_text(fonts.mono, f"t = {snap.t:.2f} s", DIM)
+    rendered = [render_text(fonts.mono, string, colour) for string, colour in lines]
     width = max([title.get_width() + tline.get_width() + 24] + [r.get_width() for r in rendered]) + 20
     height = 14 + title.get_height() + 6 + sum(r.get_height() + 2 for r in rendered) + 8
     rect = pygame.Rect(origin, (width, height))
     covered = any(rect.collidepoint(float(p[0]), float(p[1])) for p in avoid)
-    box = pygame.Surface((width, height), pygame.SRCALPHA)
-    box.fill(BOX_BG[:3] + ((110,) if covered else BOX_BG[3:]))
-    surface.blit(box, origin)
+    surface.blit(_box(width, height, BOX_BG[:3] + ((110,) if covered else BOX_BG[3:])), origin)
     x, y = origin[0] + 10, origin[1] + 8
     surface.blit(title, (x, y))
     surface.blit(tline, (origin[0] + width - tline.get_width() - 10, y + 3))
@@ -274,12 +328,11 @@ def draw_bottom(surface, view_rect: pygame.Rect, fonts: Fonts, instruction: str,
     if instruction:
         lines = _wrap(instruction, fonts.normal, view_rect.width - 40)
         line_h = fonts.normal.get_linesize()
-        rendered = [fonts.normal.render(t, True, TEXT) for t in lines]
+        rendered = [render_text(fonts.normal, t, TEXT) for t in lines]
         w = max(r.get_width() for r in rendered) + 24
         h = line_h * len(lines) + 10
         y -= h
-        bar = pygame.Surface((w, h), pygame.SRCALPHA)
-        bar.fill(BOX_BG)
+        bar = _box(w, h, BOX_BG)
         x = view_rect.left + (view_rect.width - w) // 2
         surface.blit(bar, (x, y))
         for i, r in enumerate(rendered):
@@ -291,7 +344,7 @@ def draw_bottom(surface, view_rect: pygame.Rect, fonts: Fonts, instruction: str,
         alpha = 255 if age < 4.0 else int(255 * (5.0 - age))
         lines = _wrap(m, fonts.normal, view_rect.width - 40)
         m = lines[0] + (" ..." if len(lines) > 1 else "")
-        s = fonts.normal.render(m, True, ACCENT)
+        s = render_text(fonts.normal, m, ACCENT)
         bar = pygame.Surface((s.get_width() + 20, 25), pygame.SRCALPHA)
         bar.fill((60, 40, 10, min(alpha, 210)))
         bar.blit(s, (10, 4))
@@ -299,18 +352,25 @@ def draw_bottom(surface, view_rect: pygame.Rect, fonts: Fonts, instruction: str,
         surface.blit(bar, (view_rect.left + (view_rect.width - bar.get_width()) // 2, y))
 
 
-def _wrap(text: str, font, width: int) -> list[str]:
-    """Greedy word wrap of ``text`` into lines at most ``width`` px wide."""
-    words = text.split()
-    lines, cur = [], ""
-    for w in words:
-        trial = (cur + " " + w).strip()
-        if cur and font.size(trial)[0] > width:
-            lines.append(cur)
-            cur = w
-        else:
-            cur = trial
-    return lines + [cur] if cur else (lines or [""])
+def _wrap(string: str, font, width: int) -> list[str]:
+    """Greedy word wrap of ``string`` into lines at most ``width`` px wide (cached; do not modify)."""
+    key = (string, font, width)
+    out = _WRAP.get(key)
+    if out is None:
+        words = string.split()
+        lines, cur = [], ""
+        for w in words:
+            trial = (cur + " " + w).strip()
+            if cur and font.size(trial)[0] > width:
+                lines.append(cur)
+                cur = w
+            else:
+                cur = trial
+        out = lines + [cur] if cur else (lines or [""])
+        if len(_WRAP) >= _CACHE_MAX:
+            _WRAP.clear()
+        _WRAP[key] = out
+    return out
 
 
 def draw_help(surface, rect: pygame.Rect, fonts: Fonts) -> None:
@@ -324,9 +384,9 @@ def draw_help(surface, rect: pygame.Rect, fonts: Fonts) -> None:
     x, y = rect.left + (rect.width - w) // 2, rect.top + (rect.height - h) // 2
     surface.blit(box, (x, y))
     pygame.draw.rect(surface, (70, 80, 105), pygame.Rect(x, y, w, h), 1, border_radius=6)
-    surface.blit(fonts.title.render("twolink lab: keys and controls", True, ACCENT), (x + 20, y + 14))
+    surface.blit(render_text(fonts.title, "twolink lab: keys and controls", ACCENT), (x + 20, y + 14))
     yy = y + 48
-    for key, text in HELP:
-        surface.blit(fonts.mono.render(key, True, ACCENT), (x + 20, yy))
-        surface.blit(fonts.normal.render(text, True, TEXT), (x + 20 + key_w, yy))
+    for key, line in HELP:
+        surface.blit(render_text(fonts.mono, key, ACCENT), (x + 20, yy))
+        surface.blit(render_text(fonts.normal, line, TEXT), (x + 20 + key_w, yy))
         yy += 24
