@@ -130,3 +130,25 @@ def test_reach_human_output_and_errors(capsys):
     assert code == 2 and err.count("\n") == 1 and "invalid float value" in err
     code, out, err = run(capsys, "reach", "1", "0", "--q2", "5:1")
     assert code == 2 and err.count("\n") == 1 and "--q2 must have MIN <= MAX" in err
+
+
+def test_plot_workspace_draws_the_exact_boundary():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from twolink.plotting.workspace import plot_workspace
+
+    arm = Arm(1.0, 0.7, 1.0, 1.0)
+    fig = plot_workspace(arm, ws.MINI_PROJECT, dq1=math.radians(5), dq2=math.radians(5), poses=2)
+    ax = fig.axes[0]
+    loop = ws.boundary(arm, ws.MINI_PROJECT).loops[0]
+    drawn = [np.column_stack(line.get_data()) for line in ax.get_lines()]
+    assert any(d.shape == loop.shape and np.allclose(d, loop) for d in drawn)
+    assert sum(1 for d in drawn if d.shape == (3, 2)) == 2          # two poses: base, elbow, tip
+    assert f"{ws.area(arm, ws.MINI_PROJECT):.4f} m" in ax.get_title()
+    assert len(ax.collections[0].get_offsets()) == 23 * 23
+    plt.close(fig)
+    with pytest.raises(ValueError, match="colour must be None or 'manipulability'"):
+        plot_workspace(arm, colour="red")

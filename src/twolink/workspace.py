@@ -448,7 +448,7 @@ def _check_points(p):
 
 
 # ------------------------------------------------------ closest reachable
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Reach:
     """Result of :func:`closest_reachable`; unpacks as ``point, q = result``.
 
