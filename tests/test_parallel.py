@@ -30,9 +30,17 @@ def _square(x, offset=0):
     return x * x + offset
 
 
-def _assert_same_map(a, b, label):
-    for name in FIELDS:
-        np.testing.assert_array_equal(a[name], b[name], err_msg=f"{name}, {label}")
+def _assert_same_map(a, b, label, names=FIELDS):
+    from twolink import _kernels
+
+    for name in names:
+        if _kernels.load("sweep") is not None:
+            # The compiled kernel computes every arm the same way whatever its block: bit for bit.
+            np.testing.assert_array_equal(a[name], b[name], err_msg=f"{name}, {label}")
+        else:
+            # The numpy reference (TWOLINK_JIT=0) rounds a little differently for other batch sizes.
+            np.testing.assert_allclose(a[name], b[name], rtol=1e-12, atol=1e-15, equal_nan=True,
+                                       err_msg=f"{name}, {label}")
 
 
 def test_chunk_slices_cover_the_range_in_order():
@@ -83,8 +91,7 @@ def test_grid_equals_its_flat_pairs():
     kk, bb = np.meshgrid(k, b)
     flat = spring_sweep(ARM, kk.ravel(), bb.ravel(), REST, START, duration=0.3)
     assert grid["settle_time"].shape == (4, 3) and grid["final_q"].shape == (4, 3, 2)
-    for name in FIELDS:
-        np.testing.assert_array_equal(grid[name].reshape(flat[name].shape), flat[name], err_msg=name)
+    _assert_same_map({name: grid[name].reshape(flat[name].shape) for name in FIELDS}, flat, "grid")
     np.testing.assert_array_equal(grid["k"], kk)
 
 
@@ -120,5 +127,4 @@ def test_dask_cluster_equals_one_batch_library_and_cli(tmp_path, capsys):
     assert rc == 0, err
     data = json.loads(cli_out)
     assert data["chunks"] == 3 and data["dask"] == address and data["workers"] is None
-    for name in ("settle_time", "overshoot", "peak_torque", "final_error", "max_error"):
-        np.testing.assert_array_equal(np.array(data[name], dtype=float), grid[name], err_msg=name)
+    _assert_same_map({name: np.array(data[name], dtype=float) for name in METRICS}, grid, "CLI on Dask", METRICS)

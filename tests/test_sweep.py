@@ -203,6 +203,7 @@ def test_cli_progress_bar_is_fed_by_finished_chunks(tmp_path, capsys, monkeypatc
     monkeypatch.setattr(tqdm, "tqdm", Bar)
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
     monkeypatch.setattr("twolink.cli.sweep_cmd._PROGRESS_FROM", 1)
+    monkeypatch.setattr("twolink.cli.sweep_cmd._PROGRESS_FROM_NUMPY", 1)
     argv = ["sweep", "spring", "--k", "100:400:3", "--b", "5:10:2", "--start", *map(str, START), "--rest",
             *map(str, REST), "--out", str(tmp_path / "m.png"), "--duration", "0.05", "--chunk-size", "4"]
     assert main(argv) == 0
@@ -251,3 +252,14 @@ def test_cli_diverging_sweep_exits_1(tmp_path, capsys):
     _, err = capsys.readouterr()
     assert rc == 1 and err.count("\n") == 1
     assert "simulation failed" in err and "k = 20000 N/m, b = 0 N s/m diverged" in err
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    import twolink.parallel
+    import twolink.sweep
+
+    for mod in (twolink.sweep, twolink.parallel):
+        result = doctest.testmod(mod)
+        assert result.failed == 0 and result.attempted > 0, mod.__name__

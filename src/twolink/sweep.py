@@ -379,8 +379,12 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     if fast is not False and integrator in ("rk4", "semi-implicit-euler"):
         kern = _kernels.load("sweep")
     if kern is None:
-        return _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integrator, substeps,
-                            torque_limits)
+        metrics, state, failure = _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps,
+                                               integrator, substeps, torque_limits)
+        if failure is not None:
+            failure = _first_diverged(arm, k, b, gravity_compensation, model, q0, rest, start, dt, control_steps,
+                                      integrator, substeps, torque_limits, failure[1])
+        return metrics, state, failure
     from . import sim
 
     C = np.ascontiguousarray(np.concatenate(
@@ -408,9 +412,35 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
             mb, sb, failure = _numpy_block(arm, sub, s.stop - s.start, q0, rest, start, steps, dt, control_steps,
                                            integrator, substeps, torque_limits)
             if failure is not None:
-                return metrics, state, (-1, failure[1])
+                i, t_fail = _first_diverged(arm, k[s], b[s], gravity_compensation, model, q0, rest, start, dt,
+                                            control_steps, integrator, substeps, torque_limits, failure[1])
+                return metrics, state, (s.start + i if i >= 0 else -1, t_fail)
             metrics[s], state[s] = mb, sb
     return metrics, state, None
+
+
+def _first_diverged(arm, k, b, gravity_compensation, model, q0, rest, start, dt, control_steps, integrator,
+                    substeps, torque_limits, t_fail):
+    """Index of the first run of ``k, b`` that diverges at ``t_fail`` in the numpy reference, by bisection.
+
+    The lockstep batch only says that some run diverged; the halves are rerun
+    up to ``t_fail`` (the earlier half first, as the kernel reports the lowest
+    index), so this costs about twice the failed run. Returns ``(index, t)``.
+    """
+    from .control import Impedance
+
+    steps = max(1, int(round(t_fail / dt)))
+    lo, hi = 0, len(k)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        ctrl = Impedance(k[lo:mid], b[lo:mid], rest, gravity_compensation=gravity_compensation, model=model)
+        failure = _numpy_block(arm, ctrl, mid - lo, q0, rest, start, steps, dt, control_steps, integrator,
+                               substeps, torque_limits)[2]
+        if failure is not None:
+            hi, t_fail = mid, failure[1]
+        else:
+            lo = mid
+    return lo, t_fail
 
 
 def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integrator, substeps, torque_limits):
