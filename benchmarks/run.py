@@ -372,42 +372,114 @@ def bench_startup(table):
         table.add("start-up: twolink lab", None, note=f"not measured: {type(exc).__name__}")
 
 
-def bench_lab_frame(table):
+LAB_SCENARIOS = ("follow, dynamic, cursor moving", "follow, kinematic, cursor moving", "wall, pushing",
+                 "spring, location clicks", "spring, dragging", "workspace, cursor moving")
+
+
+def _lab_scenario(lab, name):
+    """Put the lab into a scenario; returns the per-frame input (a moving cursor, periodic clicks)."""
+    def circle(cx, cy):
+        return lambda i: lab.move((cx + 0.3 * math.cos(0.05 * i), cy + 0.3 * math.sin(0.05 * i)))
+
+    lab.switch(name.split(",")[0])
+    lab.press("r")
+    if name.startswith("follow"):
+        lab.apply_set({"mode": name.split(", ")[1]})
+        return circle(1.0, 0.6)
+    if name.startswith("wall"):
+        for p in ((1.0, 0.5), (1.3, -0.5), (1.3, 1.0), (1.3, 0.4)):   # stop, two wall ends, the point
+            lab.click(p)
+        for _ in range(150):   # move, approach, into the push
+            lab.frame()
+        return lambda i: None
+    if name.startswith("spring, location"):
+        lab.apply_set({"mode": "location"})
+        return lambda i: lab.click((0.6 + 0.2 * math.cos(i), 1.2)) if i % 90 == 0 else None
+    if name.startswith("spring, drag"):
+        lab.apply_set({"mode": "drag"})
+        lab.click((1.0, 0.8))
+        return circle(1.0, 0.6)
+    return circle(0.5, 0.9)
+
+
+def _lab_frames(lab, name, frames, rounds):
+    """Best (over rounds) median physics and render time per frame (s)."""
+    phys, rend = [], []
+    for _ in range(rounds):
+        feed = _lab_scenario(lab, name)
+        for i in range(10):
+            feed(i)
+            lab.frame()
+            lab.render()
+        p, r = [], []
+        for i in range(frames):
+            t0 = time.perf_counter()
+            feed(i)
+            lab.frame()              # input + 1/60 s of physics (the frame does not draw: render=False)
+            t1 = time.perf_counter()
+            lab.render()             # scene + HUD at 1280x800
+            t2 = time.perf_counter()
+            p.append(t1 - t0)
+            r.append(t2 - t1)
+        phys.append(float(np.median(p)))
+        rend.append(float(np.median(r)))
+    return min(phys), min(rend)
+
+
+def bench_lab_frame(table, rounds=3, frames=120):
     """Physics + render of one lab frame at 1280x800 with the software renderer (SDL dummy driver).
 
     The lab runs headless on its simulated clock at the default 60 fps cap, so each frame advances
-    1/60 s of physics (about 17 steps of 1 ms) and draws the scene and HUD; each scene gets a click
-    to set it moving. Reports the median and the 95th percentile over the timed frames.
+    1/60 s of physics (16 or 17 steps of 1 ms, as ``Simulator.step(k)`` calls of up to 10 steps)
+    and draws the scene and HUD. Every scenario feeds what a user would: a cursor moving every
+    frame, a push in progress, clicks. Times are medians over the frames, best of ``rounds``. The
+    numpy column runs the same frames with the reference step loop (compiled steppers off).
     """
+    from twolink import sim as sim_mod
     from twolink.app.app import Lab
 
-    lab = Lab(headless=True, size=(1280, 800), render=True)
+    lab = Lab(headless=True, size=(1280, 800), render=False)
     try:
-        worst = 0.0
-        for scene, click in (("follow", (1.0, 0.8)), ("wall", None), ("spring", (0.6, 1.2)),
-                             ("workspace", None)):
-            lab.switch(scene)
-            if click is not None:
-                lab.click(click)
-            for _ in range(10):
-                lab.frame()
-            times = []
-            for _ in range(120):
-                t0 = time.perf_counter()
-                lab.frame()
-                times.append(time.perf_counter() - t0)
-            draw = []
-            for _ in range(60):
-                t0 = time.perf_counter()
-                lab.render()
-                draw.append(time.perf_counter() - t0)
-            med, p95 = float(np.median(times)), float(np.percentile(times, 95))
-            worst = max(worst, med)
-            table.add(f"lab frame, {scene} scene: physics 1/60 s + render at 1280×800 (median; p95 "
-                      f"{p95 * 1e3:.2g} ms; render alone {np.median(draw) * 1e3:.2g} ms)", med, goal="≤ 4 ms",
-                      ok=med <= 4e-3)
+        for name in LAB_SCENARIOS:
+            p, r = _lab_frames(lab, name, frames, rounds)
+            saved = dict(sim_mod._STEP_PATHS)
+            sim_mod._STEP_PATHS.clear()    # every step path declines: Simulator.step runs numpy
+            try:
+                p_np, r_np = _lab_frames(lab, name, frames, 1)
+            finally:
+                sim_mod._STEP_PATHS.update(saved)
+            table.add(f"lab frame, {name}: physics 1/60 s + render at 1280×800 (physics {p * 1e3:.2g} ms, "
+                      f"render {r * 1e3:.2g} ms; numpy: physics {p_np * 1e3:.2g} ms)", p + r, numpy=p_np + r_np,
+                      goal="≤ 4 ms", ok=p + r <= 4e-3)
     finally:
         lab.close()
+
+
+def bench_lab_realtime(table, seconds=2.0):
+    """Simulated over wall time of the follow scene on the real clock, rendering every frame, per fps cap."""
+    from twolink.app.app import Lab
+    from twolink.app.loop import RealClock
+
+    for cap in (30, 60, 144, 0):
+        lab = Lab(headless=True, size=(1280, 800), render=True, clock=RealClock())
+        try:
+            lab.apply_set({"fps": cap})   # 0: uncapped
+            frames = 0
+            for _ in range(5):
+                lab.frame()
+            w0, s0 = time.perf_counter(), lab.time
+            while time.perf_counter() - w0 < seconds:
+                # A new target every 0.5 s keeps the arm moving under computed torque.
+                if frames % max(1, int(0.5 * (cap or 200))) == 0:
+                    lab.move((1.0 + 0.4 * math.cos(frames), 0.6 + 0.4 * math.sin(frames)))
+                lab.frame()
+                frames += 1
+            wall, simt = time.perf_counter() - w0, lab.time - s0
+        finally:
+            lab.close()
+        table.add(f"lab real time, follow scene, fps cap {cap or 'off'}: simulated / wall time over "
+                  f"{seconds:g} s ({frames / wall:.0f} fps drawn)", simt / wall, unit="× real time", goal="1 ± 0.02",
+                  ok=abs(simt / wall - 1.0) <= 0.02)
 
 
 # ----------------------------------------------------------------- report
@@ -486,7 +558,8 @@ def main(argv=None):
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),
-                     ("lab frame", lambda: bench_lab_frame(table))):
+                     ("lab frame", lambda: bench_lab_frame(table)),
+                     ("lab real time", lambda: bench_lab_realtime(table))):
         print(f"... {name}", flush=True)
         try:
             fn()
