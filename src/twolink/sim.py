@@ -28,6 +28,7 @@ import dataclasses
 import functools
 import inspect
 import math
+import operator
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -706,6 +707,7 @@ class Simulator:
         ValueError
             From the stiffness guard, at the controller tick where it trips.
         """
+        n = operator.index(n)  # as range(n) would insist, before a compiled path sees it
         if n > 0 and self.fast is not False:
             fn = _step_path(self)
             if fn is not None:
