@@ -30,7 +30,6 @@ the split.
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 
@@ -332,12 +331,11 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
         chunk_size = default_chunk_size(n_runs, 1 if dask is not None else workers)
     slices = chunk_slices(n_runs, chunk_size)
     chunks = [(k_flat[s], b_flat[s]) for s in slices]
-    user_cb = None
-    if callback is not None:
-        def user_cb(done, total, part):
-            callback(done, total, len(part[0]))
+    def user_cb(done, total, part):
+        callback(done, total, len(part[0]))
+
     parts = run_chunks(functools.partial(_spring_chunk, **settings), chunks, workers=workers, dask=dask,
-                       callback=user_cb)
+                       callback=None if callback is None else user_cb)
     metrics = np.concatenate([p[0] for p in parts], axis=0)
     state = np.concatenate([p[1] for p in parts], axis=0)
     for s, (_m, _s, failure) in zip(slices, parts):
