@@ -137,16 +137,26 @@ class SpringScene(Scene):
                    spring_force=None if f is None else f.tolist())
         return rep
 
+    def _damping_ratio(self):
+        """The controller's damping-ratio estimate, recomputed only when k, b, rest or the arm change."""
+        ctrl = self.sim.controller
+        key = (self.sim.arm, ctrl.k.tobytes(), ctrl.b.tobytes(), np.asarray(ctrl.rest, float).tobytes())
+        if getattr(self, "_zeta_key", None) != key:
+            try:
+                self._zeta = float(ctrl.damping_ratio(self.sim.arm))
+            except (ValueError, np.linalg.LinAlgError):
+                self._zeta = None
+            self._zeta_key = key
+        return self._zeta
+
     def snapshot(self) -> Snapshot:
         sim = self.sim
         st = self.state()
         ee = st["ee"]
         readouts = [("k, b", f"{self.settings.k:g} N/m, {self.settings.b:g} N s/m   phase: {self.phase}")]
-        try:
-            zeta = float(sim.controller.damping_ratio(sim.arm))
+        zeta = self._damping_ratio()
+        if zeta is not None:
             readouts.append(("damping ratio", f"{zeta:.2f} (at the equilibrium)"))
-        except (ValueError, np.linalg.LinAlgError):
-            pass
         phase = self.phase if self.phase in ("move", "drag") else "spring"
         key = (self.mode, phase) if (self.mode, phase) in INSTRUCTIONS else (self.mode, "spring")
         label = "drag force" if phase == "drag" else "spring force"
