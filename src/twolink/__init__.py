@@ -38,6 +38,9 @@ _LAZY = {
     "PDGravity": "twolink.control",
     "Impedance": "twolink.control",
     "WallPush": "twolink.control",
+    # gain sweeps
+    "sweep": "twolink.sweep",
+    "spring_sweep": "twolink.sweep",
     # workspace
     "workspace": "twolink.workspace",
     "JointLimits": "twolink.workspace",
