@@ -267,6 +267,11 @@ def test_wall_validation():
     np.testing.assert_allclose(w.normal((0.0, 0.0)), [1.0, 0.0])
     np.testing.assert_allclose(w.normal((2.0, 0.0)), [-1.0, 0.0])
     np.testing.assert_allclose(w.project([[0.0, 5.0], [3.0, 0.2]]), [[1.0, 1.0], [1.0, 0.2]])
+    # Walls given as point pairs are turned into default walls, anything else is refused by name.
+    env = Env([((1.0, -1.0), (1.0, 1.0)), w])
+    assert env.walls == (w, w)
+    with pytest.raises(ValueError, match=r"each of walls must be a Wall or \(\(x1, y1\), \(x2, y2\)\), got 3"):
+        Env([3])
 
 
 def test_docstring_examples():

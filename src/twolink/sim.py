@@ -118,6 +118,23 @@ class Wall:
         set_(self, "_geom", (np.array(a), (np.array(b) - np.array(a)) / length, length))
         set_(self, "_normals", {})
 
+    @classmethod
+    def coerce(cls, wall, name: str = "wall") -> "Wall":
+        """``wall`` if it is a :class:`Wall`, else a default wall between a pair of points.
+
+        Raises
+        ------
+        ValueError
+            If ``wall`` is neither a Wall nor ``((x1, y1), (x2, y2))``.
+        """
+        if isinstance(wall, cls):
+            return wall
+        try:
+            a, b = wall
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a Wall or ((x1, y1), (x2, y2)), got {wall!r}") from None
+        return cls(a, b)
+
     @property
     def length(self) -> float:
         """Length of the segment (m)."""
@@ -231,16 +248,7 @@ class Env:
     walls: tuple = ()
 
     def __post_init__(self):
-        walls = []
-        for w in self.walls:
-            if not isinstance(w, Wall):
-                try:
-                    a, b = w
-                except (TypeError, ValueError):
-                    raise ValueError(f"walls must be Wall objects or ((x1, y1), (x2, y2)) pairs, got {w!r}") from None
-                w = Wall(a, b)
-            walls.append(w)
-        object.__setattr__(self, "walls", tuple(walls))
+        object.__setattr__(self, "walls", tuple(Wall.coerce(w, "each of walls") for w in self.walls))
 
     def contact_force(self, arm: Arm, q, qd) -> np.ndarray:
         """Total force the environment applies to the end effector.

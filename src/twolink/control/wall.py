@@ -98,13 +98,7 @@ class WallPush(Controller):
 
     def set_wall(self, wall):
         """Use a new wall (a Wall or a pair of points); takes effect at the next reset."""
-        if not isinstance(wall, Wall):
-            try:
-                a, b = wall
-            except (TypeError, ValueError):
-                raise ValueError(f"wall must be a Wall or ((x1, y1), (x2, y2)), got {wall!r}") from None
-            wall = Wall(a, b)
-        self.wall = wall
+        self.wall = Wall.coerce(wall)
 
     def set_force(self, force):
         """Change the force to apply (N), > 0, live."""
