@@ -7,7 +7,8 @@ libm call (~20 ns here). The reduction is Cody-Waite with pi/2 split in three
 parts (the products ``n * P1`` and ``n * P2`` are exact for ``|n| < 2**29``),
 and the polynomials are the Cephes minimax ones on [-pi/4, pi/4]; the error is
 within a couple of ulp of libm for ``|x| <= SINCOS_MAX``. Callers send larger
-or non-finite arguments to ``math.sin``/``math.cos`` instead.
+or non-finite arguments to ``math.sin``/``math.cos`` instead;
+:func:`sincos2` does that choice for the two joint angles of one state.
 """
 
 from __future__ import annotations
@@ -51,3 +52,19 @@ def sincos(x):
 def in_range(x):
     """True where :func:`sincos` is accurate (False for inf and nan too)."""
     return abs(x) <= SINCOS_MAX
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def sincos2_libm(q1, q2):
+    """``(sin q1, cos q1, sin q2, cos q2)`` from libm (any argument; scalar)."""
+    return math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def sincos2(q1, q2):
+    """``(sin q1, cos q1, sin q2, cos q2)``: :func:`sincos` where both are in range, else libm."""
+    if in_range(q1) and in_range(q2):
+        s1, c1 = sincos(q1)
+        s2, c2 = sincos(q2)
+        return s1, c1, s2, c2
+    return sincos2_libm(q1, q2)

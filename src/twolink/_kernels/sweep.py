@@ -2,7 +2,8 @@
 
 :func:`spring_metrics` is the compiled twin of :class:`twolink.sweep.SpringMeter`
 fed by a lockstep :class:`twolink.sim.Simulator` batch (the numpy reference in
-:func:`twolink.sweep.spring_sweep`): the same controller law, zero-order hold,
+:func:`twolink.sweep.spring_sweep`): the same controller law
+(:func:`twolink._kernels.laws.spring`, as in the whole-run loops), zero-order hold,
 controller period, substeps, torque limits and row-by-row metric updates, to
 rounding error (tests/test_sweep.py checks 1e-12).
 
@@ -25,20 +26,14 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from ._math import in_range, sincos
-from .arm import _fd_core
+from .laws import clip, spring
+from .physics import RK4, SEMI_IMPLICIT_EULER, accel_free, diverged, ee, rk4, semi_implicit_euler
 
 _OPT = JIT_OPTIONS
+__all__ = ["spring_metrics", "RK4", "SEMI_IMPLICIT_EULER"]  # twolink.sweep picks the integrator code here
 
-RK4, SEMI_IMPLICIT_EULER = 0, 1
 # Columns of ``out``; twolink.sweep.METRICS lists the same names in the same order.
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
-
-
-@nb.njit(inline="always", **_OPT)
-def _accel(P, q1, q2, w1, w2, t1, t2):
-    s1, c1 = sincos(q1)
-    s2, c2 = sincos(q2)
-    return _fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
 @nb.njit(**_OPT)
@@ -67,8 +62,7 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     """
     B = q0.shape[0]
     h = dt / substeps
-    h2 = 0.5 * h
-    h6 = h / 6.0
+    no_walls = np.empty((0, 12))
     q1 = q0[:, 0].copy()
     q2 = q0[:, 1].copy()
     w1 = qd0[:, 0].copy()
@@ -81,27 +75,23 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     max_err = np.zeros(B)
     last_out = np.full(B, -1, dtype=np.int64)
     rx, ry, ux, uy = rest[0], rest[1], u[0], u[1]
-    l1, l2 = P[0], P[1]
-    ml1, ml2 = PM[0], PM[1]
     for k in range(n + 1):
         bad = False
         for i in range(B):
             bad |= not (in_range(q1[i]) & in_range(q2[i]) & (abs(w1[i]) <= qd_limit) & (abs(w2[i]) <= qd_limit))
         if bad:
             for i in range(B):
-                if not (abs(w1[i]) <= qd_limit and abs(w2[i]) <= qd_limit and abs(q1[i]) < math.inf
-                        and abs(q2[i]) < math.inf):
+                if diverged(q1[i], q2[i], w1[i], w2[i], qd_limit):
                     return 1, i, k
             return 2, -1, k
         # Row k: the state at t_k is observed, then (at a controller tick) the torque applied from t_k on.
         for i in range(B):
             s1, c1 = sincos(q1[i])
             s2, c2 = sincos(q2[i])
-            c12 = c1 * c2 - s1 * s2
-            s12 = s1 * c2 + c1 * s2
             # Metrics see the simulated arm's end effector (Result.ee), not the model's.
-            ex = P[7] + l1 * c1 + l2 * c12 - rx
-            ey = P[8] + l1 * s1 + l2 * s12 - ry
+            x, y, _vx, _vy = ee(P, s1, c1, s2, c2, 0.0, 0.0)
+            ex = x - rx
+            ey = y - ry
             e = math.sqrt(ex * ex + ey * ey)
             err[i] = e
             last_out[i] = k if e > band else last_out[i]
@@ -111,27 +101,10 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
             for i in range(B):
                 s1, c1 = sincos(q1[i])
                 s2, c2 = sincos(q2[i])
-                c12 = c1 * c2 - s1 * s2
-                s12 = s1 * c2 + c1 * s2
                 # The controller sees the model's kinematics and gravity.
-                wa = w1[i]
-                w12 = wa + w2[i]
-                fx = rx - (PM[7] + ml1 * c1 + ml2 * c12)
-                fy = ry - (PM[8] + ml1 * s1 + ml2 * s12)
-                vx = -ml1 * s1 * wa - ml2 * s12 * w12
-                vy = ml1 * c1 * wa + ml2 * c12 * w12
-                f1 = C[i, 0] * fx + C[i, 1] * fy - (C[i, 4] * vx + C[i, 5] * vy)
-                f2 = C[i, 2] * fx + C[i, 3] * fy - (C[i, 6] * vx + C[i, 7] * vy)
-                jx2 = -ml2 * s12
-                jy2 = ml2 * c12
-                a1 = (jx2 - ml1 * s1) * f1 + (jy2 + ml1 * c1) * f2
-                a2 = jx2 * f1 + jy2 * f2
-                gg2 = PM[6] * c12
-                gc = C[i, 8] != 0.0
-                a1 = a1 + (PM[5] * c1 + gg2) if gc else a1
-                a2 = a2 + gg2 if gc else a2
-                t1[i] = min(max(a1, -lim[0]), lim[0])
-                t2[i] = min(max(a2, -lim[1]), lim[1])
+                a1, a2 = spring(PM, s1, c1, s2, c2, w1[i], w2[i], C, i, 0, rx, ry, C[i, 8] != 0.0)
+                t1[i] = clip(a1, lim[0])
+                t2[i] = clip(a2, lim[1])
         for i in range(B):
             peak[i] = max(peak[i], abs(t1[i]), abs(t2[i]))
         if k == n:
@@ -139,25 +112,12 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
         for _ in range(substeps):
             if method == RK4:
                 for i in range(B):
-                    qa, qb, wa, wb, ta, tb = q1[i], q2[i], w1[i], w2[i], t1[i], t2[i]
-                    a1, b1 = _accel(P, qa, qb, wa, wb, ta, tb)
-                    wa2, wb2 = wa + h2 * a1, wb + h2 * b1
-                    a2, b2 = _accel(P, qa + h2 * wa, qb + h2 * wb, wa2, wb2, ta, tb)
-                    wa3, wb3 = wa + h2 * a2, wb + h2 * b2
-                    a3, b3 = _accel(P, qa + h2 * wa2, qb + h2 * wb2, wa3, wb3, ta, tb)
-                    wa4, wb4 = wa + h * a3, wb + h * b3
-                    a4, b4 = _accel(P, qa + h * wa3, qb + h * wb3, wa4, wb4, ta, tb)
-                    q1[i] = qa + h6 * (wa + 2.0 * wa2 + 2.0 * wa3 + wa4)
-                    q2[i] = qb + h6 * (wb + 2.0 * wb2 + 2.0 * wb3 + wb4)
-                    w1[i] = wa + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-                    w2[i] = wb + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+                    q1[i], q2[i], w1[i], w2[i] = rk4(accel_free, P, no_walls, q1[i], q2[i], w1[i], w2[i], t1[i],
+                                                     t2[i], h)
             else:
                 for i in range(B):
-                    a1, b1 = _accel(P, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i])
-                    w1[i] = w1[i] + h * a1
-                    w2[i] = w2[i] + h * b1
-                    q1[i] = q1[i] + h * w1[i]
-                    q2[i] = q2[i] + h * w2[i]
+                    q1[i], q2[i], w1[i], w2[i] = semi_implicit_euler(accel_free, P, no_walls, q1[i], q2[i], w1[i],
+                                                                     w2[i], t1[i], t2[i], h)
     for i in range(B):
         out[i, SETTLE] = (last_out[i] + 1) * dt if last_out[i] + 1 <= n else math.nan
         out[i, OVERSHOOT] = over[i]

@@ -1,0 +1,235 @@
+"""One-state arm physics shared by every kernel.
+
+Each function works on one state in scalars, with the parameters packed in
+one float64 array ``P`` laid out like :class:`twolink.arm.Params`::
+
+    P = [l1, l2, a, b, d, g1, g2, bx, by]
+
+and the joint angles passed as their sines and cosines (``s1, c1, s2, c2``;
+``cos(q1 + q2)`` and ``sin(q1 + q2)`` come from the angle-sum identities).
+Walls arrive as the table ``W`` built by :func:`twolink._kernels.sim._wall_table`,
+one row per wall::
+
+    W[j] = [ax, ay, ux, uy, nx, ny, length, thickness, k, c, mu, v_eps]
+
+(start point, unit tangent, unit normal pointing away from the arm's base,
+slab size, contact stiffness and damping, friction coefficient and its
+regularising speed). An empty ``(0, 12)`` table means no walls.
+
+The integrator steps take the acceleration function as their first argument
+(numba compiles one copy per function): :func:`accel` for the scalar loops
+(any angle, walls), :func:`accel_free` for the vectorised sweep (no walls,
+polynomial ``sincos`` only).
+
+Inlining (here and in :mod:`twolink._kernels.laws`): the small helpers are
+``inline="always"``, spliced into their callers by numba. Five are ordinary
+compiled functions that the loops call: :func:`accel`, :func:`sensed` and
+:func:`integrate` here, ``reference`` and ``control`` in the laws. Inlining
+those as well made ``run`` and ``advance`` take about five times longer to
+compile (numba copies the callee's IR at every call site) and put atomic
+reference-count updates into the step loop: numba increfs each array it
+passes into an inlined function, and its refcount pruning cannot remove the
+pairs across a large inlined body. ``accel``, ``sensed`` and ``reference``
+compile to call-free code whose own increfs are pruned; ``control`` and
+``integrate`` keep one incref/decref pair per array argument per call.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from . import JIT_OPTIONS
+from ._math import sincos, sincos2
+
+_INLINE = dict(inline="always", **JIT_OPTIONS)
+
+RK4, SEMI_IMPLICIT_EULER = 0, 1  # integrator codes
+
+
+# --------------------------------------------------------------- kinematics
+@nb.njit(**_INLINE)
+def ee(P, s1, c1, s2, c2, w1, w2):
+    """End-effector position and velocity ``(x, y, vx, vy)`` (m, m/s)."""
+    l1, l2 = P[0], P[1]
+    c12 = c1 * c2 - s1 * s2
+    s12 = s1 * c2 + c1 * s2
+    w12 = w1 + w2
+    x = P[7] + l1 * c1 + l2 * c12
+    y = P[8] + l1 * s1 + l2 * s12
+    vx = -l1 * s1 * w1 - l2 * s12 * w12
+    vy = l1 * c1 * w1 + l2 * c12 * w12
+    return x, y, vx, vy
+
+
+@nb.njit(**_INLINE)
+def jt_f(P, s1, c1, s2, c2, fx, fy):
+    """``J(q)^T f``: joint torques (N m) of an end-effector force ``f`` (N)."""
+    l1, l2 = P[0], P[1]
+    jx2 = -l2 * (s1 * c2 + c1 * s2)
+    jy2 = l2 * (c1 * c2 - s1 * s2)
+    return (jx2 - l1 * s1) * fx + (jy2 + l1 * c1) * fy, jx2 * fx + jy2 * fy
+
+
+# ----------------------------------------------------------------- dynamics
+@nb.njit(**_INLINE)
+def gravity(P, s1, c1, s2, c2):
+    """Gravity torques ``G(q)`` (N m)."""
+    gg2 = P[6] * (c1 * c2 - s1 * s2)
+    return P[5] * c1 + gg2, gg2
+
+
+@nb.njit(**_INLINE)
+def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """``M11, M12`` (``M22`` is ``P[4]``) and ``tau - C(q, qd) qd - G(q)``."""
+    bc = P[3] * c2
+    h = P[3] * s2
+    g1, g2 = gravity(P, s1, c1, s2, c2)
+    r1 = t1 + h * (2.0 * w1 * w2 + w2 * w2) - g1
+    r2 = t2 - h * w1 * w1 - g2
+    return P[2] + 2.0 * bc, P[4] + bc, r1, r2
+
+
+@nb.njit(**_INLINE)
+def solve(m11, m12, m22, r1, r2):
+    """``M^{-1} r`` for symmetric 2x2 ``M`` by Cramer's rule, one division."""
+    inv = 1.0 / (m11 * m22 - m12 * m12)
+    return (m22 * r1 - m12 * r2) * inv, (m11 * r2 - m12 * r1) * inv
+
+
+@nb.njit(**_INLINE)
+def fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """Forward dynamics ``qdd`` (rad/s^2) without external force."""
+    m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return solve(m11, m12, P[4], r1, r2)
+
+
+@nb.njit(**_INLINE)
+def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
+    """Forward dynamics ``qdd`` (rad/s^2) with an end-effector force ``f`` (N)."""
+    m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    j1, j2 = jt_f(P, s1, c1, s2, c2, fx, fy)
+    return solve(m11, m12, P[4], r1 + j1, r2 + j2)
+
+
+@nb.njit(**_INLINE)
+def inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
+    """``M(q) v + C(q, qd) qd + G(q)`` (N m) for a joint acceleration ``v``."""
+    d = P[4]
+    bc = P[3] * c2
+    h = P[3] * s2
+    g1, g2 = gravity(P, s1, c1, s2, c2)
+    m11 = P[2] + 2.0 * bc
+    m12 = d + bc
+    return (m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1,
+            m12 * v1 + d * v2 + h * w1 * w1 + g2)
+
+
+# ------------------------------------------------------------------ contact
+@nb.njit(**_INLINE)
+def contact(P, W, s1, c1, s2, c2, w1, w2):
+    """Force ``(fx, fy)`` (N) the walls of ``W`` apply to the end effector (a spring-damper per slab)."""
+    fx = 0.0
+    fy = 0.0
+    if W.shape[0] == 0:
+        return fx, fy
+    x, y, vx, vy = ee(P, s1, c1, s2, c2, w1, w2)
+    for j in range(W.shape[0]):
+        rx = x - W[j, 0]
+        ry = y - W[j, 1]
+        ux, uy, nx, ny = W[j, 2], W[j, 3], W[j, 4], W[j, 5]
+        s = rx * ux + ry * uy
+        d = rx * nx + ry * ny
+        if s >= 0.0 and s <= W[j, 6] and d > 0.0 and d < W[j, 7]:
+            vn = vx * nx + vy * ny
+            fn = max(0.0, W[j, 8] * d + W[j, 9] * vn)
+            fwx = -fn * nx
+            fwy = -fn * ny
+            if W[j, 10] > 0.0:
+                vt = vx * ux + vy * uy
+                ft = -W[j, 10] * fn * vt / math.sqrt(vt * vt + W[j, 11] * W[j, 11])
+                fwx = fwx + ft * ux
+                fwy = fwy + ft * uy
+            fx += fwx
+            fy += fwy
+    return fx, fy
+
+
+@nb.njit(**JIT_OPTIONS)
+def sensed(P, W, q1, q2, w1, w2):
+    """The contact force the arm senses, ``-contact`` (N), at the state ``(q, qd)``.
+
+    Without walls ``(-0.0, -0.0)``, what ``-contact`` gives, without computing the sines.
+    """
+    if W.shape[0] == 0:
+        return -0.0, -0.0
+    s1, c1, s2, c2 = sincos2(q1, q2)
+    fx, fy = contact(P, W, s1, c1, s2, c2, w1, w2)
+    return -fx, -fy
+
+
+# -------------------------------------------------------------- integrators
+@nb.njit(**JIT_OPTIONS)
+def accel(P, W, q1, q2, w1, w2, t1, t2):
+    """``qdd`` of one state under torque ``t`` and the walls' force; any angle (libm beyond SINCOS_MAX)."""
+    s1, c1, s2, c2 = sincos2(q1, q2)
+    if W.shape[0] > 0:
+        fx, fy = contact(P, W, s1, c1, s2, c2, w1, w2)
+        return fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def accel_free(P, W, q1, q2, w1, w2, t1, t2):
+    """``qdd`` of one state, ``W`` ignored; branch-free (the caller keeps angles within SINCOS_MAX)."""
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(q2)
+    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def rk4(acc, P, W, q1, q2, w1, w2, t1, t2, h):
+    """One classical Runge-Kutta step of ``h`` (s) under a held torque ``t`` (N m).
+
+    ``acc`` is :func:`accel` or :func:`accel_free`.
+    """
+    a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
+    q1b, q2b = q1 + 0.5 * h * w1, q2 + 0.5 * h * w2
+    w1b, w2b = w1 + 0.5 * h * a1, w2 + 0.5 * h * b1
+    a2, b2 = acc(P, W, q1b, q2b, w1b, w2b, t1, t2)
+    q1c, q2c = q1 + 0.5 * h * w1b, q2 + 0.5 * h * w2b
+    w1c, w2c = w1 + 0.5 * h * a2, w2 + 0.5 * h * b2
+    a3, b3 = acc(P, W, q1c, q2c, w1c, w2c, t1, t2)
+    q1d, q2d = q1 + h * w1c, q2 + h * w2c
+    w1d, w2d = w1 + h * a3, w2 + h * b3
+    a4, b4 = acc(P, W, q1d, q2d, w1d, w2d, t1, t2)
+    h6 = h / 6.0
+    return (q1 + h6 * (w1 + 2.0 * w1b + 2.0 * w1c + w1d), q2 + h6 * (w2 + 2.0 * w2b + 2.0 * w2c + w2d),
+            w1 + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), w2 + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4))
+
+
+@nb.njit(**_INLINE)
+def semi_implicit_euler(acc, P, W, q1, q2, w1, w2, t1, t2, h):
+    """One semi-implicit (symplectic) Euler step of ``h`` (s): the rate first, then the angle with it."""
+    a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
+    w1n = w1 + h * a1
+    w2n = w2 + h * b1
+    return q1 + h * w1n, q2 + h * w2n, w1n, w2n
+
+
+@nb.njit(**JIT_OPTIONS)
+def integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
+    """``sub`` steps of ``h`` (s) with :func:`accel` and the integrator ``method`` (RK4, SEMI_IMPLICIT_EULER)."""
+    for _ in range(sub):
+        if method == RK4:
+            q1, q2, w1, w2 = rk4(accel, P, W, q1, q2, w1, w2, t1, t2, h)
+        else:
+            q1, q2, w1, w2 = semi_implicit_euler(accel, P, W, q1, q2, w1, w2, t1, t2, h)
+    return q1, q2, w1, w2
+
+
+@nb.njit(**_INLINE)
+def diverged(q1, q2, w1, w2, qd_limit):
+    """True if a rate exceeds ``qd_limit`` (rad/s) or a value is not finite."""
+    return not (abs(w1) <= qd_limit and abs(w2) <= qd_limit and abs(q1) < math.inf and abs(q2) < math.inf)
