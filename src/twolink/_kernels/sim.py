@@ -18,14 +18,17 @@ Covered controllers:
 * ``None`` (passive arm), with or without walls;
 * :class:`~twolink.control.Impedance` in its spring phase (no location mode,
   no drag), scalar or matrix and per-batch gains;
-* :class:`~twolink.control.ComputedTorque`: the plan is evaluated at every
-  controller tick in numpy first (it depends only on the start state), the
-  loop then applies the law;
+* :class:`~twolink.control.ComputedTorque`: a quintic plan is evaluated
+  inside the loop, any other plan at every controller tick in numpy first
+  (it depends only on the start state);
 * :class:`~twolink.control.WallPush` on a single arm (its phase switches are
   global over a batch).
 
-The batch loop runs arm by arm (state in registers, time inner), writing the
-time-first arrays the Result wants.
+The controller laws are those of :mod:`twolink._kernels.laws` and the
+physics that of :mod:`twolink._kernels.physics`, shared with the lab's
+stepper (:mod:`twolink._kernels.step`). The batch loop runs arm by arm
+(state in registers, time inner), writing the time-first arrays the Result
+wants.
 """
 
 from __future__ import annotations
@@ -36,198 +39,41 @@ import numba as nb
 import numpy as np
 
 from . import JIT_OPTIONS
-from ._math import in_range, sincos
+from .laws import COMPUTED_TORQUE, IMPEDANCE, N_CONSTANTS, PASSIVE, WALL_PUSH, control, saturate
+from .physics import RK4, SEMI_IMPLICIT_EULER, contact, diverged, integrate, sensed
 
 _OPT = JIT_OPTIONS
-
-PASSIVE, IMPEDANCE, COMPUTED_TORQUE, WALL_PUSH = 0, 1, 2, 3
-RK4, SEMI_IMPLICIT_EULER = 0, 1
-
-
-# ------------------------------------------------------------------ physics
-@nb.njit(inline="always", **_OPT)
-def _sc(q1, q2):
-    if in_range(q1) and in_range(q2):
-        s1, c1 = sincos(q1)
-        s2, c2 = sincos(q2)
-        return s1, c1, s2, c2
-    return math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2)
-
-
-@nb.njit(inline="always", **_OPT)
-def _ee(P, s1, c1, s2, c2, w1, w2):
-    """End-effector position and velocity."""
-    l1, l2 = P[0], P[1]
-    c12 = c1 * c2 - s1 * s2
-    s12 = s1 * c2 + c1 * s2
-    w12 = w1 + w2
-    x = P[7] + l1 * c1 + l2 * c12
-    y = P[8] + l1 * s1 + l2 * s12
-    vx = -l1 * s1 * w1 - l2 * s12 * w12
-    vy = l1 * c1 * w1 + l2 * c12 * w12
-    return x, y, vx, vy
-
-
-@nb.njit(inline="always", **_OPT)
-def _jt(P, s1, c1, s2, c2, fx, fy):
-    """``J(q)^T f``."""
-    l1, l2 = P[0], P[1]
-    jx2 = -l2 * (s1 * c2 + c1 * s2)
-    jy2 = l2 * (c1 * c2 - s1 * s2)
-    return (jx2 - l1 * s1) * fx + (jy2 + l1 * c1) * fy, jx2 * fx + jy2 * fy
-
-
-@nb.njit(inline="always", **_OPT)
-def _gravity(P, s1, c1, s2, c2):
-    gg2 = P[6] * (c1 * c2 - s1 * s2)
-    return P[5] * c1 + gg2, gg2
+_contact = contact  # the name tests/test_kernels.py checks the contact law under
 
 
 @nb.njit(**_OPT)
-def _contact(P, W, s1, c1, s2, c2, w1, w2):
-    """Force the walls apply to the end effector. ``W`` rows: ax ay ux uy nx ny length thick k c mu v_eps."""
-    fx = 0.0
-    fy = 0.0
-    if W.shape[0] == 0:
-        return fx, fy
-    x, y, vx, vy = _ee(P, s1, c1, s2, c2, w1, w2)
-    for j in range(W.shape[0]):
-        rx = x - W[j, 0]
-        ry = y - W[j, 1]
-        ux, uy, nx, ny = W[j, 2], W[j, 3], W[j, 4], W[j, 5]
-        s = rx * ux + ry * uy
-        d = rx * nx + ry * ny
-        if s >= 0.0 and s <= W[j, 6] and d > 0.0 and d < W[j, 7]:
-            vn = vx * nx + vy * ny
-            fn = max(0.0, W[j, 8] * d + W[j, 9] * vn)
-            fwx = -fn * nx
-            fwy = -fn * ny
-            if W[j, 10] > 0.0:
-                vt = vx * ux + vy * uy
-                ft = -W[j, 10] * fn * vt / math.sqrt(vt * vt + W[j, 11] * W[j, 11])
-                fwx = fwx + ft * ux
-                fwy = fwy + ft * uy
-            fx += fwx
-            fy += fwy
-    return fx, fy
-
-
-@nb.njit(**_OPT)
-def _accel(P, W, q1, q2, w1, w2, t1, t2):
-    s1, c1, s2, c2 = _sc(q1, q2)
-    a, b, d, g1, g2 = P[2], P[3], P[4], P[5], P[6]
-    bc = b * c2
-    h = b * s2
-    gg2 = g2 * (c1 * c2 - s1 * s2)
-    r1 = t1 + h * (2.0 * w1 * w2 + w2 * w2) - (g1 * c1 + gg2)
-    r2 = t2 - h * w1 * w1 - gg2
-    if W.shape[0] > 0:
-        fx, fy = _contact(P, W, s1, c1, s2, c2, w1, w2)
-        j1, j2 = _jt(P, s1, c1, s2, c2, fx, fy)
-        r1 += j1
-        r2 += j2
-    m11 = a + 2.0 * bc
-    m12 = d + bc
-    det = m11 * d - m12 * m12
-    return (d * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
-
-
-@nb.njit(**_OPT)
-def _step(P, W, method, q1, q2, w1, w2, t1, t2, h):
-    if method == RK4:
-        a1, b1 = _accel(P, W, q1, q2, w1, w2, t1, t2)
-        q1b, q2b = q1 + 0.5 * h * w1, q2 + 0.5 * h * w2
-        w1b, w2b = w1 + 0.5 * h * a1, w2 + 0.5 * h * b1
-        a2, b2 = _accel(P, W, q1b, q2b, w1b, w2b, t1, t2)
-        q1c, q2c = q1 + 0.5 * h * w1b, q2 + 0.5 * h * w2b
-        w1c, w2c = w1 + 0.5 * h * a2, w2 + 0.5 * h * b2
-        a3, b3 = _accel(P, W, q1c, q2c, w1c, w2c, t1, t2)
-        q1d, q2d = q1 + h * w1c, q2 + h * w2c
-        w1d, w2d = w1 + h * a3, w2 + h * b3
-        a4, b4 = _accel(P, W, q1d, q2d, w1d, w2d, t1, t2)
-        h6 = h / 6.0
-        return (q1 + h6 * (w1 + 2.0 * w1b + 2.0 * w1c + w1d), q2 + h6 * (w2 + 2.0 * w2b + 2.0 * w2c + w2d),
-                w1 + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), w2 + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4))
-    a1, b1 = _accel(P, W, q1, q2, w1, w2, t1, t2)
-    w1n = w1 + h * a1
-    w2n = w2 + h * b1
-    return q1 + h * w1n, q2 + h * w2n, w1n, w2n
-
-
-@nb.njit(**_OPT)
-def _inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
-    a, b, d = P[2], P[3], P[4]
-    bc = b * c2
-    h = b * s2
-    g1, g2 = _gravity(P, s1, c1, s2, c2)
-    m11 = a + 2.0 * bc
-    m12 = d + bc
-    return (m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1,
-            m12 * v1 + d * v2 + h * w1 * w1 + g2)
-
-
-@nb.njit(**_OPT)
-def _reference(REF, PL, i, b, t):
-    """Planned (q, qd, qdd) at tick ``i`` / time ``t``: from the quintic's coefficients in ``PL`` if
-    given (rows: c0..c5 of joint 1, c0..c5 of joint 2, T, t0, end1, end2, vend1, vend2, t_end), else
-    from the table ``REF`` sampled in numpy."""
-    if PL.shape[0] == 0:
-        return REF[i, b, 0], REF[i, b, 1], REF[i, b, 2], REF[i, b, 3], REF[i, b, 4], REF[i, b, 5]
-    T = PL[b, 12]
-    s_raw = (t - PL[b, 13]) / T
-    s = min(max(s_raw, 0.0), 1.0)
-    if s_raw > 1.0:
-        extra = t - PL[b, 18]
-        v1 = PL[b, 16] / T
-        v2 = PL[b, 17] / T
-        return PL[b, 14] + v1 * extra, PL[b, 15] + v2 * extra, v1, v2, 0.0, 0.0
-    p1 = PL[b, 5]
-    p2 = PL[b, 11]
-    d1 = 0.0
-    d2 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    for k in range(4, -1, -1):
-        a1 = a1 * s + 2.0 * d1
-        a2 = a2 * s + 2.0 * d2
-        d1 = d1 * s + p1
-        d2 = d2 * s + p2
-        p1 = p1 * s + PL[b, k]
-        p2 = p2 * s + PL[b, 6 + k]
-    return p1, p2, d1 / T, d2 / T, a1 / (T * T), a2 / (T * T)
-
-
-# --------------------------------------------------------------- the loop
-@nb.njit(**_OPT)
-def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, t_end, qd_limit,
-        Q, QD, TAU, FC, SAT, EV):
+def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, qd_limit, Q, QD, TAU, FC, SAT, EV):
     """Simulate every arm of the batch; returns 0, or 1 if a run diverged.
 
     Parameters (all trusted)
     ------------------------
     P, PM : (9,) packed parameters of the simulated arm and of the controller's model.
-    W : (n_walls, 12) wall table.
-    kind : controller kind (PASSIVE, IMPEDANCE, COMPUTED_TORQUE, WALL_PUSH).
-    C : (B, nc) per-arm controller constants (see the Python wrappers).
+    W : (n_walls, 12) wall table (see :mod:`twolink._kernels.physics`).
+    kind : controller kind; C : (B, nc) per-arm controller constants (both in :mod:`twolink._kernels.laws`).
     REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick (computed torque / wall push),
-        used when ``PL`` has no rows; PL : (B, 19) the quintic plan (see :func:`_reference`).
+        used when ``PL`` has no rows; PL : (B, 19) the quintic plan (see :func:`~twolink._kernels.laws.reference`).
     n, dt, m, substeps, method : steps, step (s), controller period in steps, substeps, integrator.
     lim : (2,) torque limits (inf for none).
-    t0, t_end : start time and the plan's end time (s).
+    t0 : start time (s).
     qd_limit : joint rate beyond which a run counts as diverged (rad/s).
     Q, QD, TAU, FC : (n + 1, B, 2) outputs; SAT (n + 1, B, 2) bool.
-    EV : (4,) int64 out: step index of each phase change (-1 if none).
+    EV : (4,) int64 out: step index of the switch into phase 1 and 2 (-1 if none; as in the reference,
+        a switch at the last row is not an event), and in ``EV[3]`` the last arm's final phase.
     """
     B = Q.shape[1]
     h = dt / substeps
+    cdt = m * dt
     for b in range(B):
         q1, q2 = Q[0, b, 0], Q[0, b, 1]
         w1, w2 = QD[0, b, 0], QD[0, b, 1]
         t1 = 0.0
         t2 = 0.0
-        s1, c1, s2, c2 = _sc(q1, q2)
-        fx, fy = _contact(P, W, s1, c1, s2, c2, w1, w2)
-        fcx, fcy = -fx, -fy
+        fcx, fcy = sensed(P, W, q1, q2, w1, w2)
         integ1 = 0.0
         integ2 = 0.0
         phase = 0
@@ -239,83 +85,14 @@ def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, t_end, 
             FC[k, b, 0] = fcx
             FC[k, b, 1] = fcy
             if k % m == 0:
-                t = t0 + k * dt
-                if kind == IMPEDANCE:
-                    sm1, cm1, sm2, cm2 = _sc(q1, q2)
-                    x, y, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
-                    ex = C[b, 8] - x
-                    ey = C[b, 9] - y
-                    f1 = C[b, 0] * ex + C[b, 1] * ey - (C[b, 4] * vx + C[b, 5] * vy)
-                    f2 = C[b, 2] * ex + C[b, 3] * ey - (C[b, 6] * vx + C[b, 7] * vy)
-                    t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
-                    if C[b, 10] != 0.0:
-                        g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
-                        t1 += g1
-                        t2 += g2
-                elif kind == COMPUTED_TORQUE:
-                    r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, k // m, b, t)
-                    e1 = r1 - q1
-                    e2 = r2 - q2
-                    v1 = rdd1 + C[b, 2] * (rd1 - w1) + C[b, 0] * e1
-                    v2 = rdd2 + C[b, 3] * (rd2 - w2) + C[b, 1] * e2
-                    if C[b, 6] != 0.0:
-                        v1 += C[b, 4] * integ1
-                        v2 += C[b, 5] * integ2
-                        integ1 += e1 * (m * dt)
-                        integ2 += e2 * (m * dt)
-                    if phase == 0 and t >= t_end and k < n:
-                        phase = 1
-                        EV[0] = k
-                    sm1, cm1, sm2, cm2 = _sc(q1, q2)
-                    t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
-                elif kind == WALL_PUSH:
-                    # C[0]: force kf ki bn kt bt threshold cx cy nx ny ux uy kp1 kp2 kd1 kd2
-                    sm1, cm1, sm2, cm2 = _sc(q1, q2)
-                    if phase == 0:
-                        if t < t_end:
-                            r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, k // m, b, t)
-                            v1 = rdd1 + C[b, 15] * (rd1 - w1) + C[b, 13] * (r1 - q1)
-                            v2 = rdd2 + C[b, 16] * (rd2 - w2) + C[b, 14] * (r2 - q2)
-                            t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
-                        else:
-                            phase = 1
-                            if k < n:
-                                EV[0] = k
-                    if phase >= 1:
-                        nx, ny, ux, uy = C[b, 9], C[b, 10], C[b, 11], C[b, 12]
-                        x, y, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
-                        f_meas = fcx * nx + fcy * ny
-                        vn = vx * nx + vy * ny
-                        vt = vx * ux + vy * uy
-                        f_t = C[b, 4] * ((C[b, 7] - x) * ux + (C[b, 8] - y) * uy) - C[b, 5] * vt
-                        f_n = 0.0
-                        if phase == 1:
-                            if f_meas > C[b, 6]:
-                                phase = 2
-                                integ1 = 0.0
-                                if k < n:
-                                    EV[1] = k
-                            else:
-                                f_n = C[b, 3] * (C[b, 17] - vn)
-                        if phase == 2:
-                            force = C[b, 0]
-                            err = force - f_meas
-                            f_n = force + C[b, 1] * err + C[b, 2] * integ1 - C[b, 3] * vn
-                            lim_i = force / C[b, 2] if C[b, 2] > 0.0 else 0.0
-                            integ1 = min(max(integ1 + err * (m * dt), -lim_i), lim_i)
-                        f1 = f_n * nx + f_t * ux
-                        f2 = f_n * ny + f_t * uy
-                        t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
-                        g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
-                        t1 += g1
-                        t2 += g2
-                else:
-                    t1 = 0.0
-                    t2 = 0.0
-                SAT[k, b, 0] = abs(t1) > lim[0]
-                SAT[k, b, 1] = abs(t2) > lim[1]
-                t1 = min(max(t1, -lim[0]), lim[0])
-                t2 = min(max(t2, -lim[1]), lim[1])
+                if kind != PASSIVE:  # (the check keeps the law's tables, and their refcounts, off this path)
+                    t1, t2, new_phase, integ1, integ2 = control(kind, PM, C, REF, PL, k // m, b, t0 + k * dt, q1,
+                                                                q2, w1, w2, fcx, fcy, phase, integ1, integ2, cdt)
+                    if k < n:
+                        for p in range(phase + 1, new_phase + 1):
+                            EV[p - 1] = k
+                    phase = new_phase
+                t1, t2, SAT[k, b, 0], SAT[k, b, 1] = saturate(t1, t2, lim)
             else:
                 SAT[k, b, 0] = SAT[k - 1, b, 0]
                 SAT[k, b, 1] = SAT[k - 1, b, 1]
@@ -323,14 +100,10 @@ def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, t_end, 
             TAU[k, b, 1] = t2
             if k == n:
                 break
-            for _ in range(substeps):
-                q1, q2, w1, w2 = _step(P, W, method, q1, q2, w1, w2, t1, t2, h)
-            if not (abs(w1) <= qd_limit and abs(w2) <= qd_limit and abs(q1) < math.inf
-                    and abs(q2) < math.inf):
+            q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2)
+            if diverged(q1, q2, w1, w2, qd_limit):
                 return 1
-            s1, c1, s2, c2 = _sc(q1, q2)
-            fx, fy = _contact(P, W, s1, c1, s2, c2, w1, w2)
-            fcx, fcy = -fx, -fy
+            fcx, fcy = sensed(P, W, q1, q2, w1, w2)
         EV[3] = phase
     return 0
 
@@ -355,13 +128,16 @@ def _batch(a, shape):
 
 
 def _impedance_constants(ctrl, B, bshape):
+    """Spring phase only: the drag and move columns stay zero (release_at inf)."""
     if ctrl.phase != "spring" or ctrl.location is not None:
         return None
-    K = np.broadcast_to(ctrl.K, bshape + (2, 2)).reshape(B, 4)
-    Bm = np.broadcast_to(ctrl.B, bshape + (2, 2)).reshape(B, 4)
-    rest = np.broadcast_to(ctrl.rest, bshape + (2,)).reshape(B, 2)
-    gc = np.full((B, 1), 1.0 if ctrl.gravity_compensation else 0.0)
-    return np.ascontiguousarray(np.concatenate([K, Bm, rest, gc], axis=1))
+    C = np.zeros((B, N_CONSTANTS[IMPEDANCE]))
+    C[:, 0:4] = np.broadcast_to(ctrl.K, bshape + (2, 2)).reshape(B, 4)
+    C[:, 4:8] = np.broadcast_to(ctrl.B, bshape + (2, 2)).reshape(B, 4)
+    C[:, 8:10] = np.broadcast_to(ctrl.rest, bshape + (2,)).reshape(B, 2)
+    C[:, 20] = 1.0 if ctrl.gravity_compensation else 0.0
+    C[:, 25] = math.inf
+    return C
 
 
 def _plan_samples(plan, n, m, dt, t0, bshape):
@@ -376,7 +152,7 @@ def _plan_samples(plan, n, m, dt, t0, bshape):
 
 
 def _plan_table(plan, B, bshape):
-    """The quintic's numbers per arm for :func:`_reference`, or None for other plans."""
+    """The quintic's numbers per arm for :func:`~twolink._kernels.laws.reference`, or None for other plans."""
     from ..trajectory import Polynomial
 
     if type(plan) is not Polynomial or plan.coeffs.shape[-2] != 6:
@@ -396,7 +172,8 @@ def _computed_torque_constants(ctrl, B, bshape):
         return None
     cols = [np.broadcast_to(g, bshape + (2,)).reshape(B, 2) for g in (ctrl.kp, ctrl.kd, ctrl.ki)]
     any_ki = np.full((B, 1), 1.0 if np.any(ctrl.ki) else 0.0)
-    return np.ascontiguousarray(np.concatenate(cols + [any_ki], axis=1))
+    t_end = np.full((B, 1), float(np.max(ctrl.plan.t_end)))  # the phase switch is global over a batch
+    return np.ascontiguousarray(np.concatenate(cols + [any_ki, t_end], axis=1))
 
 
 def _wall_push_constants(ctrl, B):
@@ -406,7 +183,7 @@ def _wall_push_constants(ctrl, B):
     kd = np.broadcast_to(np.asarray(ctrl.kd, dtype=float), (2,))
     row = [ctrl.force, ctrl.kf, ctrl.ki, ctrl.bn, ctrl.kt, ctrl.bt, ctrl.threshold,
            ctrl.contact[0], ctrl.contact[1], ctrl.normal[0], ctrl.normal[1], ctrl.tangent[0], ctrl.tangent[1],
-           kp[0], kp[1], kd[0], kd[1], ctrl.approach_speed]
+           kp[0], kp[1], kd[0], kd[1], ctrl.approach_speed, float(np.max(ctrl.plan.t_end))]
     return np.array([row], dtype=float)
 
 
@@ -425,7 +202,6 @@ def _fast_path(kind):
         B = int(np.prod(bshape)) if bshape else 1
         model = arm if controller is None or controller.model is None else controller.model
         REF = np.zeros((1, 1, 6))
-        t_end = math.inf
         if kind == PASSIVE:
             C = np.zeros((B, 1))
         elif kind == IMPEDANCE:
@@ -443,7 +219,6 @@ def _fast_path(kind):
             if PL is None:
                 PL = np.zeros((0, 19))
                 REF = _plan_samples(controller.plan, n_steps, control_steps, dt, t0, bshape)
-            t_end = float(np.max(controller.plan.t_end))
         if substeps is None:
             # The reference's guard: only contact stiffness sets substeps (the torque is held over dt).
             substeps = _sim.Simulator(arm, None, q0, qd0, dt=dt, integrator=integrator, env=env)._auto_substeps()
@@ -456,7 +231,7 @@ def _fast_path(kind):
         QD[0] = np.broadcast_to(np.asarray(qd0, dtype=float), q0.shape).reshape(B, 2)
         EV = np.full(4, -1, dtype=np.int64)
         status = run(arm._pa, model._pa, _wall_table(arm, env), kind, C, REF, PL, n_steps, float(dt),
-                     int(control_steps), int(substeps), method, lim, float(t0), t_end, float(_sim._QD_LIMIT),
+                     int(control_steps), int(substeps), method, lim, float(t0), float(_sim._QD_LIMIT),
                      Q, QD, TAU, FC, SAT, EV)
         if status != 0:
             return None  # diverged: let the reference run raise SimulationError

@@ -11,9 +11,9 @@ phase and its integral term. Nothing is cached except by object identity of
 immutable things (the quintic plans, the arm and the environment).
 
 The per-step law of every controller is the one of its ``torque`` method,
-written out with the scalar helpers of :mod:`twolink._kernels.sim`; results
-equal the numpy reference loop to rounding (tests/test_step_paths.py checks
-1e-12).
+from :mod:`twolink._kernels.laws` (the same code as the whole-run loops of
+:mod:`twolink._kernels.sim`); results equal the numpy reference loop to
+rounding (tests/test_step_paths.py checks 1e-12).
 
 The kernel stops early, and the reference loop takes the remaining steps,
 
@@ -45,26 +45,17 @@ import numba as nb
 import numpy as np
 
 from . import JIT_OPTIONS
-from .sim import RK4, SEMI_IMPLICIT_EULER, _contact, _ee, _gravity, _inverse_dynamics, _jt, _reference, _sc, _step
+from .laws import COMPUTED_TORQUE, IMPEDANCE, PASSIVE, PD_GRAVITY, WALL_PUSH, control, saturate
+from .physics import RK4, SEMI_IMPLICIT_EULER, diverged, integrate, sensed
+from .sim import _plan_table, _wall_table
 
 _OPT = JIT_OPTIONS
-
-PASSIVE, COMPUTED_TORQUE, PD_GRAVITY, IMPEDANCE, WALL_PUSH = 0, 1, 2, 3, 4
 
 # Layout of the state vector S (float64) shared with the wrappers.
 _Q, _QD, _TAU, _FC, _SAT = 0, 2, 4, 6, 8
 _PHASE, _INTEG, _SUB, _TICKED, _STATUS = 10, 11, 13, 14, 15
 S_SIZE = 16
 DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
-
-# Controller constants C, per kind (indices into C):
-#   COMPUTED_TORQUE: kp1 kp2 kd1 kd2 ki1 ki2 any_ki t_end
-#   PD_GRAVITY:      kp1 kp2 kd1 kd2 has_plan qg1 qg2 t_end
-#   IMPEDANCE:       K(4) B(4) rest(2) dragK(4) dragB(4) drag_target(2) gc kp1 kp2 kd1 kd2 release_at
-#                    (0-3, 4-7, 8-9, 10-13, 14-17, 18-19, 20, 21-22, 23-24, 25)
-#   WALL_PUSH:       force kf ki bn kt bt threshold cx cy nx ny ux uy kp kd approach_speed t_end
-# Phase codes: ComputedTorque / PDGravity 0 move 1 hold; Impedance 0 spring 1 move 2 drag;
-# WallPush 0 move 1 approach 2 push.
 
 _NO_REF = np.zeros((1, 1, 6))
 
@@ -76,9 +67,9 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
     Parameters (all trusted)
     ------------------------
     P, PM : (9,) packed parameters of the simulated arm and of the controller's model.
-    W : (n_walls, 12) wall table (see :func:`twolink._kernels.sim._contact`).
-    kind : controller kind; C : its constants (see the table above).
-    PL : (1, 19) the quintic plan (see :func:`twolink._kernels.sim._reference`); REF : unused table.
+    W : (n_walls, 12) wall table (see :mod:`twolink._kernels.physics`).
+    kind : controller kind; C : (1, nc) its constants (both in :mod:`twolink._kernels.laws`).
+    PL : (1, 19) the quintic plan (see :func:`twolink._kernels.laws.reference`); REF : unused table.
     S : (16,) state in and out: q, qd, tau, f_contact (sensed, by the arm), saturated (0/1), phase code,
         integral (2), substeps in effect, out: whether a tick ran, the status (DONE, PHASE_CHANGED, DIVERGED).
     n, k0, m : steps, index of the first one, controller period in steps.
@@ -106,103 +97,17 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
         tick = k % m == 0
         if tick:
             sub = sub_tick
-            t = t0 + k * dt
-            sm1, cm1, sm2, cm2 = _sc(q1, q2)
-            if kind == COMPUTED_TORQUE:
-                r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, 0, 0, t)
-                e1 = r1 - q1
-                e2 = r2 - q2
-                v1 = rdd1 + C[2] * (rd1 - w1) + C[0] * e1
-                v2 = rdd2 + C[3] * (rd2 - w2) + C[1] * e2
-                if C[6] != 0.0:
-                    v1 += C[4] * i1
-                    v2 += C[5] * i2
-                    i1 = i1 + e1 * cdt
-                    i2 = i2 + e2 * cdt
-                if t >= C[7]:
-                    phase = 1
-                t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
-            elif kind == PD_GRAVITY:
-                if C[4] != 0.0:
-                    r1, r2, rd1, rd2, _a1, _a2 = _reference(REF, PL, 0, 0, t)
-                    if t >= C[7]:
-                        phase = 1
-                else:
-                    r1, r2, rd1, rd2 = C[5], C[6], 0.0, 0.0
-                g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
-                t1 = C[0] * (r1 - q1) + C[2] * (rd1 - w1) + g1
-                t2 = C[1] * (r2 - q2) + C[3] * (rd2 - w2) + g2
-            elif kind == IMPEDANCE:
-                if phase == 1:
-                    r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, 0, 0, t)
-                    v1 = rdd1 + C[23] * (rd1 - w1) + C[21] * (r1 - q1)
-                    v2 = rdd2 + C[24] * (rd2 - w2) + C[22] * (r2 - q2)
-                    t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
-                    if t >= C[25]:
-                        phase = 0
-                else:
-                    o = 10 if phase == 2 else 0  # the drag coupling or the spring
-                    x0 = C[18] if phase == 2 else C[8]
-                    y0 = C[19] if phase == 2 else C[9]
-                    x, y, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
-                    ex = x0 - x
-                    ey = y0 - y
-                    f1 = C[o] * ex + C[o + 1] * ey - (C[o + 4] * vx + C[o + 5] * vy)
-                    f2 = C[o + 2] * ex + C[o + 3] * ey - (C[o + 6] * vx + C[o + 7] * vy)
-                    t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
-                    if C[20] != 0.0:
-                        g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
-                        t1 += g1
-                        t2 += g2
-            elif kind == WALL_PUSH:
-                moving = False
-                if phase == 0:
-                    if t < C[16]:
-                        r1, r2, rd1, rd2, rdd1, rdd2 = _reference(REF, PL, 0, 0, t)
-                        v1 = rdd1 + C[14] * (rd1 - w1) + C[13] * (r1 - q1)
-                        v2 = rdd2 + C[14] * (rd2 - w2) + C[13] * (r2 - q2)
-                        t1, t2 = _inverse_dynamics(PM, sm1, cm1, sm2, cm2, w1, w2, v1, v2)
-                        moving = True
-                    else:
-                        phase = 1
-                if not moving:
-                    nx, ny, ux, uy = C[9], C[10], C[11], C[12]
-                    x, y, vx, vy = _ee(PM, sm1, cm1, sm2, cm2, w1, w2)
-                    f_meas = fcx * nx + fcy * ny
-                    vn = vx * nx + vy * ny
-                    vt = vx * ux + vy * uy
-                    f_t = C[4] * ((C[7] - x) * ux + (C[8] - y) * uy) - C[5] * vt
-                    f_n = 0.0
-                    if phase == 1:
-                        if f_meas > C[6]:
-                            phase = 2
-                            i1 = 0.0
-                        else:
-                            f_n = C[3] * (C[15] - vn)
-                    if phase == 2:
-                        force = C[0]
-                        err = force - f_meas
-                        f_n = force + C[1] * err + C[2] * i1 - C[3] * vn
-                        lim_i = force / C[2] if C[2] > 0.0 else 0.0
-                        i1 = min(max(i1 + err * cdt, -lim_i), lim_i)
-                    f1 = f_n * nx + f_t * ux
-                    f2 = f_n * ny + f_t * uy
-                    t1, t2 = _jt(PM, sm1, cm1, sm2, cm2, f1, f2)
-                    g1, g2 = _gravity(PM, sm1, cm1, sm2, cm2)
-                    t1 += g1
-                    t2 += g2
-            else:
+            if kind == PASSIVE:
                 t1 = 0.0
                 t2 = 0.0
-            sat1 = 1.0 if abs(t1) > lim[0] else 0.0
-            sat2 = 1.0 if abs(t2) > lim[1] else 0.0
-            t1 = min(max(t1, -lim[0]), lim[0])
-            t2 = min(max(t2, -lim[1]), lim[1])
-        h = dt / sub
-        n1, n2, u1, u2 = q1, q2, w1, w2
-        for _ in range(sub):
-            n1, n2, u1, u2 = _step(P, W, method, n1, n2, u1, u2, t1, t2, h)
-        if not (abs(u1) <= qd_limit and abs(u2) <= qd_limit and abs(n1) < math.inf and abs(n2) < math.inf):
+            else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
+                t1, t2, phase, i1, i2 = control(kind, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2, fcx, fcy,
+                                                phase, i1, i2, cdt)
+            t1, t2, c1, c2 = saturate(t1, t2, lim)
+            sat1 = 1.0 if c1 else 0.0
+            sat2 = 1.0 if c2 else 0.0
+        n1, n2, u1, u2 = integrate(P, W, method, sub, dt / sub, q1, q2, w1, w2, t1, t2)
+        if diverged(n1, n2, u1, u2, qd_limit):
             t1, t2, sat1, sat2, phase, i1, i2, sub = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub
             status = DIVERGED
             break
@@ -210,9 +115,7 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
             ticked = 1.0
         q1, q2, w1, w2 = n1, n2, u1, u2
         if W.shape[0] > 0:
-            s1, c1, s2, c2 = _sc(q1, q2)
-            fx, fy = _contact(P, W, s1, c1, s2, c2, w1, w2)
-            fcx, fcy = -fx, -fy
+            fcx, fcy = sensed(P, W, q1, q2, w1, w2)
         done += 1
         if phase != old_phase:
             status = PHASE_CHANGED
@@ -256,35 +159,16 @@ _walls = [None, None, None]  # arm, env, table: both are frozen, kept alive here
 def _walls_for(arm, env):
     """The wall table for ``(arm, env)``, or None when a wall has friction."""
     if _walls[0] is not arm or _walls[1] is not env:
-        _walls[:] = [arm, env, _wall_table(arm, env)]
+        rough = env is not None and any(w.friction > 0.0 for w in env.walls)
+        _walls[:] = [arm, env, None if rough else _wall_table(arm, env)]
     return _walls[2]
 
 
-def _wall_table(arm, env):
-    from .. import sim as _sim
-
-    if env is None or not env.walls:
-        return np.zeros((0, 12))
-    if any(w.friction > 0.0 for w in env.walls):
-        return None
-    rows = []
-    for w in env.walls:
-        a, u = np.asarray(w.a, dtype=float), w.tangent
-        nrm = w.normal(arm.base)
-        rows.append([a[0], a[1], u[0], u[1], nrm[0], nrm[1], w.length, w.thickness, w.stiffness, w.damping,
-                     w.friction, _sim._V_EPS])
-    return np.array(rows, dtype=float)
-
-
 def _plan_row(plan):
-    """The quintic's numbers for :func:`_reference`, shape (1, 19), or None for other plans."""
-    from ..trajectory import Polynomial
-
-    if type(plan) is not Polynomial or plan.coeffs.shape != (6, 2) or plan.t0.shape or plan.duration.shape:
+    """The quintic of one arm for :func:`twolink._kernels.laws.reference`, shape (1, 19), or None."""
+    if getattr(plan, "coeffs", None) is None or plan.coeffs.shape != (6, 2) or plan.t0.shape or plan.duration.shape:
         return None
-    c = plan.coeffs
-    row = np.concatenate([c[:, 0], c[:, 1], [plan.duration, plan.t0], plan.end, plan._vend, [plan.t_end]])
-    return np.ascontiguousarray(row.reshape(1, 19), dtype=float)
+    return _plan_table(plan, 1, ())
 
 
 def _pair(x):
@@ -373,10 +257,16 @@ def _chunks(sim, n, kind, C, PL, phase, integ, phases, on_phase):
 
 # Each stepper reads the controller as its torque() method would, at every call.
 def _passive(sim, n):
-    return _chunks(sim, n, PASSIVE, _INF2, _NO_PLAN, 0, (0.0, 0.0), None, None)
+    return _chunks(sim, n, PASSIVE, _NO_CONSTANTS, _NO_PLAN, 0, (0.0, 0.0), None, None)
 
 
 _NO_PLAN = np.zeros((1, 19))
+_NO_CONSTANTS = np.zeros((1, 1))
+
+
+def _row(values):
+    """Controller constants as the (1, nc) table the kernel takes."""
+    return np.array([values], dtype=float)
 _HOLD_PHASES = ("move", "hold")
 
 
@@ -390,7 +280,7 @@ def _computed_torque(sim, n):
     if PL is None or kp is None or kd is None or ki is None or integ is None:
         return 0
     any_ki = ki[0] != 0.0 or ki[1] != 0.0  # np.any(ki) for one arm
-    C = np.array([kp[0], kp[1], kd[0], kd[1], ki[0], ki[1], 1.0 if any_ki else 0.0, float(PL[0, 18])])
+    C = _row([kp[0], kp[1], kd[0], kd[1], ki[0], ki[1], 1.0 if any_ki else 0.0, float(PL[0, 18])])
 
     def write(code, S):
         if any_ki and S[14]:
@@ -410,12 +300,12 @@ def _pd_gravity(sim, n):
         PL, qg = _NO_PLAN, _point(ctrl.q_goal)
         if qg is None:
             return 0
-        C = np.array([kp[0], kp[1], kd[0], kd[1], 0.0, qg[0], qg[1], math.inf])
+        C = _row([kp[0], kp[1], kd[0], kd[1], 0.0, qg[0], qg[1], math.inf])
     else:
         PL = _plans.get(ctrl.plan, _plan_row)
         if PL is None:
             return 0
-        C = np.array([kp[0], kp[1], kd[0], kd[1], 1.0, 0.0, 0.0, float(PL[0, 18])])
+        C = _row([kp[0], kp[1], kd[0], kd[1], 1.0, 0.0, 0.0, float(PL[0, 18])])
     return _chunks(sim, n, PD_GRAVITY, C, PL, _HOLD_PHASES.index(ctrl.phase), (0.0, 0.0), _HOLD_PHASES, None)
 
 
@@ -442,8 +332,8 @@ def _impedance(sim, n):
         if PL is None or kp is None or kd is None or ctrl.release_at is None:
             return 0
         release = float(ctrl.release_at)
-    C = np.array(K + B + rest + dK + dB + list(target)
-                 + [1.0 if ctrl.gravity_compensation else 0.0, kp[0], kp[1], kd[0], kd[1], release])
+    C = _row(K + B + rest + dK + dB + list(target)
+             + [1.0 if ctrl.gravity_compensation else 0.0, kp[0], kp[1], kd[0], kd[1], release])
     return _chunks(sim, n, IMPEDANCE, C, PL, _IMPEDANCE_PHASES.index(ctrl.phase), (0.0, 0.0), _IMPEDANCE_PHASES,
                    None)
 
@@ -460,8 +350,9 @@ def _wall_push(sim, n):
     if PL is None or integ.shape != () or np.shape(ctrl.kp) or np.shape(ctrl.kd):
         return 0
     c, nrm, u = ctrl.contact, ctrl.normal, ctrl.tangent
-    C = np.array([ctrl.force, ctrl.kf, ctrl.ki, ctrl.bn, ctrl.kt, ctrl.bt, ctrl.threshold, c[0], c[1], nrm[0],
-                  nrm[1], u[0], u[1], ctrl.kp, ctrl.kd, ctrl.approach_speed, float(PL[0, 18])], dtype=float)
+    kp, kd = float(ctrl.kp), float(ctrl.kd)
+    C = _row([ctrl.force, ctrl.kf, ctrl.ki, ctrl.bn, ctrl.kt, ctrl.bt, ctrl.threshold, c[0], c[1], nrm[0], nrm[1],
+              u[0], u[1], kp, kp, kd, kd, ctrl.approach_speed, float(PL[0, 18])])
     start = _WALL_PHASES.index(ctrl.phase)
 
     def write(code, S):
