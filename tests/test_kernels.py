@@ -362,6 +362,21 @@ def test_computed_torque_equals_reference_and_records_the_same_events():
     _assert_runs_equal(fast, ref)
 
 
+def test_controller_phase_after_a_run_ending_on_the_plan_end(monkeypatch):
+    # The run's last row is a controller tick at t = t_end: the reference's final command switches
+    # the controller to hold without an event (no step follows); the compiled loop must agree.
+    ran = []
+    fn = sim._FAST_PATHS[ComputedTorque]
+    monkeypatch.setitem(sim._FAST_PATHS, ComputedTorque, lambda *a, **k: ran.append(fn(*a, **k)) or ran[-1])
+    out = []
+    for fast in (True, False):
+        ctrl = ComputedTorque(target=(0.5, 1.2), tf=0.25)
+        res = sim.simulate(ARMS[0], ctrl, q0=(0.3, 0.5), duration=0.25, fast=fast)
+        out.append((ctrl.phase, res.events))
+    assert ran and ran[0] is not None  # the compiled loop did run
+    assert out[0] == out[1] == ("hold", [])
+
+
 def test_wall_push_equals_reference():
     arm = ARMS[0]
     env = Env(walls=[((1.8, -1.0), (1.8, 1.5))])
