@@ -26,7 +26,7 @@ Phase codes: ComputedTorque / PDGravity 0 move, 1 hold; Impedance 0 spring,
 1 move, 2 drag; WallPush 0 move, 1 approach, 2 push.
 
 Planned references come from :func:`reference`. Which functions are inlined
-into their callers, and why two here are not, is explained in
+into their callers, and why ``reference`` is not, is explained in
 :mod:`twolink._kernels.physics`.
 """
 
@@ -135,7 +135,7 @@ def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt):
     return t1 + g1, t2 + g2, phase, i1
 
 
-@nb.njit(**JIT_OPTIONS)
+@nb.njit(**_INLINE)
 def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, fcx, fcy, phase, i1, i2, cdt):
     """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s).
 

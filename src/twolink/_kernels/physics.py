@@ -21,17 +21,16 @@ The integrator steps take the acceleration function as their first argument
 (any angle, walls), :func:`accel_free` for the vectorised sweep (no walls,
 polynomial ``sincos`` only).
 
-Inlining (here and in :mod:`twolink._kernels.laws`): the small helpers are
-``inline="always"``, spliced into their callers by numba. Five are ordinary
-compiled functions that the loops call: :func:`accel`, :func:`sensed` and
-:func:`integrate` here, ``reference`` and ``control`` in the laws. Inlining
-those as well made ``run`` and ``advance`` take about five times longer to
-compile (numba copies the callee's IR at every call site) and put atomic
-reference-count updates into the step loop: numba increfs each array it
-passes into an inlined function, and its refcount pruning cannot remove the
-pairs across a large inlined body. ``accel``, ``sensed`` and ``reference``
-compile to call-free code whose own increfs are pruned; ``control`` and
-``integrate`` keep one incref/decref pair per array argument per call.
+Inlining (here and in :mod:`twolink._kernels.laws`): the helpers are
+``inline="always"``, spliced into their callers by numba, except four that
+the loops call as ordinary compiled functions: :func:`accel`, :func:`sensed`
+and :func:`integrate` here and ``reference`` in the laws. They hold loops or
+many inlined pieces and are called from several places; inlining them too
+made ``run`` and ``advance`` take about five times longer to compile (numba
+copies the callee's IR at every call site) and ran no faster. ``accel``,
+``sensed`` and ``reference`` compile to call-free code, so the reference
+counts numba keeps on their array arguments are pruned away; ``integrate``
+keeps one atomic incref/decref pair per array argument and substep.
 """
 
 from __future__ import annotations
