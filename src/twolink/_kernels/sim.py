@@ -152,19 +152,24 @@ def _plan_samples(plan, n, m, dt, t0, bshape):
 
 
 def _plan_table(plan, B, bshape):
-    """The quintic's numbers per arm for :func:`~twolink._kernels.laws.reference`, or None for other plans."""
+    """The quintic's numbers per arm for :func:`~twolink._kernels.laws.reference`, or None for other plans.
+
+    Shape (B, 19): c0..c5 of joint 1, c0..c5 of joint 2, duration T, t0, end (2), end rate times T (2), t_end.
+    (The lab builds one for every new plan, so this stays a handful of numpy calls.)
+    """
     from ..trajectory import Polynomial
 
     if type(plan) is not Polynomial or plan.coeffs.shape[-2] != 6:
         return None
-    c = np.broadcast_to(plan.coeffs, bshape + (6, 2)).reshape(B, 6, 2)
-    cols = [c[:, :, 0], c[:, :, 1]]
-    for a in (plan.duration, plan.t0):
-        cols.append(np.broadcast_to(a, bshape).reshape(B, 1))
-    for a in (plan.end, plan._vend):
-        cols.append(np.broadcast_to(a, bshape + (2,)).reshape(B, 2))
-    cols.append(np.broadcast_to(plan.t_end, bshape).reshape(B, 1))
-    return np.ascontiguousarray(np.concatenate(cols, axis=1), dtype=float)
+    out = np.empty(bshape + (19,))
+    out[..., 0:6] = plan.coeffs[..., 0]
+    out[..., 6:12] = plan.coeffs[..., 1]
+    out[..., 12] = plan.duration
+    out[..., 13] = plan.t0
+    out[..., 14:16] = plan.end
+    out[..., 16:18] = plan._vend
+    out[..., 18] = plan.t_end
+    return out.reshape(B, 19)
 
 
 def _computed_torque_constants(ctrl, B, bshape):
