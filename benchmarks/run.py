@@ -287,17 +287,16 @@ def bench_passive(table, quick):
               t_mj, t_np, goal="≥ 6× faster than MuJoCo", ok=None if t_mj is None else t_mj / t_ours >= 6.0)
     table.add("  energy drift max|E - E0| / E0 over those 10 s", drift_ours, drifts.get("Pinocchio (RK4 in Python)"),
               drifts.get("MuJoCo (mj_step RK4)"), None, unit="", goal="≤ 2e-8", ok=drift_ours <= 2e-8)
-    return t_ours / n, drifts
+    return drifts
 
 
-def bench_closed_loop(table, per_step_passive):
+def bench_closed_loop(table):
     from twolink.control import ComputedTorque, Impedance, WallPush
     from twolink.sim import Env
 
     arm = Arm(1.0, 1.0, 1.0, 1.0)
     q0 = (0.3, 0.5)
     duration, dt = 10.0, 1e-3
-    n = int(round(duration / dt))
     env = Env(walls=[((1.8, -1.0), (1.8, 1.5))])
     cases = {
         "computed torque": lambda: twolink.simulate(arm, ComputedTorque(target=(0.5, 1.2), tf=2.0), q0=q0,
@@ -308,12 +307,19 @@ def bench_closed_loop(table, per_step_passive):
                                                                       force=10.0, tf=1.0),
                                                         q0=q0, duration=duration, dt=dt, env=env),
     }
+    def passive():
+        return twolink.simulate(arm, None, q0=q0, duration=duration, dt=dt)
+
     for name, fn in cases.items():
         fn()
-        t = best(fn, repeat=5)
-        r = t / n / per_step_passive
-        table.add(f"closed loop: {name}, 10 s at 1 ms, per step vs passive", r, unit="× passive",
-                  goal="≤ 2× passive", ok=r <= 2.0)
+        # Interleaved with the passive run, so that both see the same load on a shared machine.
+        t, t_passive = float("inf"), float("inf")
+        for _ in range(5):
+            t = min(t, best(fn, repeat=1))
+            t_passive = min(t_passive, best(passive, repeat=1))
+        r = t / t_passive
+        table.add(f"closed loop: {name}, 10 s at 1 ms, per step vs passive (whole simulate call, "
+                  f"passive measured alongside)", r, unit="× passive", goal="≤ 2× passive", ok=r <= 2.0)
 
 
 def bench_sweep(table, quick):
@@ -553,8 +559,8 @@ def main(argv=None):
         print(f"... {name}", flush=True)
         fn()
     print("... passive simulation", flush=True)
-    per_step, drifts = bench_passive(table, args.quick)
-    for name, fn in (("closed-loop simulation", lambda: bench_closed_loop(table, per_step)),
+    drifts = bench_passive(table, args.quick)
+    for name, fn in (("closed-loop simulation", lambda: bench_closed_loop(table)),
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),

@@ -123,9 +123,13 @@ def test_drag_and_release_returns_to_the_equilibrium_within_1_mm():
     lab, rep = run("spring", events, until=1.19)
     assert rep["phase"] == "drag"
     assert np.hypot(*(np.asarray(rep["ee"]) - [1.4, -0.2])) < 0.02   # it followed the cursor
+    # The spring's pull that takes over on release: k (rest - ee), isotropic k = 1000 N/m.
+    np.testing.assert_allclose(rep["release_pull"], 1000.0 * (np.asarray(rest) - rep["ee"]), rtol=1e-12)
+    assert np.hypot(*rep["release_pull"]) > 800.0     # about 0.84 m of stretch
     lab.run(until=3.5)
     rep = lab.report()
     assert rep["phase"] == "spring"
+    assert rep["release_pull"] is None
     assert np.hypot(*(Arm(1.0, 0.7, 1.0, 1.0).fk(rep["q"]) - rest)) < 1e-3
     np.testing.assert_allclose(rep["rest"], rest)
 

@@ -146,6 +146,30 @@ def test_large_and_nonfinite_angles_take_the_libm_path():
     _assert_close(fast[ok], ref[ok], _fd_scale(arm, q[ok], qd[ok], tau[ok], f[ok]), angle_err)
 
 
+def test_end_effector_kernel_equals_reference_including_the_libm_path():
+    # The kernel behind Result.ee / ee_vel of the compiled simulation loops.
+    from twolink.sim import _ee_state
+
+    arm = ARMS[1]
+    rng = np.random.default_rng(5)
+    q, qd, _, _ = _random_states(rng, 3001)
+    q[7] = (1e7, 0.2)
+    q[8] = (SINCOS_MAX, -SINCOS_MAX)
+    q[9] = (np.nan, 0.1)
+    with np.errstate(invalid="ignore"):
+        pos_ref, vel_ref = _ee_state(arm.params, q, qd)
+    pos, vel = kernels.ee_state(arm._pa, q, qd)
+    assert pos.shape == vel.shape == q.shape
+    np.testing.assert_array_equal(np.isnan(pos), np.isnan(pos_ref))
+    ok = np.all(np.isfinite(pos_ref), axis=-1)
+    angle_err = np.finfo(float).eps * np.abs(q[ok]).sum(axis=-1, keepdims=True)   # as for the dynamics above
+    _assert_close(pos[ok], pos_ref[ok], 1.0, angle_err)
+    _assert_close(vel[ok], vel_ref[ok], np.abs(qd[ok]).sum(axis=-1, keepdims=True) + 1.0, angle_err)
+    # A strided, time-first view (as simulate passes it) gives the same numbers.
+    Q = np.stack([q, q[::-1]], axis=1)[:, 0]
+    np.testing.assert_array_equal(kernels.ee_state(arm._pa, Q, qd)[0], pos)
+
+
 def test_broadcasting_and_layouts():
     arm = ARMS[0]
     rng = np.random.default_rng(5)

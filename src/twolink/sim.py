@@ -952,6 +952,12 @@ def _settle_time(t, err, tol):
 _FAST_PATHS: dict = {}
 
 
+@functools.lru_cache(maxsize=None)
+def _takes_t0(fn) -> bool:
+    """Whether a registered fast path accepts the start time (older ones may not)."""
+    return "t0" in inspect.signature(fn).parameters
+
+
 def register_fast_path(controller_type, fn: Callable) -> None:
     """Plug a compiled simulation loop in for one controller type (``None``: passive).
 
@@ -1030,14 +1036,14 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     t = sim.t0 + np.arange(n + 1) * sim.dt
     kin = controller is not None and getattr(controller, "kinematic", False)
 
-    if fast is not False:
-        from . import _kernels
+    from . import _kernels
 
+    if fast is not False:
         _kernels.load("sim")  # the compiled loops register themselves on first use (imports numba)
     fn = None if fast is False else _FAST_PATHS.get(type(controller) if controller is not None else None)
     arrays = None
     if fn is not None:
-        extra = {"t0": sim.t0} if "t0" in inspect.signature(fn).parameters else {}
+        extra = {"t0": sim.t0} if _takes_t0(fn) else {}
         arrays = fn(arm, controller, sim.q, sim.qd, n, sim.dt, sim.integrator, env, sim._m, sim.torque_limits,
                     substeps, **extra)
     events = []
@@ -1069,8 +1075,8 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
         events = list(arrays.get("events", []))
         if callback is not None:
             callback(n, n)
-    p = arm.params
-    ee, ee_vel = _ee_state(p, Q, QD)
+    fast_arm = None if fast is False else _kernels.load("arm")
+    ee, ee_vel = fast_arm.ee_state(arm._pa, Q, QD) if fast_arm else _ee_state(arm.params, Q, QD)
     info = controller.describe() if controller is not None and hasattr(controller, "describe") else {}
     return Result(t=t, q=Q, qd=QD, tau=TAU, ee=ee, ee_vel=ee_vel, f_contact=FC, saturated=SAT, arm=arm,
                   dt=sim.dt, control_dt=sim.control_dt, integrator=sim.integrator, substeps=max_sub,

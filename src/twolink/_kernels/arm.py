@@ -16,9 +16,9 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from ._math import in_range, sincos, sincos2, sincos2_libm
-from .physics import fd_core, fd_fext_core
+from .physics import ee, fd_core, fd_fext_core
 
-__all__ = ["forward_dynamics", "fd_flat", "fd_fext_flat", "fd_one"]
+__all__ = ["forward_dynamics", "fd_flat", "fd_fext_flat", "fd_one", "ee_state", "ee_flat"]
 
 _OPT = JIT_OPTIONS
 
@@ -109,3 +109,39 @@ def forward_dynamics(P, q, qd, tau, f_ext=None):
                      out.reshape(-1))
     return out
 
+
+
+@nb.njit(inline="always", **_OPT)
+def _ee_at(P, s1, c1, s2, c2, qd, pos, vel, i):
+    x, y, vx, vy = ee(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1])
+    pos[2 * i] = x
+    pos[2 * i + 1] = y
+    vel[2 * i] = vx
+    vel[2 * i + 1] = vy
+
+
+@nb.njit(**_OPT)
+def ee_flat(P, q, qd, pos, vel):
+    """End-effector position and velocity of ``n`` states on flat ``(2 n,)`` arrays (as :func:`_fd_batch`)."""
+    n = q.shape[0] // 2
+    ok = True
+    for i in range(n):
+        q1 = q[2 * i]
+        q2 = q[2 * i + 1]
+        ok &= in_range(q1) & in_range(q2)
+        s1, c1 = sincos(q1)
+        s2, c2 = sincos(q2)
+        _ee_at(P, s1, c1, s2, c2, qd, pos, vel, i)
+    if not ok:
+        for i in range(n):
+            if not (in_range(q[2 * i]) and in_range(q[2 * i + 1])):
+                s1, c1, s2, c2 = sincos2_libm(q[2 * i], q[2 * i + 1])
+                _ee_at(P, s1, c1, s2, c2, qd, pos, vel, i)
+
+
+def ee_state(P, q, qd):
+    """End-effector position and velocity, each ``(..., 2)``, of float64 arrays of one shape (m, m/s)."""
+    shape = q.shape
+    pos, vel = np.empty(shape), np.empty(shape)
+    ee_flat(P, _flat(q, shape), _flat(qd, shape), pos.reshape(-1), vel.reshape(-1))
+    return pos, vel

@@ -35,7 +35,6 @@ from __future__ import annotations
 import numba as nb
 
 from . import JIT_OPTIONS
-from ._math import sincos2
 from .physics import ee, gravity, inverse_dynamics, jt_f
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
@@ -136,10 +135,11 @@ def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt):
 
 
 @nb.njit(**_INLINE)
-def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, fcx, fcy, phase, i1, i2, cdt):
+def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt):
     """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s).
 
-    ``PM`` is the controller's model, ``C`` its constants (module docstring), ``REF, PL`` its plan
+    ``(s1, c1, s2, c2)`` are the sines and cosines of ``(q1, q2)``, which the caller has
+    computed for the integrator too. ``PM`` is the controller's model, ``C`` its constants (module docstring), ``REF, PL`` its plan
     (:func:`reference`), ``(fcx, fcy)`` the sensed contact force (N), ``phase`` and ``(i1, i2)`` its
     phase code and integral term, ``cdt`` the controller period (s).
 
@@ -151,7 +151,6 @@ def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, fcx, fcy, phase, i1, 
     t2 = 0.0
     if kind == PASSIVE:
         return t1, t2, phase, i1, i2
-    s1, c1, s2, c2 = sincos2(q1, q2)
     if kind == COMPUTED_TORQUE:
         r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
         v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, 0], C[b, 1], C[b, 2], C[b, 3])

@@ -169,10 +169,19 @@ def sensed(P, W, q1, q2, w1, w2):
 
 
 # -------------------------------------------------------------- integrators
+@nb.njit(**_INLINE)
+def accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
+    """:func:`accel` from the angles' sines and cosines and the walls' force ``(fx, fy)`` already known."""
+    if W.shape[0] > 0:
+        return fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+
+
 @nb.njit(**JIT_OPTIONS)
 def accel(P, W, q1, q2, w1, w2, t1, t2):
     """``qdd`` of one state under torque ``t`` and the walls' force; any angle (libm beyond SINCOS_MAX)."""
     s1, c1, s2, c2 = sincos2(q1, q2)
+    # Written out rather than as contact() + accel_at(): that form ran the passive loop ~1.8x slower.
     if W.shape[0] > 0:
         fx, fy = contact(P, W, s1, c1, s2, c2, w1, w2)
         return fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
@@ -194,6 +203,12 @@ def rk4(acc, P, W, q1, q2, w1, w2, t1, t2, h):
     ``acc`` is :func:`accel` or :func:`accel_free`.
     """
     a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
+    return rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+
+
+@nb.njit(**_INLINE)
+def rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h):
+    """:func:`rk4` given its first stage, the acceleration ``(a1, b1)`` at the start state."""
     q1b, q2b = q1 + 0.5 * h * w1, q2 + 0.5 * h * w2
     w1b, w2b = w1 + 0.5 * h * a1, w2 + 0.5 * h * b1
     a2, b2 = acc(P, W, q1b, q2b, w1b, w2b, t1, t2)
@@ -212,20 +227,45 @@ def rk4(acc, P, W, q1, q2, w1, w2, t1, t2, h):
 def semi_implicit_euler(acc, P, W, q1, q2, w1, w2, t1, t2, h):
     """One semi-implicit (symplectic) Euler step of ``h`` (s): the rate first, then the angle with it."""
     a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
+    return semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
+
+
+@nb.njit(**_INLINE)
+def semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h):
+    """:func:`semi_implicit_euler` given the acceleration ``(a1, b1)`` at the start state."""
     w1n = w1 + h * a1
     w2n = w2 + h * b1
     return q1 + h * w1n, q2 + h * w2n, w1n, w2n
 
 
 @nb.njit(**JIT_OPTIONS)
-def integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
-    """``sub`` steps of ``h`` (s) with :func:`accel` and the integrator ``method`` (RK4, SEMI_IMPLICIT_EULER)."""
-    for _ in range(sub):
+def integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """``sub`` steps of ``h`` (s) with :func:`accel` and the integrator ``method`` (RK4, SEMI_IMPLICIT_EULER).
+
+    ``(a1, b1)`` is the acceleration at the start state, which the caller has
+    (see :func:`start`): the first stage of the first substep uses it.
+    """
+    for i in range(sub):
+        if i > 0:
+            a1, b1 = accel(P, W, q1, q2, w1, w2, t1, t2)
         if method == RK4:
-            q1, q2, w1, w2 = rk4(accel, P, W, q1, q2, w1, w2, t1, t2, h)
+            q1, q2, w1, w2 = rk4_from(accel, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
         else:
-            q1, q2, w1, w2 = semi_implicit_euler(accel, P, W, q1, q2, w1, w2, t1, t2, h)
+            q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
     return q1, q2, w1, w2
+
+
+@nb.njit(**_INLINE)
+def start(P, W, q1, q2, w1, w2):
+    """What a step needs of its start state once: ``(s1, c1, s2, c2, fx, fy)``.
+
+    The sines and cosines of the joint angles (for the controller law and the
+    first integrator stage) and the walls' force on the end effector (N);
+    the arm senses ``-f``. Without walls ``f = (0, 0)`` and no contact is computed.
+    """
+    s1, c1, s2, c2 = sincos2(q1, q2)
+    fx, fy = contact(P, W, s1, c1, s2, c2, w1, w2)
+    return s1, c1, s2, c2, fx, fy
 
 
 @nb.njit(**_INLINE)

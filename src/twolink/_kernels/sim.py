@@ -40,7 +40,7 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from .laws import COMPUTED_TORQUE, IMPEDANCE, N_CONSTANTS, PASSIVE, WALL_PUSH, control, saturate
-from .physics import RK4, SEMI_IMPLICIT_EULER, contact, diverged, integrate, sensed
+from .physics import RK4, SEMI_IMPLICIT_EULER, accel_at, contact, diverged, integrate, start
 
 _OPT = JIT_OPTIONS
 _contact = contact  # the name tests/test_kernels.py checks the contact law under
@@ -73,11 +73,14 @@ def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, qd_limi
         w1, w2 = QD[0, b, 0], QD[0, b, 1]
         t1 = 0.0
         t2 = 0.0
-        fcx, fcy = sensed(P, W, q1, q2, w1, w2)
         integ1 = 0.0
         integ2 = 0.0
         phase = 0
         for k in range(n + 1):
+            # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
+            s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
+            fcx = -fx
+            fcy = -fy
             Q[k, b, 0] = q1
             Q[k, b, 1] = q2
             QD[k, b, 0] = w1
@@ -87,7 +90,8 @@ def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, qd_limi
             if k % m == 0:
                 if kind != PASSIVE:  # (the check keeps the law's tables, and their refcounts, off this path)
                     t1, t2, new_phase, integ1, integ2 = control(kind, PM, C, REF, PL, k // m, b, t0 + k * dt, q1,
-                                                                q2, w1, w2, fcx, fcy, phase, integ1, integ2, cdt)
+                                                                q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase,
+                                                                integ1, integ2, cdt)
                     if k < n:
                         for p in range(phase + 1, new_phase + 1):
                             EV[p - 1] = k
@@ -100,10 +104,10 @@ def run(P, PM, W, kind, C, REF, PL, n, dt, m, substeps, method, lim, t0, qd_limi
             TAU[k, b, 1] = t2
             if k == n:
                 break
-            q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2)
+            a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+            q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
             if diverged(q1, q2, w1, w2, qd_limit):
                 return 1
-            fcx, fcy = sensed(P, W, q1, q2, w1, w2)
         EV[3] = phase
     return 0
 

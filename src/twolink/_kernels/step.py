@@ -46,7 +46,7 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from .laws import COMPUTED_TORQUE, IMPEDANCE, PASSIVE, PD_GRAVITY, WALL_PUSH, control, saturate
-from .physics import RK4, SEMI_IMPLICIT_EULER, diverged, integrate, sensed
+from .physics import RK4, SEMI_IMPLICIT_EULER, accel_at, diverged, integrate, sensed, start
 from .sim import _plan_table, _wall_table
 
 _OPT = JIT_OPTIONS
@@ -95,18 +95,20 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
         b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub = t1, t2, sat1, sat2, phase, i1, i2, sub
         old_phase = phase
         tick = k % m == 0
+        s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
         if tick:
             sub = sub_tick
             if kind == PASSIVE:
                 t1 = 0.0
                 t2 = 0.0
             else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
-                t1, t2, phase, i1, i2 = control(kind, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2, fcx, fcy,
-                                                phase, i1, i2, cdt)
-            t1, t2, c1, c2 = saturate(t1, t2, lim)
-            sat1 = 1.0 if c1 else 0.0
-            sat2 = 1.0 if c2 else 0.0
-        n1, n2, u1, u2 = integrate(P, W, method, sub, dt / sub, q1, q2, w1, w2, t1, t2)
+                t1, t2, phase, i1, i2 = control(kind, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2, s1, c1,
+                                                s2, c2, fcx, fcy, phase, i1, i2, cdt)
+            t1, t2, x1, x2 = saturate(t1, t2, lim)
+            sat1 = 1.0 if x1 else 0.0
+            sat2 = 1.0 if x2 else 0.0
+        a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+        n1, n2, u1, u2 = integrate(P, W, method, sub, dt / sub, q1, q2, w1, w2, t1, t2, a1, b1)
         if diverged(n1, n2, u1, u2, qd_limit):
             t1, t2, sat1, sat2, phase, i1, i2, sub = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub
             status = DIVERGED

@@ -119,6 +119,13 @@ class SpringScene(Scene):
             K, B, x0 = ctrl.K, ctrl.B, ctrl.rest
         return np.asarray(K @ (x0 - ee) - B @ v, float).reshape(2)
 
+    def release_pull(self) -> np.ndarray | None:
+        """While dragging: the spring's pull ``K (rest - ee)`` that takes over on release (N); else None."""
+        if self.phase != "drag":
+            return None
+        ctrl = self.sim.controller
+        return np.asarray(ctrl.K @ (self.rest - self.sim.arm.fk(self.sim.q)), float).reshape(2)
+
     def state(self) -> dict:
         sim, ctrl = self.sim, self.sim.controller
         if self.phase == "move":
@@ -133,8 +140,10 @@ class SpringScene(Scene):
     def report(self) -> dict:
         rep = super().report()
         f = self.spring_force()
+        pull = self.release_pull()
         rep.update(rest=self.rest.tolist(), phase=self.phase, k=self.settings.k, b=self.settings.b,
-                   spring_force=None if f is None else f.tolist())
+                   spring_force=None if f is None else f.tolist(),
+                   release_pull=None if pull is None else pull.tolist())
         return rep
 
     def _damping_ratio(self):
@@ -157,6 +166,9 @@ class SpringScene(Scene):
         zeta = self._damping_ratio()
         if zeta is not None:
             readouts.append(("damping ratio", f"{zeta:.2f} (at the equilibrium)"))
+        pull = self.release_pull()
+        if pull is not None:
+            readouts.append(("pull on release", f"{np.hypot(*pull):.2f} N (spring k times stretch)"))
         phase = self.phase if self.phase in ("move", "drag") else "spring"
         key = (self.mode, phase) if (self.mode, phase) in INSTRUCTIONS else (self.mode, "spring")
         label = "drag force" if phase == "drag" else "spring force"
