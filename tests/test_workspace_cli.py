@@ -119,6 +119,20 @@ def test_reach_with_limits(capsys):
     assert data["closest"] == pytest.approx([-0.5, 1.2])
     np.testing.assert_allclose(arm.fk(data["q"]), [-0.5, 1.2], atol=1e-12)
     assert math.radians(-90) - 1e-9 <= data["q"][1] <= math.radians(170) + 1e-9
+    # the same ranges written with a space, as the help shows them
+    assert run_json(capsys, "reach", "-0.5", "1.2", "--q1", "-180:180", "--q2", "-90:170") == data
+
+
+def test_negative_ranges_with_a_space_reach_the_limits(capsys):
+    spaced = run_json(capsys, "workspace", "--q1", "-30:30", "--q2", "-.5:90", "--dq1", "5", "--dq2", "5")
+    joined = run_json(capsys, "workspace", "--q1=-30:30", "--q2=-.5:90", "--dq1", "5", "--dq2", "5")
+    assert spaced == joined
+    assert spaced["points"] == 13 * 19          # -30..30 by 5 deg, -0.5..89.5 by 5 deg
+    # Only the range options are rewritten: a negative number elsewhere is left to argparse.
+    assert cli._attach_negative_ranges(["reach", "-1", "2", "--q1", "-30:30", "--", "--q2", "-1:2"]) == \
+        ["reach", "-1", "2", "--q1=-30:30", "--", "--q2", "-1:2"]
+    code, out, err = run(capsys, "workspace", "--q1", "-30")
+    assert code == 2 and err.count("\n") == 1 and "--q1" in err
 
 
 def test_reach_human_output_and_errors(capsys):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from .._version import __version__
@@ -53,9 +54,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Options that take a MIN:MAX range in degrees. argparse reads a value such as
+# "-30:30" as an option of its own, so `--q1 -30:30` is rewritten to `--q1=-30:30`.
+RANGE_OPTIONS = ("--q1", "--q2")
+_NEGATIVE_RANGE = re.compile(r"^-(\d|\.\d)[^:]*:")
+
+
+def _attach_negative_ranges(argv: list[str]) -> list[str]:
+    """``argv`` with ``OPT -MIN:MAX`` joined into ``OPT=-MIN:MAX`` for the range options."""
+    out, i = [], 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok == "--":
+            out.extend(argv[i:])
+            break
+        if tok in RANGE_OPTIONS and i + 1 < len(argv) and _NEGATIVE_RANGE.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
 def main(argv=None) -> int:
     """Entry point of the ``twolink`` console script; returns the exit status."""
     parser = build_parser()
+    argv = _attach_negative_ranges(list(sys.argv[1:] if argv is None else argv))
     try:
         args = parser.parse_args(argv)
         if not getattr(args, "handler", None):

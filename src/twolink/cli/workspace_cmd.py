@@ -19,8 +19,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "workspace", help="sample the workspace, its exact boundary and area; plot it",
         description="Sample the end-effector workspace over a joint-limit box (the mini-project's Task 4), "
-                    "and compute its exact boundary and area. Angles in degrees; write a negative range "
-                    "as --q1=-30:30.")
+                    "and compute its exact boundary and area. Angles in degrees; ranges as MIN:MAX, "
+                    "e.g. --q1 -30:30.")
     _add_limit_args(p)
     g = p.add_argument_group("sampling")
     g.add_argument("--dq1", type=float, metavar="DEG", help=f"step of q1 (deg, default {_DEFAULT_STEP_DEG:g})")
@@ -36,8 +36,8 @@ def register(subparsers) -> None:
     r = subparsers.add_parser(
         "reach", help="closest reachable point to a target under joint limits",
         description="Say whether the target (X, Y) in metres is reachable and give the exact closest "
-                    "reachable point and its joint angles. Angles in degrees; write a negative range "
-                    "as --q1=-30:30.")
+                    "reachable point and its joint angles. Angles in degrees; ranges as MIN:MAX, "
+                    "e.g. --q1 -30:30.")
     r.add_argument("x", type=float, metavar="X", help="target x (m)")
     r.add_argument("y", type=float, metavar="Y", help="target y (m)")
     _add_limit_args(r)
