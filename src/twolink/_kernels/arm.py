@@ -24,20 +24,11 @@ _OPT = JIT_OPTIONS
 
 
 @nb.njit(inline="always", **_OPT)
-def _fd_at(P, s1, c1, s2, c2, qd, tau, f, out, i):
-    """State ``i`` of the flat batch into ``out``; ``f`` None (pruned at compile time) or the force."""
-    if f is None:
-        a1, a2 = fd_core(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i], tau[2 * i + 1])
-    else:
-        a1, a2 = fd_fext_core(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i], tau[2 * i + 1],
-                              f[2 * i], f[2 * i + 1])
-    out[2 * i] = a1
-    out[2 * i + 1] = a2
+def _each_state(at, P, q, args):
+    """``at(P, s1, c1, s2, c2, args, i)`` for every state ``i`` of the flat angles ``q``.
 
-
-@nb.njit(inline="always", **_OPT)
-def _fd_batch(P, q, qd, tau, f, out):
-    """Vectorised pass with the polynomial sincos, then libm for the states it cannot take."""
+    A vectorised pass with the polynomial sincos, then libm for the states it cannot take.
+    """
     n = q.shape[0] // 2
     ok = True
     for i in range(n):
@@ -46,24 +37,39 @@ def _fd_batch(P, q, qd, tau, f, out):
         ok &= in_range(q1) & in_range(q2)
         s1, c1 = sincos(q1)
         s2, c2 = sincos(q2)
-        _fd_at(P, s1, c1, s2, c2, qd, tau, f, out, i)
+        at(P, s1, c1, s2, c2, args, i)
     if not ok:
         for i in range(n):
             if not (in_range(q[2 * i]) and in_range(q[2 * i + 1])):
                 s1, c1, s2, c2 = sincos2_libm(q[2 * i], q[2 * i + 1])
-                _fd_at(P, s1, c1, s2, c2, qd, tau, f, out, i)
+                at(P, s1, c1, s2, c2, args, i)
+
+
+@nb.njit(inline="always", **_OPT)
+def _fd_at(P, s1, c1, s2, c2, args, i):
+    """Forward dynamics of state ``i``; ``args = (qd, tau, out)``."""
+    qd, tau, out = args
+    out[2 * i], out[2 * i + 1] = fd_core(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i], tau[2 * i + 1])
+
+
+@nb.njit(inline="always", **_OPT)
+def _fd_fext_at(P, s1, c1, s2, c2, args, i):
+    """Forward dynamics of state ``i`` with an end-effector force; ``args = (qd, tau, f, out)``."""
+    qd, tau, f, out = args
+    out[2 * i], out[2 * i + 1] = fd_fext_core(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i],
+                                              tau[2 * i + 1], f[2 * i], f[2 * i + 1])
 
 
 @nb.njit(**_OPT)
 def fd_flat(P, q, qd, tau, out):
     """Forward dynamics without external force on flat ``(2 n,)`` arrays."""
-    _fd_batch(P, q, qd, tau, None, out)
+    _each_state(_fd_at, P, q, (qd, tau, out))
 
 
 @nb.njit(**_OPT)
 def fd_fext_flat(P, q, qd, tau, f, out):
     """Forward dynamics with an end-effector force on flat ``(2 n,)`` arrays."""
-    _fd_batch(P, q, qd, tau, f, out)
+    _each_state(_fd_fext_at, P, q, (qd, tau, f, out))
 
 
 # One state on 1-D arrays. The explicit signature means the dispatcher never
@@ -112,31 +118,16 @@ def forward_dynamics(P, q, qd, tau, f_ext=None):
 
 
 @nb.njit(inline="always", **_OPT)
-def _ee_at(P, s1, c1, s2, c2, qd, pos, vel, i):
-    x, y, vx, vy = ee(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1])
-    pos[2 * i] = x
-    pos[2 * i + 1] = y
-    vel[2 * i] = vx
-    vel[2 * i + 1] = vy
+def _ee_at(P, s1, c1, s2, c2, args, i):
+    """End-effector position and velocity of state ``i``; ``args = (qd, pos, vel)``."""
+    qd, pos, vel = args
+    pos[2 * i], pos[2 * i + 1], vel[2 * i], vel[2 * i + 1] = ee(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1])
 
 
 @nb.njit(**_OPT)
 def ee_flat(P, q, qd, pos, vel):
-    """End-effector position and velocity of ``n`` states on flat ``(2 n,)`` arrays (as :func:`_fd_batch`)."""
-    n = q.shape[0] // 2
-    ok = True
-    for i in range(n):
-        q1 = q[2 * i]
-        q2 = q[2 * i + 1]
-        ok &= in_range(q1) & in_range(q2)
-        s1, c1 = sincos(q1)
-        s2, c2 = sincos(q2)
-        _ee_at(P, s1, c1, s2, c2, qd, pos, vel, i)
-    if not ok:
-        for i in range(n):
-            if not (in_range(q[2 * i]) and in_range(q[2 * i + 1])):
-                s1, c1, s2, c2 = sincos2_libm(q[2 * i], q[2 * i + 1])
-                _ee_at(P, s1, c1, s2, c2, qd, pos, vel, i)
+    """End-effector position and velocity of ``n`` states on flat ``(2 n,)`` arrays."""
+    _each_state(_ee_at, P, q, (qd, pos, vel))
 
 
 def ee_state(P, q, qd):
