@@ -516,12 +516,8 @@ class Arm:
             first = np.atleast_2d(q)[tuple(np.argwhere(np.atleast_1d(sing))[0])] if q.ndim > 1 else q
             raise ValueError(f"tip_force is undefined at a singular configuration: q2 = {first[1]:g} rad "
                              f"(|sin q2| must be >= {_SINGULAR_TOL:g}); the arm is stretched or folded")
-        J = _jacobian(self._p, q)
-        det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
         # J^T F = tau, solved by Cramer's rule on the 2x2 transpose.
-        fx = (J[..., 1, 1] * tau[..., 0] - J[..., 1, 0] * tau[..., 1]) / det
-        fy = (J[..., 0, 0] * tau[..., 1] - J[..., 0, 1] * tau[..., 0]) / det
-        return np.stack([fx, fy], axis=-1)
+        return _solve2(np.swapaxes(_jacobian(self._p, q), -1, -2), tau)
 
     # ----------------------------------------------------------- dynamics
     def mass_matrix(self, q):
@@ -706,6 +702,14 @@ def _load_fast():
 
 # Reference numpy kernels. They trust their callers: (..., 2) float arrays
 # that already broadcast together.
+
+def _solve2(A, b):
+    """``A^-1 b`` for (..., 2, 2) ``A`` and (..., 2) ``b``, by Cramer's rule (no inverse formed)."""
+    det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
+    x0 = (A[..., 1, 1] * b[..., 0] - A[..., 0, 1] * b[..., 1]) / det
+    x1 = (A[..., 0, 0] * b[..., 1] - A[..., 1, 0] * b[..., 0]) / det
+    return np.stack([x0, x1], axis=-1)
+
 
 def _jacobian(p: Params, q):
     q12 = q[..., 0] + q[..., 1]

@@ -1,4 +1,5 @@
-"""Point-to-point trajectories: cubic, quintic, trapezoidal, Cartesian line.
+"""Point-to-point trajectories: cubic, quintic, trapezoidal, Cartesian line,
+and :class:`JointPath`, the joint reference of a Cartesian plan.
 
 Every trajectory is an object with ``eval(t) -> (pos, vel, acc)``. The
 position has shape ``(..., 2)`` (joint angles in rad, or a point in m), and
@@ -32,9 +33,10 @@ from __future__ import annotations
 import numpy as np
 
 from ._validate import as_vec2, broadcast_vec2, check_array
+from .arm import _solve2
 
-__all__ = ["Polynomial", "Trapezoid", "CartesianLine", "cubic", "quintic", "trapezoid", "line", "replan",
-           "minimum_jerk"]
+__all__ = ["Polynomial", "Trapezoid", "CartesianLine", "JointPath", "cubic", "quintic", "trapezoid", "line",
+           "replan", "minimum_jerk"]
 
 
 def _positive_array(name, value):
@@ -350,3 +352,121 @@ class CartesianLine:
 def line(start, goal, tf, t0=0.0):
     """Straight line from ``start`` to ``goal`` in ``tf`` seconds; see :class:`CartesianLine`."""
     return CartesianLine(start, goal, tf, t0)
+
+
+class JointPath:
+    """The joint reference that moves the end effector along a Cartesian plan.
+
+    At time ``t`` the plan gives the point ``p``, velocity ``v`` and acceleration
+    ``a`` (m, m/s, m/s^2). The reference is ``q = IK(p)`` on the elbow branch of
+    ``q_start``, with its whole turns kept continuous from ``q_start``, and
+    ``qd = J(q)^-1 v``, ``qdd = J(q)^-1 (a - Jdot(q, qd) qd)``. So
+    ``fk(q(t)) = p(t)`` exactly, and a joint-space tracker that follows it (e.g.
+    :class:`~twolink.control.ComputedTorque` with ``path="line"``) moves the end
+    effector along the plan.
+
+    The Jacobian is singular on the workspace's boundaries (``sin q2 = 0``),
+    where finite joint rates cannot give every end-effector velocity. A plan
+    must therefore stay where ``|sin q2| >= MIN_SIN`` on the start's branch.
+    This is checked at construction over ``SAMPLES`` instants.
+
+    Parameters
+    ----------
+    arm : Arm
+        The kinematics to use.
+    path : trajectory
+        A Cartesian plan with ``eval(t) -> (p, v, a)``, ``t0``, ``duration`` and
+        ``t_end``, such as :func:`line` or a :func:`quintic` between points.
+    q_start : array_like, shape (..., 2)
+        Joint angles at the plan's start (rad); ``fk(q_start)`` must be the
+        plan's first point.
+
+    Raises
+    ------
+    ValueError
+        If ``fk(q_start)`` is not the plan's start, or the plan leaves the
+        workspace or comes within ``MIN_SIN`` of its boundary.
+
+    Examples
+    --------
+    >>> from twolink import Arm
+    >>> arm = Arm(1.0, 0.7, 1.0, 1.0)
+    >>> q0 = np.array([0.0, np.pi / 2])
+    >>> ref = JointPath(arm, line(arm.fk(q0), [0.3, 1.2], tf=1.0), q0)
+    >>> q, qd, qdd = ref.eval(0.5)
+    >>> np.allclose(arm.fk(q), ref.path.eval(0.5)[0])
+    True
+    """
+
+    MIN_SIN = 0.02     # smallest |sin q2| allowed along the plan (about 1.1 deg from a boundary)
+    SAMPLES = 1025     # instants at which the plan is checked and its branch recorded
+
+    def __init__(self, arm, path, q_start):
+        self.arm, self.path = arm, path
+        q_start = as_vec2("q_start", q_start)
+        self.t0 = np.asarray(path.t0, dtype=float)
+        self.duration = np.asarray(path.duration, dtype=float)
+        start = path.eval(self.t0)[0]
+        self.batch_shape = np.broadcast_shapes(q_start.shape[:-1], start.shape[:-1])
+        q_start = np.broadcast_to(q_start, self.batch_shape + (2,))
+        miss = np.max(np.abs(arm.fk(q_start) - start))
+        if not miss <= 1e-6 * max(arm.l1 + arm.l2, 1.0):
+            raise ValueError(f"q_start puts the end effector {miss:.3g} m away from the start of the path")
+        self._up = np.sin(q_start[..., 1]) < 0.0            # the start's elbow branch, per arm
+        u = np.linspace(0.0, 1.0, self.SAMPLES).reshape((-1,) + (1,) * len(self.batch_shape))
+        t = self.t0 + u * self.duration
+        p = np.broadcast_to(path.eval(t)[0], (self.SAMPLES,) + self.batch_shape + (2,))
+        r = np.hypot(*np.moveaxis(p - np.asarray(arm.base, dtype=float), -1, 0))
+        lo, hi = arm.reach
+        # |sin q2| from the distance alone (law of cosines), so that points out of reach show up too.
+        c2 = (r * r - arm.l1 ** 2 - arm.l2 ** 2) / (2.0 * arm.l1 * arm.l2)
+        sin_q2 = np.sqrt(np.clip(1.0 - c2 * c2, 0.0, 1.0))
+        worst = np.unravel_index(np.argmin(sin_q2), sin_q2.shape)
+        if sin_q2[worst] < self.MIN_SIN:
+            x, y = p[worst]
+            if not lo <= r[worst] <= hi:
+                raise ValueError(
+                    f"the path leaves the workspace at ({x:.4g}, {y:.4g}) m: {r[worst]:.4g} m from the base, "
+                    f"outside the reachable annulus [{lo:g}, {hi:g}] m; choose a target inside, or a joint-space path")
+            raise ValueError(
+                f"the path passes too near the workspace boundary at ({x:.4g}, {y:.4g}) m: |sin q2| = "
+                f"{sin_q2[worst]:.3g} there, below {self.MIN_SIN:g}, so the joint rates would grow without bound; "
+                f"choose a target further inside, or a joint-space path")
+        q = self._ik(p)
+        q = np.unwrap(q, axis=0)
+        q = q + 2.0 * np.pi * np.round((q_start - q[0]) / (2.0 * np.pi))
+        self._table = q.reshape(self.SAMPLES, -1, 2)         # (SAMPLES, B, 2): continuous branch per arm
+
+    @property
+    def t_end(self):
+        """End time (s)."""
+        return self.t0 + self.duration
+
+    def _ik(self, p):
+        q = self.arm.ik(p, elbow="down")
+        if np.any(self._up):
+            q = np.where(self._up[..., None], self.arm.ik(p, elbow="up"), q)
+        return q
+
+    def eval(self, t):
+        """Joint angles (rad), rates (rad/s) and accelerations (rad/s^2) at ``t``, each (..., 2)."""
+        t = np.asarray(t, dtype=float)
+        p, v, a = self.path.eval(t)
+        shape = np.broadcast_shapes(p.shape[:-1], self.batch_shape)
+        p, v, a = (np.broadcast_to(x, shape + (2,)) for x in (p, v, a))
+        q = self._ik(p)
+        # Whole turns from the nearest recorded instant of the start's branch.
+        u = np.clip((t - self.t0) / self.duration, 0.0, 1.0)
+        j = np.rint(np.broadcast_to(u, shape) * (self.SAMPLES - 1)).astype(np.intp)
+        B = self._table.shape[1]
+        ref = self._table[j.reshape(-1, B), np.arange(B)].reshape(shape + (2,))
+        q = q + 2.0 * np.pi * np.round((ref - q) / (2.0 * np.pi))
+        J = self.arm.jacobian(q)
+        qd = _solve2(J, v)
+        Jd = self.arm.jacobian_dot(q, qd)
+        qdd = _solve2(J, a - np.einsum("...ij,...j->...i", Jd, qd))
+        return q, qd, qdd
+
+    def __call__(self, t):
+        return self.eval(t)
+

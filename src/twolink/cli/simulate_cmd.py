@@ -78,6 +78,9 @@ def register(subparsers) -> None:
     f.add_argument("--kp", type=float, default=400.0, metavar="1/S2", help="dynamic: position gain (default 400)")
     f.add_argument("--kd", type=float, metavar="1/S", help="dynamic: rate gain (default 2 sqrt(kp), critical)")
     f.add_argument("--ki", type=float, default=0.0, metavar="1/S3", help="dynamic: integral gain (default 0)")
+    f.add_argument("--path", choices=("joint", "line"), default="joint",
+                   help="dynamic: joint (default), a quintic in joint space; line, a straight line of the end "
+                        "effector (through inverse kinematics; the target must lie inside the workspace)")
     f.add_argument("--model-error", type=float, default=0.0, metavar="FRAC",
                    help="dynamic: the controller's model has masses scaled by 1 + FRAC (e.g. 0.2), to test "
                         "robustness")
@@ -200,7 +203,8 @@ def run_follow(args) -> int:
     else:
         err = check_number("model-error", args.model_error, -0.9, 10.0)
         model = None if err == 0.0 else arm.replace(m1=arm.m1 * (1 + err), m2=arm.m2 * (1 + err))
-        ctrl = ComputedTorque(target=target, tf=args.tf, kp=args.kp, kd=args.kd, ki=args.ki, model=model)
+        ctrl = ComputedTorque(target=target, tf=args.tf, kp=args.kp, kd=args.kd, ki=args.ki, model=model,
+                              path=args.path)
         default_duration = args.tf + 1.0
     settings = sim_settings(args, default_duration)
     try:
@@ -223,9 +227,14 @@ def run_follow(args) -> int:
     if args.mode == "kinematic":
         out.update(steps=ctrl.steps, step_time=ctrl.step_time)
     else:
+        # Largest distance of the end effector from the straight segment start -> reached (m).
+        start, seg = res.ee[0], reached - res.ee[0]
+        rel = res.ee - start
+        u = np.clip(rel @ seg / max(float(seg @ seg), 1e-300), 0.0, 1.0)
         out.update(tf=float(ctrl.tf), kp=ctrl.kp.tolist(), kd=ctrl.kd.tolist(), ki=ctrl.ki.tolist(),
-                   model_error=args.model_error,
-                   max_tracking_error=float(np.max(np.abs(res.q - ctrl.plan.eval(res.t)[0]))))
+                   model_error=args.model_error, path=args.path,
+                   max_tracking_error=float(np.max(np.abs(res.q - ctrl.plan.eval(res.t)[0]))),
+                   max_line_deviation=float(np.max(np.linalg.norm(rel - u[:, None] * seg, axis=-1))))
     lines = [
         f"follow ({args.mode}): target {_vec(target)} m, reached {_vec(reached)} m"
         + (" (clamped into reach)" if out["target_clamped"] else ""),

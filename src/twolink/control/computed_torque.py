@@ -41,17 +41,31 @@ class ComputedTorque(Controller):
         Joint goal (rad) instead of a Cartesian target.
     joint_limits : JointLimits, optional
         For the closest reachable point.
+    path : {"joint", "line"}
+        ``"joint"`` (default): a quintic in joint space, so the end effector
+        moves on a curve. ``"line"``: a quintic in Cartesian space from the
+        end effector to the goal, which is a straight line when the arm starts
+        at rest. It is followed through inverse kinematics
+        (:class:`~twolink.trajectory.JointPath`) on the elbow branch the arm
+        starts on. The line must stay inside the workspace, clear of its
+        boundaries, or planning raises ``ValueError``. A target out of
+        reach, whose closest point lies on the boundary, is refused too.
 
     Notes
     -----
     Retargeting with :meth:`set_target` plans a fresh quintic of duration
     ``tf`` from the measured ``(q, qd)`` and the old plan's acceleration,
     so the reference stays continuous in position, velocity and
-    acceleration.
+    acceleration (in joint space, or for ``path="line"`` in Cartesian space).
     """
 
+    PATHS = ("joint", "line")
+
     def __init__(self, target=None, tf: float = 1.0, kp=400.0, kd=None, ki=0.0, model=None, q_goal=None,
-                 joint_limits=None):
+                 joint_limits=None, path: str = "joint"):
+        if path not in self.PATHS:
+            raise ValueError(f"path must be one of {', '.join(map(repr, self.PATHS))}, got {path!r}")
+        self.path = path
         super().__init__(model)
         self.tf = _tf(tf)
         self.kp = _gain("kp", kp, allow_zero=False)
@@ -98,10 +112,32 @@ class ComputedTorque(Controller):
         else:
             q_goal = q
             self.reached = model.fk(q)
-        self.q_goal = np.broadcast_to(q_goal, q.shape).copy()
-        a0 = 0.0 if old is None else old.eval(t)[2]
-        self.plan = trajectory.quintic(q, self.q_goal, self.tf, t0=t, v0=qd, a0=a0)
+        if self.path == "line" and (self.target is not None or self.q_goal_given is not None):
+            self.plan = self._line_plan(model, t, q, qd, old)
+            self.q_goal = self.plan.eval(self.plan.t_end)[0]
+        else:
+            self.q_goal = np.broadcast_to(q_goal, q.shape).copy()
+            a0 = 0.0 if old is None else old.eval(t)[2]
+            self.plan = trajectory.quintic(q, self.q_goal, self.tf, t0=t, v0=qd, a0=a0)
         self.phase = "move"
+
+    def _line_plan(self, model, t, q, qd, old):
+        """A Cartesian quintic from the end effector's (p, v, a) to ``reached``, as a JointPath."""
+        a0 = 0.0
+        if old is not None:  # the old reference's end-effector acceleration, J qdd + Jdot qd
+            qo, qdo, qddo = old.eval(t)
+            a0 = (np.einsum("...ij,...j->...i", model.jacobian(qo), qddo)
+                  + np.einsum("...ij,...j->...i", model.jacobian_dot(qo, qdo), qdo))
+        start = model.fk(q)
+        cart = trajectory.quintic(start, np.broadcast_to(self.reached, start.shape), self.tf, t0=t,
+                                  v0=model.ee_velocity(q, qd), a0=a0)
+        if self.target is not None and np.any(np.abs(self.reached - self.target) > 1e-9):
+            # Out of reach: the closest reachable point is on the boundary, where no line can end.
+            raise ValueError(
+                f"target {np.round(self.target, 4).tolist()} m is out of reach; its closest reachable point "
+                f"{np.round(self.reached, 4).tolist()} m lies on the workspace boundary, where a straight-line "
+                f"path cannot end (the joint rates would grow without bound); use path='joint' there")
+        return trajectory.JointPath(model, cart, q)
 
     @property
     def t_end(self) -> float:
@@ -130,5 +166,5 @@ class ComputedTorque(Controller):
                 "ki": self.ki.tolist(),
                 "target": None if self.target is None else self.target.tolist(),
                 "reached": None if self.reached is None else np.asarray(self.reached).tolist(),
-                "model_error": self.model is not None}
+                "model_error": self.model is not None, "path": self.path}
 
