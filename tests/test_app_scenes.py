@@ -47,6 +47,49 @@ def test_follow_out_of_reach_goes_to_the_closest_point_and_draws_the_line():
     np.testing.assert_allclose(snap.reach_line[1], closest, atol=1e-9)
 
 
+def _ee_path(path, cursor, until=1.4):
+    """End-effector samples every 20 ms of a dynamic follow to ``cursor`` with the given path."""
+    lab, rep = run("follow", [{"t": 0.1, "set": {"mode": "dynamic", "tf": 0.8, "path": path}},
+                              {"t": 0.2, "move": cursor}], until=0.2)
+    arm, ee = Arm(1.0, 0.7, 1.0, 1.0), []
+    for t in np.arange(0.22, until, 0.02):
+        lab.run(until=float(t))
+        ee.append(arm.fk(lab.report()["q"]))
+    return lab, np.array(ee)
+
+
+def test_follow_on_a_line_moves_the_end_effector_straight():
+    cursor = np.array([0.35, 1.25])
+    start = Arm(1.0, 0.7, 1.0, 1.0).fk(np.array([np.radians(30.0), np.radians(60.0)]))   # the scene's first pose
+    seg = cursor - start
+    for path, lo, hi in (("line", 0.0, 1e-3), ("joint", 0.01, np.inf)):
+        lab, ee = _ee_path(path, cursor.tolist())
+        u = np.clip((ee - start) @ seg / (seg @ seg), 0.0, 1.0)
+        dev = np.linalg.norm(ee - start - u[:, None] * seg, axis=-1).max()
+        assert lo <= dev < hi, (path, dev)
+        assert np.hypot(*(ee[-1] - cursor)) < 1e-3
+        assert dict(lab.scene.snapshot().readouts)["dynamic:"].startswith(
+            "straight line" if path == "line" else "joint-space quintic")
+
+
+def test_follow_on_a_line_falls_back_to_a_joint_path_where_no_line_fits():
+    # Into the hole around the base: the closest reachable point is on the inner circle.
+    lab, rep = run("follow", [{"t": 0.1, "set": {"mode": "dynamic", "tf": 0.8, "path": "line"}},
+                              {"t": 0.2, "move": [0.02, 0.05]}], until=2.0)
+    closest = np.array([0.02, 0.05]) / np.hypot(0.02, 0.05) * 0.3
+    np.testing.assert_allclose(Arm(1.0, 0.7, 1.0, 1.0).fk(rep["q"]), closest, atol=1e-3)
+    assert [m for _, m in lab.ctx.messages if "no straight line" in m] == [
+        "no straight line: the target is out of reach; moving along a joint path instead"]
+    assert "no straight line to this target" in dict(lab.scene.snapshot().readouts)["dynamic:"]
+    assert lab.settings.path == "line" and lab.scene.sim.controller.path == "line"
+    # From there (folded, a singular pose) no line can start either; once the arm is clear of the
+    # boundary, the next target goes straight again.
+    lab.run(until=3.2, script=parse_script({"events": [{"t": 2.1, "move": [0.6, 1.0]}]}))
+    assert dict(lab.scene.snapshot().readouts)["dynamic:"].startswith("joint-space quintic (no straight")
+    lab.run(until=3.4, script=parse_script({"events": [{"t": 3.3, "move": [1.0, 0.6]}]}))
+    assert dict(lab.scene.snapshot().readouts)["dynamic:"].startswith("straight line")
+
+
 def test_follow_kinematic_motion_takes_n_steps_of_20_ms():
     lab, rep = run("follow", [{"t": 0.0, "set": {"mode": "kinematic", "steps": 50}},
                               {"t": 0.1, "move": [0.35, 1.25]}], until=0.1 + 50 * 0.02 - 0.05)

@@ -41,7 +41,8 @@ def test_events_are_sorted_by_time_stably():
 def test_every_set_name_of_the_issue_is_accepted():
     values = {"mode": "kinematic", "steps": 40, "tf": 1.5, "fps": 144, "force": 12, "k": 500, "b": 20,
               "rest": [1.0, 0.2], "dq1": 2, "dq2": 3, "q1": [30, 150], "q2": [-90, 90], "angles": "relative",
-              "l1": 1.2, "l2": 0.8, "base": [0.1, -0.2], "gravity": False}
+              "l1": 1.2, "l2": 0.8, "base": [0.1, -0.2], "gravity": False,
+              "path": "line"}                     # (path is twolink's own addition to the issue's list)
     assert set(values) == set(SET_NAMES)
     s = parse_script({"events": [{"t": 0, "set": values}]})
     settings = Settings()
@@ -49,6 +50,7 @@ def test_every_set_name_of_the_issue_is_accepted():
         assert settings.set(name, v) == []
     assert settings.follow_mode == "kinematic"
     assert settings.steps == 40 and settings.fps == 144 and settings.gravity is False
+    assert settings.path == "line"
     # Angles arrive in degrees and are kept in radians.
     assert settings.dq2 == pytest.approx(math.radians(3))
     assert settings.q2 == pytest.approx((-math.pi / 2, math.pi / 2))

@@ -29,7 +29,7 @@ BUTTON_HI = (82, 96, 128)
 BOX_BG = (14, 17, 24, 200)
 
 SCENE_ROWS = {
-    "follow": [("mode", None), ("steps", None), ("tf", None)],
+    "follow": [("mode", None), ("steps", None), ("path", None), ("tf", None)],
     "wall": [("tf", None), ("force", None)],
     "spring": [("mode", None), ("k", None), ("b", None), ("rest", 0), ("rest", 1), ("tf", None)],
     "workspace": [("dq1", None), ("dq2", None), ("q1", 0), ("q1", 1), ("q2", 0), ("q2", 1), ("angles", None)],
@@ -235,7 +235,7 @@ def _row_enabled(settings, scene: str, name: str) -> bool:
     if scene == "follow":
         if name == "steps":
             return settings.follow_mode == "kinematic"
-        if name == "tf":
+        if name in ("tf", "path"):
             return settings.follow_mode == "dynamic"
     if scene == "spring" and name == "tf":
         return settings.spring_mode == "location"

@@ -18,6 +18,7 @@ import math
 from ..angles import deg_from_rad, rad_from_deg
 
 FOLLOW_MODES = ("kinematic", "dynamic")
+FOLLOW_PATHS = ("joint", "line")
 SPRING_MODES = ("location", "drag")
 SCENES = ("follow", "wall", "spring", "workspace")
 ANGLE_CONVENTIONS = ("absolute", "relative")
@@ -45,6 +46,7 @@ class Param:
 PARAMS = (
     Param("mode", "mode", "", "choice", choices=FOLLOW_MODES + SPRING_MODES, scenes=("follow", "spring")),
     Param("steps", "N (kinematic steps)", "", "int", 1, 2000, 10, log=True, scenes=("follow",)),
+    Param("path", "path (dynamic)", "", "choice", choices=FOLLOW_PATHS, scenes=("follow",)),
     Param("tf", "tf (motion time)", "s", "float", 0.05, 30.0, 0.1, scenes=("follow", "wall", "spring")),
     Param("force", "F (push force)", "N", "float", 0.5, 200.0, 1.0, scenes=("wall",)),
     Param("k", "k (stiffness)", "N/m", "float", 0.0, 10000.0, 50.0, log=True, scenes=("spring",)),
@@ -73,6 +75,7 @@ class Settings:
     follow_mode: str = "dynamic"
     spring_mode: str = "location"
     steps: int = 60
+    path: str = "joint"       # dynamic follow: joint-space quintic or straight Cartesian line
     tf: float = 1.0
     fps: int = 60
     force: float = 20.0

@@ -38,6 +38,8 @@ def register(subparsers) -> None:
     g.add_argument("--mode", choices=("kinematic", "dynamic", "location", "drag"),
                    help="follow mode (kinematic|dynamic) or spring mode (location|drag)")
     g.add_argument("--steps", type=int, metavar="N", help="kinematic follow: number of joint steps")
+    g.add_argument("--path", choices=("joint", "line"),
+                   help="dynamic follow: joint-space quintic (joint) or straight end-effector line (line)")
     g.add_argument("--tf", type=float, metavar="S", help="duration of a dynamic motion (s)")
     g.add_argument("--fps", type=int, metavar="N", help="frame-rate cap (0 = uncapped)")
     g.add_argument("--force", type=float, metavar="N", help="wall push force F (N)")
@@ -100,7 +102,7 @@ def _settings_from_args(args):
             v = arm_cfg.get(key)
         if v is not None:
             values["gravity" if key == "g" else key] = list(v) if key == "base" else v
-    for name in ("mode", "steps", "tf", "fps", "force", "k", "b", "rest", "dq1", "dq2", "q1", "q2", "angles"):
+    for name in ("mode", "steps", "path", "tf", "fps", "force", "k", "b", "rest", "dq1", "dq2", "q1", "q2", "angles"):
         v = getattr(args, name, None)
         if v is not None:
             values[name] = list(v) if name == "rest" else v

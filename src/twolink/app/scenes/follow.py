@@ -38,21 +38,45 @@ class FollowScene(Scene):
         limits = self.ctx.limits()
         if self.mode == "kinematic":
             return KinematicFollower(target=self.aim, steps=s.steps, joint_limits=limits)
-        return ComputedTorque(target=self.aim, tf=s.tf, joint_limits=limits)
+        return ComputedTorque(target=self.aim, tf=s.tf, joint_limits=limits, path=s.path)
 
     def _install_controller(self) -> None:
         sim = self.sim
         sim.arm = self.arm
         ctrl = self._make_controller()
         sim.controller = ctrl
-        ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
+        self._plan(lambda: ctrl.reset(sim.arm, sim.t, sim.q, sim.qd))
 
     def _retarget(self) -> None:
         sim, ctrl = self.sim, self.sim.controller
         if self.mode == "kinematic":
             ctrl.set_target(sim.arm, self.aim, sim.t, sim.q, sim.qd)
-        else:
-            ctrl.set_target(sim.arm, self.aim, sim.t, sim.q, sim.qd, tf=self.settings.tf)
+            return
+        self._plan(lambda: ctrl.set_target(sim.arm, self.aim, sim.t, sim.q, sim.qd, tf=self.settings.tf))
+
+    def _plan(self, plan) -> None:
+        """Run ``plan()``; where a straight line cannot get there, plan a joint path instead and say so."""
+        ctrl = self.sim.controller
+        try:
+            plan()
+            self._line_blocked = False
+            return
+        except ValueError as exc:
+            if getattr(ctrl, "path", "joint") != "line":
+                raise
+            reason = exc
+        ctrl.path = "joint"
+        try:
+            plan()
+        finally:
+            ctrl.path = self.settings.path
+        if not getattr(self, "_line_blocked", False):
+            text = str(reason)
+            why = ("the target is out of reach" if "out of reach" in text else
+                   "the line would leave the workspace" if "leaves the workspace" in text else
+                   "the line would pass too near the workspace boundary")
+            self.ctx.message(f"no straight line: {why}; moving along a joint path instead")
+        self._line_blocked = True
 
     def on_move(self, p) -> None:
         super().on_move(p)
@@ -68,7 +92,7 @@ class FollowScene(Scene):
         self.ctx.message("follow: stopped; move the mouse to follow again")
 
     def on_settings_changed(self, names: set) -> None:
-        if names & {"mode", "l1", "l2", "base", "gravity", "use_limits", "q1", "q2", "angles"}:
+        if names & {"mode", "path", "l1", "l2", "base", "gravity", "use_limits", "q1", "q2", "angles"}:
             self._install_controller()
         elif names & {"tf", "steps"}:
             ctrl = self.sim.controller
@@ -105,7 +129,10 @@ class FollowScene(Scene):
         if self.mode == "kinematic":
             readouts.append(("kinematic:", f"N = {self.settings.steps} steps of 20 ms; tau = static G(q)"))
         else:
-            readouts.append(("dynamic:", f"quintic of tf = {self.settings.tf:g} s, computed torque"))
+            path = "straight line" if self.settings.path == "line" else "joint-space quintic"
+            if self.settings.path == "line" and getattr(self, "_line_blocked", False):
+                path = "joint-space quintic (no straight line to this target)"
+            readouts.append(("dynamic:", f"{path}, tf = {self.settings.tf:g} s, computed torque"))
         if reach_line is not None:
             readouts.append(("out of reach by", f"{np.hypot(*(reach_line[0] - reach_line[1])):.3f} m"))
         instruction = ("Move the mouse: the arm follows the small circle.  Tab: kinematic / dynamic.")
