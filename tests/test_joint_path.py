@@ -125,6 +125,26 @@ def test_bad_path_name_and_out_of_reach_targets_say_so():
     np.testing.assert_allclose(res.q[-1], Q0, atol=1e-9)
 
 
+def test_a_line_that_leaves_the_joint_ranges_is_refused():
+    from twolink.workspace import JointLimits
+
+    # From (0, 90) deg to the point of (80, 90) deg the straight line passes nearer the base, so the
+    # elbow bends to ~116 deg on the way (a joint quintic would keep q2 at 90 deg).
+    ok = JointLimits(np.radians([-10.0, 100.0]), np.radians([30.0, 150.0]), convention="relative")
+    goal = ARM.fk(np.radians([80.0, 90.0]))
+    ctrl = ComputedTorque(target=goal, tf=1.0, path="line", joint_limits=ok)
+    res = twolink.simulate(ARM, ctrl, q0=Q0, duration=1.5)
+    assert np.all(ok.contains_q(res.q, tol=1e-3))
+    qs = ctrl.plan.q_samples
+    assert qs.shape == (JointPath.SAMPLES, 2) and 115.0 < np.degrees(qs[:, 1].max()) < 117.0
+    tight = JointLimits(np.radians([-10.0, 100.0]), np.radians([60.0, 110.0]), convention="relative")
+    with pytest.raises(ValueError, match="the straight line leaves the joint ranges at"):
+        twolink.simulate(ARM, ComputedTorque(target=goal, tf=1.0, path="line", joint_limits=tight), q0=Q0,
+                         duration=0.1)
+    res = twolink.simulate(ARM, ComputedTorque(target=goal, tf=1.0, joint_limits=tight), q0=Q0, duration=1.5)
+    assert np.all(tight.contains_q(res.q, tol=1e-3))     # the joint path stays inside
+
+
 def test_cli_follow_on_a_line(capsys):
     import json
 

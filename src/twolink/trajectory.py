@@ -442,6 +442,11 @@ class JointPath:
         """End time (s)."""
         return self.t0 + self.duration
 
+    @property
+    def q_samples(self):
+        """The reference at ``SAMPLES`` instants evenly spread over the plan, shape (SAMPLES, ..., 2) (rad)."""
+        return self._table.reshape((self.SAMPLES,) + self.batch_shape + (2,))
+
     def _ik(self, p):
         q = self.arm.ik(p, elbow="down")
         if np.any(self._up):

@@ -137,7 +137,15 @@ class ComputedTorque(Controller):
                 f"target {np.round(self.target, 4).tolist()} m is out of reach; its closest reachable point "
                 f"{np.round(self.reached, 4).tolist()} m lies on the workspace boundary, where a straight-line "
                 f"path cannot end (the joint rates would grow without bound); use path='joint' there")
-        return trajectory.JointPath(model, cart, q)
+        plan = trajectory.JointPath(model, cart, q)
+        if self.joint_limits is not None:
+            qs = plan.q_samples
+            inside = self.joint_limits.contains_q(qs)
+            if not np.all(inside):
+                x, y = model.fk(qs[np.unravel_index(np.argmin(inside), inside.shape)])
+                raise ValueError(f"the straight line leaves the joint ranges at ({x:.4g}, {y:.4g}) m; "
+                                 f"use path='joint' there")
+        return plan
 
     @property
     def t_end(self) -> float:

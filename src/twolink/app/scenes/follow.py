@@ -74,6 +74,7 @@ class FollowScene(Scene):
             text = str(reason)
             why = ("the target is out of reach" if "out of reach" in text else
                    "the line would leave the workspace" if "leaves the workspace" in text else
+                   "the line would leave the joint ranges" if "joint ranges" in text else
                    "the line would pass too near the workspace boundary")
             self.ctx.message(f"no straight line: {why}; moving along a joint path instead")
         self._line_blocked = True
