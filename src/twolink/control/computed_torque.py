@@ -123,6 +123,12 @@ class ComputedTorque(Controller):
 
     def _line_plan(self, model, t, q, qd, old):
         """A Cartesian quintic from the end effector's (p, v, a) to ``reached``, as a JointPath."""
+        if self.target is not None and np.any(np.abs(self.reached - self.target) > 1e-9):
+            # Out of reach: the closest reachable point is on the boundary, where no line can end.
+            raise ValueError(
+                f"target {np.round(self.target, 4).tolist()} m is out of reach; its closest reachable point "
+                f"{np.round(self.reached, 4).tolist()} m lies on the workspace boundary, where a straight-line "
+                f"path cannot end (the joint rates would grow without bound); use path='joint' there")
         a0 = 0.0
         if old is not None:  # the old reference's end-effector acceleration, J qdd + Jdot qd
             qo, qdo, qddo = old.eval(t)
@@ -131,12 +137,6 @@ class ComputedTorque(Controller):
         start = model.fk(q)
         cart = trajectory.quintic(start, np.broadcast_to(self.reached, start.shape), self.tf, t0=t,
                                   v0=model.ee_velocity(q, qd), a0=a0)
-        if self.target is not None and np.any(np.abs(self.reached - self.target) > 1e-9):
-            # Out of reach: the closest reachable point is on the boundary, where no line can end.
-            raise ValueError(
-                f"target {np.round(self.target, 4).tolist()} m is out of reach; its closest reachable point "
-                f"{np.round(self.reached, 4).tolist()} m lies on the workspace boundary, where a straight-line "
-                f"path cannot end (the joint rates would grow without bound); use path='joint' there")
         plan = trajectory.JointPath(model, cart, q)
         if self.joint_limits is not None:
             qs = plan.q_samples
