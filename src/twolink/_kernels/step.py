@@ -96,6 +96,11 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
         old_phase = phase
         tick = k % m == 0
         s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
+        if j > 0 and W.shape[0] > 0:
+            # The force the arm senses at the state the last step reached (the first step uses the
+            # caller's, which is the reference's, even if the walls changed since).
+            fcx = -fx
+            fcy = -fy
         if tick:
             sub = sub_tick
             if kind == PASSIVE:
@@ -116,12 +121,12 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
         if tick:
             ticked = 1.0
         q1, q2, w1, w2 = n1, n2, u1, u2
-        if W.shape[0] > 0:
-            fcx, fcy = sensed(P, W, q1, q2, w1, w2)
         done += 1
         if phase != old_phase:
             status = PHASE_CHANGED
             break
+    if done > 0 and W.shape[0] > 0:
+        fcx, fcy = sensed(P, W, q1, q2, w1, w2)
     S[0], S[1], S[2], S[3] = q1, q2, w1, w2
     S[4], S[5] = t1, t2
     S[6], S[7] = fcx, fcy
