@@ -448,10 +448,12 @@ class JointPath:
         return self._table.reshape((self.SAMPLES,) + self.batch_shape + (2,))
 
     def _ik(self, p):
-        q = self.arm.ik(p, elbow="down")
-        if np.any(self._up):
-            q = np.where(self._up[..., None], self.arm.ik(p, elbow="up"), q)
-        return q
+        """IK of ``p`` on each arm's start branch (one IK call where all arms share a branch)."""
+        if not np.any(self._up):
+            return self.arm.ik(p, elbow="down")
+        if np.all(self._up):
+            return self.arm.ik(p, elbow="up")
+        return np.where(self._up[..., None], self.arm.ik(p, elbow="up"), self.arm.ik(p, elbow="down"))
 
     def eval(self, t):
         """Joint angles (rad), rates (rad/s) and accelerations (rad/s^2) at ``t``, each (..., 2)."""
