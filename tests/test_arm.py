@@ -811,3 +811,18 @@ def test_replace_rederives_defaults_and_keeps_explicit_values():
     # replace keeps the model: same dynamics when nothing changes
     q, qd = np.array([0.3, -1.2]), np.array([0.5, 2.0])
     np.testing.assert_array_equal(custom.replace().inverse_dynamics(q, qd, qd), custom.inverse_dynamics(q, qd, qd))
+
+
+@pytest.mark.parametrize("elbow", ["down", "up"])
+def test_ik_keeps_full_accuracy_next_to_the_folded_and_stretched_poses(elbow):
+    # Found by hypothesis: with cos q2 formed directly, a target 9.2e-9 m from the base of an arm
+    # with equal links came back as the base itself (error 9.2e-9 m).
+    equal, uneven = Arm(1.0, 1.0, 1.0, 1.0), Arm(1.0, 0.7, 1.0, 1.0, base=(0.3, -0.2))
+    for arm, radii in ((equal, [9.17583037770867e-09, 1e-12, 1e-7, 1e-4, 2.0 - 1e-12, 2.0 - 1e-7]),
+                       (uneven, [0.3 + 1e-13, 0.3 + 1e-8, 1.7 - 1e-13, 1.7 - 1e-8])):
+        for phi in (0.0, 1.0, -2.5):
+            for r in radii:
+                p = np.add(arm.base, [r * math.cos(phi), r * math.sin(phi)])
+                q = arm.ik(p, elbow=elbow)
+                np.testing.assert_allclose(arm.fk(q), p, rtol=0, atol=4 * np.finfo(float).eps * 2.0)
+                np.testing.assert_allclose(arm.fk(arm.ik_near(p, q + 0.1)), p, rtol=0, atol=8e-16)

@@ -322,11 +322,10 @@ class Arm:
         if elbow not in ("down", "up"):
             raise ValueError(f"elbow must be 'down' or 'up', got {elbow!r}")
         p = as_vec2("p", p)
-        c2, dx, dy = self._cos_q2(p)
-        s2 = np.sqrt(1.0 - c2 * c2)
+        c2, s2, k1, dx, dy = self._elbow_terms(p)
         if elbow == "up":
             s2 = -s2
-        return self._ik_from(c2, s2, dx, dy)
+        return self._ik_from(c2, s2, k1, dx, dy)
 
     def ik_near(self, p, q_ref):
         """The inverse-kinematics branch closest to ``q_ref``, unwrapped next to it.
@@ -352,12 +351,11 @@ class Arm:
             As :meth:`ik`.
         """
         p, q_ref = broadcast_vec2(p=p, q_ref=q_ref)
-        c2, dx, dy = self._cos_q2(p)
-        s2 = np.sqrt(1.0 - c2 * c2)
+        c2, s2, k1, dx, dy = self._elbow_terms(p)
         best = None
         best_cost = None
         for sign in (1.0, -1.0):
-            q = self._ik_from(c2, sign * s2, dx, dy)
+            q = self._ik_from(c2, sign * s2, k1, dx, dy)
             delta = (q - q_ref + np.pi) % (2.0 * np.pi) - np.pi
             cost = np.sum(delta * delta, axis=-1)
             q = q_ref + delta
@@ -368,13 +366,18 @@ class Arm:
                 best = np.where(take[..., None], q, best)
         return best
 
-    def _cos_q2(self, p):
-        """cos q2 for each target, after the reachability check."""
+    def _elbow_terms(self, p):
+        """``(cos q2, |sin q2|, l1 + l2 cos q2, dx, dy)`` for each target, after the reachability check.
+
+        ``1 + cos q2`` and ``1 - cos q2`` come from factored differences of squares, so that
+        ``sin q2`` and ``l1 + l2 cos q2`` keep full relative accuracy next to the folded and
+        stretched poses (with ``cos q2`` formed directly, a target 1e-8 m from the base of an arm
+        with equal links rounds onto the base).
+        """
         prm = self._p
         dx = p[..., 0] - prm.bx
         dy = p[..., 1] - prm.by
         r2 = dx * dx + dy * dy
-        c2 = (r2 - prm.l1 ** 2 - prm.l2 ** 2) / (2.0 * prm.l1 * prm.l2)
         lo, hi = self.reach
         r = np.sqrt(r2)
         tol = _REACH_RTOL * hi
@@ -390,12 +393,17 @@ class Arm:
                 f"reachable annulus [|l1-l2|, l1+l2] = [{lo:g}, {hi:g}] m",
                 mask=bad,
             )
-        return np.clip(c2, -1.0, 1.0), dx, dy
+        two_l1l2 = 2.0 * prm.l1 * prm.l2
+        a = np.clip((r - lo) * (r + lo) / two_l1l2, 0.0, 2.0)     # 1 + cos q2
+        b = np.clip((hi - r) * (hi + r) / two_l1l2, 0.0, 2.0)     # 1 - cos q2
+        c2 = np.clip(0.5 * (a - b), -1.0, 1.0)
+        return c2, np.sqrt(a * b), (prm.l1 - prm.l2) + prm.l2 * a, dx, dy
 
-    def _ik_from(self, c2, s2, dx, dy):
+    def _ik_from(self, c2, s2, k1, dx, dy):
+        """Joint angles from the elbow terms; ``k1 = l1 + l2 cos q2``."""
         prm = self._p
         q2 = np.arctan2(s2, c2)
-        q1 = np.arctan2(dy, dx) - np.arctan2(prm.l2 * s2, prm.l1 + prm.l2 * c2)
+        q1 = np.arctan2(dy, dx) - np.arctan2(prm.l2 * s2, k1)
         return np.stack([q1, q2], axis=-1)
 
     # ----------------------------------------------------------- statics
