@@ -20,7 +20,7 @@ import pytest
 import twolink
 from twolink import Arm
 from twolink import arm as arm_mod
-from twolink.arm import _coriolis_terms, _forward_dynamics, _gravity_terms, _jacobian
+from twolink._model import coriolis_terms, forward_dynamics, gravity_terms, jacobian
 
 kernels = pytest.importorskip("twolink._kernels.arm")
 from twolink._kernels._math import SINCOS_MAX, sincos  # noqa: E402
@@ -45,11 +45,11 @@ def _random_states(rng, n, qscale=np.pi):
 def _fd_scale(arm, q, qd, tau, f=None):
     """Per-state magnitude of M^-1 applied to the absolute terms of the right-hand side."""
     p = arm.params
-    c = np.abs(np.stack(_coriolis_terms(p, q, qd), -1))
-    g = np.abs(np.stack(_gravity_terms(p, q), -1))
+    c = np.abs(np.stack(coriolis_terms(p, q, qd), -1))
+    g = np.abs(np.stack(gravity_terms(p, q), -1))
     terms = np.abs(tau) + c + g
     if f is not None:
-        terms = terms + np.abs(np.einsum("...ji,...j->...i", _jacobian(p, q), f))
+        terms = terms + np.abs(np.einsum("...ji,...j->...i", jacobian(p, q), f))
     lam_min = np.linalg.eigvalsh(arm.mass_matrix(q))[..., 0]
     return np.linalg.norm(terms, axis=-1, keepdims=True) / lam_min[..., None]
 
@@ -108,7 +108,7 @@ def test_batch_forward_dynamics_equals_reference(arm, with_f):
     q, qd, tau, f = _random_states(rng, 5000)
     f = f if with_f else None
     fast = arm.forward_dynamics(q, qd, tau, f_ext=f)
-    ref = _forward_dynamics(arm.params, q, qd, tau, f)
+    ref = forward_dynamics(arm.params, q, qd, tau, f)
     _assert_close(fast, ref, _fd_scale(arm, q, qd, tau, f))
 
 
@@ -119,10 +119,10 @@ def test_batch_kernels_called_directly_equal_reference():
     rng = np.random.default_rng(3)
     q, qd, tau, f = _random_states(rng, 1001)
     out = np.empty(q.size)
-    kernels.fd_flat(arm._pa, q.ravel(), qd.ravel(), tau.ravel(), out)
-    _assert_close(out.reshape(q.shape), _forward_dynamics(arm.params, q, qd, tau), _fd_scale(arm, q, qd, tau))
-    kernels.fd_fext_flat(arm._pa, q.ravel(), qd.ravel(), tau.ravel(), f.ravel(), out)
-    _assert_close(out.reshape(q.shape), _forward_dynamics(arm.params, q, qd, tau, f),
+    kernels.fd_flat(arm.packed, q.ravel(), qd.ravel(), tau.ravel(), out)
+    _assert_close(out.reshape(q.shape), forward_dynamics(arm.params, q, qd, tau), _fd_scale(arm, q, qd, tau))
+    kernels.fd_fext_flat(arm.packed, q.ravel(), qd.ravel(), tau.ravel(), f.ravel(), out)
+    _assert_close(out.reshape(q.shape), forward_dynamics(arm.params, q, qd, tau, f),
                   _fd_scale(arm, q, qd, tau, f))
 
 
@@ -136,7 +136,7 @@ def test_large_and_nonfinite_angles_take_the_libm_path():
     q[30] = (np.inf, 0.0)        # non-finite: nan out, like the reference
     q[31] = (0.5, np.nan)
     with np.errstate(invalid="ignore"):
-        ref = _forward_dynamics(arm.params, q, qd, tau, f)
+        ref = forward_dynamics(arm.params, q, qd, tau, f)
         fast = arm.forward_dynamics(q, qd, tau, f_ext=f)
     np.testing.assert_array_equal(np.isnan(fast), np.isnan(ref))
     ok = np.all(np.isfinite(ref), axis=-1)
@@ -148,7 +148,7 @@ def test_large_and_nonfinite_angles_take_the_libm_path():
 
 def test_end_effector_kernel_equals_reference_including_the_libm_path():
     # The kernel behind Result.ee / ee_vel of the compiled simulation loops.
-    from twolink.sim import _ee_state
+    from twolink._model import ee_state
 
     arm = ARMS[1]
     rng = np.random.default_rng(5)
@@ -157,8 +157,8 @@ def test_end_effector_kernel_equals_reference_including_the_libm_path():
     q[8] = (SINCOS_MAX, -SINCOS_MAX)
     q[9] = (np.nan, 0.1)
     with np.errstate(invalid="ignore"):
-        pos_ref, vel_ref = _ee_state(arm.params, q, qd)
-    pos, vel = kernels.ee_state(arm._pa, q, qd)
+        pos_ref, vel_ref = ee_state(arm.params, q, qd)
+    pos, vel = kernels.ee_state(arm.packed, q, qd)
     assert pos.shape == vel.shape == q.shape
     np.testing.assert_array_equal(np.isnan(pos), np.isnan(pos_ref))
     ok = np.all(np.isfinite(pos_ref), axis=-1)
@@ -167,7 +167,7 @@ def test_end_effector_kernel_equals_reference_including_the_libm_path():
     _assert_close(vel[ok], vel_ref[ok], np.abs(qd[ok]).sum(axis=-1, keepdims=True) + 1.0, angle_err)
     # A strided, time-first view (as simulate passes it) gives the same numbers.
     Q = np.stack([q, q[::-1]], axis=1)[:, 0]
-    np.testing.assert_array_equal(kernels.ee_state(arm._pa, Q, qd)[0], pos)
+    np.testing.assert_array_equal(kernels.ee_state(arm.packed, Q, qd)[0], pos)
 
 
 def test_broadcasting_and_layouts():
@@ -176,7 +176,7 @@ def test_broadcasting_and_layouts():
     q = rng.uniform(-3, 3, (4, 3, 2))
     qd = rng.normal(size=(3, 2))            # broadcast along the first axis
     tau = np.array([0.5, -1.0])             # one torque for all
-    ref = _forward_dynamics(arm.params, *np.broadcast_arrays(q, qd, tau))
+    ref = forward_dynamics(arm.params, *np.broadcast_arrays(q, qd, tau))
     fast = arm.forward_dynamics(q, qd, tau)
     assert fast.shape == (4, 3, 2)
     _assert_close(fast, ref, _fd_scale(arm, *np.broadcast_arrays(q, qd, tau)))
@@ -195,7 +195,7 @@ def test_one_state_fast_path_equals_reference_and_returns_a_fresh_array():
         q, qd, tau, _f = (a[0] for a in _random_states(rng, 1))
         fast = arm.forward_dynamics(q, qd, tau)
         assert fast.shape == (2,) and fast.dtype == np.float64
-        _assert_close(fast, _forward_dynamics(arm.params, q, qd, tau), _fd_scale(arm, q, qd, tau)[0])
+        _assert_close(fast, forward_dynamics(arm.params, q, qd, tau), _fd_scale(arm, q, qd, tau)[0])
     a = arm.forward_dynamics(q, qd, tau)
     b = arm.forward_dynamics(q, qd, tau)
     assert a is not b and not np.shares_memory(a, b)
@@ -212,7 +212,7 @@ def test_one_state_fast_path_equals_reference_and_returns_a_fresh_array():
 def test_one_state_inputs_of_other_types(args):
     arm = ARMS[0]
     conv = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
-    ref = _forward_dynamics(arm.params, *conv)
+    ref = forward_dynamics(arm.params, *conv)
     _assert_close(arm.forward_dynamics(*args), ref, _fd_scale(arm, *conv))
 
 
@@ -259,7 +259,7 @@ def test_import_twolink_does_not_import_numba():
 def test_jit_off_switch_uses_the_reference_and_never_imports_numba():
     code = ("import sys, numpy as np, twolink; a = twolink.Arm(1, 1, 1, 1); "
             "x = a.forward_dynamics(np.array([0.3, 0.5]), np.zeros(2), np.zeros(2)); "
-            "from twolink.arm import _forward_dynamics as ref; "
+            "from twolink._model import forward_dynamics as ref; "
             "y = ref(a.params, np.array([0.3, 0.5]), np.zeros(2), np.zeros(2)); "
             "print('numba' in sys.modules, bool((x == y).all()))")
     r = _run(code, TWOLINK_JIT="0")
@@ -277,7 +277,9 @@ def test_kernels_are_on_in_this_process():
 
 # ------------------------------------------------------- simulation loops
 sim = pytest.importorskip("twolink.sim")
-from twolink.control import ComputedTorque, Impedance, WallPush  # noqa: E402
+from twolink._kernels import physics  # noqa: E402
+from twolink.control import ComputedTorque, Impedance, PDGravity, WallPush  # noqa: E402
+from twolink.env import contact_force  # noqa: E402
 from twolink.sim import Env, Wall  # noqa: E402
 
 sim_kernels = twolink._kernels.load("sim")
@@ -304,10 +306,30 @@ def _both(*args, **kwargs):
     return fast, ref
 
 
-def test_fast_paths_are_registered():
-    assert sim_kernels is not None
-    for key in (None, Impedance, ComputedTorque, WallPush):
-        assert key in sim._FAST_PATHS
+@pytest.fixture
+def whole_runs(monkeypatch):
+    """Records what the compiled whole-run loop returned, call by call (None: it declined)."""
+    ran = []
+    fn = sim_kernels.run_simulator
+
+    def counted(s, n):
+        out = fn(s, n)
+        ran.append(out)
+        return out
+
+    monkeypatch.setattr(sim_kernels, "run_simulator", counted)
+    return ran
+
+
+def test_the_compiled_loop_covers_every_built_in_dynamic_controller(whole_runs):
+    arm = ARMS[0]
+    env = Env(walls=[((1.8, -1.0), (1.8, 1.5))])
+    makes = [lambda: None, lambda: Impedance(k=100.0, b=10.0, rest=(1.0, 0.5)),
+             lambda: ComputedTorque(target=(0.5, 1.2), tf=0.1), lambda: PDGravity(q_goal=(0.2, 0.4), tf=0.1),
+             lambda: WallPush(wall=env.walls[0], point=(1.8, 0.3), force=10.0, tf=0.1)]
+    for make in makes:
+        sim.simulate(arm, make(), q0=(0.3, 0.5), duration=0.05, env=env)
+    assert len(whole_runs) == len(makes) and all(r is not None for r in whole_runs)
 
 
 def test_passive_run_equals_reference():
@@ -345,9 +367,9 @@ def test_contact_force_kernel_equals_reference_with_friction():
     rng = np.random.default_rng(8)
     q = rng.uniform(-np.pi, np.pi, (4000, 2))
     qd = rng.normal(0.0, 0.5, (4000, 2))
-    ref = sim._contact(arm, env, q, qd)
-    W = sim_kernels._wall_table(arm, env)
-    fast = np.array([sim_kernels._contact(arm._pa, W, np.sin(a[0]), np.cos(a[0]), np.sin(a[1]), np.cos(a[1]),
+    ref = contact_force(arm, env, q, qd)
+    W = env.table(arm)
+    fast = np.array([physics.contact(arm.packed, W, np.sin(a[0]), np.cos(a[0]), np.sin(a[1]), np.cos(a[1]),
                                           v[0], v[1]) for a, v in zip(q, qd)])
     touching = np.linalg.norm(ref, axis=-1) > 0
     assert touching.sum() > 20
@@ -390,8 +412,8 @@ def test_controller_phase_after_a_run_ending_on_the_plan_end(monkeypatch):
     # The run's last row is a controller tick at t = t_end: the reference's final command switches
     # the controller to hold without an event (no step follows); the compiled loop must agree.
     ran = []
-    fn = sim._FAST_PATHS[ComputedTorque]
-    monkeypatch.setitem(sim._FAST_PATHS, ComputedTorque, lambda *a, **k: ran.append(fn(*a, **k)) or ran[-1])
+    fn = sim_kernels.run_simulator
+    monkeypatch.setattr(sim_kernels, "run_simulator", lambda *a: ran.append(fn(*a)) or ran[-1])
     out = []
     for fast in (True, False):
         ctrl = ComputedTorque(target=(0.5, 1.2), tf=0.25)
@@ -414,18 +436,17 @@ def test_wall_push_equals_reference():
 def test_unsupported_runs_fall_back_to_the_reference():
     arm = ARMS[0]
     # dop853 is declined, and so is a diverging run, whose error must come from the reference.
-    fn = sim._FAST_PATHS[None]
-    sm = sim.Simulator(arm, None, q0=(0.3, 0.5), integrator="dop853")
-    assert fn(arm, None, sm.q, sm.qd, 10, 1e-3, "dop853", None, 1, None, None) is None
-    assert fn(arm, None, sm.q, np.array([2e4, 0.0]), 10, 1e-3, "rk4", None, 1, None, None) is None
+    fn = sim_kernels.run_simulator
+    assert fn(sim.Simulator(arm, None, q0=(0.3, 0.5), integrator="dop853"), 10) is None
+    assert fn(sim.Simulator(arm, None, q0=(0.3, 0.5), qd0=(2e4, 0.0)), 10) is None
     with pytest.raises(sim.SimulationError, match="diverged"):
         sim.simulate(arm, None, q0=(0.3, 0.5), qd0=(2e4, 0.0), duration=0.5)
 
 
 def test_simulate_loads_the_compiled_loops_itself():
     # In a fresh process simulate() alone must register the fast paths.
-    code = ("import twolink, twolink.sim as s; twolink.simulate(twolink.Arm(1, 1, 1, 1), None, q0=(0.3, 0.5), "
-            "duration=0.01); print(None in s._FAST_PATHS)")
+    code = ("import sys, twolink; twolink.simulate(twolink.Arm(1, 1, 1, 1), None, q0=(0.3, 0.5), "
+            "duration=0.01); print('twolink._kernels.sim' in sys.modules)")
     r = _run(code)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "True"

@@ -32,16 +32,19 @@ Q0 = (0.5, 0.9)
 
 @pytest.fixture
 def counted(monkeypatch):
-    """Counts, per controller type, the steps the compiled steppers ran."""
-    Simulator(ARM, None, Q0).step(1)  # loads and registers the steppers
-    assert twolink._kernels.load("step") is not None
+    """Counts, per controller type, the steps the compiled stepper ran."""
+    kern = twolink._kernels.load("step")
+    assert kern is not None
     counts = {}
-    for key, fn in list(sim_mod._STEP_PATHS.items()):
-        def wrapped(s, n, fn=fn, key=key):
-            done = fn(s, n)
-            counts[key] = counts.get(key, 0) + done
-            return done
-        monkeypatch.setitem(sim_mod._STEP_PATHS, key, wrapped)
+    fn = kern.advance_simulator
+
+    def wrapped(s, n):
+        done = fn(s, n)
+        key = None if s.controller is None else type(s.controller)
+        counts[key] = counts.get(key, 0) + done
+        return done
+
+    monkeypatch.setattr(kern, "advance_simulator", wrapped)
     return counts
 
 
@@ -196,7 +199,16 @@ def test_walls_with_friction_are_left_to_the_reference(counted):
 
 
 # ------------------------------------------------------------ kinematic
-def test_kinematic_follower(counted):
+def test_kinematic_follower(counted, monkeypatch):
+    # A kinematic controller's chunks skip to their last step in the simulator itself (no kernel).
+    skip = Simulator._skip_kinematic
+
+    def wrapped(s, n):
+        done = skip(s, n)
+        counted[KinematicFollower] = counted.get(KinematicFollower, 0) + done
+        return done
+
+    monkeypatch.setattr(Simulator, "_skip_kinematic", wrapped)
     fast, ref = _pair(lambda: KinematicFollower(target=(1.0, 1.0), steps=12, step_time=0.02), q0=Q0)
     script = CHUNKS * 3 + [lambda s: s.retarget((0.2, -1.2))] + CHUNKS * 2
     script += [lambda s: setattr(s.controller, "steps", 30), lambda s: s.retarget((1.5, 0.1))] + CHUNKS * 9

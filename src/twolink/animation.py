@@ -55,15 +55,15 @@ def render_frames(result, *, fps: float = 25.0, size: int = 480, max_frames: int
     """
     from PIL import Image, ImageDraw
 
-    from .plotting.sim import _member
+    from .plotting.sim import batch_member
 
     if not fps > 0:
         raise ValueError(f"fps must be > 0, got {fps!r}")
     arm = result.arm
     t = result.t
-    q = _member(result.q, member)
-    ee = _member(result.ee, member)
-    fc = _member(result.f_contact, member)
+    q = batch_member(result.q, member)
+    ee = batch_member(result.ee, member)
+    fc = batch_member(result.f_contact, member)
     duration = float(t[-1] - t[0])
     n = int(duration * fps) + 1
     speed = 1.0

@@ -28,14 +28,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import NamedTuple
 
 import numpy as np
 
-from ._validate import as_vec2, broadcast_vec2, check_number, check_point
 from . import _kernels
+from . import _model
+from ._model import Params
+from ._validate import as_vec2, broadcast_vec2, check_number, check_point
 
-__all__ = ["Arm", "UnreachableError"]
+__all__ = ["Arm", "UnreachableError", "Params"]
 
 _REACH_RTOL = 1e-9      # points this close (relative) outside the annulus snap onto it
 _SINGULAR_TOL = 1e-9    # |sin q2| below this is treated as a singular configuration
@@ -53,20 +54,6 @@ class UnreachableError(ValueError):
     def __init__(self, message: str, mask=None):
         super().__init__(message)
         self.mask = mask
-
-
-class Params(NamedTuple):
-    """Flat float parameters used by the kernels (derived from :class:`Arm`)."""
-
-    l1: float
-    l2: float
-    a: float
-    b: float
-    d: float
-    g1: float  # (m1 lc1 + m2 l1) g
-    g2: float  # m2 lc2 g
-    bx: float
-    by: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,15 +132,8 @@ class Arm:
             raise ValueError(f"link 2 has no rotational inertia about its joint: I2 + m2*lc2^2 must be > 0, "
                              f"got I2={self.I2:g}, lc2={self.lc2:g}")
         set_(self, "_defaulted", frozenset(defaulted))
-        set_(self, "_p", Params(
-            l1=self.l1, l2=self.l2,
-            a=self.I1 + self.I2 + self.m1 * self.lc1 ** 2 + self.m2 * (self.l1 ** 2 + self.lc2 ** 2),
-            b=self.m2 * self.l1 * self.lc2,
-            d=self.I2 + self.m2 * self.lc2 ** 2,
-            g1=(self.m1 * self.lc1 + self.m2 * self.l1) * self.g,
-            g2=self.m2 * self.lc2 * self.g,
-            bx=self.base[0], by=self.base[1],
-        ))
+        set_(self, "_p", _model.lumped(self.l1, self.l2, self.m1, self.m2, self.lc1, self.lc2, self.I1, self.I2,
+                                       self.g, self.base))
         # The same numbers as one float64 array, the form the compiled kernels take.
         set_(self, "_pa", np.array(self._p, dtype=float))
 
@@ -182,6 +162,14 @@ class Arm:
         return self._p
 
     @property
+    def packed(self) -> np.ndarray:
+        """:attr:`params` as one float64 array, shape (9,): the form the compiled kernels take.
+
+        The same array every time; treat it as read-only.
+        """
+        return self._pa
+
+    @property
     def reach(self) -> tuple[float, float]:
         """Inner and outer radius of the reachable annulus, ``(|l1 - l2|, l1 + l2)`` (m)."""
         return (abs(self.l1 - self.l2), self.l1 + self.l2)
@@ -200,11 +188,7 @@ class Arm:
         ee : ndarray, shape (..., 2)
             End-effector position in the world (m).
         """
-        q = as_vec2("q", q)
-        p = self._p
-        q12 = q[..., 0] + q[..., 1]
-        return np.stack([p.bx + p.l1 * np.cos(q[..., 0]) + p.l2 * np.cos(q12),
-                         p.by + p.l1 * np.sin(q[..., 0]) + p.l2 * np.sin(q12)], axis=-1)
+        return _model.fk(self._p, as_vec2("q", q))
 
     def joint_positions(self, q):
         """Base, elbow and end-effector positions.
@@ -220,13 +204,7 @@ class Arm:
             ``points[..., 0, :]`` is the base, ``1`` the elbow, ``2`` the end
             effector (m).
         """
-        q = as_vec2("q", q)
-        p = self._p
-        base = np.broadcast_to(np.array([p.bx, p.by]), q.shape)
-        elbow = base + p.l1 * np.stack([np.cos(q[..., 0]), np.sin(q[..., 0])], axis=-1)
-        q12 = q[..., 0] + q[..., 1]
-        ee = elbow + p.l2 * np.stack([np.cos(q12), np.sin(q12)], axis=-1)
-        return np.stack([base, elbow, ee], axis=-2)
+        return _model.joint_positions(self._p, as_vec2("q", q))
 
     def jacobian(self, q):
         """Geometric Jacobian of the end-effector position, ``d ee / d q``.
@@ -241,8 +219,7 @@ class Arm:
         J : ndarray, shape (..., 2, 2)
             ``J[..., i, j] = d ee_i / d q_j`` (m/rad).
         """
-        q = as_vec2("q", q)
-        return _jacobian(self._p, q)
+        return _model.jacobian(self._p, as_vec2("q", q))
 
     def jacobian_dot(self, q, qd):
         """Time derivative of the Jacobian, ``dJ/dt`` (a matrix, not ``dJ/dt @ qd``).
@@ -262,18 +239,7 @@ class Arm:
             (m/(rad s)).
         """
         q, qd = broadcast_vec2(q=q, qd=qd)
-        p = self._p
-        q12 = q[..., 0] + q[..., 1]
-        w1 = qd[..., 0]
-        w12 = qd[..., 0] + qd[..., 1]
-        c1, s1 = np.cos(q[..., 0]), np.sin(q[..., 0])
-        c12, s12 = np.cos(q12), np.sin(q12)
-        out = np.empty(q.shape[:-1] + (2, 2))
-        out[..., 0, 1] = -p.l2 * c12 * w12
-        out[..., 0, 0] = -p.l1 * c1 * w1 + out[..., 0, 1]
-        out[..., 1, 1] = -p.l2 * s12 * w12
-        out[..., 1, 0] = -p.l1 * s1 * w1 + out[..., 1, 1]
-        return out
+        return _model.jacobian_dot(self._p, q, qd)
 
     def ee_velocity(self, q, qd):
         """End-effector velocity ``J(q) @ qd``.
@@ -289,7 +255,7 @@ class Arm:
             (m/s).
         """
         q, qd = broadcast_vec2(q=q, qd=qd)
-        return np.einsum("...ij,...j->...i", _jacobian(self._p, q), qd)
+        return _model.ee_velocity(self._p, q, qd)
 
     def ik(self, p, elbow: str = "down"):
         """Joint angles that put the end effector at ``p`` (closed form).
@@ -323,9 +289,7 @@ class Arm:
             raise ValueError(f"elbow must be 'down' or 'up', got {elbow!r}")
         p = as_vec2("p", p)
         c2, s2, k1, dx, dy = self._elbow_terms(p)
-        if elbow == "up":
-            s2 = -s2
-        return self._ik_from(c2, s2, k1, dx, dy)
+        return self._ik_from(c2, -s2 if elbow == "up" else s2, k1, dx, dy)
 
     def ik_near(self, p, q_ref):
         """The inverse-kinematics branch closest to ``q_ref``, unwrapped next to it.
@@ -352,27 +316,13 @@ class Arm:
         """
         p, q_ref = broadcast_vec2(p=p, q_ref=q_ref)
         c2, s2, k1, dx, dy = self._elbow_terms(p)
-        best = None
-        best_cost = None
-        for sign in (1.0, -1.0):
-            q = self._ik_from(c2, sign * s2, k1, dx, dy)
-            delta = (q - q_ref + np.pi) % (2.0 * np.pi) - np.pi
-            cost = np.sum(delta * delta, axis=-1)
-            q = q_ref + delta
-            if best is None:
-                best, best_cost = q, cost
-            else:
-                take = cost < best_cost
-                best = np.where(take[..., None], q, best)
-        return best
+        branches = [self._ik_from(c2, sign * s2, k1, dx, dy) for sign in (1.0, -1.0)]
+        return _model.nearest_branch(branches, q_ref)[0]
 
     def _elbow_terms(self, p):
         """``(cos q2, |sin q2|, l1 + l2 cos q2, dx, dy)`` for each target, after the reachability check.
 
-        ``1 + cos q2`` and ``1 - cos q2`` come from factored differences of squares, so that
-        ``sin q2`` and ``l1 + l2 cos q2`` keep full relative accuracy next to the folded and
-        stretched poses (with ``cos q2`` formed directly, a target 1e-8 m from the base of an arm
-        with equal links rounds onto the base).
+        The terms are :func:`twolink._model.ik_terms`, accurate next to the folded and stretched poses.
         """
         prm = self._p
         dx = p[..., 0] - prm.bx
@@ -393,18 +343,12 @@ class Arm:
                 f"reachable annulus [|l1-l2|, l1+l2] = [{lo:g}, {hi:g}] m",
                 mask=bad,
             )
-        two_l1l2 = 2.0 * prm.l1 * prm.l2
-        a = np.clip((r - lo) * (r + lo) / two_l1l2, 0.0, 2.0)     # 1 + cos q2
-        b = np.clip((hi - r) * (hi + r) / two_l1l2, 0.0, 2.0)     # 1 - cos q2
-        c2 = np.clip(0.5 * (a - b), -1.0, 1.0)
-        return c2, np.sqrt(a * b), (prm.l1 - prm.l2) + prm.l2 * a, dx, dy
+        c2, s2, k1 = _model.ik_terms(prm.l1, prm.l2, r)
+        return c2, s2, k1, dx, dy
 
     def _ik_from(self, c2, s2, k1, dx, dy):
         """Joint angles from the elbow terms; ``k1 = l1 + l2 cos q2``."""
-        prm = self._p
-        q2 = np.arctan2(s2, c2)
-        q1 = np.arctan2(dy, dx) - np.arctan2(prm.l2 * s2, k1)
-        return np.stack([q1, q2], axis=-1)
+        return np.stack(_model.ik_solution(self._p.l2, c2, s2, k1, dx, dy), axis=-1)
 
     # ----------------------------------------------------------- statics
     def manipulability(self, q):
@@ -441,7 +385,7 @@ class Arm:
             ``directions[..., :, i]`` is the unit world direction of ``axes[..., i]``.
         """
         q = as_vec2("q", q)
-        u, s, _ = np.linalg.svd(_jacobian(self._p, q))
+        u, s, _ = np.linalg.svd(_model.jacobian(self._p, q))
         # The small singular value from the SVD has an absolute error of about
         # eps * s_max; |det J| / s_max is accurate to a relative eps, and a
         # configuration that tip_force calls singular gets exactly zero.
@@ -492,7 +436,7 @@ class Arm:
             ``J(q)^T force`` (N m).
         """
         q, force = broadcast_vec2(q=q, force=force)
-        return np.einsum("...ji,...j->...i", _jacobian(self._p, q), force)
+        return _model.jt_force(self._p, q, force)
 
     def tip_force(self, q, tau):
         """Force the end effector exerts on the environment for given motor torques.
@@ -525,7 +469,7 @@ class Arm:
             raise ValueError(f"tip_force is undefined at a singular configuration: q2 = {first[1]:g} rad "
                              f"(|sin q2| must be >= {_SINGULAR_TOL:g}); the arm is stretched or folded")
         # J^T F = tau, solved by Cramer's rule on the 2x2 transpose.
-        return _solve2(np.swapaxes(_jacobian(self._p, q), -1, -2), tau)
+        return _model.solve2(np.swapaxes(_model.jacobian(self._p, q), -1, -2), tau)
 
     # ----------------------------------------------------------- dynamics
     def mass_matrix(self, q):
@@ -541,9 +485,7 @@ class Arm:
         M : ndarray, shape (..., 2, 2)
             Symmetric positive definite (kg m^2).
         """
-        q = as_vec2("q", q)
-        m11, m12, m22 = _mass_terms(self._p, q)
-        return np.stack([np.stack([m11, m12], -1), np.stack([m12, m22], -1)], -2)
+        return _model.mass_matrix(self._p, as_vec2("q", q))
 
     def coriolis(self, q, qd):
         """Velocity-product torques ``C(q, qd) @ qd`` (Coriolis and centrifugal).
@@ -559,7 +501,7 @@ class Arm:
             (N m).
         """
         q, qd = broadcast_vec2(q=q, qd=qd)
-        return np.stack(_coriolis_terms(self._p, q, qd), axis=-1)
+        return np.stack(_model.coriolis_terms(self._p, q, qd), axis=-1)
 
     def coriolis_matrix(self, q, qd):
         """The Christoffel-form matrix ``C(q, qd)``, for which ``dM/dt - 2C`` is skew.
@@ -575,11 +517,7 @@ class Arm:
             (kg m^2/s); ``C @ qd`` equals :meth:`coriolis`.
         """
         q, qd = broadcast_vec2(q=q, qd=qd)
-        h = self._p.b * np.sin(q[..., 1])
-        w1, w2 = qd[..., 0], qd[..., 1]
-        zero = np.zeros_like(h)
-        return np.stack([np.stack([-h * w2, -h * (w1 + w2)], -1),
-                         np.stack([h * w1, zero], -1)], -2)
+        return _model.coriolis_matrix(self._p, q, qd)
 
     def gravity(self, q):
         """Gravity torques ``G(q)``: the motor torques that hold the arm still.
@@ -594,8 +532,7 @@ class Arm:
         G : ndarray, shape (..., 2)
             (N m).
         """
-        q = as_vec2("q", q)
-        return np.stack(_gravity_terms(self._p, q), axis=-1)
+        return np.stack(_model.gravity_terms(self._p, as_vec2("q", q)), axis=-1)
 
     def inverse_dynamics(self, q, qd, qdd, f_ext=None):
         """Motor torques for a given motion: ``M qdd + C qd + G - J^T f_ext``.
@@ -616,16 +553,7 @@ class Arm:
             q, qd, qdd = broadcast_vec2(q=q, qd=qd, qdd=qdd)
         else:
             q, qd, qdd, f_ext = broadcast_vec2(q=q, qd=qd, qdd=qdd, f_ext=f_ext)
-        p = self._p
-        m11, m12, m22 = _mass_terms(p, q)
-        c1, c2 = _coriolis_terms(p, q, qd)
-        g1, g2 = _gravity_terms(p, q)
-        t1 = m11 * qdd[..., 0] + m12 * qdd[..., 1] + c1 + g1
-        t2 = m12 * qdd[..., 0] + m22 * qdd[..., 1] + c2 + g2
-        tau = np.stack([t1, t2], axis=-1)
-        if f_ext is not None:
-            tau = tau - np.einsum("...ji,...j->...i", _jacobian(p, q), f_ext)
-        return tau
+        return _model.inverse_dynamics(self._p, q, qd, qdd, f_ext)
 
     def forward_dynamics(self, q, qd, tau, f_ext=None):
         """Joint accelerations from torques: solves ``M qdd = tau + J^T f_ext - C qd - G``.
@@ -663,7 +591,7 @@ class Arm:
             q, qd, tau, f_ext = broadcast_vec2(q=q, qd=qd, tau=tau, f_ext=f_ext)
         if fast:
             return fast.forward_dynamics(self._pa, q, qd, tau, f_ext)
-        return _forward_dynamics(self._p, q, qd, tau, f_ext)
+        return _model.forward_dynamics(self._p, q, qd, tau, f_ext)
 
     def energy(self, q, qd):
         """Kinetic and potential energy.
@@ -682,12 +610,7 @@ class Arm:
             (J).
         """
         q, qd = broadcast_vec2(q=q, qd=qd)
-        p = self._p
-        m11, m12, m22 = _mass_terms(p, q)
-        w1, w2 = qd[..., 0], qd[..., 1]
-        kinetic = 0.5 * (m11 * w1 * w1 + 2.0 * m12 * w1 * w2 + m22 * w2 * w2)
-        potential = p.g1 * (np.sin(q[..., 0]) + 1.0) + p.g2 * (np.sin(q[..., 0] + q[..., 1]) + 1.0)
-        return kinetic, potential
+        return _model.energy(self._p, q, qd)
 
 
 # ---------------------------------------------------------------- kernels
@@ -706,57 +629,3 @@ def _load_fast():
         if _fast_arm:
             _fd_one = _fast_arm.fd_one
     return _fast_arm
-
-
-# Reference numpy kernels. They trust their callers: (..., 2) float arrays
-# that already broadcast together.
-
-def _solve2(A, b):
-    """``A^-1 b`` for (..., 2, 2) ``A`` and (..., 2) ``b``, by Cramer's rule (no inverse formed)."""
-    det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
-    x0 = (A[..., 1, 1] * b[..., 0] - A[..., 0, 1] * b[..., 1]) / det
-    x1 = (A[..., 0, 0] * b[..., 1] - A[..., 1, 0] * b[..., 0]) / det
-    return np.stack([x0, x1], axis=-1)
-
-
-def _jacobian(p: Params, q):
-    q12 = q[..., 0] + q[..., 1]
-    s1, c1 = np.sin(q[..., 0]), np.cos(q[..., 0])
-    s12, c12 = np.sin(q12), np.cos(q12)
-    out = np.empty(q.shape[:-1] + (2, 2))
-    out[..., 0, 1] = -p.l2 * s12
-    out[..., 0, 0] = -p.l1 * s1 + out[..., 0, 1]
-    out[..., 1, 1] = p.l2 * c12
-    out[..., 1, 0] = p.l1 * c1 + out[..., 1, 1]
-    return out
-
-
-def _mass_terms(p: Params, q):
-    bc = p.b * np.cos(q[..., 1])
-    m22 = np.full(q.shape[:-1], p.d)
-    return p.a + 2.0 * bc, p.d + bc, m22
-
-
-def _coriolis_terms(p: Params, q, qd):
-    h = p.b * np.sin(q[..., 1])
-    w1, w2 = qd[..., 0], qd[..., 1]
-    return -h * (2.0 * w1 * w2 + w2 * w2), h * w1 * w1
-
-
-def _gravity_terms(p: Params, q):
-    c12 = p.g2 * np.cos(q[..., 0] + q[..., 1])
-    return p.g1 * np.cos(q[..., 0]) + c12, c12
-
-
-def _forward_dynamics(p: Params, q, qd, tau, f_ext=None):
-    m11, m12, m22 = _mass_terms(p, q)
-    c1, c2 = _coriolis_terms(p, q, qd)
-    g1, g2 = _gravity_terms(p, q)
-    r1 = tau[..., 0] - c1 - g1
-    r2 = tau[..., 1] - c2 - g2
-    if f_ext is not None:
-        jtf = np.einsum("...ji,...j->...i", _jacobian(p, q), f_ext)
-        r1 = r1 + jtf[..., 0]
-        r2 = r2 + jtf[..., 1]
-    det = m11 * m22 - m12 * m12
-    return np.stack([(m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det], axis=-1)

@@ -348,7 +348,7 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
                          f"[{b_flat[s].min():g}, {b_flat[s].max():g}] N s/m")
             raise sim.SimulationError(
                 f"the spring run with {which} diverged at t = {t_fail:.6g} s (joint rates beyond "
-                f"{sim._QD_LIMIT:g} rad/s or not finite) with dt = {whole.dt:g} s and integrator "
+                f"{sim.QD_LIMIT:g} rad/s or not finite) with dt = {whole.dt:g} s and integrator "
                 f"{whole.integrator!r}; lower dt or the gains", t=t_fail)
     out = {name: metrics[:, i].reshape(shape) for i, name in enumerate(METRICS)}
     out.update(final_q=state[:, :2].reshape(shape + (2,)), final_qd=state[:, 2:].reshape(shape + (2,)),
@@ -383,14 +383,14 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
             failure = _first_diverged(arm, k, b, gravity_compensation, model, q0, rest, start, dt, control_steps,
                                       integrator, substeps, torque_limits, failure[1])
         return metrics, state, failure
-    from . import sim
+    from ._kernels import layout as L
+    from .guard import QD_LIMIT
 
-    C = np.ascontiguousarray(np.concatenate(
-        [ctrl.K.reshape(m, 4), ctrl.B.reshape(m, 4),
-         np.full((m, 1), 1.0 if gravity_compensation else 0.0)], axis=1))
+    # The spring's columns of the controller's own kernel row (the layout puts them first).
+    C = np.ascontiguousarray(ctrl.kernel_spec((m,)).C[:, :L.IMP_SWEEP_SIZE])
     # Fresh writable arrays: a read-only input would compile (and cache) a second signature.
-    P = np.array(arm._pa, dtype=float)
-    PM = np.array((model if model is not None else arm)._pa, dtype=float)
+    P = np.array(arm.packed, dtype=float)
+    PM = np.array((model if model is not None else arm).packed, dtype=float)
     q0s = np.empty((m, 2))
     q0s[:] = q0
     qd0s = np.zeros((m, 2))
@@ -398,10 +398,10 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     rest_a = np.asarray(rest, dtype=float)
     u = release_direction(rest, start)
     band = settle_band(rest, start)
-    method = kern.RK4 if integrator == "rk4" else kern.SEMI_IMPLICIT_EULER
+    method = L.METHODS[integrator]
     for s in chunk_slices(m, _BLOCK):
         status, i, row = kern.spring_metrics(P, PM, C[s], q0s[s], qd0s[s], steps, dt, control_steps, substeps,
-                                             method, lim, rest_a, u, band, float(sim._QD_LIMIT), metrics[s],
+                                             method, lim, rest_a, u, band, float(QD_LIMIT), metrics[s],
                                              state[s])
         if status == 1:
             return metrics, state, (s.start + i, row * dt)
@@ -447,7 +447,7 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     Steps exactly as :func:`twolink.simulate` does (same rows, same final
     command), buffering a few hundred rows between meter updates.
     """
-    from . import sim
+    from . import _model, sim
 
     q0s = np.broadcast_to(np.asarray(q0, dtype=float), (m, 2))
     stepper = sim.Simulator(arm, ctrl, q0s, dt=dt, integrator=integrator, control_dt=control_steps * dt,
@@ -460,7 +460,7 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     j = 0
     try:
         for _ in range(steps):
-            ee_buf[j] = sim._ee_state(p, stepper.q, stepper.qd)[0]
+            ee_buf[j] = _model.fk(p, stepper.q)
             stepper.step()
             tau_buf[j] = stepper.tau
             j += 1
@@ -472,7 +472,7 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     meter.update(ee_buf[:j], tau_buf[:j])
     if steps % control_steps == 0:
         stepper.command()  # the torque commanded at the final state, as simulate() records it
-    meter.update(sim._ee_state(p, stepper.q, stepper.qd)[0][None], stepper.tau[None])
+    meter.update(_model.fk(p, stepper.q)[None], stepper.tau[None])
     res = meter.result(np.arange(steps + 1) * dt)
     metrics = np.stack([res[name] for name in METRICS], axis=-1)
     return metrics, np.concatenate([stepper.q, stepper.qd], axis=-1), None

@@ -32,11 +32,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._kernels import layout as L
+from ._model import elbow_cosines, solve2
 from ._validate import as_vec2, broadcast_vec2, check_array
-from .arm import _solve2
 
 __all__ = ["Polynomial", "Trapezoid", "CartesianLine", "JointPath", "cubic", "quintic", "trapezoid", "line",
-           "replan", "minimum_jerk"]
+           "replan", "minimum_jerk", "kernel_table"]
 
 
 def _positive_array(name, value):
@@ -76,8 +77,10 @@ class Polynomial:
         self.end = self.coeffs.sum(axis=-2)
         n = self.coeffs.shape[-2]
         i = np.arange(n, dtype=float)[:, None]
-        # Velocity (in s) at s = 1, used for the linear hold after the end.
-        self._vend = (self.coeffs * i).sum(axis=-2)
+        #: Velocity in normalised time at ``s = 1`` (units per unit ``s``): the plan goes on at
+        #: ``end_rate / duration`` after its end.
+        self.end_rate = (self.coeffs * i).sum(axis=-2)
+        self._tables = {}
 
     @property
     def t_end(self):
@@ -116,7 +119,7 @@ class Polynomial:
         after = (s_raw > 1.0)[..., None]
         if np.any(after):
             # Past the end: continue at the end velocity (zero for rest-to-rest plans).
-            vend = self._vend / Tb
+            vend = self.end_rate / Tb
             extra = (np.asarray(t, dtype=float) - self.t_end)[..., None]
             pos = np.where(after, self.end + vend * np.where(after, extra, 0.0), pos)
             vel = np.where(after, vend, vel)
@@ -125,6 +128,40 @@ class Polynomial:
 
     def __call__(self, t):
         return self.eval(t)
+
+    def kernel_table(self, batch_shape):
+        """The plan as the compiled kernels take it: one row per arm, shape (B, PL_SIZE), or None.
+
+        Columns are named ``PL_*`` in :mod:`twolink._kernels.layout`. None unless the plan is a
+        quintic whose batch fits ``batch_shape``. The table is built once per batch shape.
+        """
+        batch_shape = tuple(batch_shape)
+        table = self._tables.get(batch_shape, False)
+        if table is False:
+            table = self._tables[batch_shape] = self._table(batch_shape)
+        return table
+
+    def _table(self, batch_shape):
+        if self.coeffs.shape[-2] != L.PL_DEGREE + 1:
+            return None
+        B = int(np.prod(batch_shape)) if batch_shape else 1
+        out = np.empty(batch_shape + (L.PL_SIZE,))
+        try:
+            out[..., L.PL_C1:L.PL_C1 + L.PL_DEGREE + 1] = self.coeffs[..., 0]
+            out[..., L.PL_C2:L.PL_C2 + L.PL_DEGREE + 1] = self.coeffs[..., 1]
+            out[..., L.PL_DURATION] = self.duration
+            out[..., L.PL_T0] = self.t0
+            out[..., L.PL_END1:L.PL_END2 + 1] = self.end
+            out[..., L.PL_VEND1:L.PL_VEND2 + 1] = self.end_rate
+            out[..., L.PL_T_END] = self.t_end
+        except ValueError:  # the plan's batch does not fit
+            return None
+        return out.reshape(B, L.PL_SIZE)
+
+
+def kernel_table(plan, batch_shape):
+    """:meth:`Polynomial.kernel_table` of ``plan``, or None for any other kind of plan."""
+    return plan.kernel_table(batch_shape) if type(plan) is Polynomial else None
 
 
 def cubic(start, goal, tf, t0=0.0, v0=0.0, vf=0.0):
@@ -418,9 +455,9 @@ class JointPath:
         p = np.broadcast_to(path.eval(t)[0], (self.SAMPLES,) + self.batch_shape + (2,))
         r = np.hypot(*np.moveaxis(p - np.asarray(arm.base, dtype=float), -1, 0))
         lo, hi = arm.reach
-        # |sin q2| from the distance alone (law of cosines), so that points out of reach show up too.
-        c2 = (r * r - arm.l1 ** 2 - arm.l2 ** 2) / (2.0 * arm.l1 * arm.l2)
-        sin_q2 = np.sqrt(np.clip(1.0 - c2 * c2, 0.0, 1.0))
+        # |sin q2| from the distance alone, so that points out of reach show up too (as 0).
+        one_plus, one_minus = elbow_cosines(arm.l1, arm.l2, r)
+        sin_q2 = np.sqrt(np.clip(one_plus * one_minus, 0.0, 1.0))
         worst = np.unravel_index(np.argmin(sin_q2), sin_q2.shape)
         if sin_q2[worst] < self.MIN_SIN:
             x, y = p[worst]
@@ -469,9 +506,9 @@ class JointPath:
         ref = self._table[j.reshape(-1, B), np.arange(B)].reshape(shape + (2,))
         q = q + 2.0 * np.pi * np.round((ref - q) / (2.0 * np.pi))
         J = self.arm.jacobian(q)
-        qd = _solve2(J, v)
+        qd = solve2(J, v)
         Jd = self.arm.jacobian_dot(q, qd)
-        qdd = _solve2(J, a - np.einsum("...ij,...j->...i", Jd, qd))
+        qdd = solve2(J, a - np.einsum("...ij,...j->...i", Jd, qd))
         return q, qd, qdd
 
     def __call__(self, t):

@@ -7,23 +7,9 @@ one by kind and is what :func:`twolink._kernels.sim.run` (whole runs) and
 controller tick; :func:`spring` alone also feeds the sweep kernel.
 
 The controller's numbers arrive as one row ``C[b]`` per arm of a float64
-table, laid out per kind (column indices)::
-
-    COMPUTED_TORQUE  kp1 kp2 kd1 kd2 ki1 ki2 any_ki t_end                     0-7
-    PD_GRAVITY       kp1 kp2 kd1 kd2 has_plan qg1 qg2 t_end                   0-7
-    IMPEDANCE        K(4) B(4) rest(2) dragK(4) dragB(4) drag_target(2) gc
-                     kp1 kp2 kd1 kd2 release_at
-                     (0-3, 4-7, 8-9, 10-13, 14-17, 18-19, 20, 21-22, 23-24, 25)
-    WALL_PUSH        force kf ki bn kt bt threshold cx cy nx ny ux uy
-                     kp1 kp2 kd1 kd2 approach_speed t_end                     0-18
-
-(2x2 matrices row-major; ``any_ki``, ``has_plan`` and ``gc`` are 0/1 flags;
-``t_end`` is the plan's end time and ``release_at`` the end of an impedance
-move, s; for WALL_PUSH ``c`` is the contact point, ``n`` the wall normal and
-``u`` its tangent.) PASSIVE has none (its table has one unused column).
-
-Phase codes: ComputedTorque / PDGravity 0 move, 1 hold; Impedance 0 spring,
-1 move, 2 drag; WallPush 0 move, 1 approach, 2 push.
+table, laid out per kind, and the plan as one row ``PL[b]``; both layouts,
+the kind codes and the phase codes are named in :mod:`twolink._kernels.layout`
+and packed by each controller's ``kernel_spec`` method.
 
 Planned references come from :func:`reference`. Which functions are inlined
 into their callers, and why ``reference`` is not, is explained in
@@ -35,45 +21,48 @@ from __future__ import annotations
 import numba as nb
 
 from . import JIT_OPTIONS
+from .layout import (APPROACH, COMPUTED_TORQUE, CT_ANY_KI, CT_KD1, CT_KD2, CT_KI1, CT_KI2, CT_KP1, CT_KP2,
+                     CT_T_END, DRAG, HOLD, IMP_DAMPING_OFFSET, IMP_DRAG_K, IMP_DRAG_TARGET, IMP_GC, IMP_K, IMP_KD,
+                     IMP_KP, IMP_MOVE, IMP_RELEASE_AT, IMP_REST, IMPEDANCE, PASSIVE, PD_GRAVITY, PD_HAS_PLAN, PD_KD1,
+                     PD_KD2, PD_KP1, PD_KP2, PD_QG1, PD_QG2, PD_T_END, PL_C1, PL_C2, PL_DEGREE, PL_DURATION,
+                     PL_END1, PL_END2, PL_T0, PL_T_END, PL_VEND1, PL_VEND2, PUSH, SPRING, WALL_PUSH, WP_APPROACH_SPEED,
+                     WP_BN, WP_BT, WP_CX, WP_CY, WP_FORCE, WP_KD1, WP_KD2, WP_KF, WP_KI, WP_KP1, WP_KP2, WP_KT,
+                     WP_MOVE, WP_NX, WP_NY, WP_T_END, WP_THRESHOLD, WP_UX, WP_UY)
 from .physics import ee, gravity, inverse_dynamics, jt_f
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
-
-PASSIVE, COMPUTED_TORQUE, PD_GRAVITY, IMPEDANCE, WALL_PUSH = 0, 1, 2, 3, 4  # controller kinds
-N_CONSTANTS = {PASSIVE: 1, COMPUTED_TORQUE: 8, PD_GRAVITY: 8, IMPEDANCE: 26, WALL_PUSH: 19}  # columns of C
 
 
 @nb.njit(**JIT_OPTIONS)
 def reference(REF, PL, i, b, t):
     """Planned ``(q1, q2, qd1, qd2, qdd1, qdd2)`` of arm ``b`` at tick ``i`` / time ``t`` (s).
 
-    From the quintic's coefficients in ``PL`` if it has rows (row ``b``: c0..c5 of joint 1,
-    c0..c5 of joint 2, T, t0, end1, end2, vend1, vend2, t_end; past the end the plan goes
-    on at the end rate ``vend / T``), else from the table ``REF`` (ticks, arms, 6) sampled in numpy.
+    From the quintic's row of ``PL`` if it has rows (past the end the plan goes on at the end
+    rate ``vend / T``), else from the table ``REF`` (ticks, arms, 6) sampled in numpy.
     """
     if PL.shape[0] == 0:
         return REF[i, b, 0], REF[i, b, 1], REF[i, b, 2], REF[i, b, 3], REF[i, b, 4], REF[i, b, 5]
-    T = PL[b, 12]
-    s_raw = (t - PL[b, 13]) / T
+    T = PL[b, PL_DURATION]
+    s_raw = (t - PL[b, PL_T0]) / T
     s = min(max(s_raw, 0.0), 1.0)
     if s_raw > 1.0:
-        extra = t - PL[b, 18]
-        v1 = PL[b, 16] / T
-        v2 = PL[b, 17] / T
-        return PL[b, 14] + v1 * extra, PL[b, 15] + v2 * extra, v1, v2, 0.0, 0.0
-    p1 = PL[b, 5]
-    p2 = PL[b, 11]
+        extra = t - PL[b, PL_T_END]
+        v1 = PL[b, PL_VEND1] / T
+        v2 = PL[b, PL_VEND2] / T
+        return PL[b, PL_END1] + v1 * extra, PL[b, PL_END2] + v2 * extra, v1, v2, 0.0, 0.0
+    p1 = PL[b, PL_C1 + PL_DEGREE]
+    p2 = PL[b, PL_C2 + PL_DEGREE]
     d1 = 0.0
     d2 = 0.0
     a1 = 0.0
     a2 = 0.0
-    for k in range(4, -1, -1):  # Horner for the value and its first two derivatives
+    for k in range(PL_DEGREE - 1, -1, -1):  # Horner for the value and its first two derivatives
         a1 = a1 * s + 2.0 * d1
         a2 = a2 * s + 2.0 * d2
         d1 = d1 * s + p1
         d2 = d2 * s + p2
-        p1 = p1 * s + PL[b, k]
-        p2 = p2 * s + PL[b, 6 + k]
+        p1 = p1 * s + PL[b, PL_C1 + k]
+        p2 = p2 * s + PL[b, PL_C2 + k]
     return p1, p2, d1 / T, d2 / T, a1 / (T * T), a2 / (T * T)
 
 
@@ -87,14 +76,15 @@ def tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, kp1, kp2, kd1, kd2):
 def spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, x0, y0, gc):
     """Cartesian spring-damper ``J^T (K (x0 - x) - B v)``, plus ``G(q)`` if ``gc``.
 
-    ``K`` and ``B`` are ``C[b, o:o + 4]`` and ``C[b, o + 4:o + 8]`` (row-major), ``(x0, y0)`` the
-    rest point (m); kinematics and gravity of the model ``PM``.
+    ``K`` is ``C[b, o:o + 4]`` and ``B`` the four columns from ``o + IMP_DAMPING_OFFSET`` (both
+    row-major), ``(x0, y0)`` the rest point (m); kinematics and gravity of the model ``PM``.
     """
     x, y, vx, vy = ee(PM, s1, c1, s2, c2, w1, w2)
     ex = x0 - x
     ey = y0 - y
-    f1 = C[b, o] * ex + C[b, o + 1] * ey - (C[b, o + 4] * vx + C[b, o + 5] * vy)
-    f2 = C[b, o + 2] * ex + C[b, o + 3] * ey - (C[b, o + 6] * vx + C[b, o + 7] * vy)
+    ob = o + IMP_DAMPING_OFFSET
+    f1 = C[b, o] * ex + C[b, o + 1] * ey - (C[b, ob] * vx + C[b, ob + 1] * vy)
+    f2 = C[b, o + 2] * ex + C[b, o + 3] * ey - (C[b, ob + 2] * vx + C[b, ob + 3] * vy)
     t1, t2 = jt_f(PM, s1, c1, s2, c2, f1, f2)
     g1, g2 = gravity(PM, s1, c1, s2, c2)
     # Selects, not a branch: the sweep kernel runs this law in a SIMD loop over arms.
@@ -103,31 +93,32 @@ def spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, x0, y0, gc):
 
 @nb.njit(**_INLINE)
 def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt):
-    """WallPush in approach (1) or push (2); returns ``(t1, t2, phase, i1)``.
+    """WallPush in the approach or push phase; returns ``(t1, t2, phase, i1)``.
 
     Normal: approach at ``approach_speed`` until the sensed force ``fc . n`` passes the
     threshold (then push, integral reset), push to ``force`` with feedback ``kf``, integral
     ``ki`` (clamped to ``force / ki``) and damping ``bn``. Tangent: a spring ``kt, bt`` to the
     contact point. Gravity is compensated. ``cdt`` is the controller period (s).
     """
-    nx, ny, ux, uy = C[b, 9], C[b, 10], C[b, 11], C[b, 12]
+    nx, ny, ux, uy = C[b, WP_NX], C[b, WP_NY], C[b, WP_UX], C[b, WP_UY]
     x, y, vx, vy = ee(PM, s1, c1, s2, c2, w1, w2)
     f_meas = fcx * nx + fcy * ny
     vn = vx * nx + vy * ny
     vt = vx * ux + vy * uy
-    f_t = C[b, 4] * ((C[b, 7] - x) * ux + (C[b, 8] - y) * uy) - C[b, 5] * vt
+    f_t = C[b, WP_KT] * ((C[b, WP_CX] - x) * ux + (C[b, WP_CY] - y) * uy) - C[b, WP_BT] * vt
     f_n = 0.0
-    if phase == 1:
-        if f_meas > C[b, 6]:
-            phase = 2
+    if phase == APPROACH:
+        if f_meas > C[b, WP_THRESHOLD]:
+            phase = PUSH
             i1 = 0.0
         else:
-            f_n = C[b, 3] * (C[b, 17] - vn)
-    if phase == 2:
-        force = C[b, 0]
+            f_n = C[b, WP_BN] * (C[b, WP_APPROACH_SPEED] - vn)
+    if phase == PUSH:
+        force = C[b, WP_FORCE]
+        ki = C[b, WP_KI]
         err = force - f_meas
-        f_n = force + C[b, 1] * err + C[b, 2] * i1 - C[b, 3] * vn
-        lim_i = force / C[b, 2] if C[b, 2] > 0.0 else 0.0
+        f_n = force + C[b, WP_KF] * err + ki * i1 - C[b, WP_BN] * vn
+        lim_i = force / ki if ki > 0.0 else 0.0
         i1 = min(max(i1 + err * cdt, -lim_i), lim_i)
     t1, t2 = jt_f(PM, s1, c1, s2, c2, f_n * nx + f_t * ux, f_n * ny + f_t * uy)
     g1, g2 = gravity(PM, s1, c1, s2, c2)
@@ -153,44 +144,48 @@ def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, 
         return t1, t2, phase, i1, i2
     if kind == COMPUTED_TORQUE:
         r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
-        v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, 0], C[b, 1], C[b, 2], C[b, 3])
-        if C[b, 6] != 0.0:
-            v1 += C[b, 4] * i1
-            v2 += C[b, 5] * i2
+        v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, CT_KP1], C[b, CT_KP2], C[b, CT_KD1],
+                          C[b, CT_KD2])
+        if C[b, CT_ANY_KI] != 0.0:
+            v1 += C[b, CT_KI1] * i1
+            v2 += C[b, CT_KI2] * i2
             i1 += (r1 - q1) * cdt
             i2 += (r2 - q2) * cdt
-        if t >= C[b, 7]:
-            phase = 1
+        if t >= C[b, CT_T_END]:
+            phase = HOLD
         t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
     elif kind == PD_GRAVITY:
-        if C[b, 4] != 0.0:
+        if C[b, PD_HAS_PLAN] != 0.0:
             r1, r2, rd1, rd2, _a1, _a2 = reference(REF, PL, i, b, t)
-            if t >= C[b, 7]:
-                phase = 1
+            if t >= C[b, PD_T_END]:
+                phase = HOLD
         else:
-            r1, r2, rd1, rd2 = C[b, 5], C[b, 6], 0.0, 0.0
+            r1, r2, rd1, rd2 = C[b, PD_QG1], C[b, PD_QG2], 0.0, 0.0
         g1, g2 = gravity(PM, s1, c1, s2, c2)
-        t1 = C[b, 0] * (r1 - q1) + C[b, 2] * (rd1 - w1) + g1
-        t2 = C[b, 1] * (r2 - q2) + C[b, 3] * (rd2 - w2) + g2
+        t1 = C[b, PD_KP1] * (r1 - q1) + C[b, PD_KD1] * (rd1 - w1) + g1
+        t2 = C[b, PD_KP2] * (r2 - q2) + C[b, PD_KD2] * (rd2 - w2) + g2
     elif kind == IMPEDANCE:
-        if phase == 1:
+        if phase == IMP_MOVE:
             r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
-            v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, 21], C[b, 22], C[b, 23],
-                              C[b, 24])
+            v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, IMP_KP], C[b, IMP_KP + 1],
+                              C[b, IMP_KD], C[b, IMP_KD + 1])
             t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
-            if t >= C[b, 25]:
-                phase = 0
-        else:  # the spring to rest, or in drag (2) the drag coupling to the drag target
-            o = 10 if phase == 2 else 0
-            t1, t2 = spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, 8 + o], C[b, 9 + o], C[b, 20] != 0.0)
+            if t >= C[b, IMP_RELEASE_AT]:
+                phase = SPRING
+        else:  # the spring to rest, or in drag the coupling to the drag point
+            drag = phase == DRAG
+            o = IMP_DRAG_K if drag else IMP_K
+            x0 = IMP_DRAG_TARGET if drag else IMP_REST
+            t1, t2 = spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, x0], C[b, x0 + 1], C[b, IMP_GC] != 0.0)
     elif kind == WALL_PUSH:
-        if phase == 0 and t < C[b, 18]:
+        if phase == WP_MOVE and t < C[b, WP_T_END]:
             r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
-            v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, 13], C[b, 14], C[b, 15],
-                              C[b, 16])
+            v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, WP_KP1], C[b, WP_KP2],
+                              C[b, WP_KD1], C[b, WP_KD2])
             t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
         else:
-            t1, t2, phase, i1 = wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, 1), fcx, fcy, i1, cdt)
+            t1, t2, phase, i1 = wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, APPROACH), fcx, fcy, i1,
+                                           cdt)
     return t1, t2, phase, i1, i2
 
 

@@ -1,20 +1,15 @@
 """One-state arm physics shared by every kernel.
 
 Each function works on one state in scalars, with the parameters packed in
-one float64 array ``P`` laid out like :class:`twolink.arm.Params`::
+one float64 array ``P`` (:attr:`twolink.Arm.packed`, columns ``P_*`` of
+:mod:`twolink._kernels.layout`) and the joint angles passed as their sines
+and cosines (``s1, c1, s2, c2``; ``cos(q1 + q2)`` and ``sin(q1 + q2)`` come
+from the angle-sum identities). Walls arrive as the table ``W`` of
+:meth:`twolink.Env.table`, one row per wall (columns ``W_*``); an empty
+``(0, W_SIZE)`` table means no walls.
 
-    P = [l1, l2, a, b, d, g1, g2, bx, by]
-
-and the joint angles passed as their sines and cosines (``s1, c1, s2, c2``;
-``cos(q1 + q2)`` and ``sin(q1 + q2)`` come from the angle-sum identities).
-Walls arrive as the table ``W`` built by :func:`twolink._kernels.sim._wall_table`,
-one row per wall::
-
-    W[j] = [ax, ay, ux, uy, nx, ny, length, thickness, k, c, mu, v_eps]
-
-(start point, unit tangent, unit normal pointing away from the arm's base,
-slab size, contact stiffness and damping, friction coefficient and its
-regularising speed). An empty ``(0, 12)`` table means no walls.
+These are the compiled twins of :mod:`twolink._model` (and of the contact
+model in :mod:`twolink.env`), held equal to them by the tests.
 
 The integrator steps take the acceleration function as their first argument
 (numba compiles one copy per function): :func:`accel` for the scalar loops
@@ -41,22 +36,22 @@ import numba as nb
 
 from . import JIT_OPTIONS
 from ._math import sincos, sincos2
+from .layout import (P_A, P_B, P_BX, P_BY, P_D, P_G1, P_G2, P_L1, P_L2, RK4, W_AX, W_AY, W_DAMPING, W_FRICTION,
+                     W_LENGTH, W_NX, W_NY, W_STIFFNESS, W_THICKNESS, W_UX, W_UY, W_V_EPS)
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
-
-RK4, SEMI_IMPLICIT_EULER = 0, 1  # integrator codes
 
 
 # --------------------------------------------------------------- kinematics
 @nb.njit(**_INLINE)
 def ee(P, s1, c1, s2, c2, w1, w2):
     """End-effector position and velocity ``(x, y, vx, vy)`` (m, m/s)."""
-    l1, l2 = P[0], P[1]
+    l1, l2 = P[P_L1], P[P_L2]
     c12 = c1 * c2 - s1 * s2
     s12 = s1 * c2 + c1 * s2
     w12 = w1 + w2
-    x = P[7] + l1 * c1 + l2 * c12
-    y = P[8] + l1 * s1 + l2 * s12
+    x = P[P_BX] + l1 * c1 + l2 * c12
+    y = P[P_BY] + l1 * s1 + l2 * s12
     vx = -l1 * s1 * w1 - l2 * s12 * w12
     vy = l1 * c1 * w1 + l2 * c12 * w12
     return x, y, vx, vy
@@ -65,7 +60,7 @@ def ee(P, s1, c1, s2, c2, w1, w2):
 @nb.njit(**_INLINE)
 def jt_f(P, s1, c1, s2, c2, fx, fy):
     """``J(q)^T f``: joint torques (N m) of an end-effector force ``f`` (N)."""
-    l1, l2 = P[0], P[1]
+    l1, l2 = P[P_L1], P[P_L2]
     jx2 = -l2 * (s1 * c2 + c1 * s2)
     jy2 = l2 * (c1 * c2 - s1 * s2)
     return (jx2 - l1 * s1) * fx + (jy2 + l1 * c1) * fy, jx2 * fx + jy2 * fy
@@ -75,19 +70,19 @@ def jt_f(P, s1, c1, s2, c2, fx, fy):
 @nb.njit(**_INLINE)
 def gravity(P, s1, c1, s2, c2):
     """Gravity torques ``G(q)`` (N m)."""
-    gg2 = P[6] * (c1 * c2 - s1 * s2)
-    return P[5] * c1 + gg2, gg2
+    gg2 = P[P_G2] * (c1 * c2 - s1 * s2)
+    return P[P_G1] * c1 + gg2, gg2
 
 
 @nb.njit(**_INLINE)
 def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
-    """``M11, M12`` (``M22`` is ``P[4]``) and ``tau - C(q, qd) qd - G(q)``."""
-    bc = P[3] * c2
-    h = P[3] * s2
+    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q)``."""
+    bc = P[P_B] * c2
+    h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     r1 = t1 + h * (2.0 * w1 * w2 + w2 * w2) - g1
     r2 = t2 - h * w1 * w1 - g2
-    return P[2] + 2.0 * bc, P[4] + bc, r1, r2
+    return P[P_A] + 2.0 * bc, P[P_D] + bc, r1, r2
 
 
 @nb.njit(**_INLINE)
@@ -101,7 +96,7 @@ def solve(m11, m12, m22, r1, r2):
 def fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2):
     """Forward dynamics ``qdd`` (rad/s^2) without external force."""
     m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
-    return solve(m11, m12, P[4], r1, r2)
+    return solve(m11, m12, P[P_D], r1, r2)
 
 
 @nb.njit(**_INLINE)
@@ -109,17 +104,17 @@ def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
     """Forward dynamics ``qdd`` (rad/s^2) with an end-effector force ``f`` (N)."""
     m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
     j1, j2 = jt_f(P, s1, c1, s2, c2, fx, fy)
-    return solve(m11, m12, P[4], r1 + j1, r2 + j2)
+    return solve(m11, m12, P[P_D], r1 + j1, r2 + j2)
 
 
 @nb.njit(**_INLINE)
 def inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
     """``M(q) v + C(q, qd) qd + G(q)`` (N m) for a joint acceleration ``v``."""
-    d = P[4]
-    bc = P[3] * c2
-    h = P[3] * s2
+    d = P[P_D]
+    bc = P[P_B] * c2
+    h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
-    m11 = P[2] + 2.0 * bc
+    m11 = P[P_A] + 2.0 * bc
     m12 = d + bc
     return (m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1,
             m12 * v1 + d * v2 + h * w1 * w1 + g2)
@@ -135,19 +130,19 @@ def contact(P, W, s1, c1, s2, c2, w1, w2):
         return fx, fy
     x, y, vx, vy = ee(P, s1, c1, s2, c2, w1, w2)
     for j in range(W.shape[0]):
-        rx = x - W[j, 0]
-        ry = y - W[j, 1]
-        ux, uy, nx, ny = W[j, 2], W[j, 3], W[j, 4], W[j, 5]
+        rx = x - W[j, W_AX]
+        ry = y - W[j, W_AY]
+        ux, uy, nx, ny = W[j, W_UX], W[j, W_UY], W[j, W_NX], W[j, W_NY]
         s = rx * ux + ry * uy
         d = rx * nx + ry * ny
-        if s >= 0.0 and s <= W[j, 6] and d > 0.0 and d < W[j, 7]:
+        if s >= 0.0 and s <= W[j, W_LENGTH] and d > 0.0 and d < W[j, W_THICKNESS]:
             vn = vx * nx + vy * ny
-            fn = max(0.0, W[j, 8] * d + W[j, 9] * vn)
+            fn = max(0.0, W[j, W_STIFFNESS] * d + W[j, W_DAMPING] * vn)
             fwx = -fn * nx
             fwy = -fn * ny
-            if W[j, 10] > 0.0:
+            if W[j, W_FRICTION] > 0.0:
                 vt = vx * ux + vy * uy
-                ft = -W[j, 10] * fn * vt / math.sqrt(vt * vt + W[j, 11] * W[j, 11])
+                ft = -W[j, W_FRICTION] * fn * vt / math.sqrt(vt * vt + W[j, W_V_EPS] * W[j, W_V_EPS])
                 fwx = fwx + ft * ux
                 fwy = fwy + ft * uy
             fx += fwx

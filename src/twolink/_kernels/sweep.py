@@ -26,14 +26,12 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from ._math import in_range, sincos
+from .layout import FINAL_ERROR, IMP_GC, IMP_K, MAX_ERROR, OVERSHOOT, PEAK_TORQUE, RK4, SETTLE, W_SIZE
 from .laws import clip, spring
-from .physics import RK4, SEMI_IMPLICIT_EULER, accel_free, diverged, ee, rk4, semi_implicit_euler
+from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
 
 _OPT = JIT_OPTIONS
-__all__ = ["spring_metrics", "RK4", "SEMI_IMPLICIT_EULER"]  # twolink.sweep picks the integrator code here
-
-# Columns of ``out``; twolink.sweep.METRICS lists the same names in the same order.
-SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
+__all__ = ["spring_metrics"]
 
 
 @nb.njit(**_OPT)
@@ -42,8 +40,8 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
 
     Parameters (trusted, validated by :func:`twolink.sweep.spring_sweep`)
     ---------------------------------------------------------------------
-    P, PM : (9,) packed parameters of the simulated arm and of the controller's model.
-    C : (B, 9) per arm: K row-major (4), B row-major (4), gravity compensation flag.
+    P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
+    C : (B, IMP_SWEEP_SIZE) per arm: the first columns of the impedance row (K, B, gravity flag).
     q0, qd0 : (B, 2) start state (rad, rad/s).
     n, dt, m, substeps, method : steps, step (s), controller period in steps, physics substeps per
         step, integrator (RK4 or SEMI_IMPLICIT_EULER).
@@ -51,7 +49,7 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     rest, u : (2,) rest point (m) and unit release direction (zero if start == rest).
     band : settling band radius (m).
     qd_limit : joint rate beyond which a run counts as diverged (rad/s).
-    out : (B, 5) out: settle time (s, nan if not settled), overshoot (m), peak |tau| (N m),
+    out : (B, N_METRICS) out (columns SETTLE ... MAX_ERROR): settle time (s, nan if not settled), overshoot (m), peak |tau| (N m),
         final and largest (after the start) distance to ``rest`` (m).
     state : (B, 4) out: final q1, q2, qd1, qd2.
 
@@ -62,7 +60,7 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     """
     B = q0.shape[0]
     h = dt / substeps
-    no_walls = np.empty((0, 12))
+    no_walls = np.empty((0, W_SIZE))
     q1 = q0[:, 0].copy()
     q2 = q0[:, 1].copy()
     w1 = qd0[:, 0].copy()
@@ -102,7 +100,7 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
                 s1, c1 = sincos(q1[i])
                 s2, c2 = sincos(q2[i])
                 # The controller sees the model's kinematics and gravity.
-                a1, a2 = spring(PM, s1, c1, s2, c2, w1[i], w2[i], C, i, 0, rx, ry, C[i, 8] != 0.0)
+                a1, a2 = spring(PM, s1, c1, s2, c2, w1[i], w2[i], C, i, IMP_K, rx, ry, C[i, IMP_GC] != 0.0)
                 t1[i] = clip(a1, lim[0])
                 t2[i] = clip(a2, lim[1])
         for i in range(B):

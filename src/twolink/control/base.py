@@ -20,16 +20,53 @@ the state at ``t + dt``. No dynamics are simulated for it.
 ``arm`` passed to these methods is the simulated arm. A controller that uses
 a model (``model=``) computes with that model instead, which lets a run show
 what a wrong mass estimate does.
+
+The built-in controllers also describe themselves to the compiled loops:
+``kernel_spec(batch_shape)`` packs their numbers in the layouts of
+:mod:`twolink._kernels.layout` (one method per controller, used by the
+whole-run loop and by the lab's stepper alike), and ``kernel_update`` takes
+back the phase and integral a compiled loop advanced. A controller without a
+spec (the default, and any subclass that may change the law) always runs in
+numpy.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from .. import _model
+from .._kernels import layout as L
 from .._validate import as_vec2, check_array
-from ..arm import Arm, _coriolis_terms, _gravity_terms, _mass_terms
+from ..arm import Arm
 
-__all__ = ["Controller", "reachable_point", "goal_from_target"]
+__all__ = ["Controller", "KernelSpec", "reachable_point", "goal_from_target"]
+
+
+class KernelSpec(NamedTuple):
+    """A controller's numbers for the compiled loops (layouts in :mod:`twolink._kernels.layout`).
+
+    Attributes
+    ----------
+    kind : int
+        Controller kind code (``COMPUTED_TORQUE``, ...).
+    C : ndarray, shape (B, n)
+        One row of constants per arm, in the kind's column layout.
+    PL : ndarray, shape (B, PL_SIZE), or None
+        The quintic plan per arm; None when the controller follows no plan the
+        kernels can evaluate (then the whole-run loop samples ``plan`` in numpy).
+    phase : int
+        Current phase code (same for every arm).
+    integral : ndarray, shape (B, 2)
+        Current integral terms.
+    """
+
+    kind: int
+    C: np.ndarray
+    PL: np.ndarray | None
+    phase: int
+    integral: np.ndarray
 
 
 class Controller:
@@ -38,6 +75,8 @@ class Controller:
     kinematic = False
     #: Current phase name, e.g. "move", "hold", "push"; recorded in Result.events.
     phase = "run"
+    #: Kind code of the compiled law (:mod:`twolink._kernels.layout`), or None.
+    kernel_kind = None
 
     def __init__(self, model: Arm | None = None):
         if model is not None and not isinstance(model, Arm):
@@ -62,14 +101,44 @@ class Controller:
         """The controller's parameters as plain values."""
         return {"type": type(self).__name__}
 
+    # ------------------------------------------------------------ kernels
+    def kernel_spec(self, batch_shape: tuple) -> KernelSpec | None:
+        """The controller's current numbers for the compiled loops, or None to run in numpy.
+
+        Parameters
+        ----------
+        batch_shape : tuple
+            The simulator's batch shape (``()`` for one arm).
+        """
+        return None
+
+    def kernel_update(self, phase: int, integral, ticked: bool) -> None:
+        """Take back what a compiled loop advanced.
+
+        Parameters
+        ----------
+        phase : int
+            The phase code reached.
+        integral : ndarray, shape (2,), or None
+            The integral terms reached (one arm), or None if not tracked.
+        ticked : bool
+            Whether a controller tick ran (the integral only moves at ticks).
+        """
+        if self.kernel_kind is not None:
+            self.phase = L.PHASES[self.kernel_kind][phase]
+
+    def _compiled(self, cls) -> bool:
+        """Whether the compiled law of ``cls`` is this controller's: True for ``cls`` itself, not a subclass."""
+        return type(self) is cls
+
 
 # ------------------------------------------------------------------ helpers
-def _gain(name, value, allow_zero=True):
+def check_gain(name, value, allow_zero=True):
     """A non-negative gain, scalar or per batch / per joint; returned as an array."""
     return check_array(name, value, 0.0, lo_open=not allow_zero)
 
 
-def _cart_gain(name, value):
+def check_cartesian_gain(name, value):
     """Cartesian gain: scalar(s) of shape (...) -> k I, or matrices of shape (..., 2, 2) (symmetric PSD)."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim >= 2 and arr.shape[-2:] == (2, 2):
@@ -80,25 +149,49 @@ def _cart_gain(name, value):
         if np.any(np.linalg.eigvalsh(arr) < -1e-12 * np.max(np.abs(arr), initial=1.0)):
             raise ValueError(f"{name} as a 2x2 matrix must be positive semi-definite, got {arr.tolist()}")
         return arr
-    arr = _gain(name, arr)
+    arr = check_gain(name, arr)
     return arr[..., None, None] * np.eye(2)
 
 
-def _norm2(mat) -> float:
+def spectral_norm(mat) -> float:
     """Largest spectral norm over a batch of symmetric 2x2 matrices."""
     return float(np.max(np.abs(np.linalg.eigvalsh(mat)))) if np.size(mat) else 0.0
 
 
-def _tf(value, name="tf"):
+def check_duration(value, name="tf"):
+    """A motion duration (s), > 0, scalar or per batch."""
     return check_array(name, value, 0.0, lo_open=True, hint="(the motion's duration in s)")
+
+
+def check_finite_point(name, value):
+    """A finite point or batch of points, shape (..., 2) (m or rad)."""
+    arr = as_vec2(name, value)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be a finite point (x, y), got {arr.tolist()}")
+    return np.array(arr, dtype=float)
+
+
+def model_factor(arm: Arm, model: Arm | None) -> float:
+    """How much faster a wrong model can make a computed-torque loop (mass ratio, >= 1)."""
+    if model is None:
+        return 1.0
+    return max(1.0, model.m1 / arm.m1, model.m2 / arm.m2, arm.m1 / model.m1, arm.m2 / model.m2)
+
+
+def per_arm(value, batch_shape, width: int):
+    """``value`` broadcast to ``batch_shape + (width,)`` as a (B, width) float array, or None if it does not fit."""
+    B = int(np.prod(batch_shape)) if batch_shape else 1
+    try:
+        return np.broadcast_to(np.asarray(value, dtype=float), tuple(batch_shape) + (width,)).reshape(B, width)
+    except ValueError:
+        return None
 
 
 def reachable_point(arm: Arm, p, limits=None):
     """The reachable point closest to ``p`` (m), shape (..., 2).
 
-    Uses :func:`twolink.workspace.closest_reachable` (exact, honours joint
-    limits) when that module is available; otherwise projects onto the
-    annulus ``|l1 - l2| <= r <= l1 + l2`` around the base.
+    Uses :func:`twolink.workspace.closest_reachable`, which is exact and
+    honours joint limits.
 
     Parameters
     ----------
@@ -112,26 +205,13 @@ def reachable_point(arm: Arm, p, limits=None):
 
 
 def _closest(arm, p, limits):
+    from ..workspace import closest_reachable
+
     p = as_vec2("target", p)
     if not np.all(np.isfinite(p)):
         raise ValueError(f"target must be finite, got {p.tolist()}")
-    try:
-        from ..workspace import closest_reachable
-    except ImportError:  # pragma: no cover - the workspace module ships with the package
-        closest_reachable = None
-    if closest_reachable is not None:
-        reach = closest_reachable(arm, p, limits=limits)
-        return np.asarray(reach.point, dtype=float), np.asarray(reach.q, dtype=float)
-    if limits is not None:  # pragma: no cover
-        raise ValueError("joint limits need twolink.workspace.closest_reachable, which is not available")
-    base = np.asarray(arm.base)
-    d = p - base
-    r = np.linalg.norm(d, axis=-1)
-    lo, hi = arm.reach
-    rc = np.clip(r, lo, hi)
-    safe = r > 0.0
-    unit = np.where(safe[..., None], d / np.where(safe, r, 1.0)[..., None], np.array([1.0, 0.0]))
-    return base + unit * rc[..., None], None
+    reach = closest_reachable(arm, p, limits=limits)
+    return np.asarray(reach.point, dtype=float), np.asarray(reach.q, dtype=float)
 
 
 def goal_from_target(arm: Arm, target, q_ref, limits=None):
@@ -153,49 +233,7 @@ def goal_from_target(arm: Arm, target, q_ref, limits=None):
     q_ref = np.asarray(q_ref, dtype=float)
     if limits is None:
         return reached, arm.ik_near(reached, q_ref)
-    best = None
-    best_cost = None
-    for elbow in ("down", "up"):
-        q = arm.ik(reached, elbow=elbow)
-        q = q_ref + (q - q_ref + np.pi) % (2.0 * np.pi) - np.pi
-        ok = limits.contains_q(q)
-        cost = np.where(ok, np.sum((q - q_ref) ** 2, axis=-1), np.inf)
-        if best is None:
-            best, best_cost = q, cost
-        else:
-            take = cost < best_cost
-            best = np.where(take[..., None], q, best)
-            best_cost = np.minimum(cost, best_cost)
-    q_goal = np.where(np.isfinite(best_cost)[..., None], best, np.broadcast_to(q_ws, best.shape))
+    branches = [arm.ik(reached, elbow=elbow) for elbow in ("down", "up")]
+    best, cost = _model.nearest_branch(branches, q_ref, allowed=limits.contains_q)
+    q_goal = np.where(np.isfinite(cost)[..., None], best, np.broadcast_to(q_ws, best.shape))
     return reached, q_goal
-
-
-def _jt(J, f):
-    return np.einsum("...ji,...j->...i", J, f)
-
-
-def _inverse_dynamics(p, q, qd, qdd):
-    m11, m12, m22 = _mass_terms(p, q)
-    c1, c2 = _coriolis_terms(p, q, qd)
-    g1, g2 = _gravity_terms(p, q)
-    return np.stack([m11 * qdd[..., 0] + m12 * qdd[..., 1] + c1 + g1,
-                     m12 * qdd[..., 0] + m22 * qdd[..., 1] + c2 + g2], axis=-1)
-
-
-def _gravity(p, q):
-    return np.stack(_gravity_terms(p, q), axis=-1)
-
-
-def _model_factor(arm: Arm, model: Arm | None) -> float:
-    """How much faster a wrong model can make a computed-torque loop (mass ratio, >= 1)."""
-    if model is None:
-        return 1.0
-    return max(1.0, model.m1 / arm.m1, model.m2 / arm.m2, arm.m1 / model.m1, arm.m2 / model.m2)
-
-
-def _finite_point(name, value):
-    arr = as_vec2(name, value)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be a finite point (x, y), got {arr.tolist()}")
-    return np.array(arr, dtype=float)
-

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import trajectory
-from .base import (Controller, _finite_point, _gain, _inverse_dynamics, _model_factor, _tf, goal_from_target)
+from .. import _model, trajectory
+from .._kernels import layout as L
+from .base import (Controller, KernelSpec, check_duration, check_finite_point, check_gain, goal_from_target,
+                   model_factor, per_arm)
 
 __all__ = ["ComputedTorque"]
 
@@ -60,6 +62,7 @@ class ComputedTorque(Controller):
     """
 
     PATHS = ("joint", "line")
+    kernel_kind = L.COMPUTED_TORQUE
 
     def __init__(self, target=None, tf: float = 1.0, kp=400.0, kd=None, ki=0.0, model=None, q_goal=None,
                  joint_limits=None, path: str = "joint"):
@@ -67,12 +70,12 @@ class ComputedTorque(Controller):
             raise ValueError(f"path must be one of {', '.join(map(repr, self.PATHS))}, got {path!r}")
         self.path = path
         super().__init__(model)
-        self.tf = _tf(tf)
-        self.kp = _gain("kp", kp, allow_zero=False)
-        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else _gain("kd", kd)
-        self.ki = _gain("ki", ki)
-        self.target = None if target is None else _finite_point("target", target)
-        self.q_goal_given = None if q_goal is None else _finite_point("q_goal", q_goal)
+        self.tf = check_duration(tf)
+        self.kp = check_gain("kp", kp, allow_zero=False)
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else check_gain("kd", kd)
+        self.ki = check_gain("ki", ki)
+        self.target = None if target is None else check_finite_point("target", target)
+        self.q_goal_given = None if q_goal is None else check_finite_point("q_goal", q_goal)
         self.joint_limits = joint_limits
         self.reached = None
         self.plan = None
@@ -86,18 +89,18 @@ class ComputedTorque(Controller):
 
     def set_target(self, arm, target, t, q, qd, tf=None):
         """Aim at a new Cartesian target, replanning from the measured state at time ``t``."""
-        self.target = _finite_point("target", target)
+        self.target = check_finite_point("target", target)
         self.q_goal_given = None
         if tf is not None:
-            self.tf = _tf(tf)
+            self.tf = check_duration(tf)
         self._replan(arm, t, q, qd, self.plan)
 
     def set_goal(self, arm, q_goal, t, q, qd, tf=None):
         """Aim at joint angles ``q_goal`` (rad), replanning from the measured state."""
-        self.q_goal_given = _finite_point("q_goal", q_goal)
+        self.q_goal_given = check_finite_point("q_goal", q_goal)
         self.target = None
         if tf is not None:
-            self.tf = _tf(tf)
+            self.tf = check_duration(tf)
         self._replan(arm, t, q, qd, self.plan)
 
     def _replan(self, arm, t, q, qd, old):
@@ -163,10 +166,32 @@ class ComputedTorque(Controller):
             self.integral = self.integral + e * dt
         if t >= self.t_end:
             self.phase = "hold"
-        return _inverse_dynamics(p, q, qd, v)
+        return _model.inverse_dynamics(p, q, qd, v)
+
+    def kernel_spec(self, batch_shape):
+        if not self._compiled(ComputedTorque) or self.plan is None or self.phase not in L.PHASES[L.COMPUTED_TORQUE]:
+            return None
+        gains = [per_arm(g, batch_shape, 2) for g in (self.kp, self.kd, self.ki)]
+        integral = per_arm(self.integral, batch_shape, 2)
+        if integral is None or any(g is None for g in gains):
+            return None
+        kp, kd, ki = gains
+        C = np.empty((len(kp), L.CT_SIZE))
+        C[:, L.CT_KP1:L.CT_KP2 + 1] = kp
+        C[:, L.CT_KD1:L.CT_KD2 + 1] = kd
+        C[:, L.CT_KI1:L.CT_KI2 + 1] = ki
+        C[:, L.CT_ANY_KI] = 1.0 if np.any(ki) else 0.0
+        C[:, L.CT_T_END] = self.t_end  # the phase switch is global over a batch
+        return KernelSpec(L.COMPUTED_TORQUE, C, trajectory.kernel_table(self.plan, batch_shape),
+                          L.PHASES[L.COMPUTED_TORQUE].index(self.phase), integral)
+
+    def kernel_update(self, phase, integral, ticked):
+        super().kernel_update(phase, integral, ticked)
+        if integral is not None and ticked and np.any(self.ki):
+            self.integral = np.array(integral, dtype=float)
 
     def rates(self, arm):
-        f = _model_factor(arm, self.model)
+        f = model_factor(arm, self.model)
         return float(np.max(self.kp)) * f, float(np.max(self.kd)) * f
 
     def describe(self):

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import trajectory
+from .. import _model, trajectory
+from .._kernels import layout as L
 from .._validate import check_nonnegative
-from ..arm import _jacobian, _mass_terms
-from ..sim import _ee_state, mass_bounds
-from .base import (Controller, _cart_gain, _finite_point, _gain, _gravity, _inverse_dynamics, _jt, _norm2, _tf,
-                   goal_from_target)
+from .base import (Controller, KernelSpec, check_cartesian_gain, check_duration, check_finite_point, check_gain,
+                   goal_from_target, per_arm, spectral_norm)
 
 __all__ = ["Impedance", "effective_mass"]
 
@@ -35,20 +34,11 @@ def effective_mass(arm, q):
         ``directions[..., :, i]`` is the unit world direction of ``masses[..., i]``.
     """
     q = np.asarray(q, dtype=float)
-    W = _inverse_mass_cartesian(arm.params, q)
+    W = _model.inverse_mass_cartesian(arm.params, q)
     w, V = np.linalg.eigh(W)  # ascending w -> descending mass
     with np.errstate(divide="ignore"):
         m = np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), np.inf)
     return m[..., ::-1], V[..., :, ::-1]
-
-
-def _inverse_mass_cartesian(p, q):
-    m11, m12, m22 = _mass_terms(p, q)
-    M = np.stack([np.stack([m11, m12], -1), np.stack([m12, m22], -1)], -2)
-    J = _jacobian(p, q)
-    X = np.linalg.solve(M, np.swapaxes(J, -1, -2))  # M^-1 J^T
-    W = J @ X
-    return 0.5 * (W + np.swapaxes(W, -1, -2))
 
 
 class Impedance(Controller):
@@ -98,21 +88,21 @@ class Impedance(Controller):
                  tf: float = 1.0, hold: float = 0.0, drag_k: float = 2000.0, drag_b=None, kp: float = 400.0,
                  kd=None, joint_limits=None):
         super().__init__(model)
-        self.K = _cart_gain("k", k)
-        self.B = _cart_gain("b", b)
+        self.K = check_cartesian_gain("k", k)
+        self.B = check_cartesian_gain("b", b)
         self.k, self.b = np.asarray(k, dtype=float), np.asarray(b, dtype=float)
-        self.rest = _finite_point("rest", rest)
+        self.rest = check_finite_point("rest", rest)
         self.gravity_compensation = bool(gravity_compensation)
-        self.location = None if location is None else _finite_point("location", location)
-        self.tf = _tf(tf)
+        self.location = None if location is None else check_finite_point("location", location)
+        self.tf = check_duration(tf)
         self.hold = check_nonnegative("hold", hold)
-        self.drag_K = _cart_gain("drag_k", drag_k)
-        self.drag_B = _cart_gain("drag_b", 2.0 * np.sqrt(np.asarray(drag_k, dtype=float)) if drag_b is None
+        self.drag_K = check_cartesian_gain("drag_k", drag_k)
+        self.drag_B = check_cartesian_gain("drag_b", 2.0 * np.sqrt(np.asarray(drag_k, dtype=float)) if drag_b is None
                                  else drag_b)
-        self.kp = _gain("kp", kp, allow_zero=False)
-        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else _gain("kd", kd)
-        self._drag_norms = (_norm2(self.drag_K), _norm2(self.drag_B))
-        self._norms = (_norm2(self.K), _norm2(self.B))
+        self.kp = check_gain("kp", kp, allow_zero=False)
+        self.kd = 2.0 * np.sqrt(self.kp) if kd is None else check_gain("kd", kd)
+        self._drag_norms = (spectral_norm(self.drag_K), spectral_norm(self.drag_B))
+        self._norms = (spectral_norm(self.K), spectral_norm(self.B))
         self.joint_limits = joint_limits
         self.drag_target = None
         self.plan = None
@@ -131,9 +121,9 @@ class Impedance(Controller):
     def move_to(self, arm, point, t, q, qd, tf=None, hold=None):
         """Location mode: go to ``point`` (m) in ``tf`` s from the state at ``t``, hold, then release."""
         model = self._model(arm)
-        point = _finite_point("point", point)
+        point = check_finite_point("point", point)
         if tf is not None:
-            self.tf = _tf(tf)
+            self.tf = check_duration(tf)
         if hold is not None:
             self.hold = check_nonnegative("hold", hold)
         q = np.asarray(q, dtype=float)
@@ -146,7 +136,7 @@ class Impedance(Controller):
 
     def drag(self, point):
         """Drag mode: couple the end effector to ``point`` (m); call again as the point moves."""
-        self.drag_target = _finite_point("point", point)
+        self.drag_target = check_finite_point("point", point)
         self.phase = "drag"
 
     grab = drag
@@ -158,36 +148,72 @@ class Impedance(Controller):
     def set_gains(self, k=None, b=None):
         """Change the spring stiffness and/or damping (same forms as the constructor)."""
         if k is not None:
-            self.K, self.k = _cart_gain("k", k), np.asarray(k, dtype=float)
+            self.K, self.k = check_cartesian_gain("k", k), np.asarray(k, dtype=float)
         if b is not None:
-            self.B, self.b = _cart_gain("b", b), np.asarray(b, dtype=float)
-        self._norms = (_norm2(self.K), _norm2(self.B))
+            self.B, self.b = check_cartesian_gain("b", b), np.asarray(b, dtype=float)
+        self._norms = (spectral_norm(self.K), spectral_norm(self.B))
 
     # ------------------------------------------------------------- control
     def torque(self, arm, t, q, qd, f_contact, dt):
         p = self._model(arm).params
         if self.phase == "move":
             q_d, qd_d, qdd_d = self.plan.eval(t)
-            tau = _inverse_dynamics(p, q, qd, qdd_d + self.kd * (qd_d - qd) + self.kp * (q_d - q))
+            tau = _model.inverse_dynamics(p, q, qd, qdd_d + self.kd * (qd_d - qd) + self.kp * (q_d - q))
             if t >= self.release_at:
                 self.phase = "spring"
             return tau
-        ee, v = _ee_state(p, q, qd)
+        ee, v = _model.ee_state(p, q, qd)
         if self.phase == "drag":
             K, B, x0 = self.drag_K, self.drag_B, self.drag_target
         else:
             K, B, x0 = self.K, self.B, self.rest
         f = np.einsum("...ij,...j->...i", K, x0 - ee) - np.einsum("...ij,...j->...i", B, v)
-        tau = _jt(_jacobian(p, q), f)
+        tau = _model.jt_force(p, q, f)
         if self.gravity_compensation:
-            tau = tau + _gravity(p, q)
+            tau = tau + np.stack(_model.gravity_terms(p, q), axis=-1)
         return tau
+
+    # ------------------------------------------------------------- kernels
+    kernel_kind = L.IMPEDANCE
+
+    def kernel_spec(self, batch_shape):
+        if not self._compiled(Impedance) or self.phase not in L.PHASES[L.IMPEDANCE]:
+            return None
+        code = L.PHASES[L.IMPEDANCE].index(self.phase)
+        cols = [(L.IMP_K, self.K.reshape(self.K.shape[:-2] + (4,)), 4),
+                (L.IMP_B, self.B.reshape(self.B.shape[:-2] + (4,)), 4),
+                (L.IMP_GC, 1.0 if self.gravity_compensation else 0.0, 1),
+                (L.IMP_REST, self.rest, 2),
+                (L.IMP_DRAG_K, self.drag_K.reshape(self.drag_K.shape[:-2] + (4,)), 4),
+                (L.IMP_DRAG_B, self.drag_B.reshape(self.drag_B.shape[:-2] + (4,)), 4)]
+        PL = None
+        release_at = np.inf
+        if code == L.DRAG:
+            if self.drag_target is None:
+                return None
+            cols.append((L.IMP_DRAG_TARGET, self.drag_target, 2))
+        elif code == L.IMP_MOVE:
+            if self.plan is None or self.release_at is None:
+                return None
+            PL = trajectory.kernel_table(self.plan, batch_shape)
+            if PL is None:
+                return None
+            cols += [(L.IMP_KP, self.kp, 2), (L.IMP_KD, self.kd, 2)]
+            release_at = self.release_at
+        C = np.zeros((int(np.prod(batch_shape)) if batch_shape else 1, L.IMP_SIZE))
+        for col, value, width in cols:
+            arr = per_arm(value, batch_shape, width)
+            if arr is None:
+                return None
+            C[:, col:col + width] = arr
+        C[:, L.IMP_RELEASE_AT] = release_at
+        return KernelSpec(L.IMPEDANCE, C, PL, code, np.zeros((len(C), 2)))
 
     def rates(self, arm):
         # Only the active phase's gains act; the guard runs at every tick, so a phase change is checked too.
         if self.phase == "move":
             return float(np.max(self.kp)), float(np.max(self.kd))
-        inv_m = mass_bounds(arm)[1]
+        inv_m = _model.mass_bounds(arm.params)[1]
         k, b = self._drag_norms if self.phase == "drag" else self._norms
         return k * inv_m, b * inv_m
 
@@ -226,7 +252,7 @@ class Impedance(Controller):
         """
         model = self._model(arm)
         q = self.rest_pose(arm) if q is None else np.asarray(q, dtype=float)
-        W = _inverse_mass_cartesian(model.params, q)
+        W = _model.inverse_mass_cartesian(model.params, q)
         masses, dirs = effective_mass(model, q)
         K = np.broadcast_to(self.K, np.broadcast_shapes(self.K.shape, self.B.shape, W.shape))
         B = np.broadcast_to(self.B, K.shape)

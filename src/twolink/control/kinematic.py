@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .._validate import check_int, check_positive
-from .base import Controller, _finite_point, goal_from_target
+from .base import Controller, check_finite_point, goal_from_target
 
 __all__ = ["KinematicFollower"]
 
@@ -50,8 +50,8 @@ class KinematicFollower(Controller):
         super().__init__(None)
         self.steps = check_int("steps", steps, 1)
         self.step_time = check_positive("step_time", step_time)
-        self.target = None if target is None else _finite_point("target", target)
-        self.q_goal_given = None if q_goal is None else _finite_point("q_goal", q_goal)
+        self.target = None if target is None else check_finite_point("target", target)
+        self.q_goal_given = None if q_goal is None else check_finite_point("q_goal", q_goal)
         self.joint_limits = joint_limits
         self.reached = None
         self.phase = "hold"
@@ -61,7 +61,7 @@ class KinematicFollower(Controller):
 
     def set_target(self, arm, target, t, q, qd=None):
         """Aim at a new Cartesian target from the current angles ``q`` at time ``t``."""
-        self.target = _finite_point("target", target)
+        self.target = check_finite_point("target", target)
         self.q_goal_given = None
         self._plan(arm, t, q)
 

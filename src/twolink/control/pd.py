@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import trajectory
-from ..sim import mass_bounds
-from .base import Controller, _finite_point, _gain, _gravity, _tf, goal_from_target
+from .. import _model, trajectory
+from .._kernels import layout as L
+from .base import (Controller, KernelSpec, check_duration, check_finite_point, check_gain, goal_from_target,
+                   per_arm)
 
 __all__ = ["PDGravity"]
 
@@ -43,12 +44,12 @@ class PDGravity(Controller):
         super().__init__(model)
         if q_goal is not None and target is not None:
             raise ValueError("give either q_goal or target, not both")
-        self.q_goal_given = None if q_goal is None else _finite_point("q_goal", q_goal)
-        self.target = None if target is None else _finite_point("target", target)
-        self.kp = _gain("kp", kp, allow_zero=False)
+        self.q_goal_given = None if q_goal is None else check_finite_point("q_goal", q_goal)
+        self.target = None if target is None else check_finite_point("target", target)
+        self.kp = check_gain("kp", kp, allow_zero=False)
         self.kd_given = None if kd is None else _gain("kd", kd)
         self.kd = self.kd_given
-        self.tf = None if tf is None else _tf(tf)
+        self.tf = None if tf is None else check_duration(tf)
         self.joint_limits = joint_limits
         self.plan = None
         self.phase = "hold"
@@ -77,10 +78,36 @@ class PDGravity(Controller):
             q_d, qd_d, _ = self.plan.eval(t)
             if t >= float(np.max(self.plan.t_end)):
                 self.phase = "hold"
-        return self.kp * (q_d - q) + self.kd * (qd_d - qd) + _gravity(p, q)
+        return self.kp * (q_d - q) + self.kd * (qd_d - qd) + np.stack(_model.gravity_terms(p, q), axis=-1)
+
+    kernel_kind = L.PD_GRAVITY
+
+    def kernel_spec(self, batch_shape):
+        if not self._compiled(PDGravity) or self.phase not in L.PHASES[L.PD_GRAVITY] or self.kd is None:
+            return None
+        kp, kd = per_arm(self.kp, batch_shape, 2), per_arm(self.kd, batch_shape, 2)
+        if kp is None or kd is None:
+            return None
+        C = np.zeros((len(kp), L.PD_SIZE))
+        C[:, L.PD_KP1:L.PD_KP2 + 1] = kp
+        C[:, L.PD_KD1:L.PD_KD2 + 1] = kd
+        if self.plan is None:
+            PL = None
+            q_goal = per_arm(self.q_goal, batch_shape, 2)
+            if q_goal is None:
+                return None
+            C[:, L.PD_QG1:L.PD_QG2 + 1] = q_goal
+            C[:, L.PD_T_END] = np.inf
+        else:
+            PL = trajectory.kernel_table(self.plan, batch_shape)
+            if PL is None:
+                return None
+            C[:, L.PD_HAS_PLAN] = 1.0
+            C[:, L.PD_T_END] = float(np.max(self.plan.t_end))
+        return KernelSpec(L.PD_GRAVITY, C, PL, L.PHASES[L.PD_GRAVITY].index(self.phase), np.zeros((len(C), 2)))
 
     def rates(self, arm):
-        inv_m = mass_bounds(arm)[0]
+        inv_m = _model.mass_bounds(arm.params)[0]
         return float(np.max(self.kp)) * inv_m, float(np.max(self.kd)) * inv_m
 
     def describe(self):

@@ -6,11 +6,12 @@ import math
 
 import numpy as np
 
-from .. import trajectory
+from .. import _model, trajectory
+from .._kernels import layout as L
 from .._validate import check_nonnegative, check_positive
-from ..arm import UnreachableError, _jacobian
-from ..sim import Wall, _ee_state, mass_bounds
-from .base import Controller, _finite_point, _gravity, _inverse_dynamics, _jt, _model_factor, _tf
+from ..arm import UnreachableError
+from ..env import Wall
+from .base import Controller, KernelSpec, check_duration, check_finite_point, model_factor
 
 __all__ = ["WallPush"]
 
@@ -77,11 +78,11 @@ class WallPush(Controller):
                  kp: float = 400.0, kd=None, contact_threshold=None, model=None):
         super().__init__(model)
         self.set_wall(wall)
-        self.point = np.array(_finite_point("point", point), dtype=float)
+        self.point = np.array(check_finite_point("point", point), dtype=float)
         if self.point.shape != (2,):
             raise ValueError(f"point must be one point (x, y), got shape {self.point.shape}")
         self.force = check_positive("force", force)
-        self.tf = _tf(tf)
+        self.tf = check_duration(tf)
         self.standoff = check_positive("standoff", standoff)
         self.approach_speed = check_positive("approach_speed", approach_speed)
         self.kf = check_nonnegative("kf", kf)
@@ -163,10 +164,10 @@ class WallPush(Controller):
         if self.phase == "move":
             if t < float(np.max(self.plan.t_end)):
                 q_d, qd_d, qdd_d = self.plan.eval(t)
-                return _inverse_dynamics(p, q, qd, qdd_d + self.kd * (qd_d - qd) + self.kp * (q_d - q))
+                return _model.inverse_dynamics(p, q, qd, qdd_d + self.kd * (qd_d - qd) + self.kp * (q_d - q))
             self.phase = "approach"
         n, u, c = self.normal, self.tangent, self.contact
-        ee, v = _ee_state(p, q, qd)
+        ee, v = _model.ee_state(p, q, qd)
         f_meas = np.asarray(f_contact, dtype=float) @ n
         vn, vt = v @ n, v @ u
         f_t = self.kt * ((c - ee) @ u) - self.bt * vt
@@ -183,11 +184,41 @@ class WallPush(Controller):
             lim = self.force / self.ki if self.ki > 0 else 0.0
             self.integral = np.clip(self.integral + err * dt, -lim, lim)
         f = f_n[..., None] * n + f_t[..., None] * u
-        return _jt(_jacobian(p, q), f) + _gravity(p, q)
+        return _model.jt_force(p, q, f) + np.stack(_model.gravity_terms(p, q), axis=-1)
+
+    kernel_kind = L.WALL_PUSH
+
+    def kernel_spec(self, batch_shape):
+        if (not self._compiled(WallPush) or self.phase not in L.PHASES[L.WALL_PUSH]
+                or getattr(self, "contact", None) is None or self.plan is None):
+            return None
+        integral = np.asarray(self.integral, dtype=float)
+        PL = trajectory.kernel_table(self.plan, batch_shape)
+        if PL is None or len(PL) != 1 or integral.size != 1:
+            return None  # one arm: the phase switches are global over a batch
+        C = np.empty((1, L.WP_SIZE))
+        row = C[0]
+        row[L.WP_FORCE], row[L.WP_KF], row[L.WP_KI], row[L.WP_BN] = self.force, self.kf, self.ki, self.bn
+        row[L.WP_KT], row[L.WP_BT], row[L.WP_THRESHOLD] = self.kt, self.bt, self.threshold
+        row[L.WP_CX:L.WP_CY + 1] = self.contact
+        row[L.WP_NX:L.WP_NY + 1] = self.normal
+        row[L.WP_UX:L.WP_UY + 1] = self.tangent
+        row[L.WP_KP1] = row[L.WP_KP2] = self.kp
+        row[L.WP_KD1] = row[L.WP_KD2] = self.kd
+        row[L.WP_APPROACH_SPEED] = self.approach_speed
+        row[L.WP_T_END] = float(np.max(self.plan.t_end))
+        return KernelSpec(L.WALL_PUSH, C, PL, L.PHASES[L.WALL_PUSH].index(self.phase),
+                          np.array([[float(integral.reshape(())), 0.0]]))
+
+    def kernel_update(self, phase, integral, ticked):
+        super().kernel_update(phase, integral, ticked)
+        # The reference keeps the integral as a numpy scalar; it starts (at zero) on entering the push.
+        if integral is not None and ticked and phase == L.PUSH:
+            self.integral = np.float64(integral[0])
 
     def rates(self, arm):
-        inv_m = mass_bounds(arm)[1]
-        fac = _model_factor(arm, self.model)
+        inv_m = _model.mass_bounds(arm.params)[1]
+        fac = model_factor(arm, self.model)
         return max(self.kp * fac, self.kt * inv_m), max(self.kd * fac, (self.bn + self.bt) * inv_m)
 
     def describe(self):

@@ -7,7 +7,7 @@ import numpy as np
 __all__ = ["plot_result", "plot_spring_maps"]
 
 
-def _member(arr, member):
+def batch_member(arr, member):
     """One batch member of a time-first array (N, ..., 2) -> (N, 2)."""
     arr = np.asarray(arr)
     if arr.ndim <= 2:
@@ -53,11 +53,11 @@ def plot_result(result, path=None, *, fig=None, member: int = 0, target=None, wa
         fig.clear()
     arm = result.arm
     t = result.t
-    q = _member(result.q, member)
-    tau = _member(result.tau, member)
-    ee = _member(result.ee, member)
-    fc = _member(result.f_contact, member)
-    sat = _member(result.saturated, member)
+    q = batch_member(result.q, member)
+    tau = batch_member(result.tau, member)
+    ee = batch_member(result.ee, member)
+    fc = batch_member(result.f_contact, member)
+    sat = batch_member(result.saturated, member)
     ax_arm, ax_q = fig.add_subplot(2, 2, 1), fig.add_subplot(2, 2, 2)
     ax_tau, ax_4 = fig.add_subplot(2, 2, 3, sharex=ax_q), fig.add_subplot(2, 2, 4, sharex=ax_q)
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import workspace as ws
 from ..angles import deg_from_rad
+from ..workspace.limits import as_limits
 
 __all__ = ["plot_workspace", "limits_label"]
 
@@ -114,7 +115,7 @@ def plot_workspace(arm, limits=None, *, dq1: float = math.radians(1.0), dq2: flo
 
 def _draw_poses(ax, arm, limits, n):
     """A few arm poses spread over the joint box, drawn as links and joints."""
-    lim = ws._as_limits(limits)
+    lim = as_limits(limits)
     (a1, b1), (a2, b2) = lim.box()
     f1, f2 = lim.free
     # spread over the box: q1 evenly, q2 by a golden-ratio sequence (no two poses alike)

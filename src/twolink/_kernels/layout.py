@@ -1,0 +1,130 @@
+"""Named layouts of the arrays the compiled kernels take; no numba here.
+
+The kernels work on flat float64 arrays. Every column, index and code of
+those arrays is named once, in this module, and used by name on both sides:
+by the producers that pack them in numpy (:class:`twolink.Arm`,
+:class:`twolink.Env`, :class:`twolink.trajectory.Polynomial` and each
+controller's ``kernel_spec``) and by the kernels that read them. numba sees
+the module-level integers as compile-time constants, so naming costs nothing.
+
+Arrays:
+
+``P``, shape (9,)
+    An arm's lumped parameters, :class:`twolink._model.Params` in order.
+``W``, shape (n_walls, W_SIZE)
+    One row per wall: start point, unit tangent, unit normal pointing away
+    from the arm's base, length, slab thickness, contact stiffness and
+    damping, friction coefficient and its regularising speed.
+``PL``, shape (B, PL_SIZE)
+    One quintic plan per arm: coefficients ``c0..c5`` of each joint in
+    normalised time, duration ``T``, start time, end position, the end rate
+    times ``T`` and the end time (past the end a plan goes on at its end rate).
+``C``, shape (B, n)
+    One row of controller constants per arm, laid out per controller kind
+    (the ``CT_``, ``PD_``, ``IMP_`` and ``WP_`` columns below; 2x2 matrices
+    row-major; flags 0/1).
+``S``, shape (S_SIZE,)
+    The lab stepper's state, in and out (the ``S_`` indices).
+
+Numba caches a compiled kernel by its own source file only: after editing
+this module, clear the cache (``__pycache__/*.nbi``, ``*.nbc`` under
+``twolink/_kernels``) or touch the kernel modules.
+"""
+
+from __future__ import annotations
+
+# ------------------------------------------------------------- arm parameters
+P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY = range(9)
+P_SIZE = 9
+
+# ------------------------------------------------------------------ wall table
+(W_AX, W_AY, W_UX, W_UY, W_NX, W_NY, W_LENGTH, W_THICKNESS, W_STIFFNESS, W_DAMPING, W_FRICTION,
+ W_V_EPS) = range(12)
+W_SIZE = 12
+
+# ------------------------------------------------------------------ plan table
+PL_C1 = 0          # c0..c5 of joint 1: columns PL_C1 .. PL_C1 + 5
+PL_C2 = 6          # c0..c5 of joint 2
+PL_DURATION = 12
+PL_T0 = 13
+PL_END1, PL_END2 = 14, 15
+PL_VEND1, PL_VEND2 = 16, 17
+PL_T_END = 18
+PL_SIZE = 19
+PL_DEGREE = 5
+
+# ----------------------------------------------------------- integrator codes
+RK4, SEMI_IMPLICIT_EULER = 0, 1
+METHODS = {"rk4": RK4, "semi-implicit-euler": SEMI_IMPLICIT_EULER}
+
+# ------------------------------------------------------------ controller kinds
+PASSIVE, COMPUTED_TORQUE, PD_GRAVITY, IMPEDANCE, WALL_PUSH = range(5)
+
+# Phase names per kind, by code: the kernels switch phases by code.
+PHASES = {
+    PASSIVE: ("passive",),
+    COMPUTED_TORQUE: ("move", "hold"),
+    PD_GRAVITY: ("move", "hold"),
+    IMPEDANCE: ("spring", "move", "drag"),
+    WALL_PUSH: ("move", "approach", "push"),
+}
+MOVE, HOLD = 0, 1                       # computed torque, PD gravity
+SPRING, IMP_MOVE, DRAG = 0, 1, 2        # impedance
+WP_MOVE, APPROACH, PUSH = 0, 1, 2       # wall push
+
+# Computed torque: gains per joint, whether any integral gain is set, the plan's end time.
+CT_KP1, CT_KP2, CT_KD1, CT_KD2, CT_KI1, CT_KI2, CT_ANY_KI, CT_T_END = range(8)
+CT_SIZE = 8
+
+# PD with gravity compensation: gains, whether a plan is followed, the step goal, the plan's end time.
+PD_KP1, PD_KP2, PD_KD1, PD_KD2, PD_HAS_PLAN, PD_QG1, PD_QG2, PD_T_END = range(8)
+PD_SIZE = 8
+
+# Impedance. The spring law reads a stiffness at column o (4 values) and its damping at o + 4,
+# for o = IMP_K (the spring) or IMP_DRAG_K (the drag coupling). The first IMP_SWEEP_SIZE columns
+# (spring gains and the gravity flag) are all the spring sweep needs.
+IMP_K = 0              # K row-major, 4 columns
+IMP_B = 4              # B row-major
+IMP_GC = 8             # gravity compensation flag
+IMP_SWEEP_SIZE = 9
+IMP_REST = 9           # rest point, 2 columns
+IMP_DRAG_K = 11        # drag stiffness, 4 columns
+IMP_DRAG_B = 15        # drag damping, 4 columns
+IMP_DRAG_TARGET = 19   # drag point, 2 columns
+IMP_KP = 21            # move gains per joint, 2 columns
+IMP_KD = 23
+IMP_RELEASE_AT = 25    # end of a location-mode move (s)
+IMP_SIZE = 26
+IMP_DAMPING_OFFSET = 4
+assert IMP_B - IMP_K == IMP_DRAG_B - IMP_DRAG_K == IMP_DAMPING_OFFSET
+
+# Wall push: set force and force gains, normal damping, tangential spring, contact threshold,
+# contact point, wall normal and tangent, move gains, approach speed, the move's end time.
+(WP_FORCE, WP_KF, WP_KI, WP_BN, WP_KT, WP_BT, WP_THRESHOLD, WP_CX, WP_CY, WP_NX, WP_NY, WP_UX, WP_UY,
+ WP_KP1, WP_KP2, WP_KD1, WP_KD2, WP_APPROACH_SPEED, WP_T_END) = range(19)
+WP_SIZE = 19
+
+C_SIZE = {PASSIVE: 1, COMPUTED_TORQUE: CT_SIZE, PD_GRAVITY: PD_SIZE, IMPEDANCE: IMP_SIZE, WALL_PUSH: WP_SIZE}
+
+# --------------------------------------------------------- lab stepper state S
+S_Q1, S_Q2, S_QD1, S_QD2 = 0, 1, 2, 3
+S_TAU1, S_TAU2 = 4, 5
+S_FC1, S_FC2 = 6, 7          # sensed contact force (by the arm on the walls)
+S_SAT1, S_SAT2 = 8, 9        # 0/1
+S_PHASE = 10
+S_I1, S_I2 = 11, 12          # the controller's integral terms
+S_SUBSTEPS = 13
+S_TICKED = 14                # out: whether a controller tick ran
+S_STATUS = 15                # out: DONE, PHASE_CHANGED or DIVERGED
+S_SIZE = 16
+DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
+
+# ------------------------------------------------------------ whole-run events
+# EV[p - 1] is the step at which the run switched into phase p (1, 2), -1 if never;
+# EV[EV_FINAL_PHASE] is the final phase of the last arm.
+EV_FINAL_PHASE = 3
+EV_SIZE = 4
+
+# ------------------------------------------------------------- spring sweep out
+SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
+N_METRICS = 5

@@ -1,0 +1,119 @@
+"""The stiffness guard: how many substeps a run needs, and which gains it refuses.
+
+Two kinds of stiffness can break a fixed-step run. Contacts act inside the
+integrator, so a stiff wall gets physics substeps (:func:`choose_substeps`
+from :func:`contact_rate`). A controller's gains act through a torque held
+over its period, which substeps cannot help, so gains too stiff for the
+period are refused (:func:`check_control_rate` from :func:`control_rate`).
+Both rates are bounds over every configuration, from the arm's smallest
+inertias (:func:`mass_bounds`). :data:`QD_LIMIT` is the joint rate beyond
+which a run counts as diverged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _model
+from .arm import Arm
+from .env import V_EPS, Env
+
+__all__ = ["mass_bounds", "contact_rate", "control_rate", "stiffness_rate", "choose_substeps",
+           "check_control_rate", "MAX_SUBSTEPS", "STEP_LIMIT", "CONTROL_LIMIT", "QD_LIMIT"]
+
+# Largest |lambda| * h per substep before the guard subdivides the step. RK4 is
+# stable to about 2.8 on both axes; 1.0 keeps its error per step small too.
+STEP_LIMIT = {"rk4": 1.0, "semi-implicit-euler": 0.5, "dop853": math.inf}
+MAX_SUBSTEPS = 64
+CONTROL_LIMIT = 2.0  # largest rate * control_dt a held (sampled) control law tolerates
+QD_LIMIT = 1e4       # rad/s; beyond this a run is treated as diverged
+
+
+def mass_bounds(arm: Arm) -> tuple[float, float]:
+    """Bounds on the arm's inverse inertias over all configurations.
+
+    Returns
+    -------
+    inv_joint : float
+        max over q of the largest eigenvalue of ``M(q)^-1`` (1/(kg m^2)).
+    inv_cartesian : float
+        max over q of the largest eigenvalue of ``J M^-1 J^T`` (1/kg), the
+        inverse of the smallest effective mass of the end effector.
+    """
+    return _model.mass_bounds(arm.params)
+
+
+def contact_rate(arm: Arm, env: Env | None, f_contact=None) -> float:
+    """Fastest rate of the contacts that the integrator has to resolve (1/s).
+
+    ``max(sqrt(sum k / m), sum c / m)`` with ``m`` the arm's smallest
+    effective end-effector mass over all configurations: an upper bound on
+    the modulus of the contact's eigenvalues. Regularised Coulomb friction
+    acts like a damper of ``mu f_n / v_eps`` while sticking; it counts with
+    twice the current contact force ``f_contact`` (N) when that is given.
+    """
+    if env is None or not env.walls:
+        return 0.0
+    w2, gam = env.rates(arm)
+    if f_contact is not None:
+        mu = env.friction
+        if mu > 0.0:
+            fmax = float(np.max(np.linalg.norm(np.asarray(f_contact), axis=-1), initial=0.0))
+            gam += 2.0 * mu * fmax / V_EPS * mass_bounds(arm)[1]
+    return max(math.sqrt(w2), gam)
+
+
+def control_rate(arm: Arm, controller) -> float:
+    """Fastest closed-loop rate a controller's gains create (1/s), from ``controller.rates(arm)``."""
+    if controller is None or getattr(controller, "kinematic", False):
+        return 0.0
+    w2, gam = controller.rates(arm)
+    return max(math.sqrt(w2), gam)
+
+
+def stiffness_rate(arm: Arm, controller=None, env: Env | None = None) -> float:
+    """The larger of :func:`contact_rate` and :func:`control_rate` (1/s)."""
+    return max(contact_rate(arm, env), control_rate(arm, controller))
+
+
+def choose_substeps(rate: float, dt: float, integrator: str = "rk4", max_substeps: int = MAX_SUBSTEPS) -> int:
+    """Number of physics substeps per ``dt`` so that ``rate * dt / n`` stays resolved.
+
+    Only stiffness inside the integrator (contacts) counts: the motor torque
+    is held constant over ``dt``, so the controller's gains do not affect the
+    integrator (see :func:`check_control_rate` for them).
+
+    Raises
+    ------
+    ValueError
+        If more than ``max_substeps`` would be needed; the message suggests a dt.
+    """
+    limit = STEP_LIMIT[integrator]
+    if not math.isfinite(limit) or rate * dt <= limit:
+        return 1
+    n = math.ceil(rate * dt / limit)
+    if n > max_substeps:
+        raise ValueError(f"the run is too stiff for dt = {dt:g} s: its fastest contact rate {rate:.4g} 1/s needs "
+                         f"{n} substeps (> max_substeps = {max_substeps}); use dt <= {limit / rate:.3g} s "
+                         "or lower the contact stiffness")
+    return n
+
+
+def check_control_rate(rate: float, control_dt: float) -> None:
+    """Refuse gains the sampled controller cannot stabilise at its period.
+
+    A controller that holds its torque over ``control_dt`` becomes unstable
+    once ``rate * control_dt`` approaches 2 (a spring or damper sampled
+    too slowly); substeps cannot help, because the torque is held.
+
+    Raises
+    ------
+    ValueError
+        If ``rate * control_dt > 2``; the message suggests a period.
+    """
+    if rate * control_dt > CONTROL_LIMIT:
+        raise ValueError(f"the controller gains are too stiff for a control period of {control_dt:g} s: their "
+                         f"fastest closed-loop rate {rate:.4g} 1/s needs dt (and control_dt) <= "
+                         f"{CONTROL_LIMIT / rate:.3g} s; lower the gains (k, b, kp, kd) or the time step")
