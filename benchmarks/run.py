@@ -32,9 +32,8 @@ import numpy as np  # noqa: E402
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from models import mujoco_model, pinocchio_model  # noqa: E402
-
 import twolink  # noqa: E402
+from models import mujoco_model, pinocchio_model  # noqa: E402
 from twolink import Arm  # noqa: E402
 from twolink.arm import _forward_dynamics  # noqa: E402
 
@@ -524,7 +523,8 @@ def render(table, agreement, drifts, extra):
         ok = "–" if r["ok"] is None else ("yes" if r["ok"] else "**no**")
         what = r["what"] + (f" ({r['note']})" if r["note"] else "")
         lines.append("| " + " | ".join([what] + cells + [r["goal"] or "–", ok]) + " |")
-    out = ["\n".join(lines), "", "Agreement of forward dynamics on the benchmark states (max |difference| / max |qdd|):"]
+    out = ["\n".join(lines), "",
+           "Agreement of forward dynamics on the benchmark states (max |difference| / max |qdd|):"]
     out += [f"- {k}: {v:.2g}" for k, v in agreement.items()]
     if drifts:
         out += ["", "Passive 10 s run (q0 = (0.3, 0.5) rad, l = m = 1): energy drift and cross-check:"]

@@ -13,8 +13,16 @@ import zlib
 import numpy as np
 import pytest
 
-from twolink import (Arm, deg_from_rad, rad_from_deg, to_absolute, to_relative, torque_to_absolute,
-                     torque_to_relative, wrap_angle)
+from twolink import (
+    Arm,
+    deg_from_rad,
+    rad_from_deg,
+    to_absolute,
+    to_relative,
+    torque_to_absolute,
+    torque_to_relative,
+    wrap_angle,
+)
 
 A = np.array([[1.0, 0.0], [1.0, 1.0]])  # q_abs = A q
 

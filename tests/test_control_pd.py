@@ -44,3 +44,15 @@ def test_bad_gains():
         PDGravity(kp=0.0)
     with pytest.raises(ValueError, match="either q_goal or target"):
         PDGravity(q_goal=(0, 0), target=(1, 0))
+
+
+def test_explicit_damping_is_used_as_given():
+    # kd given explicitly (a NameError once slipped in here): the law is kp e - kd qd + G at a step goal.
+    q_goal = np.array([0.4, 1.1])
+    ctrl = PDGravity(q_goal=q_goal, kp=[60.0, 30.0], kd=[4.0, 2.5])
+    q, qd = np.array([0.1, 0.7]), np.array([0.3, -0.2])
+    ctrl.reset(ARM, 0.0, q, qd)
+    tau = ctrl.torque(ARM, 0.0, q, qd, np.zeros(2), 1e-3)
+    np.testing.assert_allclose(tau, [60.0, 30.0] * (q_goal - q) - [4.0, 2.5] * qd + ARM.gravity(q), rtol=1e-14)
+    res = simulate(ARM, PDGravity(q_goal=q_goal, kp=60.0, kd=12.0), q, duration=4.0)
+    np.testing.assert_allclose(res.q[-1], q_goal, atol=1e-6)

@@ -408,6 +408,20 @@ def test_computed_torque_equals_reference_and_records_the_same_events():
     _assert_runs_equal(fast, ref)
 
 
+def test_pd_gravity_equals_reference_and_records_the_same_events(whole_runs):
+    arm = ARMS[0]
+    model = arm.replace(m1=2.0)
+    fast, ref = _both(arm, q0=[[0.3, 0.5], [1.0, -0.5]], duration=0.6, control_dt=2e-3, torque_limits=(8.0, 3.0),
+                      make=lambda: PDGravity(q_goal=[[0.8, -0.4], [0.0, 1.0]], kp=[[30.0], [60.0]], tf=0.3,
+                                             model=model))
+    assert whole_runs[0] is not None and [e[1] for e in ref.events] == ["hold"]
+    assert fast.events == ref.events and np.any(ref.saturated)
+    _assert_runs_equal(fast, ref)
+    fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.3, make=lambda: PDGravity(target=(0.6, -0.2), kp=40.0))
+    assert whole_runs[1] is not None and ref.events == fast.events == []
+    _assert_runs_equal(fast, ref)
+
+
 def test_controller_phase_after_a_run_ending_on_the_plan_end(monkeypatch):
     # The run's last row is a controller tick at t = t_end: the reference's final command switches
     # the controller to hold without an event (no step follows); the compiled loop must agree.

@@ -79,7 +79,7 @@ def test_chunked_single_process_equals_one_batch():
     for size in (1, 5, 16):
         seen = []
         part = spring_sweep(ARM, k, b, REST, START, duration=0.3, chunk_size=size,
-                            callback=lambda d, t, n: seen.append(n))
+                            callback=lambda d, t, n, seen=seen: seen.append(n))
         assert part["chunks"] == len(seen) == -(-37 // size) and sum(seen) == 37
         _assert_same_map(part, whole, f"chunks of {size}")
 

@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 
 import twolink as tl
 from twolink.control import ComputedTorque, Impedance, KinematicFollower, PDGravity
-from twolink.sim import Env, Simulator, SimulationError, Wall, simulate, step
+from twolink.sim import Env, SimulationError, Simulator, Wall, simulate, step
 
 
 def _reference(arm, q0, duration):

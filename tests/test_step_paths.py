@@ -17,7 +17,6 @@ import pytest
 
 import twolink
 from twolink import Arm
-from twolink import sim as sim_mod
 from twolink.control import ComputedTorque, Impedance, KinematicFollower, PDGravity, WallPush
 from twolink.sim import Env, SimulationError, Simulator, Wall
 

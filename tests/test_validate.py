@@ -7,8 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from twolink._validate import (as_vec2, broadcast_vec2, check_int, check_nonnegative, check_number,
-                               check_point, check_positive)
+from twolink._validate import (
+    as_vec2,
+    broadcast_vec2,
+    check_int,
+    check_nonnegative,
+    check_number,
+    check_point,
+    check_positive,
+)
 
 
 def test_check_number_accepts_and_converts():

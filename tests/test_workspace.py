@@ -340,7 +340,7 @@ def test_closest_reachable_awkward_cases():
         r = ws.closest_reachable(ARM, pt, MINI_PROJECT)
         assert r.reachable and r.distance == 0.0
         np.testing.assert_allclose(r.point, pt)
-        np.testing.assert_allclose(ARM.fk(r.q), pt, atol=1e-8)
+        np.testing.assert_allclose(ARM.fk(r.q), pt, atol=1e-12)
 
 
 def _dist_to_arc(p, a):
@@ -449,3 +449,27 @@ def test_estimate_area_is_close_to_exact():
     cloud = np.random.default_rng(14).uniform(0, 1, (200_000, 2))
     assert ws.estimate_area(cloud, 0.01) == pytest.approx(1.0, rel=0.02)
     assert ws.estimate_area(cloud, 0.002, close=3) == pytest.approx(1.0, rel=0.02)
+
+
+# ------------------------------------------------ accuracy beside the boundaries
+@pytest.mark.parametrize("arm", [Arm(1.0, 1.0, 1.0, 1.0), Arm(1.0, 0.7, 1.0, 1.0),
+                                 Arm(0.6, 1.1, 1.0, 1.0, base=(0.3, -0.2))])
+@pytest.mark.parametrize("limits", [None, JointLimits((-4.0, 4.0), (-3.5, 3.5))])
+def test_closest_reachable_is_exact_next_to_both_boundaries(arm, limits):
+    # A reachable target must come back with joint angles whose forward kinematics is the target
+    # itself, to rounding, also 1e-12 ... 1e-4 m from the folded and stretched boundaries (for equal
+    # links the inner boundary is the base). Forming cos q2 from r^2 - l1^2 - l2^2 put the tip
+    # 1e-8 m off the target 1e-8 m from the base of the equal-link arm.
+    lo, hi = arm.reach
+    deltas = np.logspace(-12, -4, 17)
+    angles = np.linspace(-np.pi, np.pi, 13, endpoint=False) + 0.1
+    r, a = np.meshgrid(np.concatenate([lo + deltas, hi - deltas]), angles)
+    p = np.stack([arm.base[0] + r * np.cos(a), arm.base[1] + r * np.sin(a)], axis=-1).reshape(-1, 2)
+    # Moving q1 into a box by a whole turn rounds it by up to half an ulp of 2 pi (4.4e-16 rad).
+    tol = 1e-15 if limits is None else 1e-15 + 0.5 * np.spacing(TWO_PI) * hi
+    batch = ws.closest_reachable(arm, p, limits)
+    assert np.all(batch.reachable)
+    np.testing.assert_array_equal(batch.point, p)
+    assert np.max(np.linalg.norm(arm.fk(batch.q) - p, axis=-1)) <= tol
+    worst = max(float(np.linalg.norm(arm.fk(ws.closest_reachable(arm, x, limits).q) - x)) for x in p)
+    assert worst <= tol

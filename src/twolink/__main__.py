@@ -1,1 +1,7 @@
-from twolink.cli import main; import sys; sys.exit(main())
+"""``python -m twolink``: the command line."""
+
+import sys
+
+from twolink.cli import main
+
+sys.exit(main())

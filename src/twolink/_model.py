@@ -27,6 +27,7 @@ so that ``M = [[a + 2 b cos q2, d + b cos q2], [d + b cos q2, d]]``,
 from __future__ import annotations
 
 import functools
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -34,8 +35,8 @@ import numpy as np
 from .angles import wrap_angle
 
 __all__ = [
-    "Params", "lumped", "solve2", "elbow", "fk", "joint_positions", "jacobian", "jacobian_dot", "ee_velocity", "ee_state",
-    "jt_force", "mass_terms", "mass_matrix", "coriolis_terms", "coriolis_matrix", "gravity_terms",
+    "Params", "lumped", "solve2", "elbow", "fk", "joint_positions", "jacobian", "jacobian_dot", "ee_velocity",
+    "ee_state", "jt_force", "mass_terms", "mass_matrix", "coriolis_terms", "coriolis_matrix", "gravity_terms",
     "inverse_dynamics", "forward_dynamics", "energy", "inverse_mass_cartesian", "mass_bounds",
     "elbow_cosines", "ik_terms", "ik_solution", "nearest_branch",
 ]
@@ -284,13 +285,16 @@ def elbow_cosines(l1, l2, r):
 def ik_terms(l1, l2, r):
     """``(cos q2, |sin q2|, l1 + l2 cos q2)`` for a tip at distance ``r`` (m), clamped onto the annulus.
 
-    Works on floats and on arrays alike.
+    Works on arrays, and on Python floats without numpy (the workspace's one-point path runs
+    every frame of the lab).
     """
     a, b = elbow_cosines(l1, l2, r)
-    a = np.minimum(np.maximum(a, 0.0), 2.0)
-    b = np.minimum(np.maximum(b, 0.0), 2.0)
-    c2 = np.minimum(np.maximum(0.5 * (a - b), -1.0), 1.0)
-    return c2, np.sqrt(a * b), (l1 - l2) + l2 * a
+    if isinstance(a, float):
+        a, b = min(max(a, 0.0), 2.0), min(max(b, 0.0), 2.0)
+        return min(max(0.5 * (a - b), -1.0), 1.0), math.sqrt(a * b), (l1 - l2) + l2 * a
+    a = np.clip(a, 0.0, 2.0)
+    b = np.clip(b, 0.0, 2.0)
+    return np.clip(0.5 * (a - b), -1.0, 1.0), np.sqrt(a * b), (l1 - l2) + l2 * a
 
 
 def ik_solution(l2, c2, s2, k1, dx, dy):
@@ -298,7 +302,8 @@ def ik_solution(l2, c2, s2, k1, dx, dy):
 
     ``(dx, dy)`` is the target relative to the base (m). Returns a pair of floats or arrays.
     """
-    return np.arctan2(dy, dx) - np.arctan2(l2 * s2, k1), np.arctan2(s2, c2)
+    atan2 = math.atan2 if isinstance(s2, float) and isinstance(dx, float) else np.arctan2
+    return atan2(dy, dx) - atan2(l2 * s2, k1), atan2(s2, c2)
 
 
 def nearest_branch(branches, q_ref, allowed=None):

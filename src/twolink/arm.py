@@ -31,8 +31,7 @@ import math
 
 import numpy as np
 
-from . import _kernels
-from . import _model
+from . import _kernels, _model
 from ._model import Params
 from ._validate import as_vec2, broadcast_vec2, check_number, check_point
 

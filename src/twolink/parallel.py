@@ -133,7 +133,8 @@ def _run_dask(func, chunks, dask, callback, timeout=10.0):
         try:
             client = Client(dask, timeout=f"{timeout:g}s")
         except (OSError, ValueError, TypeError) as exc:  # refused / timed out, or a malformed address
-            raise ValueError(f"cannot connect to the Dask scheduler at {dask!r}: {' '.join(str(exc).split())}") from None
+            reason = " ".join(str(exc).split())
+            raise ValueError(f"cannot connect to the Dask scheduler at {dask!r}: {reason}") from None
     else:
         client = dask
     try:

@@ -43,8 +43,16 @@ from ._validate import as_vec2, check_int, check_number, check_positive
 from .arm import Arm
 from .env import Env, Wall, contact_force
 from .errors import SimulationError
-from .guard import (MAX_SUBSTEPS, QD_LIMIT, check_control_rate, choose_substeps, contact_rate, control_rate,
-                    mass_bounds, stiffness_rate)
+from .guard import (
+    MAX_SUBSTEPS,
+    QD_LIMIT,
+    check_control_rate,
+    choose_substeps,
+    contact_rate,
+    control_rate,
+    mass_bounds,
+    stiffness_rate,
+)
 from .integrators import INTEGRATORS, STEPPERS, check_integrator, step
 from .result import Result
 
@@ -79,7 +87,8 @@ def _torque_limits(limits):
     if lim.ndim == 0:
         lim = np.full(2, float(lim))
     if lim.shape[-1:] != (2,) or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
-        raise ValueError(f"torque_limits must be one or two finite numbers > 0 (N m), got {np.asarray(limits).tolist()}")
+        raise ValueError("torque_limits must be one or two finite numbers > 0 (N m), "
+                         f"got {np.asarray(limits).tolist()}")
     return lim
 
 

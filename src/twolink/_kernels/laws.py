@@ -21,13 +21,74 @@ from __future__ import annotations
 import numba as nb
 
 from . import JIT_OPTIONS
-from .layout import (APPROACH, COMPUTED_TORQUE, CT_ANY_KI, CT_KD1, CT_KD2, CT_KI1, CT_KI2, CT_KP1, CT_KP2,
-                     CT_T_END, DRAG, HOLD, IMP_DAMPING_OFFSET, IMP_DRAG_K, IMP_DRAG_TARGET, IMP_GC, IMP_K, IMP_KD,
-                     IMP_KP, IMP_MOVE, IMP_RELEASE_AT, IMP_REST, IMPEDANCE, PASSIVE, PD_GRAVITY, PD_HAS_PLAN, PD_KD1,
-                     PD_KD2, PD_KP1, PD_KP2, PD_QG1, PD_QG2, PD_T_END, PL_C1, PL_C2, PL_DEGREE, PL_DURATION,
-                     PL_END1, PL_END2, PL_T0, PL_T_END, PL_VEND1, PL_VEND2, PUSH, SPRING, WALL_PUSH, WP_APPROACH_SPEED,
-                     WP_BN, WP_BT, WP_CX, WP_CY, WP_FORCE, WP_KD1, WP_KD2, WP_KF, WP_KI, WP_KP1, WP_KP2, WP_KT,
-                     WP_MOVE, WP_NX, WP_NY, WP_T_END, WP_THRESHOLD, WP_UX, WP_UY)
+from .layout import (
+    APPROACH,
+    COMPUTED_TORQUE,
+    CT_ANY_KI,
+    CT_KD1,
+    CT_KD2,
+    CT_KI1,
+    CT_KI2,
+    CT_KP1,
+    CT_KP2,
+    CT_T_END,
+    DRAG,
+    HOLD,
+    IMP_DAMPING_OFFSET,
+    IMP_DRAG_K,
+    IMP_DRAG_TARGET,
+    IMP_GC,
+    IMP_K,
+    IMP_KD,
+    IMP_KP,
+    IMP_MOVE,
+    IMP_RELEASE_AT,
+    IMP_REST,
+    IMPEDANCE,
+    PASSIVE,
+    PD_GRAVITY,
+    PD_HAS_PLAN,
+    PD_KD1,
+    PD_KD2,
+    PD_KP1,
+    PD_KP2,
+    PD_QG1,
+    PD_QG2,
+    PD_T_END,
+    PL_C1,
+    PL_C2,
+    PL_DEGREE,
+    PL_DURATION,
+    PL_END1,
+    PL_END2,
+    PL_T0,
+    PL_T_END,
+    PL_VEND1,
+    PL_VEND2,
+    PUSH,
+    SPRING,
+    WALL_PUSH,
+    WP_APPROACH_SPEED,
+    WP_BN,
+    WP_BT,
+    WP_CX,
+    WP_CY,
+    WP_FORCE,
+    WP_KD1,
+    WP_KD2,
+    WP_KF,
+    WP_KI,
+    WP_KP1,
+    WP_KP2,
+    WP_KT,
+    WP_MOVE,
+    WP_NX,
+    WP_NY,
+    WP_T_END,
+    WP_THRESHOLD,
+    WP_UX,
+    WP_UY,
+)
 from .physics import ee, gravity, inverse_dynamics, jt_f
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
@@ -130,9 +191,9 @@ def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, 
     """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s).
 
     ``(s1, c1, s2, c2)`` are the sines and cosines of ``(q1, q2)``, which the caller has
-    computed for the integrator too. ``PM`` is the controller's model, ``C`` its constants (module docstring), ``REF, PL`` its plan
-    (:func:`reference`), ``(fcx, fcy)`` the sensed contact force (N), ``phase`` and ``(i1, i2)`` its
-    phase code and integral term, ``cdt`` the controller period (s).
+    computed for the integrator too. ``PM`` is the controller's model, ``C`` its constants,
+    ``REF, PL`` its plan (:func:`reference`), ``(fcx, fcy)`` the sensed contact force (N),
+    ``phase`` and ``(i1, i2)`` its phase code and integral term, ``cdt`` the controller period (s).
 
     Returns ``(t1, t2, phase, i1, i2)``: the torque before saturation (N m) and the updated state
     (PASSIVE: zero torque). Phase switches: move to hold at ``t >= t_end``; impedance move to spring

@@ -36,8 +36,30 @@ import numba as nb
 
 from . import JIT_OPTIONS
 from ._math import sincos, sincos2
-from .layout import (P_A, P_B, P_BX, P_BY, P_D, P_G1, P_G2, P_L1, P_L2, RK4, W_AX, W_AY, W_DAMPING, W_FRICTION,
-                     W_LENGTH, W_NX, W_NY, W_STIFFNESS, W_THICKNESS, W_UX, W_UY, W_V_EPS)
+from .layout import (
+    P_A,
+    P_B,
+    P_BX,
+    P_BY,
+    P_D,
+    P_G1,
+    P_G2,
+    P_L1,
+    P_L2,
+    RK4,
+    W_AX,
+    W_AY,
+    W_DAMPING,
+    W_FRICTION,
+    W_LENGTH,
+    W_NX,
+    W_NY,
+    W_STIFFNESS,
+    W_THICKNESS,
+    W_UX,
+    W_UY,
+    W_V_EPS,
+)
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
 

@@ -40,8 +40,8 @@ import numpy as np
 from ..env import wall_table
 from ..guard import QD_LIMIT
 from . import JIT_OPTIONS
-from .layout import (EV_FINAL_PHASE, EV_SIZE, IMPEDANCE, METHODS, PASSIVE, PHASES, PL_SIZE, SPRING, WALL_PUSH)
 from .laws import control, saturate
+from .layout import EV_FINAL_PHASE, EV_SIZE, IMPEDANCE, METHODS, PASSIVE, PHASES, PL_SIZE, SPRING, WALL_PUSH
 from .physics import accel_at, diverged, integrate, start
 
 _OPT = JIT_OPTIONS

@@ -38,10 +38,32 @@ import numpy as np
 from ..env import wall_table
 from ..guard import QD_LIMIT
 from . import JIT_OPTIONS
-from .layout import (DIVERGED, DONE, METHODS, PASSIVE, PHASE_CHANGED, PL_SIZE, S_FC1, S_FC2, S_I1, S_I2, S_PHASE,
-                     S_Q1, S_Q2, S_QD1, S_QD2, S_SAT1, S_SAT2, S_SIZE, S_STATUS, S_SUBSTEPS, S_TAU1, S_TAU2,
-                     S_TICKED)
 from .laws import control, saturate
+from .layout import (
+    DIVERGED,
+    DONE,
+    METHODS,
+    PASSIVE,
+    PHASE_CHANGED,
+    PL_SIZE,
+    S_FC1,
+    S_FC2,
+    S_I1,
+    S_I2,
+    S_PHASE,
+    S_Q1,
+    S_Q2,
+    S_QD1,
+    S_QD2,
+    S_SAT1,
+    S_SAT2,
+    S_SIZE,
+    S_STATUS,
+    S_SUBSTEPS,
+    S_TAU1,
+    S_TAU2,
+    S_TICKED,
+)
 from .physics import accel_at, diverged, integrate, sensed, start
 
 __all__ = ["advance", "advance_simulator"]

@@ -26,8 +26,8 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from ._math import in_range, sincos
-from .layout import FINAL_ERROR, IMP_GC, IMP_K, MAX_ERROR, OVERSHOOT, PEAK_TORQUE, RK4, SETTLE, W_SIZE
 from .laws import clip, spring
+from .layout import FINAL_ERROR, IMP_GC, IMP_K, MAX_ERROR, OVERSHOOT, PEAK_TORQUE, RK4, SETTLE, W_SIZE
 from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
 
 _OPT = JIT_OPTIONS
@@ -49,8 +49,8 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     rest, u : (2,) rest point (m) and unit release direction (zero if start == rest).
     band : settling band radius (m).
     qd_limit : joint rate beyond which a run counts as diverged (rad/s).
-    out : (B, N_METRICS) out (columns SETTLE ... MAX_ERROR): settle time (s, nan if not settled), overshoot (m), peak |tau| (N m),
-        final and largest (after the start) distance to ``rest`` (m).
+    out : (B, N_METRICS) out (columns SETTLE ... MAX_ERROR): settle time (s, nan if not settled),
+        overshoot (m), peak |tau| (N m), final and largest (after the start) distance to ``rest`` (m).
     state : (B, 4) out: final q1, q2, qd1, qd2.
 
     Returns

@@ -6,8 +6,16 @@ import numpy as np
 
 from .. import _model, trajectory
 from .._kernels import layout as L
-from .base import (Controller, KernelSpec, check_duration, check_finite_point, check_gain, goal_from_target,
-                   model_factor, per_arm)
+from .base import (
+    Controller,
+    KernelSpec,
+    check_duration,
+    check_finite_point,
+    check_gain,
+    goal_from_target,
+    model_factor,
+    per_arm,
+)
 
 __all__ = ["ComputedTorque"]
 

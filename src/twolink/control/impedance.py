@@ -7,8 +7,17 @@ import numpy as np
 from .. import _model, trajectory
 from .._kernels import layout as L
 from .._validate import check_nonnegative
-from .base import (Controller, KernelSpec, check_cartesian_gain, check_duration, check_finite_point, check_gain,
-                   goal_from_target, per_arm, spectral_norm)
+from .base import (
+    Controller,
+    KernelSpec,
+    check_cartesian_gain,
+    check_duration,
+    check_finite_point,
+    check_gain,
+    goal_from_target,
+    per_arm,
+    spectral_norm,
+)
 
 __all__ = ["Impedance", "effective_mass"]
 

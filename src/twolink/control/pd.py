@@ -6,8 +6,7 @@ import numpy as np
 
 from .. import _model, trajectory
 from .._kernels import layout as L
-from .base import (Controller, KernelSpec, check_duration, check_finite_point, check_gain, goal_from_target,
-                   per_arm)
+from .base import Controller, KernelSpec, check_duration, check_finite_point, check_gain, goal_from_target, per_arm
 
 __all__ = ["PDGravity"]
 
@@ -47,7 +46,7 @@ class PDGravity(Controller):
         self.q_goal_given = None if q_goal is None else check_finite_point("q_goal", q_goal)
         self.target = None if target is None else check_finite_point("target", target)
         self.kp = check_gain("kp", kp, allow_zero=False)
-        self.kd_given = None if kd is None else _gain("kd", kd)
+        self.kd_given = None if kd is None else check_gain("kd", kd)
         self.kd = self.kd_given
         self.tf = None if tf is None else check_duration(tf)
         self.joint_limits = joint_limits

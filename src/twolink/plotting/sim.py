@@ -71,7 +71,7 @@ def plot_result(result, path=None, *, fig=None, member: int = 0, target=None, wa
     ax_arm.plot(ee[:, 0], ee[:, 1], color="tab:blue", lw=1.2, label="end-effector path", zorder=2)
     idx = np.unique(np.linspace(0, len(t) - 1, max(1, poses)).round().astype(int))
     pts = arm.joint_positions(q[idx])
-    for j, (i, p) in enumerate(zip(idx, pts)):
+    for j, p in enumerate(pts):
         alpha = 0.25 + 0.75 * (j + 1) / len(idx)
         ax_arm.plot(p[:, 0], p[:, 1], "-o", color="0.2", alpha=alpha, lw=2.5, ms=4, zorder=3,
                     label="arm (fading: earlier)" if j == len(idx) - 1 else None)

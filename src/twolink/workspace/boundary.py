@@ -346,7 +346,8 @@ def _arc_bounds(arcs):
     xs, ys = [], []
     for a in arcs:
         lo, hi = min(a.start, a.end), max(a.start, a.end)
-        ts = [lo, hi] + [k * math.pi / 2 for k in range(math.ceil(lo / (math.pi / 2)), math.floor(hi / (math.pi / 2)) + 1)]
+        quarter = math.pi / 2
+        ts = [lo, hi] + [k * quarter for k in range(math.ceil(lo / quarter), math.floor(hi / quarter) + 1)]
         pts = a.point(np.array(ts))
         xs.extend(pts[:, 0])
         ys.extend(pts[:, 1])

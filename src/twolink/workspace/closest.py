@@ -39,7 +39,9 @@ def ik_in_box(g: Geom, dx, dy, tol_ang, tol_len):
             q_out[..., 1] = np.where(ok, r2 - r1 if g.absolute else r2, q_out[..., 1])
             inside |= ok
     if g.equal_links:
-        at_base = r <= 1e-12 * g.scale
+        # At (or within rounding of) the base every q1 reaches it with q2 = pi; take one in the box
+        # where neither IK branch is in it.
+        at_base = (r <= 1e-12 * g.scale) & ~inside
         if np.any(at_base):
             hit = base_config(g)
             if hit is not None:
@@ -228,13 +230,9 @@ def _closest_scalar(g: Geom, dx, dy):
     (a1, a2), (s1, s2_), (f1, f2) = g.a, g.span, g.free
     r = math.hypot(dx, dy)
     if abs(l1 - l2) - g.tol <= r <= l1 + l2 + g.tol:
-        if g.equal_links and r <= 1e-12 * g.scale:
-            hit = base_config(g)
-            if hit is not None:
-                return dx, dy, hit[0], hit[1], 0.0, True
-        c2, sq, k1 = (float(x) for x in _model.ik_terms(l1, l2, r))
+        c2, sq, k1 = _model.ik_terms(l1, l2, r)
         for sign in (1.0, -1.0):
-            q1b, q2b = (float(x) for x in _model.ik_solution(l2, c2, sign * sq, k1, dx, dy))
+            q1b, q2b = _model.ik_solution(l2, c2, sign * sq, k1, dx, dy)
             u2 = q1b + q2b if g.absolute else q2b
             r1 = _rep_scalar(q1b, a1, s1, f1)
             if r1 is None:
@@ -243,6 +241,10 @@ def _closest_scalar(g: Geom, dx, dy):
             if r2 is None:
                 continue
             return dx, dy, r1, (r2 - r1 if g.absolute else r2), 0.0, True
+        if g.equal_links and r <= 1e-12 * g.scale:
+            hit = base_config(g)
+            if hit is not None:
+                return dx, dy, hit[0], hit[1], 0.0, True
     best = None
     for k, (cx, cy, R, t0, sweep, U1, U2, V1, V2, _) in enumerate(g.arcs):
         ux, uy = dx - cx, dy - cy
