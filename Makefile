@@ -20,6 +20,7 @@ run: $(STAMP)
 	$(VENV)/bin/twolink lab --fallback-demo demo
 
 test: $(STAMP)
+	$(PY) -m ruff check .
 	$(PY) -m pytest -q -n 2
 
 bench: $(STAMP)

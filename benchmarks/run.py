@@ -35,7 +35,11 @@ sys.path.insert(0, str(HERE))
 import twolink  # noqa: E402
 from models import mujoco_model, pinocchio_model  # noqa: E402
 from twolink import Arm  # noqa: E402
-from twolink.arm import _forward_dynamics  # noqa: E402
+
+try:  # the numpy reference (twolink._model since the refactor; the fallback lets old checkouts be timed too)
+    from twolink._model import forward_dynamics as numpy_forward_dynamics  # noqa: E402
+except ImportError:  # pragma: no cover
+    from twolink.arm import _forward_dynamics as numpy_forward_dynamics  # noqa: E402
 
 
 def pin_one_cpu():
@@ -94,7 +98,7 @@ def ratio(other, ours):
 def check_agreement(arm, q, qd, tau, pin_m, mj_m):
     """Largest relative difference of each engine's qdd from twolink's on the given states."""
     ours = arm.forward_dynamics(q, qd, tau)
-    ref = _forward_dynamics(arm.params, q, qd, tau)
+    ref = numpy_forward_dynamics(arm.params, q, qd, tau)
     scale = np.max(np.abs(ref))
     out = {"numpy reference": float(np.max(np.abs(ours - ref)) / scale)}
     if pin_m is not None:
@@ -127,7 +131,7 @@ def bench_fd(table, arm, pin_m, mj_m, quick):
     tau = rng.normal(0.0, 5.0, (n, 2))
     arm.forward_dynamics(q[:10], qd[:10], tau[:10])  # load the kernels
     t_ours = best(lambda: arm.forward_dynamics(q, qd, tau), repeat=7) / n
-    t_np = best(lambda: _forward_dynamics(arm.params, q, qd, tau), repeat=3) / n
+    t_np = best(lambda: numpy_forward_dynamics(arm.params, q, qd, tau), repeat=3) / n
     m = 20_000 if not quick else 5_000
     t_pin = t_mj = None
     if pin_m is not None:
@@ -186,7 +190,7 @@ def bench_one_state(table, arm, pin_m, mj_m):
 
     number = 20_000
     t_ours = best(lambda: arm.forward_dynamics(q, qd, tau), number=number, repeat=9)
-    t_np = best(lambda: _forward_dynamics(arm.params, *broadcast_vec2(q=q, qd=qd, tau=tau)), number=2000, repeat=7)
+    t_np = best(lambda: numpy_forward_dynamics(arm.params, *broadcast_vec2(q=q, qd=qd, tau=tau)), number=2000, repeat=7)
     t_pin = t_mj = None
     if pin_m is not None:
         import pinocchio as pin
