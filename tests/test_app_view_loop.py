@@ -64,6 +64,45 @@ def test_loop_accumulates_fractions_exactly():
     assert loop.accumulator < loop.dt
 
 
+def test_loop_give_back_returns_steps_to_the_accumulator():
+    loop = FixedStepLoop(dt=1e-3, max_frame=0.25)
+    assert loop.advance(0.0175) == 17
+    loop.give_back(5)
+    # 12 steps simulated; the 5 returned plus the half step left wait in the accumulator.
+    assert loop.steps == 12
+    assert loop.sim_time == pytest.approx(0.012, abs=1e-15)
+    assert loop.accumulator == pytest.approx(0.0055, abs=1e-15)
+    # Nothing is lost: the next frame grants the returned steps again.
+    assert loop.advance(0.0) == 5
+    assert loop.sim_time == pytest.approx(0.017, abs=1e-15)
+    assert loop.accumulator == pytest.approx(0.0005, abs=1e-15)
+    loop.give_back(0)
+    assert loop.steps == 17
+    for k in (-1, 18):
+        with pytest.raises(ValueError, match=r"k must be an integer in \[0, 17\] \(the steps counted\), got"):
+            loop.give_back(k)
+
+
+def test_loop_hold_and_release_count_steps_as_they_run():
+    loop = FixedStepLoop(dt=1e-3, max_frame=0.25)
+    assert loop.advance(0.0102) == 10
+    acc = loop.accumulator
+    loop.hold(10)
+    assert loop.steps == 0 and loop.held == 10 and loop.sim_time == 0.0
+    loop.release(4)
+    assert loop.steps == 4 and loop.held == 6
+    assert loop.sim_time == pytest.approx(0.004, abs=1e-15)
+    with pytest.raises(ValueError, match=r"k must be an integer in \[0, 6\] \(the steps held\), got 7"):
+        loop.release(7)
+    with pytest.raises(ValueError, match=r"k must be an integer in \[0, 4\] \(the steps counted\), got 5"):
+        loop.hold(5)
+    assert loop.accumulator == acc           # holding is bookkeeping of steps, not of time
+    # Steps never released (a scripted pause ended the frame) are dropped by the next frame.
+    assert loop.advance(0.0008) == 1
+    assert loop.held == 0 and loop.steps == 5
+    assert loop.accumulator == pytest.approx(0.0002 + 0.0008 - 0.001, abs=1e-15)
+
+
 def test_loop_clamps_a_stall_and_reports_the_dropped_time():
     loop = FixedStepLoop(dt=1e-3, max_frame=0.25)
     assert loop.advance(5.0) == 250
@@ -166,3 +205,22 @@ def test_scripted_runs_do_not_depend_on_the_frame_rate():
         np.testing.assert_allclose(a["torques"], b["torques"], rtol=0, atol=1e-9)
         assert b["t"] == pytest.approx(1.5)
         assert b["events_handled"] == 4
+
+
+@pytest.mark.parametrize("scripted", [False, True])
+def test_until_stops_on_the_step_and_keeps_the_rest_in_the_accumulator(scripted):
+    """``run(until=...)`` ends exactly at ``until``; the surplus steps of the last frame go back to the loop."""
+    from twolink.app.app import Lab
+    from twolink.app.script import parse_script
+    from twolink.app.settings import Settings
+
+    clock = SimulatedClock()
+    lab = Lab(Settings(fps=60), headless=True, size=(640, 420), clock=clock)
+    script = parse_script({"events": [{"t": 0.05, "move": [1.2, 0.3]}]}) if scripted else None
+    rep = lab.run(until=0.105, script=script)
+    assert lab.loop.steps == 105 and rep["t"] == pytest.approx(0.105, abs=1e-12)
+    assert rep["frames"] == 7                                  # 7 frames of 1/60 s cover 0.105 s
+    assert lab.loop.held == 0
+    # Wall time = simulated time + what waits in the accumulator.
+    assert lab.loop.sim_time + lab.loop.accumulator == pytest.approx(clock.now, abs=1e-12)
+    assert lab.loop.accumulator == pytest.approx(7 / 60 - 0.105, abs=1e-12)

@@ -378,8 +378,7 @@ class Lab:
                 # Stop exactly at ``until``; the unused time stays in the accumulator.
                 cap = max(0, int(round((self._until - self.script_time) / self.loop.dt)) + n)
                 if n > cap:
-                    self.loop.steps -= n - cap
-                    self.loop.accumulator += (n - cap) * self.loop.dt
+                    self.loop.give_back(n - cap)
                     n = cap
             if not pending:
                 self._safe_advance(n)
@@ -398,7 +397,7 @@ class Lab:
         """Run ``n`` steps, applying scripted events at their times; returns the steps run."""
         dt = self.loop.dt
         done = 0
-        self.loop.steps -= n          # re-added chunk by chunk below
+        self.loop.hold(n)             # counted again chunk by chunk below, so events see their own time
         while True:
             self._deliver(pending, self.script_time)
             if self.paused or not self.running:
@@ -410,7 +409,7 @@ class Lab:
                 k = min(k, max(1, int(math.ceil((pending[0].t - self.script_time) / dt - 1e-6))))
             self._safe_advance(k)
             self.ctx.time = self.script_time
-            self.loop.steps += k
+            self.loop.release(k)
             done += k
         return done
 

@@ -9,6 +9,12 @@ time is clamped (``max_frame``): after a long stall (a dragged window, a
 debugger) the simulation skips ahead of real time instead of trying to
 catch up with thousands of steps, which would make the next frame slower
 still (the "spiral of death").
+
+A caller that must stop at an exact simulated time returns the surplus steps
+with :meth:`FixedStepLoop.give_back`; one that runs a frame's steps in chunks,
+with events in between that must see the time of the steps run so far, holds
+them back from the count and releases them chunk by chunk
+(:meth:`~FixedStepLoop.hold`, :meth:`~FixedStepLoop.release`).
 """
 
 from __future__ import annotations
@@ -36,9 +42,10 @@ class FixedStepLoop:
             raise ValueError(f"max_frame must be >= dt = {dt:g} s, got {max_frame!r}")
         self.dt = float(dt)
         self.max_frame = float(max_frame)
-        self.steps = 0          # physics steps run since the start
-        self.accumulator = 0.0  # real time not yet simulated (s), in [0, dt)
+        self.steps = 0          # physics steps counted since the start
+        self.accumulator = 0.0  # real time not yet simulated (s), in [0, dt) unless steps were given back
         self.dropped = 0.0      # real time cut by the clamp (s)
+        self.held = 0           # steps granted but held back from ``steps`` until released
 
     @property
     def sim_time(self) -> float:
@@ -68,7 +75,57 @@ class FixedStepLoop:
         n = int((self.accumulator + 1e-9 * self.dt) / self.dt)
         self.accumulator = max(self.accumulator - n * self.dt, 0.0)
         self.steps += n
+        self.held = 0
         return n
+
+    def give_back(self, k: int) -> None:
+        """Return the last ``k`` steps granted by :meth:`advance`: they run next frame instead.
+
+        ``steps`` drops by ``k`` (so ``sim_time`` by ``k * dt``) and the
+        accumulator grows by ``k * dt``, which the next :meth:`advance` grants
+        again. The app uses it to stop a frame exactly at a requested time.
+
+        Parameters
+        ----------
+        k : int
+            Steps to return, ``0 <= k <= steps``.
+        """
+        if not 0 <= k <= self.steps:
+            raise ValueError(f"k must be an integer in [0, {self.steps}] (the steps counted), got {k!r}")
+        self.steps -= k
+        self.accumulator += k * self.dt
+
+    def hold(self, k: int) -> None:
+        """Hold ``k`` granted steps back from ``steps`` until :meth:`release` counts them.
+
+        For a frame that runs its steps in chunks, with something in between
+        that must see the simulated time of the steps run so far (the app's
+        scripted events). Steps still held at the next :meth:`advance` are
+        dropped: their time is not simulated (a scripted pause or quit ends
+        the frame early).
+
+        Parameters
+        ----------
+        k : int
+            Steps to hold, ``0 <= k <= steps``.
+        """
+        if not 0 <= k <= self.steps:
+            raise ValueError(f"k must be an integer in [0, {self.steps}] (the steps counted), got {k!r}")
+        self.steps -= k
+        self.held += k
+
+    def release(self, k: int) -> None:
+        """Count ``k`` held steps again (they have run).
+
+        Parameters
+        ----------
+        k : int
+            Steps to release, ``0 <= k <= held``.
+        """
+        if not 0 <= k <= self.held:
+            raise ValueError(f"k must be an integer in [0, {self.held}] (the steps held), got {k!r}")
+        self.held -= k
+        self.steps += k
 
     def discard(self) -> None:
         """Forget the pending fraction of a step (used when pausing)."""
