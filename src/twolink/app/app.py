@@ -7,7 +7,7 @@ when headless), the four scenes and the fixed-step loop. Each frame it
 2. turns pygame events into scene calls in world coordinates,
 3. runs the whole physics steps the accumulator allows (scripted events are
    delivered between steps, at their exact simulated times),
-4. draws the scene's snapshot and the HUD.
+4. draws the scene's :class:`~twolink.app.scenes.base.Frame` and the HUD.
 """
 
 from __future__ import annotations
@@ -468,12 +468,12 @@ class Lab:
     # ------------------------------------------------------------ output
     def render(self) -> None:
         """Draw the current scene and the HUD onto the surface."""
-        from .draw import draw_snapshot
+        from .draw import draw_frame
         from .hud import draw_bottom, draw_help, draw_readouts
 
         pg = self.pygame
         snap = self.scene.snapshot()
-        draw_snapshot(self.surface, self.view, snap, self.settings, self.fonts.small, background=self.background)
+        draw_frame(self.surface, self.view, snap, self.settings, self.fonts.small, background=self.background)
         vx, vy, vw, vh = self.view_rect
         joints = snap.arm.joint_positions(snap.q)
         along = np.concatenate([joints[:-1] + f * (joints[1:] - joints[:-1]) for f in (0.25, 0.5, 0.75)])

@@ -1,6 +1,6 @@
-"""Draws a scene's :class:`~twolink.app.scenes.base.Snapshot` onto a pygame surface.
+"""Draws a scene's :class:`~twolink.app.scenes.base.Frame` onto a pygame surface.
 
-Drawing only reads the snapshot; it never changes a scene. All world-to-pixel
+Drawing only reads the frame; it never changes a scene. All world-to-pixel
 conversion goes through the :class:`~twolink.app.view.View`.
 """
 
@@ -370,8 +370,8 @@ def _draw_static(surface, view: View, snap, settings, points_layer: PointLayer |
         draw_wall(surface, view, *snap.wall, arm.base)
 
 
-def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None,
-                  grid_layer: GridLayer | None = None, background: BackgroundLayer | None = None) -> None:
+def draw_frame(surface, view: View, snap, settings, font=None, points_layer: PointLayer | None = None,
+               grid_layer: GridLayer | None = None, background: BackgroundLayer | None = None) -> None:
     """Draw one frame of a scene (everything inside the view's viewport).
 
     Parameters
@@ -380,8 +380,8 @@ def draw_snapshot(surface, view: View, snap, settings, font=None, points_layer: 
         Target surface.
     view : View
         World/screen map.
-    snap : Snapshot
-        The scene's snapshot.
+    snap : Frame
+        What the scene shows now (:meth:`Scene.snapshot`).
     settings : Settings
         For the display toggles (trail, ellipse, boundary).
     font : pygame.font.Font, optional

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .base import LabContext, Scene, Snapshot
+from .base import Frame, LabContext, Scene
 from .follow import FollowScene
 from .spring import SpringScene
 from .wall import WallScene
@@ -15,5 +15,5 @@ SCENE_CLASSES = {
     "workspace": WorkspaceScene,
 }
 
-__all__ = ["LabContext", "Scene", "Snapshot", "SCENE_CLASSES",
+__all__ = ["Frame", "LabContext", "Scene", "SCENE_CLASSES",
            "FollowScene", "WallScene", "SpringScene", "WorkspaceScene"]

@@ -1,10 +1,14 @@
-"""What every scene shares: the context, the snapshot handed to the drawer, history.
+"""What every scene shares: the context, the frame handed to the drawer, history.
 
 A scene holds state and handles input in *world* coordinates; it never draws
 and never imports pygame. The app turns mouse and key events into calls of
 ``on_move``, ``on_click``, ``on_right_click``, ``on_cancel`` and ``on_tab``,
-calls ``step()`` once per fixed physics step, and hands ``snapshot()`` to
-:mod:`twolink.app.draw`.
+runs the physics with ``advance(n)`` (each frame's whole steps, in chunks
+where scripted events fall between them), and hands the :class:`Frame` that
+``snapshot()`` returns to :mod:`twolink.app.draw`.
+
+:class:`Frame` is what the drawer reads; it is not :class:`twolink.sim.Snapshot`,
+the simulator's own copy of its state.
 """
 
 from __future__ import annotations
@@ -85,8 +89,8 @@ class LabContext:
 
 
 @dataclasses.dataclass
-class Snapshot:
-    """Everything the drawer needs for one frame, in world units (m, rad, N, N m)."""
+class Frame:
+    """Everything the drawer and the HUD need for one picture, in world units (m, rad, N, N m)."""
 
     scene: str
     mode: str
@@ -244,7 +248,8 @@ class Scene:
         """Minimal state: q, qd, ee, target, torques, force (SI)."""
         raise NotImplementedError
 
-    def snapshot(self) -> Snapshot:
+    def snapshot(self) -> Frame:
+        """What the drawer and the HUD show of the scene now."""
         raise NotImplementedError
 
     def report(self) -> dict:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Q_START, Scene, Snapshot
+from .base import Q_START, Frame, Scene
 
 RETARGET_TOL = 1e-5   # m; smaller cursor moves do not replan
 
@@ -119,7 +119,7 @@ class FollowScene(Scene):
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": self._torques(),
                 "target": None if self.aim is None else reached, "force": None}
 
-    def snapshot(self) -> Snapshot:
+    def snapshot(self) -> Frame:
         sim = self.sim
         st = self.state()
         reach_line = None
@@ -137,7 +137,7 @@ class FollowScene(Scene):
         if reach_line is not None:
             readouts.append(("out of reach by", f"{np.hypot(*(reach_line[0] - reach_line[1])):.3f} m"))
         instruction = ("Move the mouse: the arm follows the small circle.  Tab: kinematic / dynamic.")
-        return Snapshot(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
-                        ee=st["ee"], torques=np.asarray(st["torques"]), energy=sim.arm.energy(sim.q, sim.qd),
-                        target=st["target"], cursor=self.cursor, reach_line=reach_line,
-                        trail=self._trail_array(), instruction=instruction, readouts=readouts)
+        return Frame(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
+                     ee=st["ee"], torques=np.asarray(st["torques"]), energy=sim.arm.energy(sim.q, sim.qd),
+                     target=st["target"], cursor=self.cursor, reach_line=reach_line,
+                     trail=self._trail_array(), instruction=instruction, readouts=readouts)

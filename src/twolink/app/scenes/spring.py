@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Scene, Snapshot
+from .base import Frame, Scene
 
 INSTRUCTIONS = {
     ("location", "spring"): "Click a target: the arm goes there, then springs back.  Right-click: equilibrium.",
@@ -158,7 +158,7 @@ class SpringScene(Scene):
             self._zeta_key = key
         return self._zeta
 
-    def snapshot(self) -> Snapshot:
+    def snapshot(self) -> Frame:
         sim = self.sim
         st = self.state()
         ee = st["ee"]
@@ -172,9 +172,9 @@ class SpringScene(Scene):
         phase = self.phase if self.phase in ("move", "drag") else "spring"
         key = (self.mode, phase) if (self.mode, phase) in INSTRUCTIONS else (self.mode, "spring")
         label = "drag force" if phase == "drag" else "spring force"
-        return Snapshot(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
-                        ee=ee, torques=np.asarray(sim.tau), energy=sim.arm.energy(sim.q, sim.qd),
-                        target=st["target"], draw_target=phase == "move", cursor=self.cursor,
-                        force=st["force"], force_label=label, rest=self.rest, spring=(self.rest, ee),
-                        grabbed=phase == "drag", trail=self._trail_array(), instruction=INSTRUCTIONS[key],
-                        readouts=readouts)
+        return Frame(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
+                     ee=ee, torques=np.asarray(sim.tau), energy=sim.arm.energy(sim.q, sim.qd),
+                     target=st["target"], draw_target=phase == "move", cursor=self.cursor,
+                     force=st["force"], force_label=label, rest=self.rest, spring=(self.rest, ee),
+                     grabbed=phase == "drag", trail=self._trail_array(), instruction=INSTRUCTIONS[key],
+                     readouts=readouts)

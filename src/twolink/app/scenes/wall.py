@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Q_START, Scene, Snapshot
+from .base import Q_START, Frame, Scene
 
 MIN_WALL = 0.02   # m; shorter walls are treated as "two clicks on one spot"
 
@@ -219,7 +219,7 @@ class WallScene(Scene):
         rep["phase"] = getattr(sim.controller, "phase", "")
         return rep
 
-    def snapshot(self) -> Snapshot:
+    def snapshot(self) -> Frame:
         sim = self.sim
         st = self.state()
         wall = (self.a, self.b) if self.b is not None else None
@@ -239,10 +239,10 @@ class WallScene(Scene):
 
             n = Wall(tuple(self.a), tuple(self.b)).normal(sim.arm.base)
             readouts.append(("normal force", f"{float(np.dot(f, n)):8.3f} N  (set F = {self.settings.force:g} N)"))
-        return Snapshot(scene=self.name, mode="", t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
-                        ee=st["ee"], torques=np.asarray(sim.tau), energy=sim.arm.energy(sim.q, sim.qd),
-                        target=st["target"], cursor=self.cursor, force=f, force_label="contact force",
-                        arrow=arrow, wall=wall, wall_preview=preview,
-                        wall_points=tuple(p for p in (self.a,) if p is not None and self.b is None),
-                        projected=projected, contact_point=self.point if self.stage == 4 else None,
-                        trail=self._trail_array(), instruction=INSTRUCTIONS[self.stage], readouts=readouts)
+        return Frame(scene=self.name, mode="", t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
+                     ee=st["ee"], torques=np.asarray(sim.tau), energy=sim.arm.energy(sim.q, sim.qd),
+                     target=st["target"], cursor=self.cursor, force=f, force_label="contact force",
+                     arrow=arrow, wall=wall, wall_preview=preview,
+                     wall_points=tuple(p for p in (self.a,) if p is not None and self.b is None),
+                     projected=projected, contact_point=self.point if self.stage == 4 else None,
+                     trail=self._trail_array(), instruction=INSTRUCTIONS[self.stage], readouts=readouts)

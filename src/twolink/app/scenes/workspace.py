@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .base import Q_START, Scene, Snapshot
+from .base import Q_START, Frame, Scene
 
 MAX_POINTS = 250_000   # more would only slow the drawing; the sweep is thinned beyond this
 
@@ -95,7 +95,7 @@ class WorkspaceScene(Scene):
                          "convention": self.settings.angles}
         return rep
 
-    def snapshot(self) -> Snapshot:
+    def snapshot(self) -> Frame:
         s = self.settings
         arm = self.arm
         reach_line = None
@@ -108,12 +108,12 @@ class WorkspaceScene(Scene):
             ("sweep", f"{n_pts} points, dq1 = {math.degrees(s.dq1):.2f}, dq2 = {math.degrees(s.dq2):.2f} deg"),
             ("area (exact)", f"{self.area:.4f} m^2"),
         ]
-        return Snapshot(scene=self.name, mode="", t=self.t, arm=arm, q=self.q.copy(), qd=np.zeros(2),
-                        ee=arm.fk(self.q), torques=arm.gravity(self.q), energy=arm.energy(self.q, np.zeros(2)),
-                        target=self.target, cursor=self.cursor, reach_line=reach_line, points=self.points,
-                        boundary=self.loops, readouts=readouts,
-                        instruction="Move the mouse: the arm reaches the closest workspace point. "
-                                    "Edit ranges, dq1, dq2, convention in the panel.")
+        return Frame(scene=self.name, mode="", t=self.t, arm=arm, q=self.q.copy(), qd=np.zeros(2),
+                     ee=arm.fk(self.q), torques=arm.gravity(self.q), energy=arm.energy(self.q, np.zeros(2)),
+                     target=self.target, cursor=self.cursor, reach_line=reach_line, points=self.points,
+                     boundary=self.loops, readouts=readouts,
+                     instruction="Move the mouse: the arm reaches the closest workspace point. "
+                                 "Edit ranges, dq1, dq2, convention in the panel.")
 
 
 def _sweep(arm, limits, dq1: float, dq2: float):
