@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .keys import KEY_BY_NAME, KEY_BY_TOGGLE
 from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock
 from .scenes import SCENE_CLASSES
 from .scenes.base import LabContext
@@ -91,6 +92,8 @@ class Lab:
         from .draw import BackgroundLayer
         from .hud import Panel
 
+        # pygame key name -> bound method, from the one key table (a missing handler fails here)
+        self.key_handlers = {name: getattr(self, f"key_{key.action}") for name, key in KEY_BY_NAME.items()}
         self.panel = Panel()
         self.background = BackgroundLayer()   # grid, workspace points and boundary, wall: redrawn on change only
         self.scenes: dict = {}
@@ -216,54 +219,82 @@ class Lab:
             self.refit()
 
     def press(self, key: str, shift: bool = False) -> None:
-        """Handle a key by its pygame name (see the H overlay)."""
+        """Handle a key by its pygame name; :data:`twolink.app.keys.KEYS` says what each does."""
+        handler = self.key_handlers.get(key)
+        if handler is not None:
+            handler(key, shift)
+
+    # ------------------------------------------------------------ key handlers (bound in keys.KEYS)
+    def key_scene(self, key: str, shift: bool = False) -> None:
+        """1 2 3 4: switch to that scene."""
+        self.switch(SCENES[int(key) - 1])
+
+    def key_mode(self, key: str, shift: bool = False) -> None:
+        """Tab: the scene's next mode."""
+        self._guarded(self.scene.on_tab)
+
+    def key_pause(self, key: str, shift: bool = False) -> None:
+        """Space: pause or resume."""
+        self.paused = not self.paused
+        self.loop.discard()
+        self.ctx.message("paused" if self.paused else "running")
+
+    def key_reset(self, key: str, shift: bool = False) -> None:
+        """R: reset the scene."""
+        self._guarded(self.scene.reset)
+        self.ctx.message(f"{self.scene.name}: reset")
+
+    def key_cancel(self, key: str, shift: bool = False) -> None:
+        """Esc: close the help, or else cancel the scene's current interaction."""
+        if self.help:
+            self.help = False
+        else:
+            self._guarded(self.scene.on_cancel)
+
+    def key_screenshot(self, key: str, shift: bool = False) -> None:
+        """S: save a screenshot into the save directory."""
+        path = self.screenshot()
+        self.ctx.message(f"screenshot saved to {path}")
+
+    def key_figure(self, key: str, shift: bool = False) -> None:
+        """P: save a figure of the last 10 s into the save directory."""
+        try:
+            path = self.figure()
+            self.ctx.message(f"figure of the last 10 s saved to {path}")
+        except (ValueError, OSError) as exc:
+            self.ctx.message(f"no figure: {exc}")
+
+    def key_help(self, key: str, shift: bool = False) -> None:
+        """H: show or hide the help overlay."""
+        self.help = not self.help
+
+    def key_quit(self, key: str, shift: bool = False) -> None:
+        """Q: quit."""
+        self.running = False
+
+    def key_toggle(self, key: str, shift: bool = False) -> None:
+        """T E B L: flip the key's display setting."""
+        toggle = KEY_BY_NAME[key].toggle
         s = self.settings
-        if key in ("1", "2", "3", "4"):
-            self.switch(SCENES[int(key) - 1])
-        elif key == "tab":
-            self._guarded(self.scene.on_tab)
-        elif key == "space":
-            self.paused = not self.paused
-            self.loop.discard()
-            self.ctx.message("paused" if self.paused else "running")
-        elif key == "r":
-            self._guarded(self.scene.reset)
-            self.ctx.message(f"{self.scene.name}: reset")
-        elif key == "h":
-            self.help = not self.help
-        elif key == "s":
-            path = self.screenshot()
-            self.ctx.message(f"screenshot saved to {path}")
-        elif key == "p":
-            try:
-                path = self.figure()
-                self.ctx.message(f"figure of the last 10 s saved to {path}")
-            except (ValueError, OSError) as exc:
-                self.ctx.message(f"no figure: {exc}")
-        elif key == "escape":
-            if self.help:
-                self.help = False
-            else:
-                self._guarded(self.scene.on_cancel)
-        elif key == "q":
-            self.running = False
-        elif key in ("t", "e", "b", "l"):
-            attr = {"t": "trail", "e": "ellipse", "b": "boundary", "l": "use_limits"}[key]
-            setattr(s, attr, not getattr(s, attr))
-            if attr == "use_limits":
-                self._changed({"use_limits"})
-            label = {"trail": "trail", "ellipse": "manipulability ellipse", "boundary": "workspace boundary",
-                     "use_limits": "joint ranges in every scene"}[attr]
-            self.ctx.message(f"{label}: {'on' if getattr(s, attr) else 'off'}")
-        elif key == "g":
-            self.apply_set({"gravity": not s.gravity})
-            self.ctx.message(f"gravity {'on' if s.gravity else 'off'}")
-        elif key in ("up", "down"):
-            self.panel.move_selection(s.scene, -1 if key == "up" else 1)
-        elif key in ("left", "right", "page up", "page down"):
-            name, index = self.panel.selected_row(s.scene)
-            direction = 1 if key in ("right", "page up") else -1
-            self.nudge(name, index, direction, shift or key.startswith("page"))
+        setattr(s, toggle.attr, not getattr(s, toggle.attr))
+        if toggle.attr in ALL_NAMES:      # the scenes depend on it (use_limits)
+            self._changed({toggle.attr})
+        self.ctx.message(f"{toggle.message}: {'on' if getattr(s, toggle.attr) else 'off'}")
+
+    def key_gravity(self, key: str, shift: bool = False) -> None:
+        """G: gravity on or off."""
+        self.apply_set({"gravity": not self.settings.gravity})
+        self.ctx.message(f"gravity {'on' if self.settings.gravity else 'off'}")
+
+    def key_select(self, key: str, shift: bool = False) -> None:
+        """Up, Down: select the previous or next panel row."""
+        self.panel.move_selection(self.settings.scene, -1 if key == "up" else 1)
+
+    def key_nudge(self, key: str, shift: bool = False) -> None:
+        """Left, Right (Shift: big steps), PgDn, PgUp (big steps): change the selected parameter."""
+        name, index = self.panel.selected_row(self.settings.scene)
+        direction = 1 if key in ("right", "page up") else -1
+        self.nudge(name, index, direction, shift or key.startswith("page"))
 
     def nudge(self, name: str, index, direction: int, big: bool = False) -> None:
         for msg in self.settings.nudge(name, direction, big, index):
@@ -284,8 +315,7 @@ class Lab:
             _, name, index, direction = action
             self.nudge(name, index, direction, self.shift)
         elif kind == "toggle":
-            key = {"trail": "t", "ellipse": "e", "boundary": "b", "use_limits": "l"}[action[1]]
-            self.press(key)
+            self.press(KEY_BY_TOGGLE[action[1]].names[0])
         return True
 
     def in_panel(self, pos) -> bool:

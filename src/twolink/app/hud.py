@@ -13,6 +13,7 @@ import numpy as np
 import pygame
 
 from ..angles import deg_from_rad
+from .keys import HELP_ROWS, TOGGLE_KEYS
 from .settings import PARAM_BY_NAME, SCENES
 
 PANEL_W = 310
@@ -35,31 +36,18 @@ SCENE_ROWS = {
     "workspace": [("dq1", None), ("dq2", None), ("q1", 0), ("q1", 1), ("q2", 0), ("q2", 1), ("angles", None)],
 }
 COMMON_ROWS = [("fps", None), ("l1", None), ("l2", None), ("base", 0), ("base", 1), ("gravity", None)]
-TOGGLES = [("trail", "T", "trail"), ("ellipse", "E", "manipulability ellipse"),
-           ("boundary", "B", "workspace boundary"), ("use_limits", "L", "joint ranges in all scenes")]
+# (Settings attribute, key label, checkbox text) of the panel's "Show" list
+TOGGLES = [(key.toggle.attr, key.label, key.toggle.panel) for key in TOGGLE_KEYS]
 
-HELP = [
-    ("1 2 3 4", "scenes: follow, wall, spring, workspace (or click the tabs)"),
-    ("Tab", "mode: kinematic / dynamic (follow), location / drag (spring)"),
-    ("Space", "pause / resume"),
-    ("R", "reset the scene"),
-    ("Esc", "cancel the current interaction"),
-    ("S", "save a screenshot (PNG)"),
-    ("P", "save a figure of the last 10 s: q, qdot, tau, ee error, force"),
-    ("H", "show / hide this help"),
-    ("Q", "quit"),
-    ("T  E  B", "toggle trail, manipulability ellipse, workspace boundary"),
-    ("L", "apply the joint ranges (workspace panel) in every scene"),
-    ("G", "gravity on / off"),
-    ("Up Down", "select a parameter in the panel"),
-    ("Left Right", "change it (Shift or PgUp / PgDn: big steps); or its - / + buttons, or the wheel"),
-    ("", ""),
+# What the mouse does in each scene, listed under the keys in the help overlay.
+SCENE_HINTS = [
     ("follow", "move the mouse: the arm follows; out of reach it goes to the closest point"),
     ("wall", "click 1 stops the arm, 2 and 3 place the wall, 4 picks the point, 5 starts over"),
     ("spring", "location: click a target; drag: click to grab, click to release;"),
     ("", "right-click sets the equilibrium"),
     ("workspace", "swept points and exact boundary for the joint ranges; the arm follows the mouse"),
 ]
+HELP = [*HELP_ROWS, ("", ""), *SCENE_HINTS]
 
 
 # Rendered text by (font, text, colour): most lines on screen do not change from frame to frame. The

@@ -29,6 +29,7 @@ import dataclasses
 import math
 import sys
 
+from .keys import KEY_NAMES
 from .settings import SCENES, check_value
 
 if sys.version_info >= (3, 11):
@@ -37,12 +38,6 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 ACTIONS = ("move", "click", "right_click", "key", "set")
-
-# Keys the lab responds to, by pygame name (pygame.key.name()).
-KEY_NAMES = (
-    "1", "2", "3", "4", "tab", "space", "r", "h", "s", "p", "escape", "q",
-    "t", "e", "b", "l", "g", "up", "down", "left", "right", "page up", "page down",
-)
 
 
 @dataclasses.dataclass(frozen=True)
