@@ -141,3 +141,16 @@ def test_cli_parameters_reach_the_lab_and_are_clamped_with_a_warning(tmp_path, c
     assert "clamped" in capsys.readouterr().err
     rep = json.loads(report.read_text())
     assert rep["k"] == 10000.0 and rep["rest"] == [0.9, 0.4]
+
+
+def test_lab_option_choices_are_the_settings_tables():
+    """lab_cmd spells the lab's choices out (so --help needs no app import); they must match the settings."""
+    from twolink.app import settings
+    from twolink.cli import build_parser, lab_cmd
+
+    lab = build_parser()._subparsers._group_actions[0].choices["lab"]
+    choices = {a.dest: tuple(a.choices) for a in lab._actions if a.choices}
+    assert lab_cmd.SCENE_CHOICES == settings.SCENES == choices["scene"]
+    assert choices["mode"] == settings.FOLLOW_MODES + settings.SPRING_MODES
+    assert choices["path"] == settings.FOLLOW_PATHS
+    assert set(choices["angles"]) == set(settings.ANGLE_CONVENTIONS)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import re
@@ -16,6 +17,7 @@ import pytest
 import twolink
 from twolink import Arm, cli
 from twolink.cli import _common
+from twolink.sim import INTEGRATORS, SimulationError
 
 
 def run(*args):
@@ -75,19 +77,23 @@ def fake_cli(monkeypatch):
             raise FileNotFoundError(2, "No such file or directory", "out/x.csv")
         if args.fail == "key":
             raise KeyboardInterrupt
+        if args.fail == "sim":
+            raise SimulationError("the run diverged at t = 0.25 s\n  (joint rates not finite)", t=0.25)
+        if args.fail == "runtime":
+            raise RuntimeError("a bug, not a diverging run")
         return 0
 
     def register(sub):
         p = sub.add_parser("fake", help="a test command")
         _common.add_arm_args(p)
         _common.add_output_args(p)
-        p.add_argument("--fail", choices=["value", "os", "key"])
+        p.add_argument("--fail", choices=["value", "os", "key", "sim", "runtime"])
         p.add_argument("--count", type=int, default=1)
         p.set_defaults(handler=handler)
 
     mod.register = register
     monkeypatch.setitem(sys.modules, mod.__name__, mod)
-    monkeypatch.setattr(cli, "COMMANDS", (mod.__name__, "twolink.cli.no_such_command_module"))
+    monkeypatch.setattr(cli, "COMMANDS", (mod.__name__,))
     return calls
 
 
@@ -119,6 +125,53 @@ def test_errors_become_one_line_and_exit_2(fake_cli, capsys, argv, match):
 
 def test_keyboard_interrupt_exits_130(fake_cli):
     assert cli.main(["fake", "--fail", "key"]) == 130
+
+
+def test_simulation_error_becomes_one_line_and_exit_1(fake_cli, capsys):
+    assert cli.main(["fake", "--fail", "sim"]) == 1
+    err = capsys.readouterr().err
+    assert err == "twolink: error: simulation failed: the run diverged at t = 0.25 s (joint rates not finite)\n"
+
+
+def test_other_runtime_errors_are_not_taken_for_a_diverged_run(fake_cli):
+    with pytest.raises(RuntimeError, match="a bug"):
+        cli.main(["fake", "--fail", "runtime"])
+
+
+def test_every_listed_command_module_exists():
+    for name in cli.COMMANDS:
+        assert hasattr(importlib.import_module(name), "register"), name
+
+
+def test_building_the_parser_imports_no_heavy_module():
+    code = ("import sys; from twolink import cli; cli.build_parser(); "
+            "print(sorted(m for m in ('numba', 'matplotlib', 'pygame', 'scipy') if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("argv", [["simulate", "follow", "--target", "1", "1"],
+                                  ["sweep", "spring", "--k", "0:1:2", "--b", "0:1:2", "--start", "1", "0",
+                                   "--rest", "1", "0.2", "--out", "m.png"]])
+def test_integrator_choices_are_the_simulators(argv, capsys):
+    parser = cli.build_parser()
+    for name in INTEGRATORS:
+        assert parser.parse_args([*argv, "--integrator", name]).integrator == name
+    assert cli.main([*argv, "--integrator", "euler"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'euler' (choose from " + ", ".join(map(repr, INTEGRATORS)) + ")" in err
+
+
+def test_sim_settings_checks_the_configs_integrator(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[sim]\nintegrator = "euler"\n')
+    args = cli.build_parser().parse_args(["simulate", "follow", "--target", "1", "1", "--config", str(cfg)])
+    with pytest.raises(ValueError, match=r"^integrator must be one of rk4, semi-implicit-euler, dop853, got 'euler'$"):
+        _common.sim_settings(args, 1.0)
+    cfg.write_text('[sim]\nintegrator = "dop853"\ndt = 0.002\n')
+    assert _common.sim_settings(args, 1.5) == {"dt": 0.002, "integrator": "dop853", "control_dt": None,
+                                                "duration": 1.5, "torque_limits": None}
 
 
 def test_parse_span_and_grid():

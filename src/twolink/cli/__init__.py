@@ -4,7 +4,8 @@ Each subcommand lives in its own module exposing ``register(subparsers)``;
 the module's heavy imports happen inside its handler, so ``twolink --help``
 stays fast. This is the only place that turns errors into exit codes: a
 ``ValueError`` (bad input) or ``OSError`` (a file) becomes one line on stderr
-and exit status 2.
+and exit status 2; a :class:`twolink.sim.SimulationError` (a run diverged)
+one line saying so and exit status 1.
 """
 
 from __future__ import annotations
@@ -16,8 +17,7 @@ import sys
 
 from .._version import __version__
 
-# Subcommand modules, in the order they appear in --help. A module that does
-# not exist yet is skipped, so the CLI grows as the features land.
+# Subcommand modules, in the order they appear in --help.
 COMMANDS = (
     "twolink.cli.simulate_cmd",
     "twolink.cli.sweep_cmd",
@@ -44,13 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"twolink {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        mod.register(sub)
+        importlib.import_module(name).register(sub)
     return parser
 
 
@@ -98,11 +92,22 @@ def main(argv=None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except (ValueError, OSError) as exc:
-        msg = " ".join(str(exc).split()) or type(exc).__name__
-        print(f"twolink: error: {msg}", file=sys.stderr)
+        print(f"twolink: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:
+        from ..sim import SimulationError  # already imported if a run raised it
+
+        if not isinstance(exc, SimulationError):
+            raise
+        # The message says when the run diverged (simulated time) and what to change.
+        print(f"twolink: error: simulation failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -39,6 +39,47 @@ def arm_from_args(args):
     return arm_from_config(config, l1=args.l1, l2=args.l2, m1=args.m1, m2=args.m2, g=args.g, base=base)
 
 
+def add_sim_args(parser: argparse.ArgumentParser) -> None:
+    """``--dt --integrator --control-dt --duration --torque-limit``."""
+    from ..sim import INTEGRATORS  # light: twolink.sim imports numba only when it runs
+
+    g = parser.add_argument_group("simulation")
+    g.add_argument("--dt", type=float, metavar="S", help="physics step (s), default 0.001 or the config's [sim] dt")
+    g.add_argument("--integrator", choices=INTEGRATORS,
+                   help="integrator (default rk4; dop853 is an adaptive reference)")
+    g.add_argument("--control-dt", type=float, metavar="S", help="controller period (s), a multiple of dt")
+    g.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
+    g.add_argument("--torque-limit", type=float, nargs=2, metavar=("T1", "T2"),
+                   help="per-joint motor torque limits (N m)")
+
+
+def sim_settings(args, default_duration: float) -> dict:
+    """dt, integrator, control_dt and duration from the options, then the config's [sim], then defaults."""
+    from .._validate import check_positive
+    from ..sim import INTEGRATORS
+
+    cfg = load_args_config(args).get("sim", {})
+
+    def pick(name, key, default):
+        value = getattr(args, name, None)
+        return cfg.get(key, default) if value is None else value
+
+    dt = check_positive("dt", pick("dt", "dt", 1e-3))
+    integrator = pick("integrator", "integrator", "rk4")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    control_dt = pick("control_dt", "control_dt", None)
+    if control_dt is not None:
+        control_dt = check_positive("control-dt", control_dt)
+    duration = check_positive("duration", pick("duration", "duration", default_duration))
+    limits = getattr(args, "torque_limit", None)
+    if limits is not None:
+        for i, v in enumerate(limits):
+            check_positive(f"torque-limit T{i + 1}", v)
+    return {"dt": dt, "integrator": integrator, "control_dt": control_dt, "duration": duration,
+            "torque_limits": limits}
+
+
 def add_output_args(parser: argparse.ArgumentParser) -> None:
     """``--csv --npz --plot --gif --json``."""
     g = parser.add_argument_group("output")
@@ -109,16 +150,22 @@ def to_jsonable(obj):
     return obj
 
 
+def _finite_or_null(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _finite_or_null(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite_or_null(x) for x in v]
+    return v
+
+
+def write_json(obj, fh) -> None:
+    """Write one JSON object (indented, newline-terminated) to ``fh``. Non-finite floats become ``null``."""
+    json.dump(_finite_or_null(to_jsonable(obj)), fh, indent=2, allow_nan=False)
+    fh.write("\n")
+
+
 def print_json(obj) -> None:
     """Print one JSON object on stdout. Non-finite floats become ``null``."""
-    def clean(v):
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, list):
-            return [clean(x) for x in v]
-        return v
-
-    json.dump(clean(to_jsonable(obj)), sys.stdout, indent=2, allow_nan=False)
-    sys.stdout.write("\n")
+    write_json(obj, sys.stdout)

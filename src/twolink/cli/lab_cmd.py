@@ -6,11 +6,10 @@ missing, so ``twolink --help`` never needs it.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 
-from ._common import add_arm_args, load_args_config, to_jsonable
+from ._common import add_arm_args, load_args_config, write_json
 
 SCENE_CHOICES = ("follow", "wall", "spring", "workspace")
 INSTALL_HINT = "the lab needs pygame-ce: pip install 'pygame-ce>=2.4'"
@@ -170,21 +169,8 @@ def run_lab(args) -> int:
         lab.close()
     if args.report:
         with open(args.report, "w") as fh:
-            json.dump(_clean(to_jsonable(report)), fh, indent=2, allow_nan=False)
-            fh.write("\n")
+            write_json(report, fh)
     return 0
-
-
-def _clean(v):
-    import math
-
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_clean(x) for x in v]
-    return v
 
 
 def run_demo(args) -> int:

@@ -6,51 +6,11 @@ output, is SI with angles in radians.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 
-from ._common import add_arm_args, add_output_args, arm_from_args, load_args_config, print_json, rad
+from ._common import add_arm_args, add_output_args, add_sim_args, arm_from_args, print_json, rad, sim_settings
 
 SETTLE_TOL = 1e-3   # m: follow and wall settle when within 1 mm of the goal
-
-
-def add_sim_args(parser: argparse.ArgumentParser) -> None:
-    """``--dt --integrator --control-dt --duration --torque-limit``."""
-    g = parser.add_argument_group("simulation")
-    g.add_argument("--dt", type=float, metavar="S", help="physics step (s), default 0.001 or the config's [sim] dt")
-    g.add_argument("--integrator", choices=("rk4", "semi-implicit-euler", "dop853"),
-                   help="integrator (default rk4; dop853 is an adaptive reference)")
-    g.add_argument("--control-dt", type=float, metavar="S", help="controller period (s), a multiple of dt")
-    g.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
-    g.add_argument("--torque-limit", type=float, nargs=2, metavar=("T1", "T2"),
-                   help="per-joint motor torque limits (N m)")
-
-
-def sim_settings(args, default_duration: float) -> dict:
-    """dt, integrator, control_dt and duration from the options, then the config's [sim], then defaults."""
-    from .._validate import check_positive
-
-    cfg = load_args_config(args).get("sim", {})
-
-    def pick(name, key, default):
-        value = getattr(args, name, None)
-        return cfg.get(key, default) if value is None else value
-
-    dt = check_positive("dt", pick("dt", "dt", 1e-3))
-    integrator = pick("integrator", "integrator", "rk4")
-    if integrator not in ("rk4", "semi-implicit-euler", "dop853"):
-        raise ValueError(f"integrator must be one of rk4, semi-implicit-euler, dop853, got {integrator!r}")
-    control_dt = pick("control_dt", "control_dt", None)
-    if control_dt is not None:
-        control_dt = check_positive("control-dt", control_dt)
-    duration = check_positive("duration", pick("duration", "duration", default_duration))
-    limits = getattr(args, "torque_limit", None)
-    if limits is not None:
-        for i, v in enumerate(limits):
-            check_positive(f"torque-limit T{i + 1}", v)
-    return {"dt": dt, "integrator": integrator, "control_dt": control_dt, "duration": duration,
-            "torque_limits": limits}
 
 
 def register(subparsers) -> None:
@@ -166,11 +126,6 @@ def _report(args, out: dict, lines: list[str]) -> int:
     return 0
 
 
-def _simulation_failed(exc) -> int:
-    print(f"twolink: error: simulation failed: {' '.join(str(exc).split())}", file=sys.stderr)
-    return 1
-
-
 def _fmt(v, unit="", digits=4):
     if v is None:
         return "n/a"
@@ -187,7 +142,6 @@ def run_follow(args) -> int:
 
     from .._validate import check_number, check_positive
     from ..control import ComputedTorque, KinematicFollower
-    from ..sim import SimulationError
 
     from .._validate import check_int
 
@@ -207,10 +161,7 @@ def run_follow(args) -> int:
                               path=args.path)
         default_duration = args.tf + 1.0
     settings = sim_settings(args, default_duration)
-    try:
-        res = _run(arm, ctrl, q0, settings)
-    except SimulationError as exc:
-        return _simulation_failed(exc)
+    res = _run(arm, ctrl, q0, settings)
     reached = np.asarray(ctrl.reached, dtype=float)
     final_ee = res.ee[-1]
     final_error = float(np.linalg.norm(final_ee - reached))
@@ -250,7 +201,7 @@ def run_wall(args) -> int:
     import numpy as np
 
     from ..control import WallPush
-    from ..sim import Env, SimulationError, Wall
+    from ..sim import Env, Wall
 
     arm = arm_from_args(args)
     wall = Wall(tuple(args.wall[:2]), tuple(args.wall[2:]), stiffness=args.stiffness, damping=args.damping,
@@ -258,10 +209,7 @@ def run_wall(args) -> int:
     ctrl = WallPush(wall, tuple(args.at), args.force, tf=args.tf)
     q0 = np.array([rad(args.start_deg[0]), rad(args.start_deg[1])])
     settings = sim_settings(args, float(ctrl.tf) + ctrl.standoff / ctrl.approach_speed + 1.5)
-    try:
-        res = _run(arm, ctrl, q0, settings, env=Env([wall]))
-    except SimulationError as exc:
-        return _simulation_failed(exc)
+    res = _run(arm, ctrl, q0, settings, env=Env([wall]))
     n = ctrl.normal
     force = res.f_contact[-1]
     q = res.q[-1]
@@ -292,17 +240,13 @@ def run_wall(args) -> int:
 def run_spring(args) -> int:
     import numpy as np
 
-    from ..sim import SimulationError
     from ..sweep import spring_metrics, spring_setup  # the metrics `sweep spring` maps, defined once
 
     arm = arm_from_args(args)
     ctrl, q0 = spring_setup(arm, args.k, args.b, args.rest, args.start, args.elbow,
                             not args.no_gravity_compensation)
     settings = sim_settings(args, 3.0)
-    try:
-        res = _run(arm, ctrl, q0, settings)
-    except SimulationError as exc:
-        return _simulation_failed(exc)
+    res = _run(arm, ctrl, q0, settings)
     rest = np.asarray(args.rest, dtype=float)
     m = spring_metrics(res.t, res.ee, res.tau, rest, args.start)
     modes = ctrl.modes(arm, arm.ik_near(rest, q0))

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import sys
 
-from ._common import add_arm_args, arm_from_args, parse_grid, print_json
-from .simulate_cmd import add_sim_args
+from ._common import add_arm_args, add_sim_args, arm_from_args, parse_grid, print_json, sim_settings
 
 # Show a progress bar from this many simulated arm-steps on: about half a second of work for the
 # compiled kernel; the numpy reference is about 20x slower per arm-step.
@@ -58,10 +57,9 @@ def register(subparsers) -> None:
 def run_spring_sweep(args) -> int:
     import numpy as np
 
+    from .._kernels import enabled as jit_enabled
     from ..parallel import default_chunk_size
-    from ..sim import SimulationError
     from ..sweep import release_mass, spring_sweep
-    from .simulate_cmd import _simulation_failed, sim_settings
 
     k_lo, k_hi, nk = parse_grid("--k", args.k)
     b_lo, b_hi, nb = parse_grid("--b", args.b)
@@ -81,9 +79,7 @@ def run_spring_sweep(args) -> int:
     arm = arm_from_args(args)
     settings = sim_settings(args, 3.0)
     n_steps = max(1, int(round(settings["duration"] / settings["dt"])))
-    from .. import _kernels
-
-    compiled = _kernels.enabled() and settings["integrator"] in ("rk4", "semi-implicit-euler")
+    compiled = jit_enabled() and settings["integrator"] in ("rk4", "semi-implicit-euler")
     show_bar = (not args.json and sys.stderr.isatty()
                 and n_steps * runs >= (_PROGRESS_FROM if compiled else _PROGRESS_FROM_NUMPY))
     chunk_size = args.chunk_size
@@ -108,8 +104,6 @@ def run_spring_sweep(args) -> int:
                            control_dt=settings["control_dt"], torque_limits=settings["torque_limits"],
                            elbow=args.elbow, gravity_compensation=not args.no_gravity_compensation,
                            workers=args.workers, dask=args.dask, chunk_size=chunk_size, callback=progress)
-    except SimulationError as exc:
-        return _simulation_failed(exc)
     finally:
         if bar is not None:
             bar.close()
