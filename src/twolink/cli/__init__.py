@@ -99,7 +99,7 @@ def main(argv=None) -> int:
 
         if not isinstance(exc, SimulationError):
             raise
-        # The message says when the run diverged (simulated time) and what to change.
+        # A diverged run says at which simulated time and what to change; exit 1, not 2: the input was valid.
         print(f"twolink: error: simulation failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
