@@ -41,7 +41,8 @@ def test_workspace_preset_json(capsys):
 
 
 def test_workspace_full_rotation_and_overrides(capsys):
-    data = run_json(capsys, "workspace", "--l1", "0.5", "--l2", "0.25", "--base", "1", "2", "--dq1", "10", "--dq2", "10")
+    data = run_json(capsys, "workspace", "--l1", "0.5", "--l2", "0.25", "--base", "1", "2",
+                    "--dq1", "10", "--dq2", "10")
     assert data["area"] == pytest.approx(4 * math.pi * 0.5 * 0.25, rel=1e-9)
     assert data["points"] == 36 * 36
     np.testing.assert_allclose(data["bounds"]["x"], [0.25, 1.75])

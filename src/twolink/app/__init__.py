@@ -16,3 +16,17 @@ import os
 # pygame prints a greeting on import; the CLI's stdout is for results only.
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
+INSTALL_HINT = "the lab needs pygame-ce: pip install 'pygame-ce>=2.4'"
+
+
+class WindowError(RuntimeError):
+    """The lab's window could not be opened (no usable display)."""
+
+
+def require_pygame():
+    """Import pygame-ce, or raise ``ValueError`` with the install hint."""
+    try:
+        import pygame
+    except ImportError:
+        raise ValueError(INSTALL_HINT) from None
+    return pygame

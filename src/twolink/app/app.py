@@ -108,10 +108,15 @@ class Lab:
         if self.headless:
             self.surface = pg.Surface((w, h))
         else:
-            if self._window is None:
-                pg.display.init()
-                pg.display.set_caption("twolink lab")
-            self._window = pg.display.set_mode((w, h), pg.RESIZABLE)
+            from . import WindowError
+
+            try:
+                if self._window is None:
+                    pg.display.init()
+                    pg.display.set_caption("twolink lab")
+                self._window = pg.display.set_mode((w, h), pg.RESIZABLE)
+            except pg.error as exc:
+                raise WindowError(str(exc)) from None
             try:  # pygame-ce >= 2.5: let the window manager enforce the minimum size
                 pg.Window.from_display_module().minimum_size = MIN_SIZE
             except (AttributeError, pg.error):

@@ -117,7 +117,7 @@ def render_demo(out, tasks=tuple(SCRIPTS), size=(960, 600), gif_fps: float = 15.
         next_t = [0.0]
         palette = []
 
-        def grab(lab_):
+        def grab(lab_, next_t=next_t, period=period, palette=palette, frames=frames):
             if lab_.script_time + 1e-9 >= next_t[0]:
                 next_t[0] += period
                 lab_.render()

@@ -1,6 +1,7 @@
 """``twolink lab`` (the interactive pygame-ce lab, or a scripted headless run) and ``twolink demo``.
 
-pygame is imported inside the handlers only, with an install hint if it is
+The lab (:mod:`twolink.app`, the only package that imports pygame) is
+imported inside the handlers only, with an install hint if pygame-ce is
 missing, so ``twolink --help`` never needs it.
 """
 
@@ -12,7 +13,6 @@ import sys
 from ._common import add_arm_args, load_args_config, write_json
 
 SCENE_CHOICES = ("follow", "wall", "spring", "workspace")
-INSTALL_HINT = "the lab needs pygame-ce: pip install 'pygame-ce>=2.4'"
 
 
 def register(subparsers) -> None:
@@ -68,12 +68,9 @@ def register(subparsers) -> None:
 
 
 def _import_pygame():
-    from .. import app  # noqa: F401  (quiets pygame's import greeting)
+    from ..app import require_pygame  # (also quiets pygame's import greeting)
 
-    try:
-        import pygame  # noqa: F401  (only checking that it is installed)
-    except ImportError:
-        raise ValueError(INSTALL_HINT) from None
+    require_pygame()
 
 
 def display_available() -> bool:
@@ -147,13 +144,12 @@ def run_lab(args) -> int:
         settings.scene = args.scene
     size = tuple(args.size) if args.size else (script.size if script is not None and script.size else None)
 
-    import pygame
-
+    from ..app import WindowError
     from ..app.app import DEFAULT_SIZE, Lab
 
     try:
         lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir)
-    except pygame.error as exc:
+    except WindowError as exc:
         if args.fallback_demo:
             print(f"twolink lab: cannot open a window ({exc}); rendering the demo instead.")
             return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0)

@@ -140,10 +140,8 @@ def _vec(v, digits=4):
 def run_follow(args) -> int:
     import numpy as np
 
-    from .._validate import check_number, check_positive
+    from .._validate import check_int, check_number, check_positive
     from ..control import ComputedTorque, KinematicFollower
-
-    from .._validate import check_int
 
     arm = arm_from_args(args)
     check_int("steps", args.steps, 1)
