@@ -444,19 +444,22 @@ def bench_lab_frame(table, rounds=3, frames=120):
     frame, a push in progress, clicks. Times are medians over the frames, best of ``rounds``. The
     numpy column runs the same frames with the reference step loop (compiled steppers off).
     """
-    from twolink import sim as sim_mod
+    from twolink import _kernels
     from twolink.app.app import Lab
+    from twolink.sim import Simulator
 
+    step_kernels = _kernels.load("step")
     lab = Lab(headless=True, size=(1280, 800), render=False)
     try:
         for name in LAB_SCENARIOS:
             p, r = _lab_frames(lab, name, frames, rounds)
-            saved = dict(sim_mod._STEP_PATHS)
-            sim_mod._STEP_PATHS.clear()    # every step path declines: Simulator.step runs numpy
+            # Every compiled chunk declines, and kinematic chunks are not skipped: Simulator.step runs numpy.
+            saved = step_kernels.advance_simulator, Simulator._skip_kinematic
+            step_kernels.advance_simulator = Simulator._skip_kinematic = lambda *_args: 0
             try:
                 p_np, r_np = _lab_frames(lab, name, frames, 1)
             finally:
-                sim_mod._STEP_PATHS.update(saved)
+                step_kernels.advance_simulator, Simulator._skip_kinematic = saved
             table.add(f"lab frame, {name}: physics 1/60 s + render at 1280×800 (physics {p * 1e3:.2g} ms, "
                       f"render {r * 1e3:.2g} ms; numpy: physics {p_np * 1e3:.2g} ms)", p + r, numpy=p_np + r_np,
                       goal="≤ 4 ms", ok=p + r <= 4e-3)
