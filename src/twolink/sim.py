@@ -302,16 +302,16 @@ class Simulator:
         f_contact : array_like, shape (..., 2), optional
             The sensed contact force at the new state (N); computed here if None.
         """
-        self.q = np.array(q, dtype=float)
-        self.qd = np.array(qd, dtype=float)
+        self.q = _own(q, float)
+        self.qd = _own(qd, float)
         self._k += operator.index(steps)
         if tau is not None:
-            self.tau = np.array(tau, dtype=float)
+            self.tau = _own(tau, float)
         if saturated is not None:
-            self.saturated = np.array(saturated, dtype=bool)
+            self.saturated = _own(saturated, bool)
         if substeps is not None:
             self.substeps = int(substeps)
-        self.f_contact = self._sense() if f_contact is None else np.array(f_contact, dtype=float)
+        self.f_contact = self._sense() if f_contact is None else _own(f_contact, float)
 
     def step(self, n: int = 1):
         """Advance ``n`` physics steps of ``dt``.
@@ -382,6 +382,13 @@ class Simulator:
         self.adopt(last[0], last[1], n, tau=zero if ticked else None,
                    saturated=zero.astype(bool) if ticked else None, substeps=1 if ticked else None)
         return n
+
+
+def _own(x, dtype):
+    """A fresh array of ``x`` (a copy even when ``x`` is already an array of that type)."""
+    if type(x) is np.ndarray and x.dtype == dtype:
+        return x.copy()
+    return np.array(x, dtype=dtype)
 
 
 def _finite_state(q, qd, shape=None) -> bool:

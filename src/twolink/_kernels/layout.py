@@ -128,3 +128,12 @@ EV_SIZE = 4
 # ------------------------------------------------------------- spring sweep out
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
 N_METRICS = 5
+
+# Pairs that the adapters read and write as slices must stay adjacent.
+assert S_Q2 == S_Q1 + 1 and S_QD2 == S_QD1 + 1 and S_TAU2 == S_TAU1 + 1 and S_FC2 == S_FC1 + 1
+assert S_SAT2 == S_SAT1 + 1 and S_I2 == S_I1 + 1
+assert CT_KP2 == CT_KP1 + 1 and CT_KD2 == CT_KD1 + 1 and CT_KI2 == CT_KI1 + 1
+assert PD_KP2 == PD_KP1 + 1 and PD_KD2 == PD_KD1 + 1 and PD_QG2 == PD_QG1 + 1
+assert PL_END2 == PL_END1 + 1 and PL_VEND2 == PL_VEND1 + 1
+assert W_AY == W_AX + 1 and W_UY == W_UX + 1 and W_NY == W_NX + 1
+assert WP_CY == WP_CX + 1 and WP_NY == WP_NX + 1 and WP_UY == WP_UX + 1

@@ -182,6 +182,7 @@ def advance_simulator(sim, n: int) -> int:
     W = _walls_for(arm, sim.env)
     if W is None:
         return 0
+    dt, t0, k = sim.dt, sim.t0, sim.steps_taken
     if ctrl is None:
         kind, C, PL, phase, integ, model = PASSIVE, _NO_CONSTANTS, _NO_PLAN, 0, (0.0, 0.0), arm
     else:
@@ -195,17 +196,17 @@ def advance_simulator(sim, n: int) -> int:
     lim = _INF2 if limits is None else limits
     m = sim.control_steps
     S = np.empty(S_SIZE)
-    S[S_Q1], S[S_Q2] = sim.q
-    S[S_QD1], S[S_QD2] = sim.qd
-    S[S_TAU1], S[S_TAU2] = sim.tau
-    S[S_FC1], S[S_FC2] = sim.f_contact
-    S[S_SAT1], S[S_SAT2] = sim.saturated
+    S[S_Q1:S_Q2 + 1] = sim.q
+    S[S_QD1:S_QD2 + 1] = sim.qd
+    S[S_TAU1:S_TAU2 + 1] = sim.tau
+    S[S_FC1:S_FC2 + 1] = sim.f_contact
+    S[S_SAT1:S_SAT2 + 1] = sim.saturated
     S[S_PHASE] = phase
-    S[S_I1], S[S_I2] = integ
+    S[S_I1:S_I2 + 1] = integ
     S[S_SUBSTEPS] = sim.substeps
     total = 0
     while total < n:
-        k0 = sim.steps_taken
+        k0 = k + total
         left = n - total
         if -k0 % m < left:  # a controller tick comes in this call: the reference's guard runs there
             try:
@@ -215,7 +216,7 @@ def advance_simulator(sim, n: int) -> int:
         else:
             sub_tick = sim.substeps
         S[S_TICKED] = 0.0
-        done = advance(arm.packed, model.packed, W, kind, C, PL, _NO_REF, S, left, k0, m, sim.dt, sim.t0, sub_tick,
+        done = advance(arm.packed, model.packed, W, kind, C, PL, _NO_REF, S, left, k0, m, dt, t0, sub_tick,
                        method, lim, QD_LIMIT)
         if done:
             ticked = bool(S[S_TICKED])

@@ -131,11 +131,31 @@ class Controller:
         """Whether the compiled law of ``cls`` is this controller's: True for ``cls`` itself, not a subclass."""
         return type(self) is cls
 
+    def _kernel_tables(self, key: tuple, build):
+        """``build()`` (the constants and plan tables), made again only when an object in ``key`` changes.
+
+        ``key`` holds the very objects the tables are made from (gain arrays, which the
+        controllers keep read-only, the plan, floats). The lab's stepper asks for the
+        tables at every call, and building them each time cost more than the steps.
+        """
+        cached = self.__dict__.get("_tables_cache")
+        if cached is not None and len(cached[0]) == len(key) and all(a is b for a, b in zip(cached[0], key)):
+            return cached[1]
+        tables = build()
+        self._tables_cache = (key, tables)
+        return tables
+
 
 # ------------------------------------------------------------------ helpers
+def _frozen(arr):
+    arr = np.array(arr, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
 def check_gain(name, value, allow_zero=True):
-    """A non-negative gain, scalar or per batch / per joint; returned as an array."""
-    return check_array(name, value, 0.0, lo_open=not allow_zero)
+    """A non-negative gain, scalar or per batch / per joint; returned as a read-only array (a copy)."""
+    return _frozen(check_array(name, value, 0.0, lo_open=not allow_zero))
 
 
 def check_cartesian_gain(name, value):
@@ -148,9 +168,9 @@ def check_cartesian_gain(name, value):
             raise ValueError(f"{name} as a 2x2 matrix must be symmetric, got {arr.tolist()}")
         if np.any(np.linalg.eigvalsh(arr) < -1e-12 * np.max(np.abs(arr), initial=1.0)):
             raise ValueError(f"{name} as a 2x2 matrix must be positive semi-definite, got {arr.tolist()}")
-        return arr
+        return _frozen(arr)
     arr = check_gain(name, arr)
-    return arr[..., None, None] * np.eye(2)
+    return _frozen(arr[..., None, None] * np.eye(2))
 
 
 def spectral_norm(mat) -> float:
@@ -168,7 +188,7 @@ def check_finite_point(name, value):
     arr = as_vec2(name, value)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be a finite point (x, y), got {arr.tolist()}")
-    return np.array(arr, dtype=float)
+    return _frozen(arr)
 
 
 def model_factor(arm: Arm, model: Arm | None) -> float:
@@ -180,6 +200,10 @@ def model_factor(arm: Arm, model: Arm | None) -> float:
 
 def per_arm(value, batch_shape, width: int):
     """``value`` broadcast to ``batch_shape + (width,)`` as a (B, width) float array, or None if it does not fit."""
+    arr = np.asarray(value, dtype=float)
+    if not batch_shape and arr.ndim <= 1 and arr.size in (1, width):
+        # One arm (the lab's stepper asks at every call): a scalar or one value per column, without broadcast_to.
+        return arr.reshape(1, width) if arr.size == width else np.full((1, width), arr.item())
     B = int(np.prod(batch_shape)) if batch_shape else 1
     try:
         return np.broadcast_to(np.asarray(value, dtype=float), tuple(batch_shape) + (width,)).reshape(B, width)

@@ -179,9 +179,17 @@ class ComputedTorque(Controller):
     def kernel_spec(self, batch_shape):
         if not self._compiled(ComputedTorque) or self.plan is None or self.phase not in L.PHASES[L.COMPUTED_TORQUE]:
             return None
-        gains = [per_arm(g, batch_shape, 2) for g in (self.kp, self.kd, self.ki)]
         integral = per_arm(self.integral, batch_shape, 2)
-        if integral is None or any(g is None for g in gains):
+        tables = self._kernel_tables((batch_shape, self.plan, self.kp, self.kd, self.ki),
+                                     lambda: self._tables(batch_shape))
+        if integral is None or tables is None:
+            return None
+        C, PL = tables
+        return KernelSpec(L.COMPUTED_TORQUE, C, PL, L.PHASES[L.COMPUTED_TORQUE].index(self.phase), integral)
+
+    def _tables(self, batch_shape):
+        gains = [per_arm(g, batch_shape, 2) for g in (self.kp, self.kd, self.ki)]
+        if any(g is None for g in gains):
             return None
         kp, kd, ki = gains
         C = np.empty((len(kp), L.CT_SIZE))
@@ -190,12 +198,12 @@ class ComputedTorque(Controller):
         C[:, L.CT_KI1:L.CT_KI2 + 1] = ki
         C[:, L.CT_ANY_KI] = 1.0 if np.any(ki) else 0.0
         C[:, L.CT_T_END] = self.t_end  # the phase switch is global over a batch
-        return KernelSpec(L.COMPUTED_TORQUE, C, trajectory.kernel_table(self.plan, batch_shape),
-                          L.PHASES[L.COMPUTED_TORQUE].index(self.phase), integral)
+        return C, trajectory.kernel_table(self.plan, batch_shape)
 
     def kernel_update(self, phase, integral, ticked):
         super().kernel_update(phase, integral, ticked)
-        if integral is not None and ticked and np.any(self.ki):
+        # Without an integral gain the kernel leaves the integral as it was, so this writes the same zeros.
+        if integral is not None and ticked:
             self.integral = np.array(integral, dtype=float)
 
     def rates(self, arm):

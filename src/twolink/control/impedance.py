@@ -189,6 +189,18 @@ class Impedance(Controller):
         if not self._compiled(Impedance) or self.phase not in L.PHASES[L.IMPEDANCE]:
             return None
         code = L.PHASES[L.IMPEDANCE].index(self.phase)
+        key = (batch_shape, code, self.K, self.B, self.gravity_compensation, self.rest, self.drag_K, self.drag_B)
+        if code == L.DRAG:
+            key += (self.drag_target,)
+        elif code == L.IMP_MOVE:
+            key += (self.plan, self.release_at, self.kp, self.kd)
+        tables = self._kernel_tables(key, lambda: self._tables(batch_shape, code))
+        if tables is None:
+            return None
+        C, PL = tables
+        return KernelSpec(L.IMPEDANCE, C, PL, code, np.zeros((len(C), 2)))
+
+    def _tables(self, batch_shape, code):
         cols = [(L.IMP_K, self.K.reshape(self.K.shape[:-2] + (4,)), 4),
                 (L.IMP_B, self.B.reshape(self.B.shape[:-2] + (4,)), 4),
                 (L.IMP_GC, 1.0 if self.gravity_compensation else 0.0, 1),
@@ -216,7 +228,7 @@ class Impedance(Controller):
                 return None
             C[:, col:col + width] = arr
         C[:, L.IMP_RELEASE_AT] = release_at
-        return KernelSpec(L.IMPEDANCE, C, PL, code, np.zeros((len(C), 2)))
+        return C, PL
 
     def rates(self, arm):
         # Only the active phase's gains act; the guard runs at every tick, so a phase change is checked too.

@@ -84,6 +84,14 @@ class PDGravity(Controller):
     def kernel_spec(self, batch_shape):
         if not self._compiled(PDGravity) or self.phase not in L.PHASES[L.PD_GRAVITY] or self.kd is None:
             return None
+        key = (batch_shape, self.kp, self.kd, self.plan, None if self.plan is not None else self.q_goal)
+        tables = self._kernel_tables(key, lambda: self._tables(batch_shape))
+        if tables is None:
+            return None
+        C, PL = tables
+        return KernelSpec(L.PD_GRAVITY, C, PL, L.PHASES[L.PD_GRAVITY].index(self.phase), np.zeros((len(C), 2)))
+
+    def _tables(self, batch_shape):
         kp, kd = per_arm(self.kp, batch_shape, 2), per_arm(self.kd, batch_shape, 2)
         if kp is None or kd is None:
             return None
@@ -103,7 +111,7 @@ class PDGravity(Controller):
                 return None
             C[:, L.PD_HAS_PLAN] = 1.0
             C[:, L.PD_T_END] = float(np.max(self.plan.t_end))
-        return KernelSpec(L.PD_GRAVITY, C, PL, L.PHASES[L.PD_GRAVITY].index(self.phase), np.zeros((len(C), 2)))
+        return C, PL
 
     def rates(self, arm):
         inv_m = _model.mass_bounds(arm.params)[0]

@@ -193,9 +193,21 @@ class WallPush(Controller):
                 or getattr(self, "contact", None) is None or self.plan is None):
             return None
         integral = np.asarray(self.integral, dtype=float)
-        PL = trajectory.kernel_table(self.plan, batch_shape)
-        if PL is None or len(PL) != 1 or integral.size != 1:
+        if integral.size != 1:
             return None  # one arm: the phase switches are global over a batch
+        key = (batch_shape, self.plan, self.force, self.kf, self.ki, self.bn, self.kt, self.bt,
+               self.contact_threshold, self.contact, self.normal, self.tangent, self.kp, self.kd, self.approach_speed)
+        tables = self._kernel_tables(key, lambda: self._tables(batch_shape))
+        if tables is None:
+            return None
+        C, PL = tables
+        return KernelSpec(L.WALL_PUSH, C, PL, L.PHASES[L.WALL_PUSH].index(self.phase),
+                          np.array([[float(integral.reshape(())), 0.0]]))
+
+    def _tables(self, batch_shape):
+        PL = trajectory.kernel_table(self.plan, batch_shape)
+        if PL is None or len(PL) != 1:
+            return None
         C = np.empty((1, L.WP_SIZE))
         row = C[0]
         row[L.WP_FORCE], row[L.WP_KF], row[L.WP_KI], row[L.WP_BN] = self.force, self.kf, self.ki, self.bn
@@ -207,8 +219,7 @@ class WallPush(Controller):
         row[L.WP_KD1] = row[L.WP_KD2] = self.kd
         row[L.WP_APPROACH_SPEED] = self.approach_speed
         row[L.WP_T_END] = float(np.max(self.plan.t_end))
-        return KernelSpec(L.WALL_PUSH, C, PL, L.PHASES[L.WALL_PUSH].index(self.phase),
-                          np.array([[float(integral.reshape(())), 0.0]]))
+        return C, PL
 
     def kernel_update(self, phase, integral, ticked):
         super().kernel_update(phase, integral, ticked)
