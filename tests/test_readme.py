@@ -50,6 +50,7 @@ def test_readme_has_cli_examples():
 def test_readme_cli_example_runs(command, tmp_path):
     """Each ``$ twolink ...`` line of the README exits 0 and writes the files it names."""
     shutil.copytree(README.parent / "docs" / "scripts", tmp_path / "docs" / "scripts")
+    shutil.copytree(README.parent / "examples", tmp_path / "examples")
     argv = shlex.split(command)[1:]
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy", MPLBACKEND="Agg")
     proc = subprocess.run([sys.executable, "-m", "twolink", *argv], cwd=tmp_path, env=env,

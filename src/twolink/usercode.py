@@ -1,0 +1,207 @@
+"""Running code from a user's own Python file: loading it, and reporting its errors in its own terms.
+
+Students and researchers bring their own controllers and their own Task 0
+functions to twolink (:mod:`twolink.check`, the lab's controller slot). This
+module is the one place that executes such a file:
+
+* :func:`load_file` imports a ``.py`` file the user named, as a fresh module.
+  A missing file, a syntax error or an exception at import becomes a
+  :class:`UserCodeError` whose one-line message gives the file, the line and
+  the error.
+* :func:`user_frames` and :func:`describe` reduce a traceback to the frames in
+  the user's own file, which is all a student needs to see.
+* :func:`call_limited` calls a user function with a time limit; an endless
+  loop is interrupted by a timer signal that raises :class:`UserTimeout`
+  inside the call (the way pytest-timeout does it), where the platform allows.
+
+The code runs with the user's own rights, in this process; nothing is ever
+executed except the file the user named.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.util
+import linecache
+import math
+import signal
+import sys
+import threading
+import traceback
+import types
+from pathlib import Path
+
+__all__ = ["UserCodeError", "UserTimeout", "UserFrame", "load_file", "user_frames", "describe", "call_limited",
+           "timer_available"]
+
+
+class UserCodeError(ValueError):
+    """A user's file cannot be used: missing, not Python, a syntax error, an error at import, nothing to run."""
+
+
+class UserTimeout(Exception):
+    """Raised inside a user's call that ran past its time limit."""
+
+
+@dataclasses.dataclass(frozen=True)
+class UserFrame:
+    """One frame of a traceback in the user's file."""
+
+    path: str
+    line: int
+    function: str
+    code: str
+
+    def __str__(self) -> str:
+        where = f"{self.path}:{self.line} in {self.function}"
+        return f"{where}: {self.code}" if self.code else where
+
+
+def _resolve(path) -> Path:
+    p = Path(path).expanduser()
+    if str(path) == "":
+        raise UserCodeError("the file name is empty")
+    if not p.exists():
+        raise UserCodeError(f"{path}: no such file")
+    if p.is_dir():
+        raise UserCodeError(f"{path} is a directory, not a Python file")
+    if p.suffix != ".py":
+        raise UserCodeError(f"{path}: expected a Python file ending in .py")
+    return p.resolve()
+
+
+def load_file(path, *, module_name: str | None = None) -> types.ModuleType:
+    """Import the user's file ``path`` as a new module (a fresh copy on every call).
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.py`` file.
+    module_name : str, optional
+        Name to register the module under in ``sys.modules`` (so that classes defined
+        in it pickle and dataclasses work); default derived from the path.
+
+    Returns
+    -------
+    module
+
+    Raises
+    ------
+    UserCodeError
+        If the file is missing or not a ``.py`` file, does not compile (the message is
+        ``FILE:LINE: syntax error: ...``), or raises while it is imported (the message
+        names the error and the line of the user's file it came from).
+    """
+    p = _resolve(path)
+    try:
+        source = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserCodeError(f"{path}: cannot be read ({exc})") from None
+    try:
+        code = compile(source, str(p), "exec")
+    except SyntaxError as exc:
+        line = exc.lineno if exc.lineno is not None else "?"
+        raise UserCodeError(f"{path}:{line}: syntax error: {exc.msg}") from None
+    except ValueError as exc:  # e.g. null bytes
+        raise UserCodeError(f"{path}: cannot be compiled ({exc})") from None
+    if module_name is None:
+        digest = hashlib.sha1(str(p).encode()).hexdigest()[:8]
+        module_name = f"twolink_user_{_identifier(p.stem)}_{digest}"
+    spec = importlib.util.spec_from_loader(module_name, loader=None, origin=str(p))
+    module = importlib.util.module_from_spec(spec)
+    module.__file__ = str(p)
+    linecache.checkcache(str(p))
+    previous = sys.modules.get(module_name)
+    sys.modules[module_name] = module
+    try:
+        exec(code, module.__dict__)
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # anything else the file raises (SystemExit too) is reported, not propagated
+        if previous is not None:
+            sys.modules[module_name] = previous
+        else:
+            sys.modules.pop(module_name, None)
+        raise UserCodeError(f"{path}: error while importing it: {describe(exc, p, one_line=True)}") from None
+    return module
+
+
+def _identifier(stem: str) -> str:
+    out = "".join(c if c.isalnum() or c == "_" else "_" for c in stem)
+    return out if out and not out[0].isdigit() else f"m_{out}"
+
+
+def user_frames(exc: BaseException, path) -> list[UserFrame]:
+    """The frames of ``exc``'s traceback that lie in the user's file ``path``, innermost last."""
+    target = str(Path(path).resolve())
+    frames = []
+    for fs in traceback.extract_tb(exc.__traceback__):
+        try:
+            same = str(Path(fs.filename).resolve()) == target
+        except (OSError, ValueError):
+            same = False
+        if same:
+            linecache.checkcache(fs.filename)
+            code = (linecache.getline(fs.filename, fs.lineno) or fs.line or "").strip()
+            frames.append(UserFrame(str(path), int(fs.lineno), fs.name, code))
+    return frames
+
+
+def describe(exc: BaseException, path, one_line: bool = False) -> str:
+    """``"Type: message"`` plus where in the user's file it happened (only the user's frames).
+
+    Parameters
+    ----------
+    exc : BaseException
+    path : str or Path
+        The user's file.
+    one_line : bool
+        Only the innermost user frame, on the same line.
+    """
+    if isinstance(exc, SyntaxError) and exc.lineno is not None:
+        head = f"{type(exc).__name__}: {exc.msg} (line {exc.lineno})"
+    else:
+        msg = " ".join(str(exc).split())
+        head = f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+    frames = user_frames(exc, path)
+    if not frames:
+        return head
+    if one_line:
+        return f"{head} at {frames[-1]}"
+    return "\n".join([head] + [f"  at {f}" for f in frames])
+
+
+def timer_available() -> bool:
+    """Whether :func:`call_limited` can interrupt a call here (a Unix timer, on the main thread)."""
+    return hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+
+
+def call_limited(fn, *args, timeout: float | None = None, **kwargs):
+    """``fn(*args, **kwargs)``, interrupted with :class:`UserTimeout` after ``timeout`` seconds.
+
+    The interruption is a ``SIGALRM`` timer whose handler raises inside the call, so even
+    ``while True: pass`` in the user's code ends. Without a timer (Windows, or not on the
+    main thread) the call simply runs to completion. A call that blocks inside C code that
+    does not return to Python (a long ``time.sleep`` does return) is interrupted when it
+    does.
+
+    Parameters
+    ----------
+    fn : callable
+    timeout : float, optional
+        Seconds, > 0; None or inf for no limit.
+    """
+    if timeout is None or not math.isfinite(timeout) or not timer_available():
+        return fn(*args, **kwargs)
+
+    def on_alarm(_signum, _frame):
+        raise UserTimeout(f"the call did not return within {timeout:g} s")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, max(float(timeout), 1e-4))
+    try:
+        return fn(*args, **kwargs)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
