@@ -33,6 +33,8 @@ _LAZY = {
     "trajectory": "twolink.trajectory",
     # controllers
     "control": "twolink.control",
+    "Controller": "twolink.control",
+    "UserController": "twolink.control",
     "KinematicFollower": "twolink.control",
     "ComputedTorque": "twolink.control",
     "PDGravity": "twolink.control",
@@ -47,6 +49,8 @@ _LAZY = {
     "closest_reachable": "twolink.workspace",
     # config
     "load_config": "twolink.config",
+    # your own code
+    "check": "twolink.check",
 }
 
 __all__ = [

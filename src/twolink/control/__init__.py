@@ -6,6 +6,7 @@
 ``PDGravity``          joint-space PD with gravity compensation
 ``Impedance``          Task 3: virtual spring-damper at the end effector
 ``WallPush``           Task 2: approach a wall, regulate the contact force
+``UserController``     your own law from a Python file, with a safety net
 =====================  ==========================================================
 """
 
@@ -14,7 +15,8 @@ from .computed_torque import ComputedTorque
 from .impedance import Impedance, effective_mass
 from .kinematic import KinematicFollower
 from .pd import PDGravity
+from .user import Goal, UserController, UserRuntimeError
 from .wall import WallPush
 
 __all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush",
-           "reachable_point", "goal_from_target", "effective_mass"]
+           "UserController", "Goal", "UserRuntimeError", "reachable_point", "goal_from_target", "effective_mass"]
