@@ -37,7 +37,7 @@ from .angles import wrap_angle
 __all__ = [
     "Params", "lumped", "solve2", "elbow", "fk", "joint_positions", "jacobian", "jacobian_dot", "ee_velocity",
     "ee_state", "jt_force", "mass_terms", "mass_matrix", "coriolis_terms", "coriolis_matrix", "gravity_terms",
-    "inverse_dynamics", "forward_dynamics", "energy", "inverse_mass_cartesian", "mass_bounds",
+    "inverse_dynamics", "forward_dynamics", "linearize", "energy", "inverse_mass_cartesian", "mass_bounds",
     "elbow_cosines", "ik_terms", "ik_solution", "nearest_branch",
 ]
 
@@ -220,6 +220,51 @@ def forward_dynamics(p: Params, q, qd, tau, f_ext=None):
         r2 = r2 + jtf[..., 1]
     det = m11 * m22 - m12 * m12
     return np.stack([(m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det], axis=-1)
+
+
+def linearize(p: Params, q, qd, tau):
+    """``(A, B)`` of ``xdot = f(x, u)`` at ``x = (q, qd)``, ``u = tau``: the Jacobians of the dynamics, closed form.
+
+    ``A`` (..., 4, 4) is ``[[0, I], [d qdd/d q, d qdd/d qd]]`` and ``B`` (..., 4, 2) is ``[[0], [M^-1]]``.
+    Differentiating ``M qdd + h(q, qd) = tau`` with ``h = C qd + G`` gives
+
+        d qdd/d q_k  = -M^-1 (dM/dq_k qdd + dh/dq_k)
+        d qdd/d qd_k = -M^-1 dh/dqd_k
+
+    with ``qdd`` the forward dynamics at the point. ``M`` depends on ``q2`` alone,
+    ``dM/dq2 = -b sin q2 [[2, 1], [1, 0]]``; the ``C qd`` terms and ``G`` are differentiated
+    term by term below. ``M^-1`` is the closed-form 2x2 (adjugate over determinant).
+    """
+    shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape)[:-1]
+    m11, m12, m22 = mass_terms(p, q)
+    det = m11 * m22 - m12 * m12
+    i11, i12, i22 = m22 / det, -m12 / det, m11 / det          # M^-1, symmetric
+    qdd = forward_dynamics(p, q, qd, tau)
+    a1, a2 = qdd[..., 0], qdd[..., 1]
+    w1, w2 = qd[..., 0], qd[..., 1]
+    s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
+    s1 = np.sin(q[..., 0])
+    s12 = np.sin(q[..., 0] + q[..., 1])
+    h, hc = p.b * s2, p.b * c2
+    # r_k = dM/dq_k qdd + dh/dq_k, the derivative of the residual M qdd + h - tau; then d qdd/d. = -M^-1 r
+    gs12 = p.g2 * s12
+    r_q1 = (-p.g1 * s1 - gs12, -gs12)                                  # dM/dq1 = 0, d(C qd)/dq1 = 0
+    r_q2 = (-h * (2.0 * a1 + a2) - hc * (2.0 * w1 * w2 + w2 * w2) - gs12,
+            -h * a1 + hc * w1 * w1 - gs12)
+    r_w1 = (-2.0 * h * w2, 2.0 * h * w1)
+    r_w2 = (-2.0 * h * (w1 + w2), np.zeros_like(h))
+    A = np.zeros(shape + (4, 4))
+    A[..., 0, 2] = 1.0
+    A[..., 1, 3] = 1.0
+    for k, (r1, r2) in enumerate((r_q1, r_q2, r_w1, r_w2)):
+        A[..., 2, k] = -(i11 * r1 + i12 * r2)
+        A[..., 3, k] = -(i12 * r1 + i22 * r2)
+    B = np.zeros(shape + (4, 2))
+    B[..., 2, 0] = i11
+    B[..., 2, 1] = i12
+    B[..., 3, 0] = i12
+    B[..., 3, 1] = i22
+    return A, B
 
 
 def energy(p: Params, q, qd):

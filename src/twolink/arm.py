@@ -173,6 +173,81 @@ class Arm:
         """Inner and outer radius of the reachable annulus, ``(|l1 - l2|, l1 + l2)`` (m)."""
         return (abs(self.l1 - self.l2), self.l1 + self.l2)
 
+    # ---------------------------------------------------------------- export
+    def to_mjcf(self, joint_limits=None, *, timestep: float = 1e-3, name: str = "twolink") -> str:
+        """The arm as an MJCF model for MuJoCo (XML text).
+
+        Two bodies on hinge joints about z with this arm's masses, centres of
+        mass and inertias, gravity ``(0, -g, 0)``, the base at :attr:`base`,
+        RK4 at ``timestep``, no contact, damping or armature, and a motor per
+        joint (``ctrl`` = torque, N m). :mod:`twolink.export` documents the
+        choices (inertia about the link's own axis, the tendon that carries an
+        absolute ``q2`` limit).
+
+        Parameters
+        ----------
+        joint_limits : twolink.workspace.JointLimits, optional
+            Joint ranges (rad) to write. Relative ranges become the joints'
+            ranges; in the absolute convention the ``q2`` range limits
+            ``q1 + q2`` and is written exactly as a fixed tendon.
+        timestep : float
+            Integration step (s), > 0.
+        name : str
+            The model's name.
+
+        Returns
+        -------
+        str
+            The ``<mujoco>`` document; ``mujoco.MjModel.from_xml_string`` loads it.
+
+        Examples
+        --------
+        >>> Arm(1.0, 0.7, 1.0, 1.0).to_mjcf().startswith('<mujoco model="twolink">')
+        True
+        """
+        from . import export
+
+        return export.mjcf(self, joint_limits, timestep=timestep, name=name)
+
+    def to_urdf(self, joint_limits=None, *, effort: float | None = None, velocity: float | None = None,
+                z_up: bool = False, name: str = "twolink") -> str:
+        """The arm as a URDF robot (XML text).
+
+        The same two links as :meth:`to_mjcf` on ``continuous`` joints, or
+        ``revolute`` ones where a range is given. URDF carries no gravity: by
+        default the file is in twolink's y-up frame and its consumer must set
+        gravity ``(0, -g, 0)``; ``z_up=True`` turns the arm's plane upright
+        (twolink ``(x, y)`` is world ``(x, z)``) so that the usual
+        ``(0, 0, -g)`` applies.
+
+        Parameters
+        ----------
+        joint_limits : twolink.workspace.JointLimits, optional
+            Joint ranges (rad). Absolute-convention limits on link 2's angle
+            (``q1 + q2``) have no URDF form and raise ``ValueError``.
+        effort, velocity : float, optional
+            Torque (N m) and rate (rad/s) limits, > 0, for every joint; URDF
+            requires them on a ``revolute`` joint, where 1e30 (unlimited) is
+            written if they are not given.
+        z_up : bool
+            Turn the plane upright as described above.
+        name : str
+            The robot's name.
+
+        Returns
+        -------
+        str
+            The ``<robot>`` document.
+
+        Raises
+        ------
+        ValueError
+            For limits URDF cannot express, or a bad effort or velocity.
+        """
+        from . import export
+
+        return export.urdf(self, joint_limits, effort=effort, velocity=velocity, z_up=z_up, name=name)
+
     # ------------------------------------------------------------ kinematics
     def fk(self, q):
         """End-effector position.
@@ -591,6 +666,49 @@ class Arm:
         if fast:
             return fast.forward_dynamics(self._pa, q, qd, tau, f_ext)
         return _model.forward_dynamics(self._p, q, qd, tau, f_ext)
+
+    def linearize(self, q, qd=(0.0, 0.0), tau=None):
+        """The dynamics linearised about an operating point: ``(A, B)`` of ``xdot = f(x, u)``.
+
+        The state is ``x = (q1, q2, qd1, qd2)`` and the input ``u = tau``, so that
+        near the point ``dx/dt ~ f(x0, u0) + A (x - x0) + B (u - u0)``. The
+        partial derivatives are analytic (closed form, no finite differences):
+        ``A = [[0, I], [d qdd/d q, d qdd/d qd]]`` and ``B = [[0], [M(q)^-1]]``,
+        with ``M^-1`` the closed-form 2x2 inverse.
+
+        Parameters
+        ----------
+        q : array_like, shape (..., 2)
+            Joint angles of the operating point (rad).
+        qd : array_like, shape (..., 2)
+            Joint rates of the operating point (rad/s), zero by default.
+        tau : array_like, shape (..., 2), optional
+            Motor torques of the operating point (N m). By default the torque
+            that holds it, ``inverse_dynamics(q, qd, 0)`` (``= gravity(q)`` at
+            rest), so that ``qdd = 0`` there; at rest that makes the point an
+            equilibrium.
+
+        Returns
+        -------
+        A : ndarray, shape (..., 4, 4)
+            ``d f / d x``; rows and columns in the order ``(q1, q2, qd1, qd2)``
+            (units 1/s and 1/s^2 as the entries relate rad, rad/s and rad/s^2).
+        B : ndarray, shape (..., 4, 2)
+            ``d f / d tau`` (rad/(s^2 N m) in the lower two rows, zero above).
+
+        Examples
+        --------
+        >>> arm = Arm(1.0, 0.7, 1.0, 1.0)
+        >>> A, B = arm.linearize([-1.5707963267948966, 0.0])   # hanging straight down
+        >>> A.shape, B.shape
+        ((4, 4), (4, 2))
+        """
+        if tau is None:
+            q, qd = broadcast_vec2(q=q, qd=qd)
+            tau = _model.inverse_dynamics(self._p, q, qd, np.zeros(q.shape))
+        else:
+            q, qd, tau = broadcast_vec2(q=q, qd=qd, tau=tau)
+        return _model.linearize(self._p, q, qd, tau)
 
     def energy(self, q, qd):
         """Kinetic and potential energy.
