@@ -1,11 +1,16 @@
 """Cross-validation against MuJoCo, another rigid-body engine.
 
-Each test arm is written as an MJCF model in this file: two bodies on hinge
-joints about z, explicit <inertial> elements (centre of mass at lc along the
-link, the link's I about z), gravity along -y in the x-y plane, contacts
-off, no damping or armature. MuJoCo's mass matrix, bias forces, forward and
-inverse dynamics, the joint force of a tip force (mj_applyFT) and the
-energies are compared with Arm at hundreds of random states.
+Each test arm is loaded from ``Arm.to_mjcf()``: two bodies on hinge joints
+about z, explicit <inertial> elements (centre of mass at lc along the link,
+the link's I about z), gravity along -y in the x-y plane, no contacts,
+damping or armature. The file carries only the arm's physical parameters
+(lengths, masses, centres of mass, inertias, base, g), never an equation of
+twolink's: MuJoCo builds its own rigid-body model from them and computes the
+mass matrix, bias forces, forward and inverse dynamics, the joint force of a
+tip force (mj_applyFT) and the energies with its own algorithms, which are
+compared with Arm at hundreds of random states. A mistake in the exporter
+shows up here as a disagreement, and the last test checks that the loaded
+model holds the arm's parameters where MuJoCo reads them.
 """
 
 from __future__ import annotations
@@ -21,32 +26,11 @@ RTOL = 1e-9
 N_STATES = 200
 
 
-def mjcf(arm: Arm) -> str:
-    # A rod along x has (almost) no inertia about its own axis; the other two
-    # principal moments equal I, which keeps MuJoCo's triangle inequality.
-    def inertial(mass, lc, inertia):
-        return (f'<inertial pos="{lc!r} 0 0" mass="{mass!r}" '
-                f'diaginertia="1e-7 {inertia!r} {inertia!r}"/>')
-
-    return f"""
-<mujoco model="twolink">
-  <compiler angle="radian"/>
-  <option gravity="0 {-arm.g!r} 0" timestep="0.001">
-    <flag contact="disable" energy="enable"/>
-  </option>
-  <worldbody>
-    <body name="link1" pos="{arm.base[0]!r} {arm.base[1]!r} 0">
-      <joint name="shoulder" type="hinge" axis="0 0 1" damping="0" armature="0"/>
-      {inertial(arm.m1, arm.lc1, arm.I1)}
-      <body name="link2" pos="{arm.l1!r} 0 0">
-        <joint name="elbow" type="hinge" axis="0 0 1" damping="0" armature="0"/>
-        {inertial(arm.m2, arm.lc2, arm.I2)}
-        <site name="tip" pos="{arm.l2!r} 0 0"/>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>
-"""
+def load(arm: Arm):
+    """MuJoCo's model of ``arm`` from the exported MJCF, with its energy computation on."""
+    model = mujoco.MjModel.from_xml_string(arm.to_mjcf())
+    model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    return model
 
 
 def make_arms():
@@ -87,7 +71,7 @@ def results():
     out = []
     rng = np.random.default_rng(7)
     for arm in ARMS:
-        model = mujoco.MjModel.from_xml_string(mjcf(arm))
+        model = load(arm)
         data = mujoco.MjData(model)
         assert model.nv == 2
         np.testing.assert_array_equal(model.dof_damping, 0.0)
@@ -196,11 +180,19 @@ def test_energy_agrees_up_to_the_potential_offset(results):
 
 
 def test_mujoco_model_really_has_the_arm_parameters():
-    # Guard against MJCF mistakes that would make the comparison meaningless.
-    arm = ARMS[2]
-    model = mujoco.MjModel.from_xml_string(mjcf(arm))
-    np.testing.assert_allclose(model.body_mass[1:], [arm.m1, arm.m2], rtol=1e-15)
-    np.testing.assert_allclose(model.body_ipos[1:, 0], [arm.lc1, arm.lc2], rtol=1e-15)
-    np.testing.assert_allclose(model.body_inertia[1:, 2], [arm.I1, arm.I2], rtol=1e-15)
-    np.testing.assert_allclose(model.opt.gravity, [0.0, -arm.g, 0.0])
-    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    # Guard against MJCF mistakes that would make the comparison meaningless: the loaded model
+    # holds the arm's physical parameters (not its lumped ones) in the places MuJoCo reads them.
+    for arm in ARMS:
+        model = load(arm)
+        np.testing.assert_array_equal(model.body_mass[1:], [arm.m1, arm.m2])
+        np.testing.assert_array_equal(model.body_pos[1], [arm.base[0], arm.base[1], 0.0])
+        np.testing.assert_array_equal(model.body_pos[2], [arm.l1, 0.0, 0.0])
+        np.testing.assert_array_equal(model.body_ipos[1:], [[arm.lc1, 0.0, 0.0], [arm.lc2, 0.0, 0.0]])
+        # principal axes aligned with the body frame, the largest moment (about z, the hinge) = I
+        np.testing.assert_allclose(np.abs(model.body_iquat[1:]), [[1.0, 0, 0, 0]] * 2, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(model.body_inertia[1:, 2], [arm.I1, arm.I2], rtol=1e-15)
+        np.testing.assert_array_equal(model.jnt_axis, [[0.0, 0.0, 1.0]] * 2)
+        np.testing.assert_array_equal(model.jnt_type, [mujoco.mjtJoint.mjJNT_HINGE] * 2)
+        np.testing.assert_array_equal(model.opt.gravity, [0.0, -arm.g, 0.0])
+        np.testing.assert_array_equal(model.geom_contype | model.geom_conaffinity, 0)   # no contacts
+        np.testing.assert_array_equal(model.site_pos[model.site("tip").id], [arm.l2, 0.0, 0.0])
