@@ -23,6 +23,7 @@ COMMANDS = (
     "twolink.cli.sweep_cmd",
     "twolink.cli.workspace_cmd",
     "twolink.cli.lab_cmd",
+    "twolink.cli.export_cmd",
 )
 
 
