@@ -38,6 +38,7 @@ _LAZY = {
     "PDGravity": "twolink.control",
     "Impedance": "twolink.control",
     "WallPush": "twolink.control",
+    "LQR": "twolink.control",
     # gain sweeps
     "sweep": "twolink.sweep",
     "spring_sweep": "twolink.sweep",

@@ -36,7 +36,8 @@ from .angles import wrap_angle
 
 __all__ = [
     "Params", "lumped", "solve2", "elbow", "fk", "joint_positions", "jacobian", "jacobian_dot", "ee_velocity",
-    "ee_state", "jt_force", "mass_terms", "mass_matrix", "coriolis_terms", "coriolis_matrix", "gravity_terms",
+    "ee_state", "jt_force", "mass_terms", "mass_matrix", "mass_inverse", "coriolis_terms", "coriolis_matrix",
+    "gravity_terms",
     "inverse_dynamics", "forward_dynamics", "linearize", "energy", "inverse_mass_cartesian", "mass_bounds",
     "elbow_cosines", "ik_terms", "ik_solution", "nearest_branch",
 ]
@@ -174,6 +175,20 @@ def mass_matrix(p: Params, q):
     return np.stack([np.stack([m11, m12], -1), np.stack([m12, m22], -1)], -2)
 
 
+def _inverse_terms(p: Params, q):
+    """``(W11, W12, W22)`` of ``M(q)^-1`` (1/(kg m^2)): the closed-form 2x2 inverse, adjugate over determinant."""
+    m11, m12, m22 = mass_terms(p, q)
+    det = m11 * m22 - m12 * m12
+    return m22 / det, -m12 / det, m11 / det
+
+
+def mass_inverse(p: Params, q):
+    """``M(q)^-1`` (1/(kg m^2)), shape (..., 2, 2), in closed form (for the linearisation's ``B``; to solve
+    ``M x = b`` use :func:`forward_dynamics` or :func:`solve2`)."""
+    i11, i12, i22 = _inverse_terms(p, q)
+    return np.stack([np.stack([i11, i12], -1), np.stack([i12, i22], -1)], -2)
+
+
 def coriolis_terms(p: Params, q, qd):
     """The two components of ``C(q, qd) qd`` (N m)."""
     h = p.b * np.sin(q[..., 1])
@@ -236,9 +251,7 @@ def linearize(p: Params, q, qd, tau):
     term by term below. ``M^-1`` is the closed-form 2x2 (adjugate over determinant).
     """
     shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape)[:-1]
-    m11, m12, m22 = mass_terms(p, q)
-    det = m11 * m22 - m12 * m12
-    i11, i12, i22 = m22 / det, -m12 / det, m11 / det          # M^-1, symmetric
+    i11, i12, i22 = _inverse_terms(p, q)                      # M^-1, symmetric
     qdd = forward_dynamics(p, q, qd, tau)
     a1, a2 = qdd[..., 0], qdd[..., 1]
     w1, w2 = qd[..., 0], qd[..., 1]

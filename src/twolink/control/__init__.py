@@ -6,6 +6,7 @@
 ``PDGravity``          joint-space PD with gravity compensation
 ``Impedance``          Task 3: virtual spring-damper at the end effector
 ``WallPush``           Task 2: approach a wall, regulate the contact force
+``LQR``                linear-quadratic regulation about a rest point
 =====================  ==========================================================
 """
 
@@ -13,8 +14,9 @@ from .base import Controller, goal_from_target, reachable_point
 from .computed_torque import ComputedTorque
 from .impedance import Impedance, effective_mass
 from .kinematic import KinematicFollower
+from .lqr import LQR
 from .pd import PDGravity
 from .wall import WallPush
 
-__all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush",
+__all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush", "LQR",
            "reachable_point", "goal_from_target", "effective_mass"]
