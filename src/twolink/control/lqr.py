@@ -11,6 +11,8 @@ from .base import Controller
 
 __all__ = ["LQR"]
 
+_DETECTABLE = ("Q must weigh every mode of the arm there that does not decay by itself (the pair (Q, A) "
+               "detectable), e.g. with positive weights on both angles")
 # q2 samples over which rates() bounds the gains' rate (M(q) depends on q2 alone)
 _Q2_GRID = np.linspace(-np.pi, np.pi, 73)
 
@@ -64,8 +66,10 @@ class LQR(Controller):
     Q : array_like, shape (4, 4) or (4,)
         State weight, symmetric positive semi-definite, in the order
         ``(q1, q2, qd1, qd2)`` (1/rad^2 and s^2/rad^2 per unit cost); four
-        numbers are its diagonal. It must weigh every unstable mode of the
-        arm at the goal (the pair ``(Q, A)`` detectable).
+        numbers are its diagonal. It must weigh every mode of the arm at the
+        goal that does not decay by itself (the pair ``(Q, A)`` detectable):
+        velocity weights alone see the falling modes of an upright arm, but
+        not the free drift of an arm without gravity.
     R : array_like, shape (2, 2) or (2,)
         Torque weight, symmetric positive definite (1/(N m)^2 per unit cost).
     model : Arm, optional
@@ -112,6 +116,7 @@ class LQR(Controller):
         self.R = _weight("R", R, 2, definite=True)
         self.K = self.P = self.A = self.B = self.tau_hold = None
         self._for = None          # the parameters the gain was designed for
+        self._rates_for = self._rates = None
 
     # -------------------------------------------------------------- design
     def design(self, arm):
@@ -130,8 +135,8 @@ class LQR(Controller):
         Raises
         ------
         ValueError
-            If no stabilising gain exists for these weights (``Q`` leaves an
-            unstable mode of the goal unweighted).
+            If no stabilising gain exists for these weights (``Q`` leaves a
+            mode of the goal that does not decay by itself unweighted).
         """
         model = self._model(arm)
         if self._for == model.params:
@@ -141,13 +146,11 @@ class LQR(Controller):
             P = scipy.linalg.solve_continuous_are(A, B, self.Q, self.R)
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise ValueError(f"no LQR gain for Q={self.Q.tolist()} at q_goal={self.q_goal.tolist()}: the Riccati "
-                             f"equation has no stabilising solution ({exc}); Q must weigh every unstable mode "
-                             f"of the arm there (e.g. positive weights on both angles)") from None
+                             f"equation has no stabilising solution ({exc}); {_DETECTABLE}") from None
         K = scipy.linalg.solve(self.R, B.T @ P, assume_a="pos")
         if not np.all(np.linalg.eigvals(A - B @ K).real < 0.0):
             raise ValueError(f"no stabilising LQR gain for Q={self.Q.tolist()} at q_goal={self.q_goal.tolist()}: "
-                             "Q must weigh every unstable mode of the arm there (e.g. positive weights on both "
-                             "angles)")
+                             f"{_DETECTABLE}")
         self.A, self.B, self.P, self.K = A, B, P, K
         self.tau_hold = model.gravity(self.q_goal)
         self._for = model.params
@@ -183,6 +186,9 @@ class LQR(Controller):
         the held torque acts).
         """
         K = self.design(arm)
+        key = (arm.params, self._for)
+        if self._rates_for == key:          # the guard asks at every tick
+            return self._rates
         lam = [self.closed_loop_poles(arm)]
         q = np.stack([np.zeros_like(_Q2_GRID), _Q2_GRID], axis=-1)
         Mi = _model.mass_inverse(arm.params, q)
@@ -191,7 +197,9 @@ class LQR(Controller):
         S[:, 2:, :] = -Mi @ K
         lam.append(np.linalg.eigvals(S).ravel())
         lam = np.concatenate(lam)
-        return float(np.max(np.abs(lam)) ** 2), float(np.max(np.abs(lam.real)))
+        self._rates = (float(np.max(np.abs(lam)) ** 2), float(np.max(np.abs(lam.real))))
+        self._rates_for = key
+        return self._rates
 
     def describe(self):
         return {"type": "LQR", "q_goal": self.q_goal.tolist(), "Q": self.Q.tolist(), "R": self.R.tolist(),
