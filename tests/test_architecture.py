@@ -111,6 +111,8 @@ def _module_deps(prefix: str):
                           "twolink.plotting")),
     ("twolink._model", ("twolink.arm", "twolink.sim", "twolink.control", "twolink.workspace", "twolink._kernels")),
     ("twolink.arm", ("twolink.sim", "twolink.control", "twolink.workspace", "twolink.env")),
+    ("twolink.export", ("twolink.arm", "twolink.sim", "twolink.control", "twolink.workspace", "twolink.env",
+                        "twolink._kernels")),
     ("twolink.env", ("twolink.sim", "twolink.control")),
     ("twolink.guard", ("twolink.sim", "twolink.control")),
     ("twolink.integrators", ("twolink.sim", "twolink.control")),
