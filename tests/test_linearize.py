@@ -174,3 +174,25 @@ def test_bad_shapes_are_refused():
         arm.linearize([0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="shapes do not broadcast"):
         arm.linearize(np.zeros((3, 2)), np.zeros((4, 2)))
+
+
+# ------------------------------------------------------------- Pinocchio
+def test_linearize_matches_pinocchios_analytic_aba_derivatives():
+    # A third reference: Pinocchio's analytic derivatives of its articulated-body algorithm,
+    # on the model it reads from Arm.to_urdf() (continuous joints: q is (cos, sin) per joint,
+    # the derivatives are taken along the joint angle).
+    pin = pytest.importorskip("pinocchio")
+    rng = np.random.default_rng(16)
+    for arm in random_arms(rng, 4):
+        model = pin.buildModelFromXML(arm.to_urdf())
+        model.gravity.linear = np.array([0.0, -arm.g, 0.0])
+        data = model.createData()
+        q, qd, tau = random_points(rng, 40)
+        A, B = arm.linearize(q, qd, tau)
+        for i in range(len(q)):
+            qp = np.array([np.cos(q[i, 0]), np.sin(q[i, 0]), np.cos(q[i, 1]), np.sin(q[i, 1])])
+            dq, dv, minv = (np.array(x) for x in pin.computeABADerivatives(model, data, qp, qd[i], tau[i]))
+            minv = np.triu(minv) + np.triu(minv, 1).T
+            ref_A = np.block([[np.zeros((2, 2)), np.eye(2)], [dq, dv]])
+            assert rel_err(A[i][None], ref_A[None]) < TOL
+            assert rel_err(B[i][None, 2:], minv[None]) < TOL
