@@ -33,6 +33,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import twolink  # noqa: E402
+from bench_linear import bench_export, bench_linearize, bench_lqr  # noqa: E402
 from models import mujoco_model, pinocchio_model  # noqa: E402
 from twolink import Arm  # noqa: E402
 
@@ -564,12 +565,16 @@ def main(argv=None):
         fn()
     print("... passive simulation", flush=True)
     drifts = bench_passive(table, args.quick)
+    linear_notes = []
     for name, fn in (("closed-loop simulation", lambda: bench_closed_loop(table)),
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),
                      ("lab frame", lambda: bench_lab_frame(table)),
-                     ("lab real time", lambda: bench_lab_realtime(table))):
+                     ("lab real time", lambda: bench_lab_realtime(table)),
+                     ("linearisation", lambda: linear_notes.extend(bench_linearize(table, best, args.quick))),
+                     ("LQR", lambda: linear_notes.extend(bench_lqr(table, best, args.quick))),
+                     ("exported model files", lambda: bench_export(table, args.quick))):
         print(f"... {name}", flush=True)
         try:
             fn()
@@ -583,6 +588,8 @@ def main(argv=None):
              "Times are the best (minimum) of several repeats; the machine may be shared, so absolute "
              "numbers are noisy and the ratios are what to quote. Pinocchio and MuJoCo are called from a "
              "Python loop, one state or one step per call, which is how a Python user drives them."]
+    if linear_notes:
+        extra += ["", "Linearisation and LQR, agreement on the benchmark states:"] + linear_notes
     text = render(table, agreement, drifts, extra)
     print()
     print(text)

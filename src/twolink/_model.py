@@ -252,20 +252,20 @@ def linearize(p: Params, q, qd, tau):
     """
     shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape)[:-1]
     i11, i12, i22 = _inverse_terms(p, q)                      # M^-1, symmetric
-    qdd = forward_dynamics(p, q, qd, tau)
-    a1, a2 = qdd[..., 0], qdd[..., 1]
+    c1, c2 = coriolis_terms(p, q, qd)
+    g1, g2 = gravity_terms(p, q)
+    r1, r2 = tau[..., 0] - c1 - g1, tau[..., 1] - c2 - g2
+    a1, a2 = i11 * r1 + i12 * r2, i12 * r1 + i22 * r2        # qdd = M^-1 (tau - h), the forward dynamics
     w1, w2 = qd[..., 0], qd[..., 1]
-    s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
-    s1 = np.sin(q[..., 0])
-    s12 = np.sin(q[..., 0] + q[..., 1])
-    h, hc = p.b * s2, p.b * c2
+    h, hc = p.b * np.sin(q[..., 1]), p.b * np.cos(q[..., 1])
+    gs1 = p.g1 * np.sin(q[..., 0])
+    gs12 = p.g2 * np.sin(q[..., 0] + q[..., 1])
     # r_k = dM/dq_k qdd + dh/dq_k, the derivative of the residual M qdd + h - tau; then d qdd/d. = -M^-1 r
-    gs12 = p.g2 * s12
-    r_q1 = (-p.g1 * s1 - gs12, -gs12)                                  # dM/dq1 = 0, d(C qd)/dq1 = 0
+    r_q1 = (-gs1 - gs12, -gs12)                                       # dM/dq1 = 0, d(C qd)/dq1 = 0
     r_q2 = (-h * (2.0 * a1 + a2) - hc * (2.0 * w1 * w2 + w2 * w2) - gs12,
             -h * a1 + hc * w1 * w1 - gs12)
     r_w1 = (-2.0 * h * w2, 2.0 * h * w1)
-    r_w2 = (-2.0 * h * (w1 + w2), np.zeros_like(h))
+    r_w2 = (-2.0 * h * (w1 + w2), 0.0)
     A = np.zeros(shape + (4, 4))
     A[..., 0, 2] = 1.0
     A[..., 1, 3] = 1.0
@@ -274,8 +274,7 @@ def linearize(p: Params, q, qd, tau):
         A[..., 3, k] = -(i12 * r1 + i22 * r2)
     B = np.zeros(shape + (4, 2))
     B[..., 2, 0] = i11
-    B[..., 2, 1] = i12
-    B[..., 3, 0] = i12
+    B[..., 2, 1] = B[..., 3, 0] = i12
     B[..., 3, 1] = i22
     return A, B
 
