@@ -226,3 +226,14 @@ def test_weights_that_miss_a_mode_are_refused():
     # Velocity weights alone do see an upright arm's falling modes (their velocity is lambda times
     # their angle), so the same Q is fine with gravity.
     assert np.all(LQR(UP, np.diag([0.0, 0.0, 1.0, 1.0]), R).closed_loop_poles(ARMS[0]).real < 0)
+
+
+def test_docstring_examples():
+    import doctest
+
+    import twolink.arm
+    import twolink.control.lqr
+
+    for mod in (twolink.control.lqr, twolink.arm):   # LQR's example; Arm's include linearize and to_mjcf
+        result = doctest.testmod(mod)
+        assert result.attempted > 0 and result.failed == 0, mod.__name__
