@@ -157,6 +157,19 @@ class Result:
 
         return plot_result(self, path=path, **kwargs)
 
+    def animate(self, **kwargs):
+        """Animate the run with :func:`twolink.plotting.animate.animate`; returns an ``Animation``.
+
+        In a notebook the animation plays inline (matplotlib's HTML/JavaScript player, no server).
+        """
+        from .plotting.animate import animate
+
+        return animate(self, **kwargs)
+
+    def _repr_html_(self):
+        # A Result as the last value of a notebook cell shows as its animation.
+        return self.animate()._repr_html_()
+
 
 def settle_time(t, err, tol):
     """First time after which ``err <= tol`` holds to the end (s from ``t[0]``); NaN if not settled.

@@ -1,0 +1,139 @@
+"""The tutorials in docs/tutorials run, and their exercises check what they claim.
+
+Each tutorial is a MyST-markdown notebook (jupytext's ``md:myst``). Its exercises are code
+cells tagged ``exercise`` (the student's stubs) followed by cells tagged ``check`` that print a
+verdict. Two runs of every tutorial, each in a fresh kernel with a per-cell timeout:
+
+* **as written**, every cell, which is what a student sees: nothing raises, and each check cell
+  prints its "not written yet" message;
+* **with the reference solutions**: from the cell tagged ``exercise-setup`` on (the exercise
+  section is self-contained), with each ``exercise`` cell replaced by the tutorial's solution
+  file from examples/exercises/solutions/; each check cell prints its pass message.
+
+The student's notebook carries no switch: the solutions live in their own files.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+jupytext = pytest.importorskip("jupytext")
+pytest.importorskip("ipykernel")
+
+ROOT = Path(__file__).resolve().parents[1]
+TUTORIALS = ROOT / "docs" / "tutorials"
+SOLUTIONS = ROOT / "examples" / "exercises" / "solutions"
+CELL_TIMEOUT = 300   # s per cell: generous, since a cold numba cache compiles kernels inside a cell
+
+
+def _table(n):
+    """What a ``twolink check`` table ends with: all n functions still stubs, or all n agreeing."""
+    return (f"0 of {n} functions agree with twolink's model; {n} not written yet (they raise NotImplementedError).",
+            f"{n} of {n} functions agree with twolink's model.")
+
+
+def _controller(name):
+    """What a simulated check prints: the stub's NotImplementedError, or the goal reached."""
+    return (f"FAIL: {name}: NotImplementedError", f"PASS: {name}")
+
+
+# tutorial -> (its solutions file, [(template message, solution message) for each check cell, in order])
+TUTORIALS_TABLE = {
+    "task0_maths": ("task0_relative.py", [_table(3), _table(1), _table(3)]),
+    "task1_following": ("task1_following.py", [_table(1), _controller("follow_torque")]),
+    "task2_wall": ("task2_wall.py", [_table(2), _controller("push_torque")]),
+    "task3_spring": ("task3_spring.py", [_table(1), _controller("spring_torque")]),
+    "task4_workspace": ("task4_workspace.py", [_table(2), _controller("reachable")]),
+    "your_controller": ("your_controller.py", [_table(1), _controller("my_torque")]),
+}
+
+
+def _read(name):
+    return jupytext.read(TUTORIALS / f"{name}.md")
+
+
+def _tagged(cell, tag):
+    return tag in cell.get("metadata", {}).get("tags", [])
+
+
+def _execute(nb):
+    env = dict(os.environ)
+    env.pop("MPLBACKEND", None)   # the notebooks select the inline backend themselves
+    client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
+                                     resources={"metadata": {"path": str(TUTORIALS)}})
+    client.execute(env=env)   # raises CellExecutionError, with the cell and its traceback, if a cell raises
+    return nb
+
+
+def _check_outputs(nb):
+    out = []
+    for cell in nb.cells:
+        if cell.cell_type == "code" and _tagged(cell, "check"):
+            out.append("".join(o.get("text", "") for o in cell.outputs if o.output_type == "stream"))
+    return out
+
+
+def test_every_tutorial_is_in_the_table_and_in_the_site():
+    on_disk = {p.stem for p in TUTORIALS.glob("*.md") if p.stem != "index"}
+    assert on_disk == set(TUTORIALS_TABLE)
+    index = (TUTORIALS / "index.md").read_text()
+    for name in TUTORIALS_TABLE:
+        assert name in index, name
+
+
+@pytest.mark.parametrize("name", sorted(TUTORIALS_TABLE))
+def test_solution_files_define_every_exercise_function(name):
+    nb = _read(name)
+    wanted = set()
+    for cell in nb.cells:
+        if cell.cell_type == "code" and _tagged(cell, "exercise"):
+            wanted |= {n.name for n in ast.parse(cell.source).body if isinstance(n, ast.FunctionDef)}
+            assert "NotImplementedError" in cell.source, "an exercise cell is a stub for the student"
+    assert wanted, f"{name} has no exercise"
+    solution = SOLUTIONS / TUTORIALS_TABLE[name][0]
+    defined = {n.name for n in ast.parse(solution.read_text()).body if isinstance(n, ast.FunctionDef)}
+    assert wanted <= defined, f"{solution.name} lacks {sorted(wanted - defined)}"
+    checks = [c for c in nb.cells if c.cell_type == "code" and _tagged(c, "check")]
+    assert len(checks) == len(TUTORIALS_TABLE[name][1])
+
+
+@pytest.mark.parametrize("name", sorted(TUTORIALS_TABLE))
+def test_tutorial_runs_as_written_and_its_checks_say_not_written_yet(name):
+    nb = _execute(_read(name))
+    outputs = _check_outputs(nb)
+    expected = [template for template, _ in TUTORIALS_TABLE[name][1]]
+    assert len(outputs) == len(expected)
+    for got, want in zip(outputs, expected):
+        assert want in got, got
+        assert "PASS" not in got
+    # Every figure the tutorial draws made it into the notebook, and so does an animation.
+    images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if "image/png" in o.get("data", {})]
+    assert images, "no figure"
+    html = [o["data"]["text/html"] for c in nb.cells if c.cell_type == "code" for o in c.outputs
+            if "text/html" in o.get("data", {})]
+    assert any("<img id=" in h and "data:image/png;base64," in h for h in html), "no inline animation"
+
+
+@pytest.mark.parametrize("name", sorted(TUTORIALS_TABLE))
+def test_reference_solutions_pass_every_check(name):
+    nb = _read(name)
+    start = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code" and _tagged(c, "exercise-setup"))
+    solution = (SOLUTIONS / TUTORIALS_TABLE[name][0]).read_text()
+    cells = nb.cells[start:]
+    for cell in cells:
+        if cell.cell_type == "code" and _tagged(cell, "exercise"):
+            cell.source = solution
+    nb.cells = cells
+    outputs = _check_outputs(_execute(nb))
+    expected = [solved for _, solved in TUTORIALS_TABLE[name][1]]
+    assert len(outputs) == len(expected)
+    for got, want in zip(outputs, expected):
+        assert want in got, got
+        assert not re.search(r"\bFAIL\b", got), got
