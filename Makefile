@@ -5,13 +5,20 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: run test bench install clean
+.PHONY: run test bench install clean docs docs-check
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,dask]'
 	rm -f $(VENV)/.installed-*
+	touch $@
+
+# The documentation's extra packages, on top of the test environment.
+DOCS_STAMP := $(VENV)/.docs-installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,dask,docs]'
+	rm -f $(VENV)/.docs-installed-*
 	touch $@
 
 install: $(STAMP)
@@ -23,10 +30,20 @@ test: $(STAMP)
 	$(PY) -m ruff check .
 	$(PY) -m pytest -q -n 2
 
+# The site, built from scratch (-E) into docs/_build/html with warnings as errors: a broken
+# cross-reference, a bad docstring or a tutorial cell that raises fails the build.
+docs: $(DOCS_STAMP)
+	cd docs && ../$(PY) -m sphinx -b html -E -W --keep-going -j 2 . _build/html
+
+# The built site in headless Chromium: figures, maths, links, screenshots in docs/_build/screenshots.
+docs-check: $(DOCS_STAMP)
+	test -f docs/_build/html/index.html || $(MAKE) docs
+	TWOLINK_SITE=$(CURDIR)/docs/_build/html $(PY) -m pytest -q -p no:cacheprovider tests/test_site.py
+
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,dask,bench]'
 	OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
 		$(PY) benchmarks/run.py
 
 clean:
-	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .hypothesis
+	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .hypothesis docs/_build docs/api

@@ -3,17 +3,17 @@
 A student writes any of these functions, one state at a time, in a plain
 Python file (``examples/exercises/task0_template.py`` has the signatures):
 
-===================  =====================================================
-``fk(q, arm)``       end-effector position ``(x, y)`` (m)
-``jacobian(q, arm)`` ``d ee / d q``, 2x2 (m/rad)
-``ik(p, arm)``       joint angles reaching ``p`` (rad), either elbow
-``static_torque(q, F, arm)``  torques that push on the environment with ``F`` (N m)
-``mass_matrix(q, arm)``       ``M(q)``, 2x2 (kg m^2)
-``gravity(q, arm)``  the torques that hold the arm still (N m)
+=====================================  ==================================================
+``fk(q, arm)``                         end-effector position ``(x, y)`` (m)
+``jacobian(q, arm)``                   ``d ee / d q``, 2x2 (m/rad)
+``ik(p, arm)``                         joint angles reaching ``p`` (rad), either elbow
+``static_torque(q, F, arm)``           torques that push on the environment with ``F`` (N m)
+``mass_matrix(q, arm)``                ``M(q)``, 2x2 (kg m^2)
+``gravity(q, arm)``                    the torques that hold the arm still (N m)
 ``inverse_dynamics(q, qd, qdd, arm)``  ``M qdd + C qd + G`` (N m)
-``lagrangian(q, qd, arm)``    ``K - V`` (J), up to a constant
-``momentum(q, qd, arm)``      ``dL/dqd`` (kg m^2/s)
-===================  =====================================================
+``lagrangian(q, qd, arm)``             ``K - V`` (J), up to a constant
+``momentum(q, qd, arm)``               ``dL/dqd`` (kg m^2/s)
+=====================================  ==================================================
 
 :func:`check` calls each one it finds on a few hundred seeded random states of
 uniform-rod arms (the mini-project's), compares it with the model, and

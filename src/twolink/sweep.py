@@ -89,7 +89,7 @@ class SpringMeter:
         self._err = np.full(self.shape, np.nan)
 
     def update(self, ee, tau) -> None:
-        """Add rows: ``ee`` and ``tau`` of shape (T, *shape, 2) (m, N m), row i = the state at its
+        """Add rows: ``ee`` and ``tau`` of shape ``(T, *shape, 2)`` (m, N m), row i = the state at its
         sample time and the torque applied from then on."""
         ee = np.asarray(ee, dtype=float)
         tau = np.asarray(tau, dtype=float)

@@ -15,11 +15,19 @@ caption says by how much.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .sim import batch_member
 
 __all__ = ["Animation", "animate", "frame_times"]
+
+_STYLESHEET = re.compile(r"<link[^>]*font-awesome[^>]*>\s*", re.S)
+_ICON = re.compile(r'<i class="fa fa-([a-z-]+( fa-flip-horizontal)?)"></i>')
+_ICONS = {"minus": "&minus;", "fast-backward": "&#x21E4;", "step-backward": "&lsaquo;", "play": "&#x25B6;",
+          "play fa-flip-horizontal": "&#x25C0;", "pause": "&#x275A;&#x275A;", "step-forward": "&rsaquo;",
+          "fast-forward": "&#x21E5;", "plus": "+"}
 
 
 def frame_times(t, fps: float, max_frames: int):
@@ -62,7 +70,6 @@ class Animation:
 
     Attributes
     ----------
-    animation : matplotlib.animation.FuncAnimation
     figure : matplotlib.figure.Figure
     frames : int
         Number of frames.
@@ -72,18 +79,41 @@ class Animation:
         Frames per second of the playback.
     """
 
-    def __init__(self, animation, figure, frames: int, speed: float, fps: float):
-        self.animation = animation
+    def __init__(self, figure, draw, frames: int, speed: float, fps: float):
         self.figure = figure
+        self._draw = draw
         self.frames = frames
         self.speed = speed
         self.fps = fps
+        self._animation = None
         self._html = None
 
+    def draw_frame(self, i: int):
+        """Draw frame ``i`` (0 <= i < frames) into :attr:`figure`; returns the artists it changed."""
+        if not 0 <= i < self.frames:
+            raise ValueError(f"frame must be in [0, {self.frames - 1}], got {i}")
+        return self._draw(i)
+
+    @property
+    def animation(self):
+        """The :class:`matplotlib.animation.FuncAnimation`, made when first asked for."""
+        if self._animation is None:
+            from matplotlib.animation import FuncAnimation
+
+            self._animation = FuncAnimation(self.figure, self._draw, frames=self.frames, interval=1000.0 / self.fps,
+                                            blit=True, repeat=False)
+        return self._animation
+
     def to_jshtml(self) -> str:
-        """The animation as one self-contained HTML fragment (frames embedded as PNG, JavaScript controls)."""
+        """The animation as one self-contained HTML fragment (frames embedded as PNG, JavaScript controls).
+
+        matplotlib's player draws its buttons with an icon font from a CDN; here the stylesheet link is
+        dropped and the icons are plain characters, so the player works offline and fetches nothing.
+        """
         if self._html is None:
-            self._html = self.animation.to_jshtml(fps=self.fps, default_mode="once")
+            html = self.animation.to_jshtml(fps=self.fps, default_mode="once")
+            html = _STYLESHEET.sub("", html)
+            self._html = _ICON.sub(lambda m: _ICONS.get(m.group(1), m.group(1)), html)
         return self._html
 
     def _repr_html_(self) -> str:
@@ -128,7 +158,6 @@ def animate(result, *, fps: float = 20.0, max_frames: int = 60, member: int = 0,
     Animation
         Shown as an animation when it is the last value of a notebook cell.
     """
-    from matplotlib.animation import FuncAnimation
     from matplotlib.figure import Figure
 
     info = result.info or {}
@@ -198,5 +227,4 @@ def animate(result, *, fps: float = 20.0, max_frames: int = 60, member: int = 0,
         caption.set_text(f"t = {t[i] - t[0]:.2f} s" + (f"  (x{speed:.1f})" if speed > 1.0 else ""))
         return links, path_line, force, caption
 
-    anim = FuncAnimation(fig, draw, frames=len(idx), interval=1000.0 / fps, blit=True, repeat=False)
-    return Animation(anim, fig, len(idx), speed, float(fps))
+    return Animation(fig, draw, len(idx), speed, float(fps))

@@ -1,0 +1,220 @@
+"""The built documentation site, opened in a real browser (headless Chromium).
+
+Run by ``make docs-check`` after ``make docs``: it sets ``TWOLINK_SITE`` to the built site
+(docs/_build/html). Without it, or without Chromium and its driver, the tests skip and say
+why; ``make test`` does not build the site, so there they always skip.
+
+The site is served on 127.0.0.1 by a thread of this process. For the index, the Task 3
+tutorial and one API page it checks, in the browser, that
+
+* every image loaded (``naturalWidth > 0``) and is not blank (pixel variance), including the
+  frames of the inline animation, whose player also advances when Play is pressed;
+* the maths was typeset by the site's own MathJax;
+* every internal link resolves (the page exists, and so does the ``#anchor``);
+* the page fetched nothing from anywhere but 127.0.0.1 and logged no JavaScript error;
+
+and saves a full-page screenshot of each in docs/_build/screenshots/.
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import http.server
+import os
+import re
+import shutil
+import threading
+import urllib.parse
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+SITE = os.environ.get("TWOLINK_SITE")
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+
+pytestmark = [
+    pytest.mark.skipif(not SITE, reason="TWOLINK_SITE is not set: run `make docs-check`, which builds and serves "
+                                        "the site first"),
+    pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER), reason="headless Chromium is missing: install Debian's "
+                                                               "chromium and chromium-driver packages"),
+]
+
+PAGES = {
+    "index": "index.html",
+    "task3": "tutorials/task3_spring.html",
+    "api": "api/twolink.arm.html",
+}
+# The fewest non-blank images each page must show: the four lab pictures; the Task 3 figures and
+# the first frame of its animation (its step-response figure and the player).
+MIN_IMAGES = {"index": 4, "task3": 2, "api": 0}
+
+# In the page: every <img>, loaded or not, its size and its pixel variance (on a canvas).
+IMAGES_JS = """
+const out = [];
+for (const img of document.images) {
+  const r = {src: img.currentSrc.slice(0, 80), complete: img.complete, w: img.naturalWidth, h: img.naturalHeight,
+             variance: null};
+  if (img.complete && img.naturalWidth > 0) {
+    const c = document.createElement('canvas');
+    const w = Math.min(img.naturalWidth, 400), h = Math.min(img.naturalHeight, 400);
+    c.width = w; c.height = h;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0, w, h);
+    const d = ctx.getImageData(0, 0, w, h).data;
+    let s = 0, s2 = 0, n = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      const y = 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
+      s += y; s2 += y * y; n++;
+    }
+    r.variance = s2 / n - (s / n) ** 2;
+  }
+  out.push(r);
+}
+return out;
+"""
+
+
+@pytest.fixture(scope="module")
+def server():
+    root = Path(SITE)
+    assert (root / "index.html").is_file(), f"no built site in {root}: run `make docs` first"
+    handler = functools.partial(_QuietHandler, directory=str(root))
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{httpd.server_address[1]}/"
+    httpd.shutdown()
+    httpd.server_close()
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    profile = tmp_path_factory.mktemp("chromium-profile")
+    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                "--disable-dev-shm-usage", f"--user-data-dir={profile}", "--window-size=1280,900"):
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
+    driver.set_page_load_timeout(120)
+    driver.set_script_timeout(120)
+    yield driver
+    driver.quit()
+
+
+def _open(browser, url):
+    browser.get(url)
+    browser.execute_async_script("""
+      const done = arguments[arguments.length - 1];
+      const settle = () => (window.MathJax && MathJax.startup && MathJax.startup.promise
+                            ? MathJax.startup.promise : Promise.resolve());
+      const imgs = Array.from(document.images).map(i => i.complete ? null
+                     : new Promise(r => { i.onload = i.onerror = r; }));
+      Promise.all([settle(), ...imgs.filter(Boolean)]).then(() => done(true));
+    """)
+
+
+def _screenshot(browser, name) -> Path:
+    out = Path(SITE).parent / "screenshots"
+    out.mkdir(exist_ok=True)
+    metrics = browser.execute_cdp_cmd("Page.getLayoutMetrics", {})
+    size = metrics["cssContentSize"]
+    shot = browser.execute_cdp_cmd("Page.captureScreenshot", {
+        "format": "png", "captureBeyondViewport": True,
+        "clip": {"x": 0, "y": 0, "width": size["width"], "height": min(size["height"], 12000), "scale": 1}})
+    path = out / f"{name}.png"
+    path.write_bytes(base64.b64decode(shot["data"]))
+    return path
+
+
+def _links(browser):
+    return browser.execute_script("return Array.from(document.querySelectorAll('a[href]')).map(a => a.href);")
+
+
+def _fetch(url):
+    with urllib.request.urlopen(url, timeout=30) as r:   # the local server only
+        return r.status, r.read().decode("utf-8", "replace")
+
+
+@pytest.mark.parametrize("name", sorted(PAGES))
+def test_page_renders_with_its_figures_maths_and_links(server, browser, name):
+    url = server + PAGES[name]
+    _open(browser, url)
+    assert "twolink" in browser.title
+
+    # Figures: every image loaded and is not blank.
+    images = browser.execute_script(IMAGES_JS)
+    broken = [i for i in images if not (i["complete"] and i["w"] > 0)]
+    assert not broken, f"images that did not load: {broken}"
+    real = [i for i in images if i["w"] >= 64 and i["h"] >= 64]          # leave out icons
+    blank = [i for i in real if i["variance"] is None or i["variance"] < 1.0]
+    assert not blank, f"blank images: {blank}"
+    assert len(real) >= MIN_IMAGES[name], f"{len(real)} figures on {name}, expected at least {MIN_IMAGES[name]}"
+
+    # Maths: typeset by MathJax where the page has any.
+    if name == "task3":
+        typeset = browser.execute_script("return document.querySelectorAll('mjx-container').length;")
+        raw = browser.execute_script("return document.body.innerText.includes('\\\\frac');")
+        assert typeset > 0 and not raw, f"maths not typeset on {name}: {typeset} formulas, raw TeX shown: {raw}"
+
+    # Internal links: every page exists, and so does every #anchor.
+    pages = {}
+    for href in _links(browser):
+        parts = urllib.parse.urlsplit(href)
+        if not href.startswith(server):
+            assert parts.scheme in ("http", "https", "mailto"), href      # no file: or broken relative links
+            continue
+        page = urllib.parse.urlunsplit(parts._replace(fragment=""))
+        if page not in pages:
+            pages[page] = _fetch(page)
+        status, html = pages[page]
+        assert status == 200, href
+        if parts.fragment:
+            frag = urllib.parse.unquote(parts.fragment)
+            assert re.search(rf'id="{re.escape(frag)}"', html), f"{href}: no element with id {frag!r}"
+    assert len(pages) >= 5, f"only {len(pages)} internal pages linked from {name}"
+
+    # Nothing fetched from outside, no script errors.
+    resources = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name);")
+    outside = [r for r in resources if not (r.startswith(server) or r.startswith("data:"))]
+    assert not outside, f"{name} fetched from outside the site: {outside}"
+    # Uncaught script errors and failed loads count; the browser's own favicon probe and messages that
+    # the theme writes to the console (its first-visit "theme mode" notice) do not.
+    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE" and e.get("source") != "console-api"
+              and "favicon.ico" not in e["message"]]
+    assert not errors, errors
+
+    shot = _screenshot(browser, name)
+    assert shot.stat().st_size > 20_000, f"{shot} looks empty"
+
+
+def test_the_tutorial_animation_plays(server, browser):
+    _open(browser, server + PAGES["task3"])
+    players = browser.execute_script("""
+      return Array.from(document.querySelectorAll('img[id^="_anim_img"]')).map(img => {
+        const id = img.id.slice('_anim_img'.length);
+        const slider = document.getElementById('_anim_slider' + id);
+        return {id: id, width: img.naturalWidth, frames: slider ? Number(slider.max) + 1 : 0};
+      });""")
+    assert players, "no animation on the Task 3 page"
+    first = players[0]
+    assert first["width"] > 0 and first["frames"] >= 10, first
+    before = browser.execute_script(f"return document.getElementById('_anim_img{first['id']}').src;")
+    browser.execute_script(f"anim{first['id']}.play_animation();")
+    browser.execute_async_script("const done = arguments[arguments.length - 1]; setTimeout(() => done(true), 1500);")
+    frame = browser.execute_script(f"return Number(document.getElementById('_anim_slider{first['id']}').value);")
+    after = browser.execute_script(f"return document.getElementById('_anim_img{first['id']}').src;")
+    assert frame > 0 and after != before, f"the animation did not advance (frame {frame})"
