@@ -94,7 +94,8 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
 }
-html_static_path: list = []
+html_static_path = ["_static"]
+html_css_files = ["custom.css"]
 
 # MathJax from the site itself: the files of the sphinx-mathjax-offline package, copied in here (its own
 # extension does the same but does not declare itself safe for parallel reading).

@@ -2,13 +2,14 @@
 
 Each tutorial is a MyST-markdown notebook (jupytext's ``md:myst``). Its exercises are code
 cells tagged ``exercise`` (the student's stubs) followed by cells tagged ``check`` that print a
-verdict. Two runs of every tutorial, each in a fresh kernel with a per-cell timeout:
+verdict. Two runs of every tutorial, in one kernel with a per-cell timeout:
 
 * **as written**, every cell, which is what a student sees: nothing raises, and each check cell
   prints its "not written yet" message;
-* **with the reference solutions**: from the cell tagged ``exercise-setup`` on (the exercise
-  section is self-contained), with each ``exercise`` cell replaced by the tutorial's solution
-  file from examples/exercises/solutions/; each check cell prints its pass message.
+* **with the reference solutions**: after ``%reset -f`` (an empty namespace), from the cell
+  tagged ``exercise-setup`` on (the exercise section is self-contained), with each ``exercise``
+  cell replaced by the tutorial's solution file from examples/exercises/solutions/; each check
+  cell prints its pass message.
 
 The student's notebook carries no switch: the solutions live in their own files.
 """
@@ -16,12 +17,14 @@ The student's notebook carries no switch: the solutions live in their own files.
 from __future__ import annotations
 
 import ast
+import copy
 import os
 import re
 from pathlib import Path
 
 import jupytext
 import nbclient
+import nbformat
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -69,9 +72,9 @@ def _execute(nb):
     return nb
 
 
-def _check_outputs(nb):
+def _check_outputs(cells):
     out = []
-    for cell in nb.cells:
+    for cell in cells:
         if cell.cell_type == "code" and _tagged(cell, "check"):
             out.append("".join(o.get("text", "") for o in cell.outputs if o.output_type == "stream"))
     return out
@@ -102,35 +105,41 @@ def test_solution_files_define_every_exercise_function(name):
 
 
 @pytest.mark.parametrize("name", sorted(TUTORIALS_TABLE))
-def test_tutorial_runs_as_written_and_its_checks_say_not_written_yet(name):
-    nb = _execute(_read(name))
-    outputs = _check_outputs(nb)
-    expected = [template for template, _ in TUTORIALS_TABLE[name][1]]
-    assert len(outputs) == len(expected)
-    for got, want in zip(outputs, expected):
+def test_tutorial_runs_as_written_and_with_the_reference_solutions(name):
+    # One kernel for both runs (starting a kernel and loading the compiled kernels is most of the cost of
+    # the second): the notebook as written, then `%reset -f` (an empty namespace, as in a fresh kernel)
+    # and its exercise section again with the solutions in place of the stubs.
+    nb = _read(name)
+    written = list(nb.cells)
+    start = next(i for i, c in enumerate(written) if c.cell_type == "code" and _tagged(c, "exercise-setup"))
+    solution = (SOLUTIONS / TUTORIALS_TABLE[name][0]).read_text()
+    solved = [nbformat.v4.new_code_cell("%reset -f")]
+    for cell in written[start:]:
+        cell = copy.deepcopy(cell)
+        if cell.cell_type == "code" and _tagged(cell, "exercise"):
+            cell.source = solution
+        solved.append(cell)
+    nb.cells = written + solved
+    _execute(nb)
+    templates = [t for t, _ in TUTORIALS_TABLE[name][1]]
+    solutions = [s for _, s in TUTORIALS_TABLE[name][1]]
+
+    # As written: nothing raised (nbclient would have), and every check says "not written yet".
+    outputs = _check_outputs(written)
+    assert len(outputs) == len(templates)
+    for got, want in zip(outputs, templates):
         assert want in got, got
         assert "PASS" not in got
     # Every figure the tutorial draws made it into the notebook, and so does an animation.
-    images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if "image/png" in o.get("data", {})]
+    images = [o for c in written if c.cell_type == "code" for o in c.outputs if "image/png" in o.get("data", {})]
     assert images, "no figure"
-    html = [o["data"]["text/html"] for c in nb.cells if c.cell_type == "code" for o in c.outputs
+    html = [o["data"]["text/html"] for c in written if c.cell_type == "code" for o in c.outputs
             if "text/html" in o.get("data", {})]
     assert any("<img id=" in h and "data:image/png;base64," in h for h in html), "no inline animation"
 
-
-@pytest.mark.parametrize("name", sorted(TUTORIALS_TABLE))
-def test_reference_solutions_pass_every_check(name):
-    nb = _read(name)
-    start = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code" and _tagged(c, "exercise-setup"))
-    solution = (SOLUTIONS / TUTORIALS_TABLE[name][0]).read_text()
-    cells = nb.cells[start:]
-    for cell in cells:
-        if cell.cell_type == "code" and _tagged(cell, "exercise"):
-            cell.source = solution
-    nb.cells = cells
-    outputs = _check_outputs(_execute(nb))
-    expected = [solved for _, solved in TUTORIALS_TABLE[name][1]]
-    assert len(outputs) == len(expected)
-    for got, want in zip(outputs, expected):
+    # With the reference solutions: every check passes.
+    outputs = _check_outputs(solved)
+    assert len(outputs) == len(solutions)
+    for got, want in zip(outputs, solutions):
         assert want in got, got
         assert not re.search(r"\bFAIL\b", got), got

@@ -238,7 +238,8 @@ def _page(cat: Catalogue, modname: str) -> str:
         kind = _kind(obj)
         full = f"{modname}.{attr}"
         if kind in ("class", "exception"):
-            lines += [f".. autoclass:: {full}", "   :members:", "   :show-inheritance:", ""]
+            inherits = [] if obj.__bases__ == (object,) else ["   :show-inheritance:"]
+            lines += [f".. autoclass:: {full}", "   :members:"] + inherits + [""]
         elif kind == "function":
             lines += [f".. autofunction:: {full}", ""]
         else:
