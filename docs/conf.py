@@ -34,6 +34,7 @@ extensions = [
 
 exclude_patterns = ["_build", "scripts", "**.ipynb_checkpoints", "_ext"]
 root_doc = "index"
+smartquotes_action = "qe"   # curly quotes and ellipses, but "--json" stays two hyphens
 
 # ------------------------------------------------------------------ references
 # Every cross-reference must resolve: a broken one is a warning, and make docs runs with -W.
@@ -58,7 +59,8 @@ numpydoc_xref_param_type = False
 numpydoc_attributes_as_param_list = True
 
 # The command line's help strings are plain text written for a terminal, but sphinx-argparse reads
-# them as reStructuredText, where "|det J|" is a substitution and "*" starts emphasis: escape them.
+# them as reStructuredText, where "|det J|" is a substitution, "*" starts emphasis and "name_" is a
+# link: escape those (its own "Default: ``value``" lines keep their literals).
 import re  # noqa: E402
 
 import sphinxarg.ext  # noqa: E402
@@ -66,9 +68,12 @@ import sphinxarg.ext  # noqa: E402
 _render_list = sphinxarg.ext.render_list
 
 
+def _plain_text(text):
+    return re.sub(r"(\w)_(?=\W|$)", r"\1\\_", re.sub(r"([|*])", r"\\\1", text))
+
+
 def _plain_text_render_list(items, markdown_help, settings=None):
-    return _render_list([re.sub(r"([\\*`|_])", r"\\\1", x) if isinstance(x, str) else x for x in items],
-                        markdown_help, settings)
+    return _render_list([_plain_text(x) if isinstance(x, str) else x for x in items], markdown_help, settings)
 
 
 sphinxarg.ext.render_list = _plain_text_render_list
