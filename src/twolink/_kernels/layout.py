@@ -128,3 +128,47 @@ EV_SIZE = 4
 # ------------------------------------------------------------- spring sweep out
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
 N_METRICS = 5
+
+# ------------------------------------------------ Gymnasium environments (twolink.envs)
+# The batch state of B environments is stored row-wise, X[row, env], so that every row is contiguous
+# over the environments (the kernels' inner, vectorised axis). Observations come out as (B, size) rows,
+# as Gymnasium batches them. U[env, :] holds the uniform draws of an environment's next reset.
+#
+# twolink/Reach-v0. State rows (the first five, the arm's state and the step count, are the same in
+# every task):
+RX_Q1, RX_Q2, RX_QD1, RX_QD2, RX_STEP, RX_TX, RX_TY = range(7)
+RX_SIZE = 7
+# Task constants: torque limits, control cost weight, target radius range, start rate range,
+# episode length (steps).
+RC_LIM1, RC_LIM2, RC_CTRL, RC_R_MIN, RC_R_MAX, RC_QD0, RC_STEPS = range(7)
+RC_SIZE = 7
+# Observation columns: cos q, sin q, qd, target, tip - target.
+RO_COS1, RO_COS2, RO_SIN1, RO_SIN2, RO_QD1, RO_QD2, RO_TX, RO_TY, RO_DX, RO_DY = range(10)
+RO_SIZE = 10
+# Reset draws: start angles, start rates, target radius and bearing.
+RU_Q1, RU_Q2, RU_QD1, RU_QD2, RU_R, RU_ANGLE = range(6)
+RU_SIZE = 6
+
+# twolink/Push-v0. State rows: the arm, the step count, the set force, the wall (its foot, the point of
+# its line closest to the base, and its unit normal pointing away from the base); the wall also goes to
+# the contact model as a W row.
+PX_Q1, PX_Q2, PX_QD1, PX_QD2, PX_STEP, PX_FSET, PX_CX, PX_CY, PX_NX, PX_NY = range(10)
+PX_SIZE = 10
+# Task constants: torque limits, control cost weight, range of the wall's distance from the base, its
+# half length and slab thickness, the set-force range, the wall's contact parameters, the no-contact
+# penalty, the force scale of the reward, the largest angle between the wall's normal and the start
+# tip's bearing, the range of the start elbow angle |q2| and the episode length.
+(PC_LIM1, PC_LIM2, PC_CTRL, PC_D_MIN, PC_D_MAX, PC_HALF, PC_THICKNESS, PC_F_MIN, PC_F_MAX, PC_STIFFNESS,
+ PC_DAMPING, PC_FRICTION, PC_V_EPS, PC_NO_CONTACT, PC_F_SCALE, PC_SPREAD, PC_Q2_MIN, PC_Q2_MAX,
+ PC_STEPS) = range(19)
+PC_SIZE = 19
+# Observation columns: cos q, sin q, qd, wall foot, wall normal, tip - foot, measured normal force (the
+# arm on the wall), set force.
+(PO_COS1, PO_COS2, PO_SIN1, PO_SIN2, PO_QD1, PO_QD2, PO_CX, PO_CY, PO_NX, PO_NY, PO_DX, PO_DY, PO_FORCE,
+ PO_FSET) = range(14)
+PO_SIZE = 14
+# Reset draws: start shoulder angle, elbow angle and branch, wall distance, the wall normal's offset from
+# the start tip's bearing, set force.
+PU_Q1, PU_Q2, PU_ELBOW, PU_DIST, PU_OFFSET, PU_FORCE = range(6)
+PU_SIZE = 6
+assert (PX_Q1, PX_Q2, PX_QD1, PX_QD2, PX_STEP) == (RX_Q1, RX_Q2, RX_QD1, RX_QD2, RX_STEP)
