@@ -108,7 +108,11 @@ def _module_deps(prefix: str):
     ("twolink.control", ("twolink.sim", "twolink.app", "twolink.cli", "twolink.sweep", "twolink._kernels.sim",
                          "twolink._kernels.step")),
     ("twolink._kernels", ("twolink.sim", "twolink.control", "twolink.app", "twolink.cli", "twolink.sweep",
-                          "twolink.plotting")),
+                          "twolink.plotting", "twolink.envs")),
+    # The Gymnasium environments sit on the physics (arm, env, integrators, guard, kernels), not on the
+    # simulator or the controllers; they reach the lab only through app.envrender, when rendering.
+    ("twolink.envs", ("twolink.sim", "twolink.control", "twolink.cli", "twolink.sweep", "twolink._kernels.sim",
+                      "twolink._kernels.step", "twolink.app.app", "twolink.app.scenes")),
     ("twolink._model", ("twolink.arm", "twolink.sim", "twolink.control", "twolink.workspace", "twolink._kernels")),
     ("twolink.arm", ("twolink.sim", "twolink.control", "twolink.workspace", "twolink.env")),
     ("twolink.env", ("twolink.sim", "twolink.control")),

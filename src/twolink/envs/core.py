@@ -267,7 +267,7 @@ class TwolinkVectorEnv(VectorEnv):
 
     def reset(self, *, seed=None, options: dict | None = None):
         """Reset every environment; see the class docstring for ``seed``. ``options`` must be None or empty."""
-        super().reset(seed=seed)
+        super().reset(seed=seed if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None)
         if options:
             raise ValueError(f"options must be None or empty (this environment takes none), got {options!r}")
         if seed is not None or self._gens is None:

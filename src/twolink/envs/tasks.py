@@ -38,9 +38,13 @@ SPEED_MARGIN = 1.5   # the observation's joint-rate bound over the energy bound 
 
 
 def _limits(torque_limits) -> tuple[float, float]:
-    lim = np.broadcast_to(np.asarray(torque_limits, dtype=float), (2,)) if np.ndim(torque_limits) <= 1 else None
-    if lim is None or np.shape(torque_limits) not in ((), (2,)):
+    try:
+        lim = np.asarray(torque_limits, dtype=float)
+    except (TypeError, ValueError):
+        lim = None
+    if lim is None or lim.shape not in ((), (2,)):
         raise ValueError(f"torque_limits must be one or two numbers > 0 (N m), got {torque_limits!r}")
+    lim = np.broadcast_to(lim, (2,))
     return (check_positive("torque_limits[0]", lim[0]), check_positive("torque_limits[1]", lim[1]))
 
 
