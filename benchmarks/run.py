@@ -494,6 +494,69 @@ def bench_lab_realtime(table, seconds=2.0):
                   ok=abs(simt / wall - 1.0) <= 0.02)
 
 
+def _steps_per_call(env, actions, n, reset_every=None):
+    """Time per ``env.step`` call over ``n`` calls of the fixed ``actions``, resetting after each episode."""
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        _obs, _r, term, trunc, _info = env.step(actions)
+        if reset_every is not None and (term or trunc):
+            env.reset()
+    return (time.perf_counter() - t0) / n
+
+
+def bench_gym(table, quick):
+    """twolink/Reach-v0 and Push-v0 beside Gymnasium's Reacher-v5 (MuJoCo), measured in turns on one core.
+
+    Every environment is made with ``gymnasium.make`` (so each has Gymnasium's default wrappers: the
+    passive checker, order enforcing, the time limit) and stepped with one fixed in-range action,
+    resetting at the end of each episode. The vector environment is ``gymnasium.make_vec`` with its
+    native vector entry point (one compiled call per step for all B environments, next-step
+    autoreset); its time is per environment-step. Reacher and ours are timed in alternation, best of
+    five rounds each, so that both see the same load of a shared machine.
+    """
+    import gymnasium as gym
+
+    import twolink.envs  # noqa: F401  (registers the environments)
+
+    try:
+        reacher = gym.make("Reacher-v5")
+    except Exception as exc:  # gymnasium[mujoco] missing
+        table.add("gymnasium: Reacher-v5 not available", None, note=f"{type(exc).__name__}: {exc}")
+        return
+    n = 1000 if quick else 4000
+    a_reacher = np.full(2, 0.3, dtype=np.float32)
+    reach = gym.make("twolink/Reach-v0")
+    push = gym.make("twolink/Push-v0")
+    a_ours = np.array([0.3, -0.2])
+    B = 4096
+    vec = gym.make_vec("twolink/Reach-v0", num_envs=B)
+    vpush = gym.make_vec("twolink/Push-v0", num_envs=B)
+    A = np.tile(a_ours, (B, 1))
+    m = 40 if quick else 200
+    rounds = 5
+    t_r = t_reach = t_push = t_vec = t_vpush = float("inf")
+    for _ in range(rounds):
+        t_r = min(t_r, _steps_per_call(reacher, a_reacher, n, True))
+        t_reach = min(t_reach, _steps_per_call(reach, a_ours, n, True))
+        t_push = min(t_push, _steps_per_call(push, a_ours, n, True))
+        t_vec = min(t_vec, _steps_per_call(vec, A, m) / B)
+        t_vpush = min(t_vpush, _steps_per_call(vpush, A, max(m // 10, 5)) / B)
+    ratio_single = t_r / t_reach
+    ratio_vec = t_r / t_vec
+    table.add(f"gym: twolink/Reach-v0 env.step (gymnasium.make; MuJoCo column: Reacher-v5; {1 / t_reach:,.0f} vs "
+              f"{1 / t_r:,.0f} steps/s)", t_reach, mujoco=t_r, goal="≥ 1× Reacher-v5 steps/s", ok=ratio_single >= 1.0)
+    table.add(f"gym: twolink/Reach-v0 native vector env, B = {B}, per env-step (make_vec; MuJoCo column: "
+              f"Reacher-v5 single env; {1 / t_vec:,.3g} env-steps/s)", t_vec, mujoco=t_r,
+              goal="≥ 500× Reacher-v5 single-env steps/s", ok=ratio_vec >= 500.0)
+    table.add(f"gym: twolink/Push-v0 env.step ({1 / t_push:,.0f} steps/s; {push.unwrapped.task.substeps} substeps "
+              "with contact)", t_push, mujoco=t_r, goal="–")
+    table.add(f"gym: twolink/Push-v0 native vector env, B = {B}, per env-step ({1 / t_vpush:,.3g} env-steps/s)",
+              t_vpush, mujoco=t_r, goal="–")
+    for env in (reacher, reach, push, vec, vpush):
+        env.close()
+
+
 # ----------------------------------------------------------------- report
 def machine():
     cpu = platform.processor() or platform.machine()
@@ -572,7 +635,8 @@ def main(argv=None):
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),
                      ("lab frame", lambda: bench_lab_frame(table)),
-                     ("lab real time", lambda: bench_lab_realtime(table))):
+                     ("lab real time", lambda: bench_lab_realtime(table)),
+                     ("gymnasium environments", lambda: bench_gym(table, args.quick))):
         print(f"... {name}", flush=True)
         try:
             fn()

@@ -252,19 +252,57 @@ def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
             q1[i], q2[i], w1[i], w2[i] = rk4(accel_free, P, no_walls, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i], h)
     c = K[RC_CTRL]
     steps = K[RC_STEPS]
+    # Two loops: the arithmetic on arrays local to this call (LLVM vectorises a loop over arrays that
+    # cannot alias the caller's), then the results written out to the state and the outputs.
+    tx = X[RX_TX].copy()
+    ty = X[RX_TY].copy()
+    c1a = np.empty(B)
+    c2a = np.empty(B)
+    s1a = np.empty(B)
+    s2a = np.empty(B)
+    dxa = np.empty(B)
+    dya = np.empty(B)
+    da = np.empty(B)
     for i in range(B):
-        X[RX_Q1, i] = wrap(q1[i])
-        X[RX_Q2, i] = wrap(q2[i])
-        X[RX_QD1, i] = w1[i]
-        X[RX_QD2, i] = w2[i]
+        a = wrap(q1[i])
+        b = wrap(q2[i])
+        q1[i] = a
+        q2[i] = b
+        s1, c1 = sincos(a)
+        s2, c2 = sincos(b)
+        x, y, _vx, _vy = ee(P, s1, c1, s2, c2, 0.0, 0.0)
+        dx = x - tx[i]
+        dy = y - ty[i]
+        da[i] = math.sqrt(dx * dx + dy * dy)
+        c1a[i] = c1
+        c2a[i] = c2
+        s1a[i] = s1
+        s2a[i] = s2
+        dxa[i] = dx
+        dya[i] = dy
+    for i in range(B):
         n = X[RX_STEP, i] + 1.0
         X[RX_STEP, i] = n
-        d = reach_observe(P, X, i, obs)
-        rew[i] = -d - c * (t1[i] * t1[i] + t2[i] * t2[i])
         trunc[i] = n >= steps
+        d = da[i]
+        rew[i] = -d - c * (t1[i] * t1[i] + t2[i] * t2[i])
         dist[i] = d
+        X[RX_Q1, i] = q1[i]
+        X[RX_Q2, i] = q2[i]
+        X[RX_QD1, i] = w1[i]
+        X[RX_QD2, i] = w2[i]
         tau[i, 0] = t1[i]
         tau[i, 1] = t2[i]
+        obs[i, RO_COS1] = c1a[i]
+        obs[i, RO_COS2] = c2a[i]
+        obs[i, RO_SIN1] = s1a[i]
+        obs[i, RO_SIN2] = s2a[i]
+        obs[i, RO_QD1] = w1[i]
+        obs[i, RO_QD2] = w2[i]
+        obs[i, RO_TX] = tx[i]
+        obs[i, RO_TY] = ty[i]
+        obs[i, RO_DX] = dxa[i]
+        obs[i, RO_DY] = dya[i]
     reach_reset(P, K, X, reset, U, obs)
     for i in range(B):
         if reset[i]:
