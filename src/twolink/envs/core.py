@@ -93,6 +93,19 @@ class TwolinkEnv(Env):
         """Steps taken in the current episode."""
         return int(self._batch.X[L.RX_STEP, 0])
 
+    def set_state(self, q, qd) -> np.ndarray:
+        """Move the arm to joint angles ``q`` (rad) and rates ``qd`` (rad/s), each (2,), keeping the episode.
+
+        For experiments (energy drift, a chosen start); returns the observation of the new state.
+        Angles are wrapped into [-pi, pi).
+        """
+        if self._obs is None:
+            raise error.ResetNeeded("call reset() before set_state()")
+        obs = self._batch.set_state(np.reshape(_state_array(q, "q"), (1, 2)), np.reshape(_state_array(qd, "qd"),
+                                                                                            (1, 2)))[0]
+        self._obs = obs
+        return obs
+
     # ------------------------------------------------------------------- API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``seed`` seeds the environment's generator (Gymnasium's convention).
@@ -161,6 +174,16 @@ class TwolinkEnv(Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _state_array(v, name, shape=(2,)) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of shape {shape}, got {v!r}") from None
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+    return a
 
 
 def _render_size(size) -> tuple[int, int]:
@@ -240,6 +263,16 @@ class TwolinkVectorEnv(VectorEnv):
     def qd(self) -> np.ndarray:
         """Joint rates of every environment (rad/s), (num_envs, 2); a copy."""
         return self._batch.X[L.RX_QD1:L.RX_QD2 + 1].T.copy()
+
+    def set_state(self, q, qd) -> np.ndarray:
+        """Move every arm to ``q`` (rad) and ``qd`` (rad/s), each (num_envs, 2), keeping the episodes.
+
+        Returns the observations of the new states (see :meth:`TwolinkEnv.set_state`).
+        """
+        if not self._started:
+            raise error.ResetNeeded("call reset() before set_state()")
+        shape = (self.num_envs, 2)
+        return self._batch.set_state(_state_array(q, "q", shape), _state_array(qd, "qd", shape))
 
     def _seed(self, seed) -> None:
         n = self.num_envs

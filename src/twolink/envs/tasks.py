@@ -490,6 +490,25 @@ class Batch:
             self.task.numpy_reset(self.X, self.walls, which, U, obs)
         return obs
 
+    def set_state(self, q, qd) -> np.ndarray:
+        """Put every environment in the state ``(q, qd)``, each (n, 2) (rad, rad/s); returns its observation.
+
+        The episode (target or wall, set force, step count) is kept. The observation is the numpy
+        reference's (it equals the kernels' to rounding, ~1e-16).
+        """
+        q = np.asarray(q, dtype=float)
+        qd = np.asarray(qd, dtype=float)
+        for name, v in (("q", q), ("qd", qd)):
+            if v.shape != (self.n, 2):
+                raise ValueError(f"{name} must have shape ({self.n}, 2), got {v.shape}")
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be finite (rad, rad/s), got {v.tolist()}")
+        self.X[L.RX_Q1:L.RX_Q2 + 1] = _wrap(q).T
+        self.X[L.RX_QD1:L.RX_QD2 + 1] = qd.T
+        obs = np.zeros((self.n, self.task.obs_size))
+        self.task.numpy_observe(self.X, np.arange(self.n), obs)
+        return obs
+
     def step(self, A, reset, U):
         """Step every environment by ``A`` (n, 2) (N m, finite), resetting those in ``reset`` instead.
 
