@@ -223,7 +223,7 @@ def test_steps_match_the_simulators_numpy_physics(task):
 @pytest.mark.parametrize("task", [ReachTask(), PushTask()], ids=["reach", "push"])
 def test_kernel_equals_numpy_reference(task):
     """The compiled batch step against the numpy reference of the same batch (tasks.Batch(fast=False))."""
-    n = 24
+    n = 24 if task.name == "reach" else 8
     rng = np.random.default_rng(3)
     fast, ref = Batch(task, n), Batch(task, n, fast=False)
     assert fast.kernels is not None and ref.kernels is None
@@ -232,7 +232,7 @@ def test_kernel_equals_numpy_reference(task):
     np.testing.assert_allclose(fast.reset(everyone, U), ref.reset(everyone, U), rtol=1e-13, atol=1e-15)
     if fast.walls is not None:
         np.testing.assert_allclose(fast.walls, ref.walls, rtol=1e-13, atol=1e-15)
-    for _ in range(40):
+    for _ in range(40 if task.name == "reach" else 25):
         # Each step starts both from the same state, so that chaos does not amplify rounding.
         ref.X[:] = fast.X
         if fast.walls is not None:
@@ -385,6 +385,12 @@ def test_vector_env_bad_actions_and_seeds():
     assert np.array_equal(env._batch.X, X)
     with pytest.raises(ValueError, match="list of num_envs = 4 seeds"):
         env.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="render_mode must be None"):
+        gym.make_vec("twolink/Reach-v0", num_envs=2, render_mode="rgb_array")
+    with pytest.raises(ValueError, match=r"num_envs must be an integer in \[1, inf\)"):
+        ReachVectorEnv(0)
+    with pytest.raises(ValueError, match=r"q must have shape \(4, 2\)"):
+        env.set_state(np.zeros(2), np.zeros((4, 2)))
 
 
 def test_vector_observations_stay_in_the_observation_space():

@@ -26,7 +26,7 @@ POOL = 64   # episodes' worth of draws a vector environment takes from each gene
 
 def _action_array(action, shape) -> np.ndarray:
     try:
-        a = np.asarray(action, dtype=np.float64)
+        a = np.ascontiguousarray(action, dtype=np.float64)   # one compiled signature for every caller
     except (TypeError, ValueError):
         raise ValueError(f"action must be an array of torques (N m) of shape {shape}, got {action!r}") from None
     if a.shape != shape:
@@ -218,6 +218,8 @@ class TwolinkVectorEnv(VectorEnv):
         Passed by ``gymnasium.make_vec`` from the registration; the episode
         lasts ``min(episode_steps, max_episode_steps)`` steps, as a
         ``TimeLimit`` on the single environment would make it.
+    render_mode : None
+        The vector environments do not render; anything else is refused.
     **task_kwargs
         The task's parameters (see the task class).
     """
@@ -226,7 +228,10 @@ class TwolinkVectorEnv(VectorEnv):
     task_class = None
     info_keys = ()
 
-    def __init__(self, num_envs: int, max_episode_steps: int | None = None, **task_kwargs):
+    def __init__(self, num_envs: int, max_episode_steps: int | None = None, render_mode=None, **task_kwargs):
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None: the vector environments do not render (got {render_mode!r}); "
+                             "render a single environment instead")
         if max_episode_steps is not None:
             task = self.task_class(**task_kwargs)
             task_kwargs["episode_steps"] = min(task.episode_steps, int(max_episode_steps))
