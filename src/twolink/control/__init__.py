@@ -6,6 +6,8 @@
 ``PDGravity``          joint-space PD with gravity compensation
 ``Impedance``          Task 3: virtual spring-damper at the end effector
 ``WallPush``           Task 2: approach a wall, regulate the contact force
+``LQR``                linear-quadratic regulation about a rest point
+``UserController``     your own law from a Python file, with a safety net
 =====================  ==========================================================
 """
 
@@ -13,8 +15,10 @@ from .base import Controller, goal_from_target, reachable_point
 from .computed_torque import ComputedTorque
 from .impedance import Impedance, effective_mass
 from .kinematic import KinematicFollower
+from .lqr import LQR
 from .pd import PDGravity
+from .user import Goal, UserController, UserRuntimeError
 from .wall import WallPush
 
-__all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush",
-           "reachable_point", "goal_from_target", "effective_mass"]
+__all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush", "LQR",
+           "UserController", "Goal", "UserRuntimeError", "reachable_point", "goal_from_target", "effective_mass"]
