@@ -81,6 +81,7 @@ def test_goal_is_read_only_and_carries_params_and_the_sensed_force():
     ("def torque(t, q, qd, goal, arm):\n    return [1.0, 2.0, 3.0]\n", "shape (3,), expected (2,)"),
     ("def torque(t, q, qd, goal, arm):\n    return 'up'\n", "not two numbers"),
     ("def torque(t, q, qd, goal, arm):\n    while True:\n        pass\n", "did not return within 0.05 s"),
+    ("import time\ndef torque(t, q, qd, goal, arm):\n    time.sleep(60)\n", "did not return within 0.05 s"),
 ])
 def test_a_broken_law_falls_back_to_the_safe_hold_and_says_where(tmp_path, body, words):
     path = _write(tmp_path / "mine.py", body)

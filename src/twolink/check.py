@@ -45,7 +45,7 @@ __all__ = ["FUNCTIONS", "CONVENTIONS", "TOLERANCE", "Row", "Report", "check"]
 
 CONVENTIONS = ("relative", "absolute")
 TOLERANCE = 1e-9          # worst relative error that still passes
-CALL_TIMEOUT = 2.0        # s per call of the student's function
+CALL_TIMEOUT = 2.0        # s of CPU time per call of the student's function
 
 # name -> (the inputs it takes, the shape of its result)
 FUNCTIONS = {

@@ -13,6 +13,7 @@ module is the one place that executes such a file:
 * :func:`call_limited` calls a user function with a time limit; an endless
   loop is interrupted by a timer signal that raises :class:`UserTimeout`
   inside the call (the way pytest-timeout does it), where the platform allows.
+  The limit counts CPU time, so a busy machine does not trip it.
 
 The code runs with the user's own rights, in this process; nothing is ever
 executed except the file the user named.
@@ -33,7 +34,9 @@ import types
 from pathlib import Path
 
 __all__ = ["UserCodeError", "UserTimeout", "UserFrame", "load_file", "user_frames", "describe", "call_limited",
-           "timer_available"]
+           "timer_available", "WALL_FACTOR"]
+
+WALL_FACTOR = 10.0   # a call may wait (sleep, block) this many times its CPU-time limit
 
 
 class UserCodeError(ValueError):
@@ -173,35 +176,42 @@ def describe(exc: BaseException, path, one_line: bool = False) -> str:
 
 
 def timer_available() -> bool:
-    """Whether :func:`call_limited` can interrupt a call here (a Unix timer, on the main thread)."""
-    return hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    """Whether :func:`call_limited` can interrupt a call here (Unix timers, on the main thread)."""
+    return (hasattr(signal, "setitimer") and hasattr(signal, "SIGPROF")
+            and threading.current_thread() is threading.main_thread())
 
 
 def call_limited(fn, *args, timeout: float | None = None, **kwargs):
-    """``fn(*args, **kwargs)``, interrupted with :class:`UserTimeout` after ``timeout`` seconds.
+    """``fn(*args, **kwargs)``, interrupted with :class:`UserTimeout` when it runs too long.
 
-    The interruption is a ``SIGALRM`` timer whose handler raises inside the call, so even
-    ``while True: pass`` in the user's code ends. Without a timer (Windows, or not on the
-    main thread) the call simply runs to completion. A call that blocks inside C code that
-    does not return to Python (a long ``time.sleep`` does return) is interrupted when it
-    does.
+    Two timers run during the call: one of the process's CPU time, which fires after
+    ``timeout`` seconds of computing (so ``while True: pass`` in the user's code ends
+    however busy the machine is), and one of wall time, which fires after
+    ``WALL_FACTOR`` times as long (so a call that sleeps or waits ends too). Their
+    handlers raise inside the call, the way pytest-timeout does it. Without timers
+    (Windows, or not on the main thread) the call simply runs to completion.
 
     Parameters
     ----------
     fn : callable
     timeout : float, optional
-        Seconds, > 0; None or inf for no limit.
+        Seconds of CPU time, > 0; None or inf for no limit.
     """
     if timeout is None or not math.isfinite(timeout) or not timer_available():
         return fn(*args, **kwargs)
+    limit = max(float(timeout), 1e-4)
 
-    def on_alarm(_signum, _frame):
-        raise UserTimeout(f"the call did not return within {timeout:g} s")
+    def on_timer(signum, _frame):
+        kind = "of computing" if signum == signal.SIGPROF else "of waiting"
+        raise UserTimeout(f"the call did not return within {timeout:g} s {kind}")
 
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, max(float(timeout), 1e-4))
+    previous = signal.signal(signal.SIGPROF, on_timer), signal.signal(signal.SIGALRM, on_timer)
+    signal.setitimer(signal.ITIMER_PROF, limit)
+    signal.setitimer(signal.ITIMER_REAL, WALL_FACTOR * limit)
     try:
         return fn(*args, **kwargs)
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0.0)
         signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.signal(signal.SIGPROF, previous[0])
+        signal.signal(signal.SIGALRM, previous[1])

@@ -53,7 +53,7 @@ from .base import Controller
 __all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_DAMPING_RATE"]
 
 HOLD_DAMPING_RATE = 6.0     # 1/s: joint damping of the safe hold, relative to each joint's inertia
-DEFAULT_TIMEOUT = 0.5       # s: a call that takes longer is interrupted
+DEFAULT_TIMEOUT = 0.5       # s of CPU time: a call that computes longer is interrupted
 DEFAULT_BUDGET = 1.0 / 60.0  # s: a call slower than this (a frame at 60 fps) is reported
 
 
@@ -367,7 +367,7 @@ class UserController(Controller):
                                    timeout=self.timeout)
         except UserTimeout:
             return self._fail(f"torque() did not return within {self.timeout:g} s (an endless loop?); "
-                              "interrupted", t, arm, q, qd)
+                              "it was interrupted", t, arm, q, qd)
         except Exception as exc:  # the user's code
             return self._fail(self._describe(exc), t, arm, q, qd)
         elapsed = time.perf_counter() - start
