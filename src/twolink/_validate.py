@@ -8,12 +8,28 @@ Inner kernels do not validate; their callers do.
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
 
-def _fmt(value) -> str:
+def plain(value) -> str:
+    """``value`` as an error message shows it: numbers plainly (``nan``, ``1e+300``), never a numpy repr."""
+    if isinstance(value, (bool, np.bool_)):
+        return repr(bool(value))
+    if isinstance(value, numbers.Integral):
+        return repr(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))
+    if isinstance(value, np.ndarray):
+        return repr(value.tolist())
+    if isinstance(value, (list, tuple)):
+        inner = ", ".join(plain(v) for v in value)
+        return f"[{inner}]" if isinstance(value, list) else f"({inner}{',' if len(value) == 1 else ''})"
     return repr(value)
+
+
+_fmt = plain
 
 
 def _bound(x: float) -> str:
@@ -53,6 +69,8 @@ def check_number(name: str, value, lo: float = -math.inf, hi: float = math.inf,
     """
     interval = _interval(lo, hi, lo_open, hi_open) + (f" {hint}" if hint else "")
     try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError   # float(True) is 1.0: a TOML `l1 = true` is a mistake, not a length
         x = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number in {interval}, got {_fmt(value)}") from None
@@ -76,7 +94,10 @@ def check_array(name: str, value, lo: float = -math.inf, hi: float = math.inf,
         ``np.asarray(value, dtype=float)``, any shape.
     """
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind == "b":
+            raise TypeError   # booleans are not numbers
+        arr = raw.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number or an array of numbers in "
                          f"{_interval(lo, hi, lo_open, hi_open)}, got {_fmt(value)}") from None
@@ -118,7 +139,10 @@ def check_int(name: str, value, lo: int = 1, hi: int | None = None) -> int:
 def check_point(name: str, value) -> tuple[float, float]:
     """A finite 2-vector, returned as a tuple of floats."""
     try:
-        arr = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind == "b" or (raw.dtype.kind == "O" and any(isinstance(v, bool) for v in raw.ravel())):
+            raise TypeError   # (True, 1) is not a point
+        arr = raw.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a point (x, y) of two finite numbers, got {_fmt(value)}") from None
     if arr.shape != (2,):

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .keys import KEY_BY_NAME, KEY_BY_TOGGLE
-from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock
+from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock, check_until, steps_from_time
 from .scenes import SCENE_CLASSES
 from .scenes.base import LabContext
 from .settings import SCENES, SET_NAMES, Settings
@@ -74,9 +74,9 @@ class Lab:
         self.render_every_frame = (not headless) if render is None else render
         self.paused = False
         self.recoveries = 0       # scenes reset after a diverging simulation
-        self._until = None
+        self._until_steps = None  # stop step of the script clock during run(until=...)
         self.pending: list = []
-        self.paused_time = 0.0
+        self.paused_steps = 0     # steps of the script clock spent paused
         self.help = False
         self.running = True
         self.frames = 0
@@ -241,7 +241,6 @@ class Lab:
     def key_pause(self, key: str, shift: bool = False) -> None:
         """Space: pause or resume."""
         self.paused = not self.paused
-        self.loop.discard()
         self.ctx.message("paused" if self.paused else "running")
 
     def key_reset(self, key: str, shift: bool = False) -> None:
@@ -378,22 +377,41 @@ class Lab:
     # ------------------------------------------------------------ frame
     @property
     def time(self) -> float:
-        """Simulated time (s)."""
-        return self.loop.sim_time
+        """Simulated time (s): the physics steps run so far."""
+        return (self.loop.steps - self.paused_steps) * self.loop.dt
+
+    @property
+    def script_steps(self) -> int:
+        """Clock of scripted events and of ``until``, in whole steps: physics steps plus paused ones."""
+        return self.loop.steps
 
     @property
     def script_time(self) -> float:
         """Clock of scripted events: simulated time, which also runs on while paused (s)."""
-        return self.loop.sim_time + self.paused_time
+        return self.loop.steps * self.loop.dt
+
+    @property
+    def paused_time(self) -> float:
+        """Time spent paused (s), in whole steps."""
+        return self.paused_steps * self.loop.dt
+
+    def event_step(self, ev) -> int:
+        """The step of the script clock at which event ``ev`` happens (:func:`~.loop.steps_from_time`)."""
+        return steps_from_time(ev.t, self.loop.dt)
 
     def frame(self, pending=None) -> int:
         """Run one frame; returns the physics steps taken.
+
+        The clock's whole steps for this frame (:meth:`FixedStepLoop.advance`)
+        are run as physics steps, or counted as paused ones while paused. A
+        stop time set by :meth:`run` caps them; the surplus waits in the
+        loop's accumulator.
 
         Parameters
         ----------
         pending : list of Event, optional
             Scripted events still to come, sorted by time; those due are
-            popped and applied between physics steps, at their times.
+            popped and applied between physics steps, at their steps.
         """
         elapsed = self.clock.tick(self.settings.fps)
         if not self.headless:
@@ -401,52 +419,49 @@ class Lab:
                 self.handle_pygame_event(ev)
                 if not self.running:
                     return 0
-        if self.paused:
-            n = 0
-            self.loop.discard()
-            self.paused_time += elapsed
-            if pending:
-                self._deliver(pending, self.script_time)
-        else:
-            n = self.loop.advance(elapsed)
-            if self._until is not None:
-                # Stop exactly at ``until``; the unused time stays in the accumulator.
-                cap = max(0, int(round((self._until - self.script_time) / self.loop.dt)) + n)
-                if n > cap:
-                    self.loop.give_back(n - cap)
-                    n = cap
-            if not pending:
-                self._safe_advance(n)
-            else:
-                n = self._advance_scripted(n, pending)
+        n = self.loop.advance(elapsed)
+        if self._until_steps is not None:
+            left = max(self._until_steps - (self.loop.steps - n), 0)
+            if n > left:
+                self.loop.give_back(n - left)
+                n = left
+        ran = self._run_steps(n, pending)
         self.ctx.time = self.script_time
-        self.meter.record(elapsed, n * self.loop.dt)
+        self.meter.record(elapsed, ran * self.loop.dt)
         self.frames += 1
         if self.render_every_frame:
             self.render()
             if self._window is not None:
                 self.pygame.display.flip()
-        return n
+        return ran
 
-    def _advance_scripted(self, n: int, pending) -> int:
-        """Run ``n`` steps, applying scripted events at their times; returns the steps run."""
-        dt = self.loop.dt
-        done = 0
-        self.loop.hold(n)             # counted again chunk by chunk below, so events see their own time
+    def _run_steps(self, n: int, pending) -> int:
+        """Run the frame's ``n`` clock steps, applying scripted events at their steps; returns the physics steps.
+
+        The steps are held back from the loop's count and released chunk by
+        chunk, so an event sees the time of the steps run before it. While
+        paused they pass as paused steps. After a scripted quit the rest of
+        the frame is dropped.
+        """
+        self.loop.hold(n)
+        done = ran = 0
         while True:
-            self._deliver(pending, self.script_time)
-            if self.paused or not self.running:
-                break                 # a scripted pause or quit: the rest of the frame is not simulated
-            if done >= n:
+            if pending:
+                self._deliver(pending)
+            if not self.running or done >= n:
                 break
             k = n - done
             if pending:
-                k = min(k, max(1, int(math.ceil((pending[0].t - self.script_time) / dt - 1e-6))))
-            self._safe_advance(k)
-            self.ctx.time = self.script_time
+                k = min(k, max(1, self.event_step(pending[0]) - self.loop.steps))
+            if self.paused:
+                self.paused_steps += k
+            else:
+                self._safe_advance(k)
+                ran += k
             self.loop.release(k)
             done += k
-        return done
+            self.ctx.time = self.script_time
+        return ran
 
     def _safe_advance(self, n: int) -> None:
         """Advance the scene; a diverging or refused simulation resets the scene with a message."""
@@ -468,36 +483,49 @@ class Lab:
         except (SimulationError, ValueError) as exc:
             self.ctx.message(_one_line(exc))
 
-    def _deliver(self, pending, now: float) -> None:
-        while pending and pending[0].t <= now + 1e-9 and self.running:
+    def _deliver(self, pending) -> None:
+        while pending and self.running and self.event_step(pending[0]) <= self.loop.steps:
             self.handle_script_event(pending.pop(0))
 
     def run(self, until: float | None = None, script=None, on_frame=None) -> dict:
-        """Run frames until quit (or until simulated time ``until``); returns the report.
+        """Run frames until quit (or until the script clock reaches ``until``); returns the report.
 
         Parameters
         ----------
         until : float, optional
-            Stop once the simulated time reaches this (s).
+            Stop once the script clock (simulated time plus time paused)
+            reaches this (s): at step :func:`~.loop.steps_from_time`
+            ``(until, dt)``, within half a step of it. At most
+            :data:`MAX_RUN_STEPS` steps.
         script : Script, optional
-            Events to apply at their simulated times. Without one, the events
-            left over from the previous call's script carry on.
+            Events to apply at their times. Without one, the events left
+            over from the previous call's script carry on.
         on_frame : callable(lab), optional
             Called after every frame (the demo recorder uses it).
+
+        Raises
+        ------
+        ValueError
+            If ``until`` is not a finite time >= 0, or asks for more than
+            :data:`MAX_RUN_STEPS` steps from now.
         """
+        until_steps = None
+        if until is not None:
+            until_steps = steps_from_time(check_until(until, self.loop.dt, self.loop.steps), self.loop.dt)
         if script is not None:
             self.pending = list(script.events)
         pending = self.pending
-        self._until = until
+        self._until_steps = until_steps
         try:
             while self.running:
-                if until is not None and self.script_time >= until - 1e-9:
+                if until_steps is not None and self.loop.steps >= until_steps:
+                    self._deliver(pending)   # events at the stop step happen (as they do at a frame's end)
                     break
                 self.frame(pending)
                 if on_frame is not None:
                     on_frame(self)
         finally:
-            self._until = None
+            self._until_steps = None
         return self.report()
 
     # ------------------------------------------------------------ output

@@ -15,12 +15,70 @@ with :meth:`FixedStepLoop.give_back`; one that runs a frame's steps in chunks,
 with events in between that must see the time of the steps run so far, holds
 them back from the count and releases them chunk by chunk
 (:meth:`~FixedStepLoop.hold`, :meth:`~FixedStepLoop.release`).
+
+Time is counted in whole steps. A requested time (a stop time, a scripted
+event) becomes a step count through :func:`steps_from_time`, the one rounding
+rule: the nearest whole step, a time exactly half-way rounding up. Comparing
+integers, a run can neither miss its stop by a rounding error nor wait for a
+remainder that no whole step can reach.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import time
+
+from .._validate import plain
+
+
+def steps_from_time(t: float, dt: float) -> int:
+    """The whole number of steps of ``dt`` nearest to the time ``t`` (a half step rounds up).
+
+    The lab's clock, its stop time and its scripted events all go through
+    this one rule, so an event at ``t`` happens at step ``steps_from_time(t, dt)``,
+    that is at most half a step from ``t``.
+
+    Parameters
+    ----------
+    t : float
+        Time (s), finite and >= 0.
+    dt : float
+        Step (s), > 0.
+
+    Returns
+    -------
+    int
+    """
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ValueError(f"time must be a finite number >= 0 s, got {float(t)!r}")
+    # The 1e-9 keeps a time written half-way between steps (0.0035 / 0.001 = 3.4999999999999996) on the step
+    # above, as the rule says, whatever the rounding of the division.
+    return int(math.floor(t / dt + 0.5 + 1e-9))
+
+
+MAX_RUN_STEPS = 10_000_000   # longest run(until=...): about 2.8 h of simulated time at the lab's 1 ms step
+
+
+def check_until(until, dt: float = 1e-3, start_steps: int = 0, name: str = "until") -> float:
+    """``until`` as a float after checking it is a finite time >= 0 within :data:`MAX_RUN_STEPS` steps.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``, the value and the allowed range.
+    """
+    try:
+        t = float(until)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a time in s, got {until!r}") from None
+    if isinstance(until, bool) or not math.isfinite(t) or t < 0.0:
+        raise ValueError(f"{name} must be a finite time >= 0 s, got {plain(until)}")
+    limit = (start_steps + MAX_RUN_STEPS) * dt
+    if steps_from_time(t, dt) - start_steps > MAX_RUN_STEPS:
+        raise ValueError(f"{name} = {t:g} s is {steps_from_time(t, dt) - start_steps} steps of {dt:g} s from now, "
+                         f"more than the cap of {MAX_RUN_STEPS} (until <= {limit:g} s)")
+    return t
 
 
 class FixedStepLoop:

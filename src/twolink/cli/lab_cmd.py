@@ -114,8 +114,10 @@ def _settings_from_args(args):
 
 def run_lab(args) -> int:
     """Handler of ``twolink lab``."""
-    if args.until is not None and not (args.until >= 0):
-        raise ValueError(f"--until must be a number >= 0 s, got {args.until:g}")
+    from ..app.loop import check_until
+
+    if args.until is not None:
+        check_until(args.until, name="--until")
     if args.size is not None and not (640 <= args.size[0] <= 8000 and 420 <= args.size[1] <= 8000):
         raise ValueError(f"--size must be W in 640..8000 and H in 420..8000 px, got {args.size[0]} {args.size[1]}")
     script = None
@@ -157,6 +159,7 @@ def run_lab(args) -> int:
     until = args.until
     if headless and until is None:
         until = (script.events[-1].t if script is not None and script.events else 0.0) + 1.0
+        check_until(until, name="the default --until (1 s after the script's last event)")
     try:
         report = lab.run(until=until, script=script)
         if args.screenshot:
