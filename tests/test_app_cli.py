@@ -96,7 +96,7 @@ def test_no_display_says_so(monkeypatch, capsys):
 def test_no_display_falls_back_to_the_demo(monkeypatch, capsys, tmp_path):
     calls = []
 
-    def fake_render_demo(out, tasks, size, gif_fps):
+    def fake_render_demo(out, tasks, size, gif_fps, option="out"):
         calls.append((out, tuple(tasks)))
         return []
 

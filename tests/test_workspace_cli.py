@@ -85,7 +85,7 @@ def test_workspace_writes_a_plot(capsys, tmp_path, suffix):
     (["--dq2", "400"], "--dq2 must be <= the range width 360 deg"),
     (["--dq1", "x"], "invalid float value"),
     (["--angles", "sideways"], "invalid choice"),
-    (["--out", "plot.jpg"], "--out must name a .png or .svg file"),
+    (["--out", "plot.jpg"], "--out must name a .png, .svg or .pdf file"),
     (["--preset", "nope"], "invalid choice"),
 ])
 def test_workspace_bad_input_exits_2_with_one_line(capsys, argv, message):

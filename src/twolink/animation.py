@@ -144,5 +144,9 @@ def save_gif(result, path, *, fps: float = 25.0, size: int = 480, max_frames: in
     # One shared palette (from the last frame, which has the whole trail) keeps the encoding fast and stable.
     palette = frames[-1].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
     frames = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(round(1000.0 / fps)), loop=0)
+    from .output import atomic_write
+
+    # format= : a GIF whatever the file's name says (PIL would pick the format from the extension)
+    atomic_write(path, lambda tmp: frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
+                                                  duration=int(round(1000.0 / fps)), loop=0))
     return len(frames)

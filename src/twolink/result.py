@@ -141,15 +141,24 @@ class Result:
 
     def to_csv(self, path) -> None:
         """Write the time series as CSV (SI units, radians), one row per sample (and batch member)."""
+        from .output import atomic_write  # all at once: no partial file if the disk fills up
+
         names, data = self._columns()
-        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        atomic_write(path, lambda tmp: np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="",
+                                                  fmt="%.10g"))
 
     def to_npz(self, path) -> None:
-        """Write the arrays (and the arm's parameters) as a NumPy ``.npz`` file."""
+        """Write the arrays (and the arm's parameters) as a NumPy ``.npz`` file, under exactly ``path``."""
+        from .output import atomic_write
+
         arm = {f"arm_{k}": getattr(self.arm, k) for k in ("l1", "l2", "m1", "m2", "lc1", "lc2", "I1", "I2", "g")}
-        np.savez(path, t=self.t, q=self.q, qd=self.qd, tau=self.tau, ee=self.ee, ee_vel=self.ee_vel,
-                 f_contact=self.f_contact, saturated=self.saturated, dt=self.dt, control_dt=self.control_dt,
-                 arm_base=np.asarray(self.arm.base), **arm)
+        atomic_write(path, lambda tmp: self._savez(tmp, arm))
+
+    def _savez(self, tmp, arm) -> None:
+        with open(tmp, "wb") as fh:   # a file object: numpy would append ".npz" to a name without it
+            np.savez(fh, t=self.t, q=self.q, qd=self.qd, tau=self.tau, ee=self.ee, ee_vel=self.ee_vel,
+                     f_contact=self.f_contact, saturated=self.saturated, dt=self.dt, control_dt=self.control_dt,
+                     arm_base=np.asarray(self.arm.base), **arm)
 
     def plot(self, path=None, **kwargs):
         """Plot the run with :func:`twolink.plotting.sim.plot_result`; returns the figure."""

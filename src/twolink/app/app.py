@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..output import atomic_write
 from .keys import KEY_BY_NAME, KEY_BY_TOGGLE
 from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock, check_until, steps_from_time
 from .scenes import SCENE_CLASSES
@@ -257,8 +258,11 @@ class Lab:
 
     def key_screenshot(self, key: str, shift: bool = False) -> None:
         """S: save a screenshot into the save directory."""
-        path = self.screenshot()
-        self.ctx.message(f"screenshot saved to {path}")
+        try:
+            path = self.screenshot()
+            self.ctx.message(f"screenshot saved to {path}")
+        except (ValueError, OSError) as exc:
+            self.ctx.message(f"no screenshot: {_one_line(exc)}")
 
     def key_figure(self, key: str, shift: bool = False) -> None:
         """P: save a figure of the last 10 s into the save directory."""
@@ -266,7 +270,7 @@ class Lab:
             path = self.figure()
             self.ctx.message(f"figure of the last 10 s saved to {path}")
         except (ValueError, OSError) as exc:
-            self.ctx.message(f"no figure: {exc}")
+            self.ctx.message(f"no figure: {_one_line(exc)}")
 
     def key_help(self, key: str, shift: bool = False) -> None:
         """H: show or hide the help overlay."""
@@ -586,16 +590,32 @@ class Lab:
                 return path
 
     def screenshot(self, path=None) -> Path:
-        """Draw the current frame and save it as PNG (default: save_dir/twolink-<scene>-NNN.png)."""
+        """Draw the current frame and save it as PNG (default: save_dir/twolink-<scene>-NNN.png).
+
+        The file is written whole or not at all (:func:`twolink.output.atomic_write`).
+
+        Raises
+        ------
+        ValueError
+            If ``path`` does not end in ``.png``.
+        OSError
+            If the file cannot be written (pygame's own errors are turned into one).
+        """
         if path is None:
             path = self._next_path(self.scene.name, "png", self._shot_count)
             self._shot_count += 1
         path = Path(path)
-        if path.parent and not path.parent.exists():
-            path.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix.lower() != ".png":
+            raise ValueError(f"a screenshot is a PNG file: its name must end in .png, got {str(path)!r}")
         self.render()
-        self.pygame.image.save(self.surface, str(path))
+        atomic_write(path, self._save_png)
         return path
+
+    def _save_png(self, path) -> None:
+        try:
+            self.pygame.image.save(self.surface, str(path))
+        except self.pygame.error as exc:   # pygame reports a full disk or a vanished folder this way
+            raise OSError(f"cannot save the image: {exc}") from None
 
     def figure(self, path=None) -> Path:
         """Save a matplotlib figure of the last 10 s of the current scene."""

@@ -91,51 +91,65 @@ def workspace_script() -> tuple[Script, float]:
 SCRIPTS = {"follow": follow_script, "wall": wall_script, "spring": spring_script, "workspace": workspace_script}
 
 
-def render_demo(out, tasks=tuple(SCRIPTS), size=(960, 600), gif_fps: float = 15.0) -> list[Path]:
+def render_demo(out, tasks=tuple(SCRIPTS), size=(960, 600), gif_fps: float = 15.0, option: str = "out") -> list[Path]:
     """Run each task's demo script headless and save ``<task>.gif`` and ``<task>.png`` in ``out``.
+
+    The files are written all or nothing (:class:`twolink.output.Outputs`):
+    if one cannot be written, none is left in ``out``.
+
+    Parameters
+    ----------
+    option : str
+        Name of ``out`` in error messages (the CLI passes its option).
 
     Returns
     -------
     paths : list of Path
         The files written.
+
+    Raises
+    ------
+    ValueError
+        If ``out`` is not a folder that exists or can be created, or a file cannot be written.
     """
     import pygame
     from PIL import Image
 
+    from ..output import Outputs, check_dir
     from .app import Lab
     from .settings import Settings
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for task in tasks:
-        script, until = SCRIPTS[task]()
-        settings = Settings(scene=script.scene, fps=60)
-        lab = Lab(settings, size=size, headless=True, save_dir=out)
-        frames = []
-        period = 1.0 / gif_fps
-        next_t = [0.0]
-        palette = []
+    out = check_dir(option, out)
+    with Outputs() as files:
+        for task in tasks:
+            gif = files.add_in(option, out, f"{task}.gif", "gif")
+            png = files.add_in(option, out, f"{task}.png", "png")
+            script, until = SCRIPTS[task]()
+            settings = Settings(scene=script.scene, fps=60)
+            lab = Lab(settings, size=size, headless=True, save_dir=out)
+            frames = []
+            period = 1.0 / gif_fps
+            next_t = [0.0]
+            palette = []
 
-        def grab(lab_, next_t=next_t, period=period, palette=palette, frames=frames):
-            if lab_.script_time + 1e-9 >= next_t[0]:
-                next_t[0] += period
-                lab_.render()
-                raw = pygame.image.tobytes(lab_.surface, "RGB")
-                img = Image.frombytes("RGB", lab_.surface.get_size(), raw)
-                if not palette:
-                    palette.append(_palette(img))
-                # Mapping onto one fixed palette is fast and keeps colours steady between frames.
-                frames.append(img.quantize(palette=palette[0], dither=Image.Dither.NONE))
+            def grab(lab_, next_t=next_t, period=period, palette=palette, frames=frames):
+                if lab_.script_time + 1e-9 >= next_t[0]:
+                    next_t[0] += period
+                    lab_.render()
+                    raw = pygame.image.tobytes(lab_.surface, "RGB")
+                    img = Image.frombytes("RGB", lab_.surface.get_size(), raw)
+                    if not palette:
+                        palette.append(_palette(img))
+                    # Mapping onto one fixed palette is fast and keeps colours steady between frames.
+                    frames.append(img.quantize(palette=palette[0], dither=Image.Dither.NONE))
 
-        lab.run(until=until, script=script, on_frame=grab)
-        gif = out / f"{task}.gif"
-        frames[0].save(gif, save_all=True, append_images=frames[1:], duration=int(round(1000 * period)),
-                       loop=0, optimize=True, disposal=1)
-        png = lab.screenshot(out / f"{task}.png")
-        lab.close()
-        paths += [gif, png]
-    return paths
+            lab.run(until=until, script=script, on_frame=grab)
+            files.write(f"{option} ({gif.name})", lambda tmp, frames=frames, period=period: frames[0].save(
+                tmp, format="GIF", save_all=True, append_images=frames[1:], duration=int(round(1000 * period)),
+                loop=0, optimize=True, disposal=1))
+            files.write(f"{option} ({png.name})", lambda tmp, lab=lab: lab.screenshot(tmp))
+            lab.close()
+        return files.commit()
 
 
 def _palette(first):

@@ -59,4 +59,6 @@ def save_history_figure(hist: dict, path, title: str = "twolink lab") -> None:
             ax.legend(loc="upper right", fontsize=8, ncols=len(series))
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(f"{title}: last {t[-1] - t[0]:.1f} s")
-    fig.savefig(str(path))
+    from ..output import atomic_write
+
+    atomic_write(path, lambda tmp: fig.savefig(str(tmp)))

@@ -80,7 +80,12 @@ def main(argv=None) -> int:
         if not getattr(args, "handler", None):
             parser.print_help()
             return 0
-        return int(args.handler(args) or 0)
+        from ..output import Outputs
+
+        # The command's output files: checked and reserved before its work, renamed into place when it
+        # commits them; whatever was not committed (an error, a refused run) is removed here.
+        with Outputs() as args.outputs:
+            return int(args.handler(args) or 0)
     except CliError as exc:
         print(str(exc), file=sys.stderr)
         return 2

@@ -27,7 +27,22 @@ def load_args_config(args) -> dict:
     """The config file named by ``--config``, or an empty config."""
     from ..config import load_config
 
-    return load_config(args.config) if getattr(args, "config", None) else {}
+    path = getattr(args, "config", None)
+    if path is None:
+        return {}
+    check_input_path("--config", path)
+    return load_config(path)
+
+
+def check_input_path(option: str, path) -> str:
+    """An input file option: not empty and not a folder (reading it reports the rest)."""
+    import os
+
+    if not str(path).strip():
+        raise ValueError(f"{option}: the path is empty")
+    if os.path.isdir(path):
+        raise ValueError(f"{option}: {str(path)!r} is a folder, not a file")
+    return path
 
 
 def arm_from_args(args):
@@ -80,14 +95,47 @@ def sim_settings(args, default_duration: float) -> dict:
             "torque_limits": limits}
 
 
+# The run outputs of `simulate`: option, format (a key of twolink.output.FORMATS), help.
+RUN_OUTPUTS = (
+    ("--csv", "csv", "write the time series as CSV"),
+    ("--npz", "npz", "write the time series as NumPy .npz"),
+    ("--plot", "figure", "save a plot of the run"),
+    ("--gif", "gif", "save an animation of the run"),
+)
+
+
+def metavar(kind: str, stem: str = "FILE") -> str:
+    """``FILE.png|svg|pdf`` for an output format of :data:`twolink.output.FORMATS`."""
+    from ..output import FORMATS
+
+    return stem + "." + "|".join(e.lstrip(".") for e in FORMATS[kind].extensions)
+
+
+def add_file_output(group, option: str, kind: str, help: str, stem: str = "FILE", **kwargs) -> None:
+    """An output-file option whose metavar and help name the extensions its format accepts."""
+    from ..output import FORMATS
+
+    group.add_argument(option, metavar=metavar(kind, stem),
+                       help=f"{help} (a {FORMATS[kind].names()} file in an existing folder)", **kwargs)
+
+
 def add_output_args(parser: argparse.ArgumentParser) -> None:
     """``--csv --npz --plot --gif --json``."""
-    g = parser.add_argument_group("output")
-    g.add_argument("--csv", metavar="FILE.csv", help="write the time series as CSV")
-    g.add_argument("--npz", metavar="FILE.npz", help="write the time series as NumPy .npz")
-    g.add_argument("--plot", metavar="FILE.png", help="save a plot of the run")
-    g.add_argument("--gif", metavar="FILE.gif", help="save an animation of the run")
+    g = parser.add_argument_group("output (checked before the run; written all or nothing)")
+    for option, kind, text in RUN_OUTPUTS:
+        add_file_output(g, option, kind, text)
     g.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
+
+
+def plan_outputs(args, options) -> None:
+    """Check each given output option before any work, reserving its file in ``args.outputs``.
+
+    ``options`` are ``(option, kind)`` pairs; the value is ``args.<option without dashes>``.
+    :func:`twolink.cli.main` gives every command an :class:`twolink.output.Outputs` as
+    ``args.outputs`` and removes whatever was not committed when the command fails.
+    """
+    for option, kind in options:
+        args.outputs.add(option, getattr(args, option.lstrip("-").replace("-", "_"), None), kind)
 
 
 def parse_span(name: str, text: str) -> tuple[float, float]:
@@ -169,3 +217,68 @@ def write_json(obj, fh) -> None:
 def print_json(obj) -> None:
     """Print one JSON object on stdout. Non-finite floats become ``null``."""
     write_json(obj, sys.stdout)
+
+
+class Progress:
+    """Progress of long work on stderr: a tqdm bar on a terminal, else a plain line every few seconds.
+
+    Nothing is shown for work that ends within ``delay`` seconds. Off a
+    terminal (a log, a pipe, a batch job) tqdm would print nothing useful,
+    so a line such as ``sweep: 1200 of 90000 runs (1.3 %), 25 s so far`` is
+    printed every ``every`` seconds instead.
+
+    Parameters
+    ----------
+    total : float
+        Amount of work (in ``unit``).
+    desc : str
+        What is being done, for the line.
+    unit : str
+        Unit of ``total``.
+    every : float
+        Seconds between lines off a terminal (and the delay before the first).
+    file : file, optional
+        Default ``sys.stderr``.
+    """
+
+    def __init__(self, total, desc: str, unit: str = "run", every: float = 5.0, file=None):
+        import time
+
+        self.total = float(total)
+        self.desc = desc
+        self.unit = unit
+        self.every = float(every)
+        self.file = file if file is not None else sys.stderr
+        self.done = 0.0
+        self._time = time.monotonic
+        self._start = self._last = self._time()
+        self._bar = None
+        isatty = getattr(self.file, "isatty", None)
+        if isatty is not None and isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.total, unit=unit, desc=desc, file=self.file, leave=False, delay=2.0)
+
+    def update(self, n) -> None:
+        """``n`` more units are done."""
+        self.set(self.done + float(n))
+
+    def set(self, done) -> None:
+        """``done`` units are done in all."""
+        done = float(done)
+        if self._bar is not None:
+            self._bar.update(done - self.done)
+            self.done = done
+            return
+        self.done = done
+        now = self._time()
+        if now - self._last >= self.every:
+            self._last = now
+            pct = 100.0 * done / self.total if self.total > 0 else 100.0
+            print(f"{self.desc}: {done:.6g} of {self.total:.6g} {self.unit} ({pct:.1f} %), "
+                  f"{now - self._start:.0f} s so far", file=self.file, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None

@@ -10,7 +10,15 @@ from __future__ import annotations
 import os
 import sys
 
-from ._common import add_arm_args, load_args_config, write_json
+from ._common import (
+    Progress,
+    add_arm_args,
+    add_file_output,
+    check_input_path,
+    load_args_config,
+    plan_outputs,
+    write_json,
+)
 
 SCENE_CHOICES = ("follow", "wall", "spring", "workspace")
 
@@ -27,8 +35,9 @@ def register(subparsers) -> None:
     p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md)")
     p.add_argument("--until", type=float, metavar="SECONDS", help="stop at this simulated time (s); "
                    "headless default: 1 s after the last scripted event")
-    p.add_argument("--report", metavar="OUT.json", help="write the final state as JSON (SI units, radians)")
-    p.add_argument("--screenshot", metavar="OUT.png", help="save the final frame as PNG")
+    add_file_output(p, "--report", "json", "write the final state as JSON (SI units, radians); written even "
+                    "when the screenshot fails", stem="OUT")
+    add_file_output(p, "--screenshot", "png", "save the final frame", stem="OUT")
     p.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), help="window size in pixels (default 1280 780)")
     p.add_argument("--save-dir", metavar="DIR", default=".", help="where S and P save their files (default .)")
     p.add_argument("--fallback-demo", metavar="DIR",
@@ -115,22 +124,32 @@ def _settings_from_args(args):
 def run_lab(args) -> int:
     """Handler of ``twolink lab``."""
     from ..app.loop import check_until
+    from ..output import check_dir
 
     if args.until is not None:
         check_until(args.until, name="--until")
     if args.size is not None and not (640 <= args.size[0] <= 8000 and 420 <= args.size[1] <= 8000):
         raise ValueError(f"--size must be W in 640..8000 and H in 420..8000 px, got {args.size[0]} {args.size[1]}")
+    # Every output is checked before the lab opens: --report and --screenshot are reserved, the folders tried.
+    plan_outputs(args, [("--report", "json"), ("--screenshot", "png")])
+    check_dir("--save-dir", args.save_dir)
+    if args.fallback_demo is not None:
+        check_dir("--fallback-demo", args.fallback_demo)
     script = None
-    if args.script:
+    if args.script is not None:
         from ..app.script import load_script
 
-        script = load_script(args.script)
+        script = load_script(check_input_path("--script", args.script))
     headless = bool(args.headless)
+    until = args.until
+    if headless and until is None:
+        until = (script.events[-1].t if script is not None and script.events else 0.0) + 1.0
+        check_until(until, name="the default --until (1 s after the script's last event)")
     if not headless and not display_available():
         if args.fallback_demo:
             print("twolink lab: no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
                   "rendering the demo instead.")
-            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0)
+            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0, "--fallback-demo")
         raise ValueError("no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
                          "use --headless --script FILE.toml, or `twolink demo --out DIR`")
     _import_pygame()
@@ -154,22 +173,37 @@ def run_lab(args) -> int:
     except WindowError as exc:
         if args.fallback_demo:
             print(f"twolink lab: cannot open a window ({exc}); rendering the demo instead.")
-            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0)
+            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0, "--fallback-demo")
         raise ValueError(f"cannot open a window: {exc}; use --headless or `twolink demo`") from None
-    until = args.until
-    if headless and until is None:
-        until = (script.events[-1].t if script is not None and script.events else 0.0) + 1.0
-        check_until(until, name="the default --until (1 s after the script's last event)")
+    outputs = args.outputs
+    shot_error = None
+    bar = Progress(until, "lab run", unit="s of script time") if headless else None
     try:
-        report = lab.run(until=until, script=script)
-        if args.screenshot:
-            lab.screenshot(args.screenshot)
+        report = lab.run(until=until, script=script,
+                         on_frame=None if bar is None else (lambda lab_: bar.set(lab_.script_time)))
+        if "--screenshot" in outputs:
+            try:
+                outputs.write("--screenshot", lab.screenshot)
+            except (ValueError, OSError) as exc:
+                shot_error = exc            # the report is still written, and says so
+                outputs.drop("--screenshot")
     finally:
         lab.close()
-    if args.report:
-        with open(args.report, "w") as fh:
-            write_json(report, fh)
+        if bar is not None:
+            bar.close()
+    if shot_error is not None:
+        report["screenshot_error"] = _one_line(shot_error)
+    if "--report" in outputs:
+        outputs.write("--report", lambda tmp: _write_report(tmp, report))
+    outputs.commit()
+    if shot_error is not None:
+        raise shot_error
     return 0
+
+
+def _write_report(path, report) -> None:
+    with open(path, "w") as fh:
+        write_json(report, fh)
 
 
 def run_demo(args) -> int:
@@ -182,17 +216,24 @@ def run_demo(args) -> int:
         raise ValueError(f"--size must be W in 640..4000 and H in 420..4000 px, got {args.size[0]} {args.size[1]}")
     if not (1.0 <= args.gif_fps <= 50.0):
         raise ValueError(f"--gif-fps must be in 1..50, got {args.gif_fps:g}")
-    return _demo(args.out, tasks, tuple(args.size), args.gif_fps)
+    return _demo(args.out, tasks, tuple(args.size), args.gif_fps, "--out")
 
 
-def _demo(out, tasks, size, gif_fps) -> int:
+def _demo(out, tasks, size, gif_fps, option) -> int:
+    from ..output import check_dir
+
+    check_dir(option, out)
     _import_pygame()
     os.environ["SDL_VIDEODRIVER"] = "dummy"
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     from ..app.demo import render_demo
 
-    paths = render_demo(out, tasks, size=size, gif_fps=gif_fps)
+    paths = render_demo(out, tasks, size=size, gif_fps=gif_fps, option=option)
     print(f"demo files in {os.path.abspath(out)}:")
     for p in paths:
         print(f"  {os.path.abspath(p)}")
     return 0
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__

@@ -8,7 +8,17 @@ from __future__ import annotations
 
 import math
 
-from ._common import add_arm_args, add_output_args, add_sim_args, arm_from_args, print_json, rad, sim_settings
+from ._common import (
+    RUN_OUTPUTS,
+    add_arm_args,
+    add_output_args,
+    add_sim_args,
+    arm_from_args,
+    plan_outputs,
+    print_json,
+    rad,
+    sim_settings,
+)
 
 SETTLE_TOL = 1e-3   # m: follow and wall settle when within 1 mm of the goal
 
@@ -97,20 +107,27 @@ def _run(arm, ctrl, q0, settings, env=None):
                     torque_limits=settings["torque_limits"])
 
 
+def _plan(args) -> None:
+    """Check --csv/--npz/--plot/--gif before the run."""
+    plan_outputs(args, [(option, kind) for option, kind, _ in RUN_OUTPUTS])
+
+
 def _outputs(args, res, **draw):
-    """Write --csv/--npz/--plot/--gif."""
-    if args.csv:
-        res.to_csv(args.csv)
-    if args.npz:
-        res.to_npz(args.npz)
-    if args.plot:
+    """Write --csv/--npz/--plot/--gif, all or nothing."""
+    out = args.outputs
+    if "--csv" in out:
+        out.write("--csv", res.to_csv)
+    if "--npz" in out:
+        out.write("--npz", res.to_npz)
+    if "--plot" in out:
         from ..plotting.sim import plot_result
 
-        plot_result(res, path=args.plot, **draw)
-    if args.gif:
+        out.write("--plot", lambda tmp: plot_result(res, path=tmp, **draw))
+    if "--gif" in out:
         from ..animation import save_gif
 
-        save_gif(res, args.gif, **draw)
+        out.write("--gif", lambda tmp: save_gif(res, tmp, **draw))
+    out.commit()
 
 
 def _finite_or_none(x):
@@ -143,6 +160,7 @@ def run_follow(args) -> int:
     from .._validate import check_int, check_number, check_positive
     from ..control import ComputedTorque, KinematicFollower
 
+    _plan(args)
     arm = arm_from_args(args)
     check_int("steps", args.steps, 1)
     check_positive("step-time", args.step_time)
@@ -201,6 +219,7 @@ def run_wall(args) -> int:
     from ..control import WallPush
     from ..sim import Env, Wall
 
+    _plan(args)
     arm = arm_from_args(args)
     wall = Wall(tuple(args.wall[:2]), tuple(args.wall[2:]), stiffness=args.stiffness, damping=args.damping,
                 friction=args.mu)
@@ -240,6 +259,7 @@ def run_spring(args) -> int:
 
     from ..sweep import spring_metrics, spring_setup  # the metrics `sweep spring` maps, defined once
 
+    _plan(args)
     arm = arm_from_args(args)
     ctrl, q0 = spring_setup(arm, args.k, args.b, args.rest, args.start, args.elbow,
                             not args.no_gravity_compensation)

@@ -10,7 +10,16 @@ from __future__ import annotations
 
 import sys
 
-from ._common import add_arm_args, add_sim_args, arm_from_args, parse_grid, print_json, sim_settings
+from ._common import (
+    add_arm_args,
+    add_file_output,
+    add_sim_args,
+    arm_from_args,
+    parse_grid,
+    plan_outputs,
+    print_json,
+    sim_settings,
+)
 
 # Show a progress bar from this many simulated arm-steps on: about half a second of work for the
 # compiled kernel; the numpy reference is about 20x slower per arm-step.
@@ -35,7 +44,7 @@ def register(subparsers) -> None:
     s.add_argument("--b", required=True, metavar="MIN:MAX:N", help="damping grid (N s/m), MIN >= 0")
     s.add_argument("--start", type=float, nargs=2, required=True, metavar=("X", "Y"), help="release point (m)")
     s.add_argument("--rest", type=float, nargs=2, required=True, metavar=("X", "Y"), help="rest point (m)")
-    s.add_argument("--out", required=True, metavar="MAP.png", help="write the heat maps here")
+    add_file_output(s, "--out", "figure", "write the heat maps here", stem="MAP", required=True)
     s.add_argument("--elbow", choices=("down", "up"), default="down", help="IK branch at the start (default down)")
     s.add_argument("--no-gravity-compensation", action="store_true", help="let the spring carry the arm's weight")
     add_sim_args(s)
@@ -48,8 +57,8 @@ def register(subparsers) -> None:
     e.add_argument("--chunk-size", type=int, metavar="N", help="(k, b) pairs per chunk (default: a few chunks "
                                                                   "per worker)")
     add_arm_args(s)
-    o = s.add_argument_group("output")
-    o.add_argument("--csv", metavar="FILE.csv", help="write one row per (k, b)")
+    o = s.add_argument_group("output (checked before the sweep; written all or nothing)")
+    add_file_output(o, "--csv", "csv", "write one row per (k, b)")
     o.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     s.set_defaults(handler=run_spring_sweep)
 
@@ -61,6 +70,7 @@ def run_spring_sweep(args) -> int:
     from ..parallel import default_chunk_size
     from ..sweep import release_mass, spring_sweep
 
+    plan_outputs(args, [("--out", "figure"), ("--csv", "csv")])
     k_lo, k_hi, nk = parse_grid("--k", args.k)
     b_lo, b_hi, nb = parse_grid("--b", args.b)
     if k_lo < 0:
@@ -121,15 +131,18 @@ def run_spring_sweep(args) -> int:
     critical = {"along the release": m_u, "lightest axis": float(masses[0]), "heaviest axis": float(masses[1])}
     from ..plotting.sim import plot_spring_maps
 
-    plot_spring_maps(k, b, res, critical=critical, path=args.out,
-                     title=f"virtual spring: release at ({start[0]:g}, {start[1]:g}) m, rest "
-                           f"({rest[0]:g}, {rest[1]:g}) m, {res['duration']:g} s, {k.size}x{b.size} runs")
-    if args.csv:
+    title = (f"virtual spring: release at ({start[0]:g}, {start[1]:g}) m, rest ({rest[0]:g}, {rest[1]:g}) m, "
+             f"{res['duration']:g} s, {k.size}x{b.size} runs")
+    outputs = args.outputs
+    outputs.write("--out", lambda tmp: plot_spring_maps(k, b, res, critical=critical, path=tmp, title=title))
+    if "--csv" in outputs:
         rows = np.column_stack([kk.ravel(), bb.ravel(), res["settle_time"].ravel(), res["overshoot"].ravel(),
                                 res["peak_torque"].ravel(), res["final_error"].ravel(), res["max_error"].ravel(),
                                 zeta.ravel()])
-        np.savetxt(args.csv, rows, delimiter=",", fmt="%.10g", comments="",
-                   header="k,b,settle_time,overshoot,peak_torque,final_error,max_error,damping_ratio")
+        outputs.write("--csv", lambda tmp: np.savetxt(
+            tmp, rows, delimiter=",", fmt="%.10g", comments="",
+            header="k,b,settle_time,overshoot,peak_torque,final_error,max_error,damping_ratio"))
+    outputs.commit()
     out = {"k": k, "b": b, "settle_time": res["settle_time"], "overshoot": res["overshoot"],
            "peak_torque": res["peak_torque"], "final_error": res["final_error"], "max_error": res["max_error"],
            "damping_ratio": zeta, "effective_mass_along_release": m_u, "effective_mass": masses,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from ._common import add_arm_args, arm_from_args, parse_span, print_json, rad
+from ._common import add_arm_args, add_file_output, arm_from_args, parse_span, plan_outputs, print_json, rad
 
 # name -> (q1 deg, q2 deg, convention, dq1 deg, dq2 deg)
 PRESETS = {"mini-project": ((35.0, 145.0), (35.0, 145.0), "absolute", 1.0, 1.0)}
@@ -26,8 +26,8 @@ def register(subparsers) -> None:
     g.add_argument("--dq1", type=float, metavar="DEG", help=f"step of q1 (deg, default {_DEFAULT_STEP_DEG:g})")
     g.add_argument("--dq2", type=float, metavar="DEG", help=f"step of q2 (deg, default {_DEFAULT_STEP_DEG:g})")
     add_arm_args(p)
-    o = p.add_argument_group("output")
-    o.add_argument("--out", metavar="FILE.png|FILE.svg", help="save a plot of the workspace")
+    o = p.add_argument_group("output (checked before the sampling)")
+    add_file_output(o, "--out", "figure", "save a plot of the workspace")
     o.add_argument("--colour", "--color", dest="colour", choices=["manipulability"],
                    help="colour the points by manipulability |det J|")
     o.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
@@ -95,14 +95,13 @@ def _step(name, value, span_deg):
 def run_workspace(args) -> int:
     from .. import workspace as ws
 
+    plan_outputs(args, [("--out", "figure")])
     arm = arm_from_args(args)
     limits, q1, q2, preset_steps = _limits_from_args(args)
     d1 = args.dq1 if args.dq1 is not None else (preset_steps[0] or _DEFAULT_STEP_DEG)
     d2 = args.dq2 if args.dq2 is not None else (preset_steps[1] or _DEFAULT_STEP_DEG)
     dq1 = _step("--dq1", d1, q1)
     dq2 = _step("--dq2", d2, q2)
-    if args.out and not args.out.lower().endswith((".png", ".svg")):
-        raise ValueError(f"--out must name a .png or .svg file, got {args.out!r}")
 
     points = ws.sample(arm, limits, dq1, dq2)
     bnd = ws.boundary(arm, limits)
@@ -116,10 +115,11 @@ def run_workspace(args) -> int:
 
         fig = plot_workspace(arm, limits, dq1=dq1, dq2=dq2,
                              points=None if args.colour else points, colour=args.colour)
-        fig.savefig(args.out, dpi=150)
+        args.outputs.write("--out", lambda tmp: fig.savefig(tmp, dpi=150))
         import matplotlib.pyplot as plt
 
         plt.close(fig)
+    args.outputs.commit()
 
     (x0, x1), (y0, y1) = bnd.bounds
     if args.json:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..output import atomic_write
+
 __all__ = ["plot_result", "plot_spring_maps"]
 
 
@@ -136,7 +138,7 @@ def plot_result(result, path=None, *, fig=None, member: int = 0, target=None, wa
         title = f"{kind}: {result.integrator}, dt = {result.dt:g} s"
     fig.suptitle(title)
     if path is not None:
-        fig.savefig(path, dpi=110)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110))
     return fig
 
 
@@ -215,5 +217,5 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
     if title:
         fig.suptitle(title)
     if path is not None:
-        fig.savefig(path, dpi=110)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110))
     return fig
