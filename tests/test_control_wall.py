@@ -86,3 +86,69 @@ def test_start_behind_the_wall_is_refused():
 def test_zero_length_wall():
     with pytest.raises(ValueError, match="wall must have a nonzero length"):
         WallPush(((1.2, 0.0), (1.2, 0.0)), (1.2, 0.0), 5.0)
+
+
+# ------------------------------------------------------------ issue 13, item 3: every F starts the push
+# The approach presses with bn * approach_speed = 5 N; with the old threshold max(0.1 N, 5 % F) every F above
+# 100 N stayed in "approach" for ever, resting at 5 N (exit 0 from the CLI, "Pushing with F" in the lab).
+WALLS = [((1.2, -1.0), (1.2, 1.0), (1.2, 0.3)),          # vertical
+         ((1.6, -0.6), (0.9, 1.3), (1.2, 0.3)),          # slanted
+         ((-0.5, 1.2), (1.0, 0.9), (0.3, 1.05))]         # above the arm, nearly level
+
+
+@pytest.mark.parametrize("wall_ends", WALLS, ids=["vertical", "slanted", "above"])
+@pytest.mark.parametrize("F", [0.5, 12.0, 99.0, 101.0, 110.0, 150.0, 200.0])
+def test_the_push_starts_and_settles_for_every_force_the_lab_accepts(wall_ends, F):
+    from twolink.app.settings import PARAM_BY_NAME
+
+    assert PARAM_BY_NAME["force"].hi == 200.0          # the lab's largest F is tested here
+    a, b, point = wall_ends
+    wall = Wall(a, b)
+    ctrl, res = _run(wall, point, F, duration=2.6)
+    n = wall.normal(ARM.base)
+    assert [name for _, name in res.events] == ["approach", "push"]
+    assert ctrl.threshold < ctrl.bn * ctrl.approach_speed
+    tail = res.t > res.t[-1] - 0.2
+    np.testing.assert_allclose(res.f_contact[tail] @ n, F, rtol=0.01)
+
+
+def test_the_compiled_run_and_the_reference_switch_to_the_push_together_at_200_newtons():
+    # The compiled law reads the threshold from the controller's kernel row: one fix serves both paths.
+    a, b, point = WALLS[1]
+    wall = Wall(a, b)
+    ctrl, res = _run(wall, point, 200.0, duration=1.3)
+    ctrl_ref = WallPush(wall, point, 200.0, tf=0.5, standoff=0.02)
+    ref = simulate(ARM, ctrl_ref, Q0, duration=1.3, env=Env([wall]), fast=False)
+    assert [name for _, name in ref.events] == ["approach", "push"] and ref.events == res.events
+    np.testing.assert_allclose(ref.f_contact, res.f_contact, rtol=1e-7, atol=1e-7)
+
+
+def test_cli_pushes_with_110_newtons(capsys):
+    import json
+
+    from twolink.cli import main
+
+    code = main(["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0.3", "--force", "110",
+                 "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["phase"] == "push" and out["contact_time"] is not None
+    assert out["normal_force"] == pytest.approx(110.0, rel=1e-3)
+
+
+def test_thresholds_the_approach_cannot_reach_are_refused():
+    wall = Wall((1.2, -1.0), (1.2, 1.0))
+    with pytest.raises(ValueError, match=r"contact_threshold must be below the approach's pressing force "
+                                         r"bn \* approach_speed = 5 N"):
+        WallPush(wall, (1.2, 0.3), 50.0, contact_threshold=6.0)
+    with pytest.raises(ValueError, match="bn must be in"):
+        WallPush(wall, (1.2, 0.3), 50.0, bn=0.0)       # an approach that never presses
+    assert WallPush(wall, (1.2, 0.3), 200.0, bn=20.0).threshold == pytest.approx(0.5)
+
+
+def test_a_force_that_would_push_through_the_wall_is_refused():
+    wall = Wall((1.2, -1.0), (1.2, 1.0), stiffness=2e3)   # 5 cm slab: 50 N at half its depth
+    with pytest.raises(ValueError, match=r"force must be at most 50 N for this wall .* got 60 N"):
+        WallPush(wall, (1.2, 0.3), 60.0)
+    ctrl = WallPush(wall, (1.2, 0.3), 40.0)
+    with pytest.raises(ValueError, match="at most 50 N"):
+        ctrl.set_force(51.0)

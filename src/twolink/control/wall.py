@@ -26,7 +26,9 @@ class WallPush(Controller):
        base's side of the wall.
     2. ``"approach"``: Cartesian control that holds the tangential position
        and moves along the normal at ``approach_speed`` until the *measured*
-       normal force exceeds ``contact_threshold``.
+       normal force exceeds ``contact_threshold``. Against the wall this
+       command settles at ``bn * approach_speed`` (5 N by default), so the
+       threshold must stay below that force, whatever ``F`` is.
     3. ``"push"``: explicit force control along the normal,
        ``f_n = F + kf (F - f_meas) + ki int(F - f_meas) dt - bn xd_n``, with a
        spring-damper (``kt``, ``bt``) that holds the contact point along the
@@ -53,15 +55,17 @@ class WallPush(Controller):
     kf, ki : float
         Proportional (dimensionless, >= 0) and integral (1/s, >= 0) force gains.
     bn : float
-        Normal damping (N s/m), >= 0.
+        Normal damping (N s/m), > 0; it also sets the approach's pressing
+        force ``bn * approach_speed``.
     kt, bt : float
         Tangential stiffness (N/m) and damping (N s/m); ``bt`` defaults to
         ``2 sqrt(kt * 1 kg)``.
     kp, kd : float
         Gains of the computed-torque move (1/s^2, 1/s).
     contact_threshold : float, optional
-        Measured normal force that starts the push phase (N); default
-        ``max(0.1, 0.05 F)``.
+        Measured normal force that starts the push phase (N), below the
+        approach force ``bn * approach_speed``; default ``max(0.1, 0.05 F)``,
+        at most half the approach force.
     model : Arm, optional
         The controller's model of the arm.
 
@@ -81,34 +85,61 @@ class WallPush(Controller):
         self.point = np.array(check_finite_point("point", point), dtype=float)
         if self.point.shape != (2,):
             raise ValueError(f"point must be one point (x, y), got shape {self.point.shape}")
-        self.force = check_positive("force", force)
+        self.force = self._check_force(force)
         self.tf = check_duration(tf)
         self.standoff = check_positive("standoff", standoff)
         self.approach_speed = check_positive("approach_speed", approach_speed)
         self.kf = check_nonnegative("kf", kf)
         self.ki = check_nonnegative("ki", ki)
-        self.bn = check_nonnegative("bn", bn)
+        self.bn = check_positive("bn", bn)
         self.kt = check_nonnegative("kt", kt)
         self.bt = 2.0 * math.sqrt(self.kt) if bt is None else check_nonnegative("bt", bt)
         self.kp = check_positive("kp", kp)
         self.kd = 2.0 * math.sqrt(self.kp) if kd is None else check_nonnegative("kd", kd)
         self.contact_threshold = (None if contact_threshold is None
                                   else check_positive("contact_threshold", contact_threshold))
+        if self.contact_threshold is not None and self.contact_threshold >= self.approach_force:
+            raise ValueError(f"contact_threshold must be below the approach's pressing force bn * approach_speed = "
+                             f"{self.approach_force:g} N (or the push never starts), got {self.contact_threshold:g} N")
         self.phase = "move"
         self.integral = None
 
     def set_wall(self, wall):
         """Use a new wall (a Wall or a pair of points); takes effect at the next reset."""
         self.wall = Wall.coerce(wall)
+        if getattr(self, "force", None) is not None:
+            self._check_force(self.force)
 
     def set_force(self, force):
         """Change the force to apply (N), > 0, live."""
-        self.force = check_positive("force", force)
+        self.force = self._check_force(force)
+
+    def _check_force(self, force) -> float:
+        """F > 0, and small enough that the wall holds it within half of its contact slab."""
+        force = check_positive("force", force)
+        w = self.wall
+        limit = 0.5 * w.stiffness * w.thickness
+        if force > limit:
+            raise ValueError(f"force must be at most {limit:g} N for this wall (half its stiffness {w.stiffness:g} N/m "
+                             f"times its contact depth {w.thickness:g} m), got {force:g} N, which would press the end "
+                             f"effector {force / w.stiffness:.3g} m in, through the wall")
+        return force
+
+    @property
+    def approach_force(self) -> float:
+        """Normal force (N) at which the approach settles against the wall, ``bn * approach_speed``."""
+        return self.bn * self.approach_speed
 
     @property
     def threshold(self) -> float:
-        """Normal force that counts as contact (N)."""
-        return self.contact_threshold if self.contact_threshold is not None else max(0.1, 0.05 * self.force)
+        """Normal force that counts as contact (N): ``max(0.1, 0.05 F)``, at most half the approach force.
+
+        The approach presses with :attr:`approach_force` at most; a threshold
+        above it (5 % of any F above 100 N, by default) would never be reached.
+        """
+        if self.contact_threshold is not None:
+            return self.contact_threshold
+        return min(max(0.1, 0.05 * self.force), 0.5 * self.approach_force)
 
     def geometry(self, arm):
         """Contact point, inward normal and tangent for ``arm``'s base.

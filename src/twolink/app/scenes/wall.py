@@ -29,6 +29,11 @@ INSTRUCTIONS = {
     3: "Click 4: pick the point on the wall to push at.",
     4: "Pushing with F along the wall normal.  Click 5 starts over.",
 }
+# Stage 4 by the controller's phase: the push starts only once the approach touches the wall.
+PUSH_INSTRUCTIONS = {
+    "move": "Moving to a point in front of the wall.  Click 5 starts over.",
+    "approach": "Approaching the wall along its normal until it is touched.  Click 5 starts over.",
+}
 
 
 class WallScene(Scene):
@@ -245,4 +250,6 @@ class WallScene(Scene):
                      arrow=arrow, wall=wall, wall_preview=preview,
                      wall_points=tuple(p for p in (self.a,) if p is not None and self.b is None),
                      projected=projected, contact_point=self.point if self.stage == 4 else None,
-                     trail=self._trail_array(), instruction=INSTRUCTIONS[self.stage], readouts=readouts)
+                     trail=self._trail_array(), readouts=readouts,
+                     instruction=PUSH_INSTRUCTIONS.get(phase, INSTRUCTIONS[4]) if self.stage == 4
+                     else INSTRUCTIONS[self.stage])
