@@ -326,9 +326,9 @@ class Arm:
         prm = self._p
         dx = p[..., 0] - prm.bx
         dy = p[..., 1] - prm.by
-        r2 = dx * dx + dy * dy
         lo, hi = self.reach
-        r = np.sqrt(r2)
+        with np.errstate(over="ignore"):
+            r = np.hypot(dx, dy)   # no squares: a target at 1e200 m is out of reach, not an overflow
         tol = _REACH_RTOL * hi
         bad = (r > hi + tol) | (r < lo - tol) | ~np.isfinite(r)
         if np.any(bad):

@@ -1,10 +1,14 @@
 """The stiffness guard: how many substeps a run needs, and which gains it refuses.
 
 Two kinds of stiffness can break a fixed-step run. Contacts act inside the
-integrator, so a stiff wall gets physics substeps (:func:`choose_substeps`
-from :func:`contact_rate`). A controller's gains act through a torque held
-over its period, which substeps cannot help, so gains too stiff for the
-period are refused (:func:`check_control_rate` from :func:`control_rate`).
+integrator, so a stiff wall gets physics substeps (:func:`contact_substeps`,
+:func:`choose_substeps` of :func:`contact_rate`). Friction is part of it:
+sticking friction is a damper that grows with the normal force, so its rate
+is counted from a force bound known before the force builds up (the
+controller's ``contact_force_bound()``), and from twice the current force.
+A controller's gains act through a torque held over its period, which
+substeps cannot help, so gains too stiff for the period are refused
+(:func:`check_control_rate` from :func:`control_rate`).
 Both rates are bounds over every configuration, from the arm's smallest
 inertias (:func:`mass_bounds`). :data:`QD_LIMIT` is the joint rate beyond
 which a run counts as diverged.
@@ -20,7 +24,8 @@ from . import _model
 from .arm import Arm
 from .env import V_EPS, Env
 
-__all__ = ["mass_bounds", "contact_rate", "control_rate", "stiffness_rate", "choose_substeps",
+__all__ = ["mass_bounds", "contact_rate", "friction_force", "contact_substeps", "control_rate", "stiffness_rate",
+           "choose_substeps",
            "check_control_rate", "MAX_SUBSTEPS", "STEP_LIMIT", "CONTROL_LIMIT", "QD_LIMIT"]
 
 # Largest |lambda| * h per substep before the guard subdivides the step. RK4 is
@@ -45,24 +50,72 @@ def mass_bounds(arm: Arm) -> tuple[float, float]:
     return _model.mass_bounds(arm.params)
 
 
-def contact_rate(arm: Arm, env: Env | None, f_contact=None) -> float:
+def friction_force(env: Env | None, f_contact=None, f_bound: float = 0.0) -> float:
+    """The normal force (N) the friction part of the guard counts with: ``max(2 |f_contact|, f_bound)``.
+
+    Twice the current contact force leaves room for it to grow before the
+    next controller tick; ``f_bound`` (a controller's
+    ``contact_force_bound()``) holds from the start, before the force builds up.
+    0 for smooth walls.
+    """
+    if env is None or not env.walls or env.friction <= 0.0:
+        return 0.0
+    fmax = 0.0
+    if f_contact is not None:
+        fmax = float(np.max(np.linalg.norm(np.asarray(f_contact, dtype=float), axis=-1), initial=0.0))
+    return max(2.0 * fmax, float(f_bound))
+
+
+def contact_rate(arm: Arm, env: Env | None, f_contact=None, f_bound: float = 0.0) -> float:
     """Fastest rate of the contacts that the integrator has to resolve (1/s).
 
     ``max(sqrt(sum k / m), sum c / m)`` with ``m`` the arm's smallest
     effective end-effector mass over all configurations: an upper bound on
     the modulus of the contact's eigenvalues. Regularised Coulomb friction
     acts like a damper of ``mu f_n / v_eps`` while sticking; it counts with
-    twice the current contact force ``f_contact`` (N) when that is given.
+    the normal force of :func:`friction_force`: twice the current contact
+    force ``f_contact`` (N), or the bound ``f_bound`` (N) if that is larger.
     """
     if env is None or not env.walls:
         return 0.0
     w2, gam = env.rates(arm)
-    if f_contact is not None:
-        mu = env.friction
-        if mu > 0.0:
-            fmax = float(np.max(np.linalg.norm(np.asarray(f_contact), axis=-1), initial=0.0))
-            gam += 2.0 * mu * fmax / V_EPS * mass_bounds(arm)[1]
+    fn = friction_force(env, f_contact, f_bound)
+    if fn > 0.0:
+        gam += env.friction * fn / V_EPS * mass_bounds(arm)[1]
     return max(math.sqrt(w2), gam)
+
+
+def contact_substeps(arm: Arm, env: Env | None, dt: float, integrator: str = "rk4", f_contact=None,
+                     controller=None, max_substeps: int = MAX_SUBSTEPS) -> int:
+    """Substeps per ``dt`` for the contacts: :func:`choose_substeps` of :func:`contact_rate`.
+
+    With friction the normal force counted is the larger of twice
+    ``f_contact`` and ``controller.contact_force_bound()``.
+
+    Raises
+    ------
+    ValueError
+        If more than ``max_substeps`` would be needed; with friction the
+        message names the friction coefficient and the force it counted.
+    """
+    bound = getattr(controller, "contact_force_bound", None)
+    f_bound = float(bound()) if callable(bound) else 0.0
+    rate = contact_rate(arm, env, f_contact, f_bound)
+    try:
+        return choose_substeps(rate, dt, integrator, max_substeps)
+    except ValueError:
+        fn = friction_force(env, f_contact, f_bound)
+        limit = STEP_LIMIT[integrator]
+        if fn <= 0.0 or contact_rate(arm, env) * dt > limit * max_substeps:
+            raise   # the wall is too stiff without its friction
+        # The largest friction coefficient the substeps allow at this dt (from the damping rate's budget).
+        w2, gam = env.rates(arm)
+        mu_max = max(limit * max_substeps / dt - gam, 0.0) * V_EPS / (fn * mass_bounds(arm)[1])
+        raise ValueError(
+            f"friction mu = {env.friction:g} is too stiff for dt = {dt:g} s at a contact force of {fn:.4g} N: "
+            f"sticking friction acts as a damper of mu f / v_eps = {env.friction * fn / V_EPS:.4g} N s/m, whose "
+            f"rate {rate:.4g} 1/s needs {math.ceil(rate * dt / limit)} substeps (> max_substeps = {max_substeps}); "
+            f"use dt <= {limit / rate:.3g} s or friction mu <= {mu_max:.3g}") from None
 
 
 def control_rate(arm: Arm, controller) -> float:

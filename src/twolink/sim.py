@@ -49,6 +49,7 @@ from .guard import (
     check_control_rate,
     choose_substeps,
     contact_rate,
+    contact_substeps,
     control_rate,
     mass_bounds,
     stiffness_rate,
@@ -251,12 +252,18 @@ class Simulator:
         self.tau = np.array(tau)
         return self.tau
 
-    def contact_substeps(self) -> int:
+    def contact_substeps(self, f_contact=None) -> int:
         """Physics substeps per ``dt`` for the contacts at the current state.
 
         The fixed ``substeps`` if they were given, else the stiffness guard's
-        choice from the contact stiffness, damping and (with friction) the
-        current contact force.
+        choice (:func:`twolink.guard.contact_substeps`) from the contact
+        stiffness, damping and, with friction, the larger of twice the
+        contact force and the controller's ``contact_force_bound()``.
+
+        Parameters
+        ----------
+        f_contact : array_like, shape (..., 2), optional
+            Count this contact force (N) instead of the current one.
 
         Raises
         ------
@@ -265,7 +272,8 @@ class Simulator:
         """
         if self._fixed_substeps is not None:
             return self._fixed_substeps
-        return choose_substeps(contact_rate(self.arm, self.env, self.f_contact), self.dt, self.integrator)
+        return contact_substeps(self.arm, self.env, self.dt, self.integrator,
+                                self.f_contact if f_contact is None else f_contact, self.controller)
 
     def check(self):
         """Apply the stiffness guard now; returns the substeps it chooses.

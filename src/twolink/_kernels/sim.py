@@ -179,6 +179,16 @@ def run_simulator(sim, n: int):
                  method, lim, t0, float(QD_LIMIT), Q, QD, TAU, FC, SAT, EV)
     if status != 0:
         return None  # diverged: let the reference run raise SimulationError
+    if sim.env is not None and sim.env.friction > 0.0 and n > 0:
+        # The substeps were chosen at the start, from the controller's force bound; if the contact force went
+        # past what they resolve, the reference run (which re-chooses them at every tick) decides instead.
+        flat = FC.reshape(-1, 2)
+        peak = flat[np.argmax(np.einsum("ij,ij->i", flat, flat))]
+        try:   # (the guard counts twice the force it is given, a margin for the next tick: give it half the peak)
+            if sim.contact_substeps(0.5 * peak) > substeps:
+                return None
+        except ValueError:
+            return None
     out_shape = (n + 1,) + bshape + (2,)
     events = []
     if ctrl is not None:

@@ -30,6 +30,7 @@ DEFAULT_SIZE = (1280, 780)
 MIN_SIZE = (640, 420)
 ARM_NAMES = {"l1", "l2", "base", "gravity"}
 ALL_NAMES = set(SET_NAMES) | {"use_limits"}
+WORLD_LIMIT = 1e9   # m: pointer positions beyond this (only a script can give them) are pulled back along their ray
 
 
 class Lab:
@@ -197,18 +198,41 @@ class Lab:
     def world_from_screen(self, pos):
         return self.view.world_from_screen(np.asarray(pos, float))
 
+    def _world_point(self, p_world, what: str):
+        """A pointer position as a (2,) array, pulled back inside :data:`WORLD_LIMIT` (with a message).
+
+        None (with a message) if it is not finite.
+        """
+        p = np.array(p_world, dtype=float).reshape(2)
+        if not np.all(np.isfinite(p)):
+            self.ctx.message(f"{what}: the point must be finite, got ({p[0]:g}, {p[1]:g}); ignored")
+            return None
+        big = float(np.max(np.abs(p)))
+        if big > WORLD_LIMIT:
+            q = p * (WORLD_LIMIT / big)
+            self.ctx.message(f"{what}: ({p[0]:g}, {p[1]:g}) m is beyond the lab's world (|x|, |y| <= "
+                             f"{WORLD_LIMIT:g} m); taken as ({q[0]:g}, {q[1]:g}) m, in the same direction")
+            p = q
+        return p
+
     def move(self, p_world) -> None:
         """The cursor moved to a world point."""
-        self.cursor_world = np.asarray(p_world, float)
-        self._guarded(self.scene.on_move, np.asarray(p_world, float))
+        p = self._world_point(p_world, "move")
+        if p is None:
+            return
+        self.cursor_world = p
+        self._guarded(self.scene.on_move, p.copy())
 
     def click(self, p_world, button: int = 1) -> None:
         """A mouse click at a world point (button 1 left, 3 right)."""
-        self.cursor_world = np.asarray(p_world, float)
+        p = self._world_point(p_world, "right click" if button == 3 else "click")
+        if p is None:
+            return
+        self.cursor_world = p
         if button == 3:
-            self._guarded(self.scene.on_right_click, np.asarray(p_world, float))
+            self._guarded(self.scene.on_right_click, p.copy())
         else:
-            self._guarded(self.scene.on_click, np.asarray(p_world, float))
+            self._guarded(self.scene.on_click, p.copy())
 
     def apply_set(self, values: dict) -> None:
         """Set parameters from display-unit values (a script's ``set`` table)."""

@@ -47,14 +47,66 @@ ARROW_PX_PER_N = 4.0      # force arrow length (px per newton) ...
 ARROW_MAX_PX = 140.0      # ... but never longer than this
 
 
+CLIP_MARGIN = 40.0         # px around the surface's clip rectangle that lines are kept to (wide lines, caps)
+FAR_PX = 30000.0          # shapes centred farther out than this (px) are not drawn at all
+
+
 def _pt(p):
     return (float(p[0]), float(p[1]))
 
 
-def thick_line(surface, colour, p0, p1, width: float) -> None:
-    """An anti-aliased line ``width`` pixels wide with round caps."""
-    # Plain floats: the same arithmetic as on (2,) arrays, without their per-operation cost.
+def _clip_box(surface, margin: float = CLIP_MARGIN):
+    """The surface's clip rectangle, grown by ``margin`` px: ``(xmin, ymin, xmax, ymax)``."""
+    x, y, w, h = surface.get_clip()
+    return (x - margin, y - margin, x + w + margin, y + h + margin)
+
+
+def clip_segment(p0, p1, box):
+    """The part of the segment ``p0 -> p1`` (px) inside ``box = (xmin, ymin, xmax, ymax)``, or None.
+
+    Liang-Barsky clipping. Returns ``(q0, q1, t0, t1)``: the clipped end points
+    and where they lie along the segment (0 at ``p0``, 1 at ``p1``). Works for
+    any finite coordinates, so a line to a point 1e10 px away costs the same
+    as one across the window (pygame would otherwise rasterise it whole);
+    non-finite ones give None.
+    """
     x0, y0, x1, y1 = float(p0[0]), float(p0[1]), float(p1[0]), float(p1[1])
+    if not (math.isfinite(x0) and math.isfinite(y0) and math.isfinite(x1) and math.isfinite(y1)):
+        return None
+    xmin, ymin, xmax, ymax = box
+    dx, dy = x1 - x0, y1 - y0
+    if not (math.isfinite(dx) and math.isfinite(dy)):
+        return None
+    t0, t1 = 0.0, 1.0
+    for p, q in ((-dx, x0 - xmin), (dx, xmax - x0), (-dy, y0 - ymin), (dy, ymax - y0)):
+        if p == 0.0:
+            if q < 0.0:
+                return None          # parallel to this edge and outside it
+            continue
+        t = q / p
+        if p < 0.0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+        if t0 > t1:
+            return None
+    q0 = (x0 + t0 * dx, y0 + t0 * dy) if t0 > 0.0 else (x0, y0)
+    q1 = (x0 + t1 * dx, y0 + t1 * dy) if t1 < 1.0 else (x1, y1)
+    return q0, q1, t0, t1
+
+
+def _near(p, limit: float = FAR_PX) -> bool:
+    """Whether a screen point is finite and within ``limit`` px of the origin (worth drawing a shape at)."""
+    x, y = float(p[0]), float(p[1])
+    return math.isfinite(x) and math.isfinite(y) and abs(x) <= limit and abs(y) <= limit
+
+
+def thick_line(surface, colour, p0, p1, width: float) -> None:
+    """An anti-aliased line ``width`` pixels wide with round caps, clipped to the surface's clip rectangle."""
+    clipped = clip_segment(p0, p1, _clip_box(surface, CLIP_MARGIN + width))
+    if clipped is None:
+        return
+    (x0, y0), (x1, y1), t0, t1 = clipped
     dx, dy = x1 - x0, y1 - y0
     length = math.hypot(dx, dy)
     if width <= 1.5:
@@ -66,14 +118,18 @@ def thick_line(surface, colour, p0, p1, width: float) -> None:
         quad = [(x0 + nx, y0 + ny), (x1 + nx, y1 + ny), (x1 - nx, y1 - ny), (x0 - nx, y0 - ny)]
         pygame.draw.polygon(surface, colour, quad)
         pygame.draw.aalines(surface, colour, True, quad)
-    disc(surface, colour, (x0, y0), r)
-    disc(surface, colour, (x1, y1), r)
+    if t0 == 0.0:   # caps only at the ends that were not clipped away
+        disc(surface, colour, (x0, y0), r)
+    if t1 == 1.0:
+        disc(surface, colour, (x1, y1), r)
 
 
 def disc(surface, colour, centre, radius: float) -> None:
     """A filled anti-aliased circle."""
+    if not (_near(centre) and math.isfinite(radius) and radius < FAR_PX):
+        return
     x, y, r = int(round(centre[0])), int(round(centre[1])), int(round(radius))
-    if r < 1 or abs(x) > 30000 or abs(y) > 30000:
+    if r < 1:
         return
     pygame.gfxdraw.filled_circle(surface, x, y, r, colour)
     pygame.gfxdraw.aacircle(surface, x, y, r, colour)
@@ -81,8 +137,10 @@ def disc(surface, colour, centre, radius: float) -> None:
 
 def ring(surface, colour, centre, radius: float, width: int = 1) -> None:
     """An anti-aliased circle outline."""
+    if not (_near(centre) and math.isfinite(radius) and radius < FAR_PX):
+        return
     x, y, r = int(round(centre[0])), int(round(centre[1])), int(round(radius))
-    if r < 1 or abs(x) > 30000 or abs(y) > 30000:
+    if r < 1:
         return
     if width <= 1:
         pygame.gfxdraw.aacircle(surface, x, y, r, colour)
@@ -93,11 +151,26 @@ def ring(surface, colour, centre, radius: float, width: int = 1) -> None:
 
 
 def polyline(surface, colour, points, width: int = 1, closed: bool = False) -> None:
-    """An anti-aliased polyline of screen points (N, 2)."""
+    """An anti-aliased polyline of screen points (N, 2), clipped to the surface's clip rectangle."""
     arr = np.asarray(points, float).reshape(-1, 2)
-    pts = arr[np.all(np.isfinite(arr), axis=1)].tolist()
-    if len(pts) < 2:
+    arr = arr[np.all(np.isfinite(arr), axis=1)]
+    if len(arr) < 2:
         return
+    xmin, ymin, xmax, ymax = _clip_box(surface, CLIP_MARGIN + width)
+    if not (arr[:, 0].min() >= xmin and arr[:, 0].max() <= xmax and arr[:, 1].min() >= ymin
+            and arr[:, 1].max() <= ymax):
+        # Some points lie outside: draw the visible part of each segment on its own.
+        if closed:
+            arr = np.vstack([arr, arr[:1]])
+        for p0, p1 in zip(arr[:-1].tolist(), arr[1:].tolist()):
+            clipped = clip_segment(p0, p1, (xmin, ymin, xmax, ymax))
+            if clipped is not None:
+                if width <= 1:
+                    pygame.draw.aaline(surface, colour, clipped[0], clipped[1])
+                else:
+                    pygame.draw.line(surface, colour, clipped[0], clipped[1], width)
+        return
+    pts = arr.tolist()
     if width <= 1:
         pygame.draw.aalines(surface, colour, closed, pts)
     else:
@@ -108,6 +181,8 @@ def polyline(surface, colour, points, width: int = 1, closed: bool = False) -> N
 def arrow(surface, start, end, line_colour=ARROW_LINE, head_colour=ARROW_HEAD, width: float = 4.0) -> None:
     """A force arrow: a line from ``start`` to ``end`` and a triangular head at ``end`` (px)."""
     start, end = np.asarray(start, float), np.asarray(end, float)
+    if not (_near(start) and _near(end)):
+        return
     d = end - start
     length = math.hypot(*d)
     if length < 2.0:
@@ -238,32 +313,45 @@ def draw_crosshair(surface, colour, p, r: float = 8.0) -> None:
 
 
 def draw_dashed(surface, colour, p0, p1, dash: float = 8.0, gap: float = 6.0) -> None:
-    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
-    d = p1 - p0
-    length = math.hypot(*d)
-    if length < 1.0:
+    """A dashed line from ``p0`` (where a dash starts) to ``p1`` (px); only its visible part is drawn."""
+    clipped = clip_segment(p0, p1, _clip_box(surface))
+    if clipped is None:
         return
-    u = d / length
-    s = 0.0
+    (x0, y0), (x1, y1), t0, t1 = clipped
+    full = math.hypot(float(p1[0]) - float(p0[0]), float(p1[1]) - float(p0[1]))
+    length = math.hypot(x1 - x0, y1 - y0)
+    if full < 1.0 or length <= 0.0 or not math.isfinite(full):
+        return
+    ux, uy = (x1 - x0) / length, (y1 - y0) / length
+    # Keep the dash pattern where it would be on the whole line: the visible part starts t0 * full along it.
+    s = -math.fmod(t0 * full, dash + gap)
     while s < length:
-        e = min(s + dash, length)
-        pygame.draw.aaline(surface, colour, _pt(p0 + u * s), _pt(p0 + u * e))
-        s = e + gap
+        a, e = max(s, 0.0), min(s + dash, length)
+        if e > a:
+            pygame.draw.aaline(surface, colour, (x0 + ux * a, y0 + uy * a), (x0 + ux * e, y0 + uy * e))
+        s += dash + gap
 
 
 def draw_wall(surface, view: View, a, b, base) -> None:
     """A wall segment with hatching on the side away from the arm's ``base``."""
     pa, pb = view.screen_from_world(a), view.screen_from_world(b)
-    d = pb - pa
-    length = math.hypot(*d)
-    if length < 1.0:
+    clipped = clip_segment(pa, pb, _clip_box(surface))
+    if clipped is None:
         return
-    u = d / length
+    (x0, y0), (x1, y1), t0, t1 = clipped
+    full = math.hypot(*(pb - pa))
+    length = math.hypot(x1 - x0, y1 - y0)
+    if full < 1.0 or not math.isfinite(full):
+        return
+    u = (pb - pa) / full
     n = np.array([-u[1], u[0]])
-    if np.dot(view.screen_from_world(base) - pa, n) > 0:
+    bs = view.screen_from_world(base)
+    if (bs[0] - x0) * n[0] + (bs[1] - y0) * n[1] > 0:
         n = -n
-    for s in np.arange(6.0, length, 10.0):
-        p = pa + u * s
+    # Hatches every 10 px from 6 px after A, over the visible part only.
+    first = (6.0 - t0 * full) % 10.0 if t0 > 0.0 else 6.0
+    for s in np.arange(first, length, 10.0):
+        p = np.array([x0, y0]) + u * s
         pygame.draw.aaline(surface, WALL_HATCH, _pt(p), _pt(p + 9 * n - 5 * u))
     thick_line(surface, WALL, pa, pb, 5)
 

@@ -30,7 +30,16 @@ class CliError(Exception):
     """A usage error the CLI reports on one line with exit status 2."""
 
 
+# What counts as a negative number rather than an option: argparse before Python 3.13 misses exponents and
+# infinities, so `reach -1e3 0` and `--base -inf 0` stopped at "expected 2 arguments".
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*(e[+-]?\d+)?|\.\d+(e[+-]?\d+)?|inf|infinity|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
     def error(self, message):  # argparse prints usage + message; we want one line
         raise CliError(f"{self.prog}: {message}")
 

@@ -188,7 +188,7 @@ def run_follow(args) -> int:
         "final_error": final_error, "settle_time": settle,
         "max_abs_torque": max_tau,
         "mode": args.mode, "duration": float(res.t[-1] - res.t[0]), "dt": res.dt, "integrator": res.integrator,
-        "substeps": res.substeps, "target_clamped": bool(np.linalg.norm(reached - target) > 1e-12),
+        "substeps": res.substeps, "target_clamped": bool(np.max(np.abs(reached - target)) > 1e-12),
         "final_qd": res.qd[-1], "saturated_fraction": res.summary()["saturated_fraction"],
     }
     if args.mode == "kinematic":

@@ -11,6 +11,9 @@ it needs (a plan, an integral term, a phase). The simulator drives it:
   the environment (N), zero without contact.
 * ``rates(arm) -> (omega2, gamma)`` bounds the closed loop's squared
   frequency (1/s^2) and damping rate (1/s) for the stiffness guard.
+* ``contact_force_bound() -> float`` bounds the normal force (N) it will
+  press a wall with (0 if it does not aim to touch one); the guard sizes the
+  substeps of a rough wall from it before that force builds up.
 * ``describe() -> dict`` gives the parameters for reports.
 
 A *kinematic* controller (``kinematic = True``) does not produce torques: it
@@ -96,6 +99,14 @@ class Controller:
     def rates(self, arm: Arm) -> tuple[float, float]:
         """``(omega2, gamma)``: closed-loop squared frequency (1/s^2) and damping rate (1/s) bounds."""
         return (0.0, 0.0)
+
+    def contact_force_bound(self) -> float:
+        """Largest normal contact force (N) the controller aims to press with; 0: it does not push on purpose.
+
+        With Coulomb friction the stiffness guard chooses the substeps from
+        this bound at the start of a run, before the force builds up.
+        """
+        return 0.0
 
     def describe(self) -> dict:
         """The controller's parameters as plain values."""

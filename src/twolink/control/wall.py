@@ -141,6 +141,10 @@ class WallPush(Controller):
             return self.contact_threshold
         return min(max(0.1, 0.05 * self.force), 0.5 * self.approach_force)
 
+    def contact_force_bound(self) -> float:
+        """Twice F plus the approach force (N): the push's command stays below it (the integral adds at most F)."""
+        return 2.0 * self.force + self.approach_force
+
     def geometry(self, arm):
         """Contact point, inward normal and tangent for ``arm``'s base.
 
@@ -160,7 +164,7 @@ class WallPush(Controller):
         c, n, u = self.geometry(model)
         base = np.asarray(model.base)
         lo, hi = model.reach
-        r = float(np.linalg.norm(c - base))
+        r = math.hypot(*(c - base))   # (no squares: a wall 1e200 m away is out of reach, not an overflow)
         tol = 1e-9 * hi
         if r > hi + tol or r < lo - tol:
             raise UnreachableError(
@@ -169,7 +173,7 @@ class WallPush(Controller):
         d = self.standoff
         for _ in range(12):
             s = c - d * n
-            rs = float(np.linalg.norm(s - base))
+            rs = math.hypot(*(s - base))
             if lo + tol < rs < hi - tol:
                 break
             d *= 0.5

@@ -22,9 +22,11 @@ def ik_in_box(g: Geom, dx, dy, tol_ang, tol_len):
     native angles moved to their in-box representatives; NaN where outside.
     """
     l1, l2 = g.l1, g.l2
-    r = np.hypot(dx, dy)
+    with np.errstate(over="ignore"):
+        r = np.hypot(dx, dy)
     reach = (r <= l1 + l2 + tol_len) & (r >= abs(l1 - l2) - tol_len)
-    c2, s2, k1 = _model.ik_terms(l1, l2, r)
+    # (the elbow terms are used only where reachable; clamping keeps far targets from overflowing them)
+    c2, s2, k1 = _model.ik_terms(l1, l2, np.minimum(r, 2.0 * (l1 + l2)))
     inside = np.zeros(r.shape, dtype=bool)
     q_out = np.full(r.shape + (2,), np.nan)
     (a1, a2), (s1, s2_), (f1, f2) = g.a, g.span, g.free
@@ -189,46 +191,80 @@ def closest_reachable(arm, p, limits=None) -> Reach:
     return Reach(point, q, dist, inside)
 
 
+# Beyond this many arm lengths from the base, candidate points are compared by d^2 / r - r = |x|^2 / r - 2 u.x
+# (r the target's distance, u its direction) instead of by their distance d itself: the distances of a far
+# target to different candidates differ by less than their rounding, while this difference stays exact.
+FAR = 1e3
+
+
+def _unit(dx, dy):
+    """``(r, ux, uy)``: length and direction of ``(dx, dy)``, for any finite numbers (r may be inf)."""
+    s = max(abs(dx), abs(dy))
+    if s == 0.0:
+        return 0.0, 1.0, 0.0
+    a, b = dx / s, dy / s
+    h = math.hypot(a, b)
+    return s * h, a / h, b / h
+
+
+def _unit_array(dx, dy):
+    """:func:`_unit` on arrays."""
+    s = np.maximum(np.abs(dx), np.abs(dy))
+    safe = np.where(s > 0.0, s, 1.0)
+    a, b = np.where(s > 0.0, dx / safe, 1.0), dy / safe
+    h = np.hypot(a, b)
+    with np.errstate(over="ignore"):
+        r = s * h
+    return r, a / h, b / h
+
+
 def _closest_on_arcs(g: Geom, dx, dy):
     """Vectorised nearest candidate-arc point: (x, y, q relative, distance), base frame."""
     px = np.asarray(dx)[..., None]
     py = np.asarray(dy)[..., None]
-    ux = px - g.cx
-    uy = py - g.cy
-    rho = np.hypot(ux, uy)
-    phi = np.arctan2(uy, ux)
+    r, ux, uy = _unit_array(px, py)
+    far = r > FAR * g.scale
+    inv_r = np.where(far, 1.0 / np.where(far, r, 1.0), 0.0)
+
+    def metric(x, y):
+        """What the nearest candidate minimises: the distance, or d^2 / r - r for far targets."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.where(far, (x * x + y * y) * inv_r - 2.0 * (ux * x + uy * y), np.hypot(px - x, py - y))
+
+    rho, ex, ey = _unit_array(px - g.cx, py - g.cy)
+    phi = np.arctan2(ey, ex)
     d = np.mod(phi - g.t0, TWO_PI)
     on = (d <= g.sweep) & (rho > 0.0)
-    safe = np.where(rho > 0.0, rho, 1.0)
     # projection onto the circle, else the nearer end
-    jx = g.cx + g.R * ux / safe
-    jy = g.cy + g.R * uy / safe
-    d0 = (px - g.e0x) ** 2 + (py - g.e0y) ** 2
-    d1 = (px - g.e1x) ** 2 + (py - g.e1y) ** 2
-    use1 = d1 < d0
-    ex = np.where(use1, g.e1x, g.e0x)
-    ey = np.where(use1, g.e1y, g.e0y)
+    jx = g.cx + g.R * ex
+    jy = g.cy + g.R * ey
+    use1 = metric(g.e1x, g.e1y) < metric(g.e0x, g.e0y)
+    ex_ = np.where(use1, g.e1x, g.e0x)
+    ey_ = np.where(use1, g.e1y, g.e0y)
     t = np.where(on, g.t0 + d, np.where(use1, g.t0 + g.sweep, g.t0))
-    x = np.where(on, jx, ex)
-    y = np.where(on, jy, ey)
-    dist2 = (px - x) ** 2 + (py - y) ** 2
-    k = np.argmin(dist2, axis=-1)[..., None]
-    take = lambda a: np.take_along_axis(np.broadcast_to(a, dist2.shape), k, axis=-1)[..., 0]  # noqa: E731
+    x = np.where(on, jx, ex_)
+    y = np.where(on, jy, ey_)
+    k = np.argmin(metric(x, y), axis=-1)[..., None]
+    take = lambda a: np.take_along_axis(np.broadcast_to(a, x.shape), k, axis=-1)[..., 0]  # noqa: E731
     t_best = take(t)
     u1 = take(g.U1) + take(g.V1) * t_best
     u2 = take(g.U2) + take(g.V2) * t_best
     q = np.stack([u1, u2 - u1 if g.absolute else u2], axis=-1)
-    return take(x), take(y), q, np.sqrt(take(dist2))
+    bx, by = take(x), take(y)
+    with np.errstate(over="ignore"):
+        dist = np.hypot(np.asarray(dx) - bx, np.asarray(dy) - by)
+    return bx, by, q, dist
 
 
 def _closest_scalar(g: Geom, dx, dy):
     """Scalar version of closest_reachable in the base frame (Python floats).
 
-    Returns (x, y, q1, q2, distance, reachable).
+    Returns (x, y, q1, q2, distance, reachable). Safe for any finite target: no
+    squares of its coordinates are formed.
     """
     l1, l2 = g.l1, g.l2
     (a1, a2), (s1, s2_), (f1, f2) = g.a, g.span, g.free
-    r = math.hypot(dx, dy)
+    r, ux, uy = _unit(dx, dy)
     if abs(l1 - l2) - g.tol <= r <= l1 + l2 + g.tol:
         c2, sq, k1 = _model.ik_terms(l1, l2, r)
         for sign in (1.0, -1.0):
@@ -245,25 +281,32 @@ def _closest_scalar(g: Geom, dx, dy):
             hit = base_config(g)
             if hit is not None:
                 return dx, dy, hit[0], hit[1], 0.0, True
+    if r > FAR * g.scale:
+        inv_r = 1.0 / r
+
+        def metric(x, y):
+            return (x * x + y * y) * inv_r - 2.0 * (ux * x + uy * y)
+    else:
+        def metric(x, y):
+            return math.hypot(dx - x, dy - y)
     best = None
     for k, (cx, cy, R, t0, sweep, U1, U2, V1, V2, _) in enumerate(g.arcs):
-        ux, uy = dx - cx, dy - cy
-        rho = math.hypot(ux, uy)
-        d = (math.atan2(uy, ux) - t0) % TWO_PI if rho > 0.0 else math.inf
+        rho, ex, ey = _unit(dx - cx, dy - cy)
+        d = (math.atan2(ey, ex) - t0) % TWO_PI if rho > 0.0 else math.inf
         if d <= sweep:
             t = t0 + d
-            x, y = cx + R * ux / rho, cy + R * uy / rho
+            x, y = cx + R * ex, cy + R * ey
         else:
             e0x, e0y, e1x, e1y = g.arc_ends[k]
-            if (dx - e1x) ** 2 + (dy - e1y) ** 2 < (dx - e0x) ** 2 + (dy - e0y) ** 2:
+            if metric(e1x, e1y) < metric(e0x, e0y):
                 t, x, y = t0 + sweep, e1x, e1y
             else:
                 t, x, y = t0, e0x, e0y
-        dist2 = (dx - x) ** 2 + (dy - y) ** 2
-        if best is None or dist2 < best[0]:
-            best = (dist2, x, y, U1 + V1 * t, U2 + V2 * t)
-    dist2, x, y, u1, u2 = best
-    return x, y, u1, (u2 - u1 if g.absolute else u2), math.sqrt(dist2), False
+        m = metric(x, y)
+        if best is None or m < best[0]:
+            best = (m, x, y, U1 + V1 * t, U2 + V2 * t)
+    _, x, y, u1, u2 = best
+    return x, y, u1, (u2 - u1 if g.absolute else u2), math.hypot(dx - x, dy - y), False
 
 
 def _rep_scalar(x, a, span, free):
