@@ -30,10 +30,12 @@ the split.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
-__all__ = ["METRICS", "SPRING_BAND", "MIN_BAND", "SpringMeter", "settle_band", "release_direction",
+__all__ = ["MAX_RUNS", "MAX_ARM_STEPS", "check_sweep_size",
+           "METRICS", "SPRING_BAND", "MIN_BAND", "SpringMeter", "settle_band", "release_direction",
            "spring_metrics", "spring_setup", "spring_sweep", "release_mass"]
 
 SPRING_BAND = 0.02  # settling band: this fraction of the release distance ...
@@ -41,6 +43,8 @@ MIN_BAND = 5e-4     # ... but at least this many metres
 METRICS = ("settle_time", "overshoot", "peak_torque", "final_error", "max_error")
 _BLOCK = 256        # arms per compiled call inside a chunk: their state stays in L1/L2 over the run
 _MAX_STEPS = 50_000_000
+MAX_RUNS = 1_000_000              # spring_sweep() refuses more (k, b) pairs (about 200 bytes of results each) ...
+MAX_ARM_STEPS = 20_000_000_000    # ... or more simulated arm-steps in all (about an hour on one core compiled)
 
 
 def settle_band(rest, start) -> float:
@@ -218,6 +222,26 @@ def release_mass(arm, rest, start, q_ref=None) -> float:
     return float(1.0 / (u @ lam_inv @ u))
 
 
+def check_sweep_size(runs: int, duration: float, dt: float) -> None:
+    """Refuse a sweep of more than :data:`MAX_RUNS` pairs or :data:`MAX_ARM_STEPS` arm-steps, before any work.
+
+    Raises
+    ------
+    ValueError
+        Saying the size and the cap.
+    """
+    if runs > MAX_RUNS:
+        raise ValueError(f"the sweep has {runs:.4g} (k, b) pairs, more than the cap of {MAX_RUNS:.0e}; "
+                         "use fewer grid points")
+    try:
+        steps = max(1, int(round(float(duration) / float(dt))))
+    except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+        return   # duration and dt are checked (with their own messages) next
+    if runs * steps > MAX_ARM_STEPS:
+        raise ValueError(f"the sweep is {runs} runs x {steps} steps = {runs * steps:.3g} arm-steps, more than the "
+                         f"cap of {MAX_ARM_STEPS:.0e}; use fewer grid points or a shorter duration")
+
+
 def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1e-3, integrator: str = "rk4",
                  control_dt: float | None = None, torque_limits=None, elbow: str = "down",
                  gravity_compensation: bool = True, model=None, workers: int = 1, dask=None,
@@ -300,10 +324,11 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
     k = np.asarray(k, dtype=float)
     b = np.asarray(b, dtype=float)
     try:
-        kb, bb = np.broadcast_arrays(k, b)
+        shape = np.broadcast_shapes(k.shape, b.shape)
     except ValueError:
         raise ValueError(f"k and b must broadcast against each other, got shapes {k.shape} and {b.shape}") from None
-    shape = kb.shape
+    check_sweep_size(math.prod(shape), duration, dt)   # before the pairs are made
+    kb, bb = np.broadcast_arrays(k, b)
     k_flat = np.ascontiguousarray(kb.ravel())
     b_flat = np.ascontiguousarray(bb.ravel())
     n_runs = k_flat.size

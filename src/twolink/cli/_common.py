@@ -163,6 +163,9 @@ def parse_grid(name: str, text: str) -> tuple[float, float, int]:
         raise ValueError(f"{name}: N must be an integer >= 1, got {n} in {text!r}")
     if lo > hi:
         raise ValueError(f"{name} must have MIN <= MAX, got {text!r}")
+    if n == 1 and lo != hi:
+        raise ValueError(f"{name}: N = 1 would keep MIN only and drop MAX in {text!r}; give N >= 2, or MIN:MIN:1 "
+                         "for one value")
     return lo, hi, n
 
 
@@ -235,19 +238,22 @@ class Progress:
         What is being done, for the line.
     unit : str
         Unit of ``total``.
-    every : float
-        Seconds between lines off a terminal (and the delay before the first).
+    every : float, optional
+        Seconds between lines off a terminal (and the delay before the first);
+        default :attr:`EVERY`.
     file : file, optional
         Default ``sys.stderr``.
     """
 
-    def __init__(self, total, desc: str, unit: str = "run", every: float = 5.0, file=None):
+    EVERY = 5.0   # s between lines off a terminal, by default
+
+    def __init__(self, total, desc: str, unit: str = "run", every: float | None = None, file=None):
         import time
 
         self.total = float(total)
         self.desc = desc
         self.unit = unit
-        self.every = float(every)
+        self.every = float(self.EVERY if every is None else every)
         self.file = file if file is not None else sys.stderr
         self.done = 0.0
         self._time = time.monotonic

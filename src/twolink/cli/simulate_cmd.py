@@ -10,6 +10,7 @@ import math
 
 from ._common import (
     RUN_OUTPUTS,
+    Progress,
     add_arm_args,
     add_output_args,
     add_sim_args,
@@ -102,9 +103,14 @@ def _add_start(parser):
 def _run(arm, ctrl, q0, settings, env=None):
     from ..sim import simulate
 
-    return simulate(arm, ctrl, q0, duration=settings["duration"], dt=settings["dt"],
-                    integrator=settings["integrator"], env=env, control_dt=settings["control_dt"],
-                    torque_limits=settings["torque_limits"])
+    # A line on stderr every few seconds for long runs (the numpy path reports as it goes).
+    bar = Progress(max(1, round(settings["duration"] / settings["dt"])), "simulate", unit="steps")
+    try:
+        return simulate(arm, ctrl, q0, duration=settings["duration"], dt=settings["dt"],
+                        integrator=settings["integrator"], env=env, control_dt=settings["control_dt"],
+                        torque_limits=settings["torque_limits"], callback=lambda done, total: bar.set(done))
+    finally:
+        bar.close()
 
 
 def _plan(args) -> None:

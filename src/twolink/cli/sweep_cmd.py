@@ -8,9 +8,8 @@ the metrics are the ones ``twolink simulate spring`` reports for one run.
 
 from __future__ import annotations
 
-import sys
-
 from ._common import (
+    Progress,
     add_arm_args,
     add_file_output,
     add_sim_args,
@@ -21,10 +20,12 @@ from ._common import (
     sim_settings,
 )
 
-# Show a progress bar from this many simulated arm-steps on: about half a second of work for the
-# compiled kernel; the numpy reference is about 20x slower per arm-step.
+# Sweeps of this many simulated arm-steps or more are "long" (about half a second of work for the compiled
+# kernel; the numpy reference is about 20x slower per arm-step): they run in smaller chunks of at most
+# _CHUNK_ARM_STEPS (a second or two each), so that the progress on stderr moves.
 _PROGRESS_FROM = 2_000_000
 _PROGRESS_FROM_NUMPY = 100_000
+_CHUNK_ARM_STEPS = 10_000_000
 
 
 def register(subparsers) -> None:
@@ -68,7 +69,7 @@ def run_spring_sweep(args) -> int:
 
     from .._kernels import enabled as jit_enabled
     from ..parallel import default_chunk_size
-    from ..sweep import release_mass, spring_sweep
+    from ..sweep import MAX_RUNS, check_sweep_size, release_mass, spring_sweep
 
     plan_outputs(args, [("--out", "figure"), ("--csv", "csv")])
     k_lo, k_hi, nk = parse_grid("--k", args.k)
@@ -83,30 +84,30 @@ def run_spring_sweep(args) -> int:
         raise ValueError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.dask is not None and not args.dask.strip():
         raise ValueError("--dask must be a scheduler address such as tcp://127.0.0.1:8786, got ''")
-    k = np.linspace(k_lo, k_hi, nk)
-    b = np.linspace(b_lo, b_hi, nb)
-    runs = k.size * b.size
     arm = arm_from_args(args)
     settings = sim_settings(args, 3.0)
     n_steps = max(1, int(round(settings["duration"] / settings["dt"])))
+    runs = nk * nb
+    if runs > MAX_RUNS:
+        raise ValueError(f"--k and --b give {nk} x {nb} = {runs:.4g} (k, b) pairs, more than the cap of "
+                         f"{MAX_RUNS:.0e}; use fewer grid points")
+    check_sweep_size(runs, settings["duration"], settings["dt"])   # the size and the cap, before any array
+    k = np.linspace(k_lo, k_hi, nk)
+    b = np.linspace(b_lo, b_hi, nb)
     compiled = jit_enabled() and settings["integrator"] in ("rk4", "semi-implicit-euler")
-    show_bar = (not args.json and sys.stderr.isatty()
-                and n_steps * runs >= (_PROGRESS_FROM if compiled else _PROGRESS_FROM_NUMPY))
+    long = n_steps * runs >= (_PROGRESS_FROM if compiled else _PROGRESS_FROM_NUMPY)
     chunk_size = args.chunk_size
     if chunk_size is None:
-        # More, smaller chunks when a bar is shown, so that it moves; the map does not depend on it.
-        chunk_size = default_chunk_size(runs, 1 if args.dask else args.workers, per_worker=16 if show_bar else 4)
+        # More, smaller chunks for long sweeps, so that progress shows; the map does not depend on it.
+        chunk_size = default_chunk_size(runs, 1 if args.dask else args.workers, per_worker=16 if long else 4)
+        if long:
+            chunk_size = max(1, min(chunk_size, _CHUNK_ARM_STEPS // n_steps))
     where = f"Dask at {args.dask}" if args.dask else (f"{args.workers} processes" if args.workers > 1
                                                       else "this process")
-    bar = None
-    if show_bar:
-        from tqdm import tqdm
-
-        bar = tqdm(total=runs, unit="run", desc=f"{runs} spring runs ({where})", file=sys.stderr, leave=False)
+    bar = Progress(runs, f"sweep: {runs} spring runs ({where})", unit="runs")
 
     def progress(done, total, n_runs):
-        if bar is not None:
-            bar.update(n_runs)
+        bar.update(n_runs)
 
     try:
         res = spring_sweep(arm, k[np.newaxis, :], b[:, np.newaxis], args.rest, args.start,
@@ -115,8 +116,7 @@ def run_spring_sweep(args) -> int:
                            elbow=args.elbow, gravity_compensation=not args.no_gravity_compensation,
                            workers=args.workers, dask=args.dask, chunk_size=chunk_size, callback=progress)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
 
     rest = np.asarray(args.rest, dtype=float)
     start = np.asarray(args.start, dtype=float)

@@ -181,10 +181,15 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
               ("peak_torque", "peak |torque| (N m)", "cividis"))
 
     def edges(v):
+        """Cell edges around the values; gains are >= 0, so the axis never shows a negative one."""
         if len(v) == 1:
-            return np.array([v[0] - 0.5, v[0] + 0.5]) if v[0] != 0 else np.array([-0.5, 0.5])
-        mid = 0.5 * (v[1:] + v[:-1])
-        return np.r_[v[0] - (mid[0] - v[0]), mid, v[-1] + (v[-1] - mid[-1])]
+            e = np.array([v[0] - 0.5, v[0] + 0.5]) if v[0] != 0 else np.array([0.0, 1.0])
+        else:
+            mid = 0.5 * (v[1:] + v[:-1])
+            e = np.r_[v[0] - (mid[0] - v[0]), mid, v[-1] + (v[-1] - mid[-1])]
+        if v[0] >= 0.0:
+            e[0] = max(e[0], 0.0)
+        return e
 
     ke, be = edges(k), edges(b)
     kk = np.linspace(max(ke[0], 0.0), ke[-1], 400)

@@ -14,33 +14,31 @@ __all__ = ["sample", "manipulability_map", "estimate_area", "MAX_POINTS"]
 MAX_POINTS = 50_000_000         # sample() refuses bigger grids (memory)
 
 
-def _steps(name, lo, hi, step, free, endpoint):
-    """Joint values lo, lo + step, ... as the mini-project's loops produce them."""
+def _count(name, lo, hi, step, free, endpoint) -> int:
+    """How many joint values lo, lo + step, ... the mini-project's loops produce (counted, not made)."""
     step = check_number(name, step, 0.0, lo_open=True)
     if free:
         # a free joint: one turn, the end left out so that no pose repeats
-        n = int(math.ceil(TWO_PI / step - 1e-9))
-    else:
-        span = hi - lo
-        if span > 0.0 and step > span:
-            raise ValueError(f"{name} must be <= the range {span:g} rad, got {step:g} rad")
-        if endpoint:
-            n = int(math.floor(span / step + 1e-9)) + 1
-        else:
-            n = max(1, int(math.ceil(span / step - 1e-9)))
-    return lo + step * np.arange(n)
+        return int(math.ceil(TWO_PI / step - 1e-9))
+    span = hi - lo
+    if span > 0.0 and step > span:
+        raise ValueError(f"{name} must be <= the range {span:g} rad, got {step:g} rad")
+    if endpoint:
+        return int(math.floor(span / step + 1e-9)) + 1
+    return max(1, int(math.ceil(span / step - 1e-9)))
 
 
 def _grid(arm, limits, dq1, dq2, endpoint):
     lim = as_limits(limits)
     (a1, b1), (a2, b2) = lim.box()
     f1, f2 = lim.free
-    u1 = _steps("dq1", a1, b1, dq1, f1, endpoint)
-    u2 = _steps("dq2", a2, b2, dq2, f2, endpoint)
-    if u1.size * u2.size > MAX_POINTS:
-        raise ValueError(f"dq1, dq2 give {u1.size} x {u2.size} configurations, more than the limit of "
+    n1 = _count("dq1", a1, b1, dq1, f1, endpoint)
+    n2 = _count("dq2", a2, b2, dq2, f2, endpoint)
+    # Checked on the counts, before any array is made: a step of 1e-12 rad must not allocate first.
+    if n1 * n2 > MAX_POINTS:
+        raise ValueError(f"dq1, dq2 give {n1} x {n2} = {n1 * n2:.3g} configurations, more than the cap of "
                          f"{MAX_POINTS:.0e}; use larger steps")
-    return lim, u1, u2
+    return lim, a1 + float(dq1) * np.arange(n1), a2 + float(dq2) * np.arange(n2)
 
 
 def sample(arm, limits=None, dq1: float = math.radians(1.0), dq2: float = math.radians(1.0), *,
