@@ -336,7 +336,7 @@ class Simulator:
             if kin:
                 n -= self._skip_kinematic(n)
             else:
-                kern = _kernels.load("step")
+                kern = _kernels.load("step", work=n)
                 if kern is not None:
                     n -= kern.advance_simulator(self, n)
         stepper = STEPPERS[self.integrator]
@@ -464,7 +464,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     kin = controller is not None and getattr(controller, "kinematic", False)
 
     arrays = None
-    kern = None if fast is False or kin else _kernels.load("sim")  # (imports numba on first use)
+    kern = None if fast is False or kin else _kernels.load("sim", work=n * (sim.q.size // 2))  # (numba on first use)
     if kern is not None:
         arrays = kern.run_simulator(sim, n)
     events = []
@@ -496,7 +496,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
         events = list(arrays.get("events", []))
         if callback is not None:
             callback(n, n)
-    fast_arm = None if fast is False else _kernels.load("arm")
+    fast_arm = None if fast is False else _kernels.load("arm", work=Q.size // 2)
     ee, ee_vel = fast_arm.ee_state(arm.packed, Q, QD) if fast_arm else _model.ee_state(arm.params, Q, QD)
     info = controller.describe() if controller is not None and hasattr(controller, "describe") else {}
     return Result(t=t, q=Q, qd=QD, tau=TAU, ee=ee, ee_vel=ee_vel, f_contact=FC, saturated=SAT, arm=arm,

@@ -375,7 +375,7 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     state = np.empty((m, 4))
     kern = None
     if fast is not False and integrator in ("rk4", "semi-implicit-euler"):
-        kern = _kernels.load("sweep")
+        kern = _kernels.load("sweep", work=m * steps)
     if kern is None:
         metrics, state, failure = _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps,
                                                integrator, substeps, torque_limits)

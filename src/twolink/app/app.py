@@ -52,11 +52,14 @@ class Lab:
     render : bool
         Draw every frame (a window always does; headless runs draw only
         when a picture is needed unless this is True).
+    background_kernels : bool, optional
+        Run on numpy while the compiled kernels load in the background
+        (default: with a window); see :mod:`twolink.app.kernels`.
     """
 
     def __init__(self, settings: Settings | None = None, size=DEFAULT_SIZE, headless: bool = False,
                  masses=(1.0, 1.0), save_dir=".", clock=None, render: bool | None = None,
-                 max_frame: float = 0.25):
+                 max_frame: float = 0.25, background_kernels: bool | None = None):
         import pygame
 
         self.pygame = pygame
@@ -100,6 +103,10 @@ class Lab:
         self._seen: dict = {}
         self.scene = None
         self.switch(self.settings.scene)
+        from .kernels import LabKernels
+
+        background = (not headless) if background_kernels is None else background_kernels
+        self.kernels = LabKernels(self.ctx.message, background)   # numpy until the compiled stepper is in
 
     # ------------------------------------------------------------ window
     def _open(self, size) -> None:
@@ -396,6 +403,7 @@ class Lab:
             popped and applied between physics steps, at their times.
         """
         elapsed = self.clock.tick(self.settings.fps)
+        self.kernels.poll()
         if not self.headless:
             for ev in self.pygame.event.get():
                 self.handle_pygame_event(ev)
@@ -489,6 +497,8 @@ class Lab:
             self.pending = list(script.events)
         pending = self.pending
         self._until = until
+        if until is not None:
+            self.kernels.prepare((until - self.script_time) / self.loop.dt)
         try:
             while self.running:
                 if until is not None and self.script_time >= until - 1e-9:
@@ -517,8 +527,9 @@ class Lab:
             avoid.append(self.view.screen_from_world(snap.cursor))
         origin = self._readout_origin(snap)
         draw_readouts(self.surface, origin, self.fonts, snap, self.meter.fps, self.meter.real_time_factor, avoid)
+        status = self.kernels.status    # shown for as long as it lasts
         draw_bottom(self.surface, pg.Rect(self.view_rect), self.fonts, snap.instruction,
-                    self.ctx.messages, self.script_time)
+                    self.ctx.messages + ([(self.script_time, status)] if status else []), self.script_time)
         self.panel.draw(self.surface, pg.Rect(self.panel_rect), self.fonts, self.settings, self.settings.scene,
                         self.paused)
         if self.help:
@@ -595,6 +606,7 @@ class Lab:
         return np.transpose(self.pygame.surfarray.array3d(self.surface), (1, 0, 2))
 
     def close(self) -> None:
+        self.kernels.close()
         if self._window is not None:
             self.pygame.display.quit()
             self._window = None

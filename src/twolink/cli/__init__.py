@@ -23,6 +23,7 @@ COMMANDS = (
     "twolink.cli.sweep_cmd",
     "twolink.cli.workspace_cmd",
     "twolink.cli.lab_cmd",
+    "twolink.cli.warmup_cmd",
 )
 
 
@@ -80,7 +81,10 @@ def main(argv=None) -> int:
         if not getattr(args, "handler", None):
             parser.print_help()
             return 0
-        return int(args.handler(args) or 0)
+        from ..warmup import by_cost  # kernels by cost: small work on a cold cache runs on numpy
+
+        with by_cost(lambda line: print(f"twolink: {line}", file=sys.stderr)):
+            return int(args.handler(args) or 0)
     except CliError as exc:
         print(str(exc), file=sys.stderr)
         return 2

@@ -1,0 +1,69 @@
+"""The lab's compiled kernels: never a frame waits for them.
+
+A window (:class:`LabKernels` with ``background=True``) opens on the numpy
+reference while :class:`twolink.warmup.Background` compiles the stepper in a
+subprocess (first run only) and loads it in a thread. The simulators pick it
+up at their next :meth:`~twolink.sim.Simulator.step`: their state is theirs
+whichever path runs it, so nothing jumps, and both paths agree to 1e-12.
+The HUD shows :attr:`LabKernels.status` meanwhile.
+
+A headless run stays deterministic instead: :meth:`LabKernels.prepare`
+decides once, before the first step, from the length of the run (see
+:func:`twolink._kernels.load`'s "auto" policy; the library's default loads
+them).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+from .. import warmup
+
+NAMES = ("step",)   # what the scenes' simulators use
+
+
+class LabKernels:
+    """Where the lab's physics runs: numpy first, the compiled stepper once it is loaded.
+
+    Parameters
+    ----------
+    message : callable(str)
+        Shows a line to the user (the lab's message area).
+    background : bool
+        Load in the background (a window); otherwise :meth:`prepare` decides.
+    start : bool
+        Start the background load at once (tests start it themselves).
+    """
+
+    def __init__(self, message, background: bool, start: bool = True):
+        self.message = message
+        self.loader = None
+        self._stack = contextlib.ExitStack()
+        if background:
+            self._stack.enter_context(warmup.background_policy(report=message))
+            self.loader = warmup.Background(NAMES, start=start)
+
+    @property
+    def status(self):
+        """"compiling fast kernels (first run only)" while that happens, else None."""
+        return None if self.loader is None else self.loader.status
+
+    def poll(self) -> None:
+        """Once per frame: switch over when the kernels are ready, or say why they are not coming."""
+        if self.loader is None:
+            return
+        done = self.loader.poll()
+        if done == "ready" and self.loader.seconds is not None and self.loader.seconds > 2.0:
+            self.message("fast kernels ready")
+        elif done == "failed":
+            self.message(f"fast kernels unavailable ({self.loader.error}); the lab carries on with numpy")
+
+    def prepare(self, steps) -> None:
+        """A headless run of ``steps`` physics steps: load the stepper now if it pays (deterministic)."""
+        if self.loader is None and steps is not None and 0 < steps < float("inf"):
+            warmup.load_for(NAMES, steps)
+
+    def close(self) -> None:
+        if self.loader is not None:
+            self.loader.close()
+        self._stack.close()
