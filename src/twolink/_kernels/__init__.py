@@ -41,7 +41,7 @@ import tempfile
 import threading
 
 __all__ = ["load", "enabled", "available", "is_cached", "cache_dir", "policy", "publish", "eager_here",
-           "MODULES", "compile_estimate", "prepare_cache", "warmed", "mark_warmed"]
+           "MODULES", "compile_estimate", "prepare_cache", "warmed", "mark_warmed", "policy_name", "private_temp_dir"]
 
 # Options shared by every kernel. error_model="numpy" lets divisions return
 # inf/nan instead of raising, which keeps the loops vectorisable; contraction
@@ -111,6 +111,11 @@ def policy(name: str, report=None):
                 _ready.clear()
 
 
+def policy_name() -> str:
+    """The policy :func:`load` follows now (in this thread)."""
+    return "eager" if getattr(_local, "eager", False) else _state["policy"]
+
+
 @contextlib.contextmanager
 def eager_here():
     """In this thread, :func:`load` compiles on first use whatever the policy (a loader thread uses it)."""
@@ -143,8 +148,10 @@ def compile_estimate(names) -> float:
     return sum(COMPILE_SECONDS[n] for n in names if not is_cached(n))
 
 
-def _worth_loading(name: str, work) -> bool:
+def _worth_loading(name: str, work):
     """The "auto" policy: compile or load ``name`` for ``work`` units, or run them on numpy?
+
+    Returns False (numpy), True (load), or the line announcing a compile.
 
     Cached kernels load unless the work is tinier than the load itself (the
     end-effector track of a short run); unknown work (None) loads. Cold kernels compile only when numpy
@@ -163,12 +170,7 @@ def _worth_loading(name: str, work) -> bool:
             return False
     elif cached:
         return True
-    compile_s = COMPILE_SECONDS.get(name, 10.0)
-    with _lock:
-        if not _state["announced"]:
-            _state["announced"] = True
-            _report(f"compiling fast kernels, first run only (~{compile_s:.0f} s)")
-    return True
+    return f"compiling fast kernels, first run only (~{COMPILE_SECONDS.get(name, 10.0):.0f} s)"
 
 
 # ------------------------------------------------------------------ loading
@@ -219,12 +221,16 @@ def load(name: str, work=None):
     if not available():
         _loaded[name] = False
         return None
-    if mode == "auto" and not _worth_loading(name, work):
+    verdict = _worth_loading(name, work) if mode == "auto" else True
+    if verdict is False:
         return None
     with _lock:
         mod = _loaded.get(name)
         if mod is None:
             prepare_cache()
+            if isinstance(verdict, str) and not _state["announced"]:
+                _state["announced"] = True   # one line per command, however many modules compile
+                _report(verdict)
             _use_full_vector_width()
             mod = importlib.import_module(f"{__name__}.{name}")
             _loaded[name] = mod
@@ -282,7 +288,7 @@ def _find_choice(user: str):
     return None
 
 
-def _private_temp_dir():
+def private_temp_dir():
     """A cache folder in the temp directory that only this user can write, or None."""
     uid = getattr(os, "getuid", lambda: None)()
     base = tempfile.gettempdir()
@@ -318,7 +324,7 @@ def prepare_cache() -> None:
     if choice is not None:
         _state["cache"] = choice
         return
-    fallback = _private_temp_dir()
+    fallback = private_temp_dir()
     places = f"{os.path.join(_HERE, '__pycache__')} or the user's cache folder"
     if fallback is not None:
         os.environ["NUMBA_CACHE_DIR"] = fallback   # read by numba at import, and by our subprocesses
@@ -340,7 +346,7 @@ def cache_dir():
     if _state["cache"] is None:
         choice = _numba_choice()
         if choice is None:
-            fallback = _private_temp_dir()
+            fallback = private_temp_dir()
             return None if fallback is None else os.path.join(fallback, _subpath())
         return choice
     return _state["cache"] or None
