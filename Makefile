@@ -7,16 +7,22 @@ STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
 .PHONY: run test bench install clean
 
+# The install step ends with `twolink warmup`: numba compiles every kernel
+# once, here (a few minutes on a cold 2-core machine), so that no command
+# and no lab session waits for the compiler afterwards.
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,dask]'
+	$(VENV)/bin/twolink warmup
 	rm -f $(VENV)/.installed-*
 	touch $@
 
 install: $(STAMP)
 
+# warmup again: a no-op (~0.2 s) unless the kernels changed since the install.
 run: $(STAMP)
+	$(VENV)/bin/twolink warmup
 	$(VENV)/bin/twolink lab --fallback-demo demo
 
 test: $(STAMP)

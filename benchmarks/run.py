@@ -381,6 +381,149 @@ def bench_startup(table):
         table.add("start-up: twolink lab", None, note=f"not measured: {type(exc).__name__}")
 
 
+# ------------------------------------------------------------- whole commands, cold and warm
+E2E_COMMANDS = (
+    ("simulate spring", ["simulate", "spring", "--k", "400", "--b", "15", "--start", "1.3", "-0.4", "--rest", "0.9",
+                         "0.6", "--json"], 0.6),
+    ("simulate follow", ["simulate", "follow", "--target", "1.2", "0.5", "--json"], None),
+    ("simulate wall", ["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0.3", "--force", "10",
+                       "--json"], None),
+)
+
+# The lab as a window runs it (real clock, kernels in the background), headless: prints when its first
+# frame is drawn, when the compiled stepper took over, and its slowest frame over ``seconds``.
+_LAB_PROBE = """
+import sys, time
+t0 = time.perf_counter()
+from twolink.app.app import Lab
+from twolink.app.loop import RealClock
+lab = Lab(headless=True, size=(1280, 780), render=True, clock=RealClock(), background_kernels=True)
+lab.move((1.0, 0.6))
+lab.frame()
+print("first", flush=True)
+ready, slowest, end = None, 0.0, time.perf_counter() + float(sys.argv[1])
+while time.perf_counter() < end:
+    f0 = time.perf_counter()
+    lab.frame()
+    slowest = max(slowest, time.perf_counter() - f0)
+    if ready is None and lab.kernels.loader.state == "ready":
+        ready = time.perf_counter() - t0
+lab.close()
+print("stats", ready if ready is not None else -1.0, slowest, flush=True)
+"""
+
+
+def _all_cpus():
+    """Undo the bench's pinning in a child: whole commands get the machine a user has."""
+    try:
+        os.sched_setaffinity(0, range(os.cpu_count() or 1))
+    except (AttributeError, OSError):
+        pass
+
+
+def _e2e_env(cold):
+    import tempfile
+
+    env = dict(os.environ)
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        env.pop(var, None)
+    if cold:
+        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="twolink-bench-cold-")
+    return env
+
+
+def _e2e_time(cmd, cold, runs, cwd):
+    """Median wall time (s) of ``runs`` separate processes of ``cmd``; a fresh numba cache for each if ``cold``."""
+    import shutil
+
+    times = []
+    for _ in range(runs):
+        env = _e2e_env(cold)
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=cwd, preexec_fn=_all_cpus, timeout=900)
+        times.append(time.perf_counter() - t0)
+        if cold:
+            shutil.rmtree(env["NUMBA_CACHE_DIR"], ignore_errors=True)
+    return float(np.median(times))
+
+
+def _lab_probe(cold, runs, seconds, cwd):
+    """Medians of the lab probe: (first frame s, kernels ready s or None, slowest frame s)."""
+    import shutil
+
+    first, ready, slowest = [], [], []
+    for _ in range(runs):
+        env = _e2e_env(cold)
+        t0 = time.perf_counter()
+        p = subprocess.Popen([sys.executable, "-c", _LAB_PROBE, str(seconds)], stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True, env=env, cwd=cwd, preexec_fn=_all_cpus)
+        for line in p.stdout:
+            if line.startswith("first"):
+                first.append(time.perf_counter() - t0)
+            elif line.startswith("stats"):
+                r, worst = (float(x) for x in line.split()[1:])
+                ready.append(r)
+                slowest.append(worst)
+        p.wait(900)
+        if cold:
+            shutil.rmtree(env["NUMBA_CACHE_DIR"], ignore_errors=True)
+    done = [r for r in ready if r >= 0]
+    return (float(np.median(first)), float(np.median(done)) if len(done) == len(ready) else None,
+            float(np.median(slowest)))
+
+
+def bench_end_to_end(table, quick):
+    """Whole commands as a user types them, each a separate process (the median of several).
+
+    *Warm* runs after ``twolink warmup``; *cold* ones get an empty NUMBA_CACHE_DIR each, as on the
+    first run after an install. The children are not pinned to one CPU (the rest of the bench is):
+    a user has the whole machine, and the lab's background compile needs the second core.
+    """
+    import tempfile
+
+    exe = Path(sys.executable).with_name("twolink")
+    twolink_cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "twolink"]
+    subprocess.run(twolink_cmd + ["warmup", "--quiet"], check=True, env=_e2e_env(False), preexec_fn=_all_cpus)
+    runs, cold_runs = (3, 1) if quick else (7, 3)
+    work = tempfile.mkdtemp(prefix="twolink-bench-e2e-")
+    t_imp = _e2e_time([sys.executable, "-c", "import twolink"], False, runs, work)
+    table.add("end to end: python -c 'import twolink' (numba not imported)", t_imp, goal="≤ 0.2 s",
+              ok=t_imp <= 0.2)
+
+    probe_s = 3.0 if quick else 6.0
+    for cold in (False, True):
+        first, ready, slowest = _lab_probe(cold, cold_runs if cold else runs, probe_s, work)
+        when = ("kernels still compiling at the end" if ready is None else f"compiled stepper in after {ready:.2f} s")
+        table.add(f"end to end: lab first frame, {'cold' if cold else 'warm'} cache (headless, real clock, kernels "
+                  f"in the background; {when}; slowest frame of {probe_s:g} s: {slowest * 1e3:.0f} ms)", first,
+                  goal="≤ 1 s", ok=first <= 1.0)
+
+    for name, args, goal in E2E_COMMANDS:
+        warm = _e2e_time(twolink_cmd + args, False, runs, work)
+        cold = _e2e_time(twolink_cmd + args, True, cold_runs, work)
+        table.add(f"end to end: twolink {name} (cold cache: {cold:.2f} s)", warm,
+                  goal=f"≤ {goal:g} s warm" if goal else "", ok=None if goal is None else warm <= goal)
+
+    ws = _e2e_time(twolink_cmd + ["workspace", "--out", "ws.png"], False, runs, work)
+    table.add("end to end: twolink workspace --out ws.png (no kernels: cold = warm)", ws)
+
+    from twolink.config import arm_from_config
+    from twolink.sweep import spring_sweep
+
+    grid = 30 if quick else 100
+    sweep = twolink_cmd + ["sweep", "spring", "--k", f"50:2000:{grid}", "--b", f"0:100:{grid}", "--start", "1.3",
+                           "-0.2", "--rest", "0.9", "0.4", "--out", "map.png", "--csv", "map.csv"]
+    t_cmd = _e2e_time(sweep, False, 3 if not quick else 1, work)
+    arm = arm_from_config({})
+    k, b = np.linspace(50, 2000, grid), np.linspace(0, 100, grid)
+    spring_sweep(arm, k[None, :2], b[:2, None], (0.9, 0.4), (1.3, -0.2), duration=0.01)
+    t_own = best(lambda: spring_sweep(arm, k[None, :], b[:, None], (0.9, 0.4), (1.3, -0.2)), repeat=2)
+    t_cold = _e2e_time(sweep, True, 1, work)
+    table.add(f"end to end: twolink sweep spring {grid}×{grid}, --out and --csv, over the sweep's own "
+              f"{t_own:.2f} s (command {t_cmd:.2f} s warm, {t_cold:.2f} s cold)", t_cmd / t_own,
+              unit="× the sweep", goal="≤ 1.3", ok=t_cmd / t_own <= 1.3)
+
+
 LAB_SCENARIOS = ("follow, dynamic, cursor moving", "follow, kinematic, cursor moving", "wall, pushing",
                  "spring, location clicks", "spring, dragging", "workspace, cursor moving")
 
@@ -571,6 +714,7 @@ def main(argv=None):
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),
+                     ("whole commands, cold and warm", lambda: bench_end_to_end(table, args.quick)),
                      ("lab frame", lambda: bench_lab_frame(table)),
                      ("lab real time", lambda: bench_lab_realtime(table))):
         print(f"... {name}", flush=True)

@@ -32,7 +32,8 @@ def save_history_figure(hist: dict, path, title: str = "twolink lab") -> None:
     t = np.asarray(hist["t"], float)
     if t.size < 2:
         raise ValueError("nothing recorded yet (let the scene run for a moment)")
-    fig = Figure(figsize=(8.0, 9.0), dpi=100, layout="constrained")
+    fig = Figure(figsize=(8.0, 9.0), dpi=100)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.055, top=0.95, hspace=0.12)   # fixed: quick to save
     FigureCanvasAgg(fig)
     axes = fig.subplots(5, 1, sharex=True)
     q = deg_from_rad(hist["q"])

@@ -98,6 +98,9 @@ def run_spring_sweep(args) -> int:
         if bar is not None:
             bar.update(n_runs)
 
+    from ..plotting import preload
+
+    preload()   # matplotlib imports on the other core while the compiled sweep runs (it releases the GIL)
     try:
         res = spring_sweep(arm, k[np.newaxis, :], b[:, np.newaxis], args.rest, args.start,
                            duration=settings["duration"], dt=settings["dt"], integrator=settings["integrator"],

@@ -48,9 +48,12 @@ def plot_result(result, path=None, *, fig=None, member: int = 0, target=None, wa
     from matplotlib.figure import Figure
 
     if fig is None:
-        fig = Figure(figsize=(11, 7.5), layout="constrained")
+        fig = Figure(figsize=(11, 7.5))
     else:
         fig.clear()
+    # A fixed layout: matplotlib's constrained layout measured every text box again, about as long as
+    # the drawing itself.
+    fig.subplots_adjust(left=0.07, right=0.985, bottom=0.07, top=0.93, wspace=0.2, hspace=0.2)
     arm = result.arm
     t = result.t
     q = batch_member(result.q, member)
@@ -172,7 +175,7 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
     k = np.asarray(k, dtype=float)
     b = np.asarray(b, dtype=float)
     if fig is None:
-        fig = Figure(figsize=(15, 4.8), layout="constrained")
+        fig = Figure(figsize=(15, 4.8))
     else:
         fig.clear()
     panels = (("settle_time", "settling time (s)", "viridis"), ("overshoot", "overshoot (m)", "magma"),
@@ -187,7 +190,11 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
     ke, be = edges(k), edges(b)
     kk = np.linspace(max(ke[0], 0.0), ke[-1], 400)
     for i, (key, label, cmap) in enumerate(panels):
-        ax = fig.add_subplot(1, 3, i + 1)
+        # Fixed places for each map and its colour bar (in figure fractions): constrained layout took
+        # longer than drawing the maps.
+        left = PANEL_LEFT + i * PANEL_STEP
+        ax = fig.add_axes((left, PANEL_BOTTOM, PANEL_WIDTH, PANEL_HEIGHT))
+        cax = fig.add_axes((left + PANEL_WIDTH + 0.008, PANEL_BOTTOM, 0.011, PANEL_HEIGHT))
         data = np.asarray(metrics[key], dtype=float)
         masked = np.ma.masked_invalid(data)
         norm = None
@@ -198,7 +205,7 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
                 masked = np.ma.masked_where(~np.isfinite(data) | (data <= 0), data)
         cm = matplotlib.colormaps[cmap].with_extremes(bad="0.8")
         mesh = ax.pcolormesh(ke, be, masked, cmap=cm, norm=norm, shading="flat")
-        cb = fig.colorbar(mesh, ax=ax)
+        cb = fig.colorbar(mesh, cax=cax)
         cb.set_label(label)
         grey = {"settle_time": "grey: not settled", "overshoot": "grey: none; log scale" if norm else None}
         for j, (name, m) in enumerate((critical or {}).items()):
@@ -213,7 +220,12 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
         if i == 0:
             ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, y=0.975)
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+# The gain maps' fixed layout (figure fractions of the 15 x 4.8 in figure).
+PANEL_LEFT, PANEL_STEP, PANEL_WIDTH = 0.045, 0.333, 0.21
+PANEL_BOTTOM, PANEL_HEIGHT = 0.1, 0.77

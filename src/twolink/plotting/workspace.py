@@ -76,7 +76,10 @@ def plot_workspace(arm, limits=None, *, dq1: float = math.radians(1.0), dq2: flo
         # size the figure to the data's aspect ratio so the equal-aspect axes fill it
         width = 7.5 if values is not None else 6.8
         height = float(np.clip(6.0 * (y1 - y0) / (x1 - x0) + 1.3, 3.6, 8.0))
-        fig, ax = plt.subplots(figsize=(width, height), layout="constrained")
+        fig, ax = plt.subplots(figsize=(width, height))
+        # fixed margins (in inches, so they hold for every height): no layout engine to run at save time
+        fig.subplots_adjust(left=0.75 / width, right=1.0 - (0.15 if values is None else 0.05) / width,
+                            bottom=0.55 / height, top=1.0 - (0.55 if title else 0.15) / height)
     else:
         fig = ax.figure
 
