@@ -32,16 +32,19 @@ class LabKernels:
     background : bool
         Load in the background (a window); otherwise :meth:`prepare` decides.
     start : bool
-        Start the background load at once (tests start it themselves).
+        Start the background load with the second frame, once the first is
+        on the screen (tests start it themselves).
     """
 
     def __init__(self, message, background: bool, start: bool = True):
         self.message = message
         self.loader = None
+        self._autostart = start
+        self._polls = 0
         self._stack = contextlib.ExitStack()
         if background:
             self._stack.enter_context(warmup.background_policy(report=message))
-            self.loader = warmup.Background(NAMES, start=start)
+            self.loader = warmup.Background(NAMES, start=False)
 
     @property
     def status(self):
@@ -52,6 +55,9 @@ class LabKernels:
         """Once per frame: switch over when the kernels are ready, or say why they are not coming."""
         if self.loader is None:
             return
+        self._polls += 1
+        if self._autostart and self._polls == 2:
+            self.loader.start()   # after the first frame: numba's import would only delay it
         done = self.loader.poll()
         if done == "ready" and self.loader.seconds is not None and self.loader.seconds > 2.0:
             self.message("fast kernels ready")
