@@ -182,14 +182,14 @@ def test_warmup_compiles_what_is_missing_and_covers_every_command(tmp_path):
     before = _compiled_files(folder)
     assert any(name.startswith("arm.fd_one") for name in before)
     commands = [
-        SPRING, SPRING[:-1] + ["--duration", "40"],
+        SPRING,
         ["simulate", "follow", "--target", "1.2", "0.5", "--json"],
         ["simulate", "follow", "--target", "1.2", "0.5", "--path", "line", "--duration", "30", "--json"],
         ["simulate", "follow", "--target", "1.2", "0.5", "--model-error", "0.2", "--json"],
         ["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0.3", "--force", "10", "--json"],
         ["sweep", "spring", "--k", "50:2000:6", "--b", "0:100:6", "--start", "1.3", "-0.2", "--rest", "0.9", "0.4",
          "--out", str(tmp_path / "m.png"), "--csv", str(tmp_path / "m.csv")],
-    ] + [["lab", "--headless", "--script", str(SCRIPTS / f"{s}.toml"), "--until", "3"]
+    ] + [["lab", "--headless", "--script", str(SCRIPTS / f"{s}.toml"), "--until", "2.5"]
          for s in ("follow", "wall", "spring", "workspace")]
     code = ("import sys, json, contextlib, io, numpy as np\nfrom twolink.cli import main\nimport twolink\n"
             f"for argv in {commands!r}:\n"

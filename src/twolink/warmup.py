@@ -18,15 +18,14 @@ work on a cold cache runs on numpy, and a compile is announced on one line
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
-import tempfile
 import threading
 import time
 
-import numpy as np
-
 from . import _kernels
+
+# numpy, subprocess and tempfile load with the work that needs them: the CLI imports this module for
+# `by_cost` before every command.
 
 __all__ = ["KERNELS", "warm", "cached", "cache_dir", "compile_estimate", "by_cost", "background_policy",
            "Background", "available", "load_for", "warmed"]
@@ -88,6 +87,8 @@ def _arm():
 
 def _warm_arm():
     """fd_one, the batched forward dynamics with and without a force, and the end-effector track."""
+    import numpy as np
+
     arm = _arm()
     q = np.array([0.3, 0.5])
     arm.forward_dynamics(q, q.copy(), q.copy())
@@ -101,6 +102,8 @@ def _warm_arm():
 
 def _warm_sim():
     """simulate() with each controller the whole-run loop covers, as the CLI's tasks run them."""
+    import numpy as np
+
     from .control import ComputedTorque, Impedance, PDGravity, WallPush
     from .sim import Env, Wall, simulate
 
@@ -125,6 +128,8 @@ def _warm_sim():
 
 def _warm_step():
     """Simulator.step with each controller and phase the lab's scenes use."""
+    import numpy as np
+
     from .control import ComputedTorque, Impedance, PDGravity, WallPush
     from .sim import Env, Simulator, Wall
     from .workspace import JointLimits
@@ -162,6 +167,8 @@ def _warm_step():
 
 def _warm_sweep():
     """A 2 x 2 spring sweep, in blocks, as ``twolink sweep spring`` runs it."""
+    import numpy as np
+
     from .sweep import spring_sweep
 
     spring_sweep(_arm(), np.array([[100.0, 400.0]]), np.array([[5.0], [15.0]]), (0.9, 0.6), (1.3, -0.4),
@@ -253,6 +260,9 @@ class Background:
         if warmed(self.names) or _kernels.cache_dir() is None:
             self._load()   # uncached, the subprocess's work could not be shared: compile in the thread
             return
+        import subprocess
+        import tempfile
+
         self._log = tempfile.TemporaryFile()
         cmd = [sys.executable, "-m", "twolink", "warmup", "--quiet", *self.names]
         try:
@@ -327,6 +337,8 @@ class Background:
     def close(self) -> None:
         """Stop a compile still running (what it finished stays cached)."""
         if self._proc is not None and self._proc.poll() is None:
+            import subprocess
+
             self._proc.terminate()
             try:
                 self._proc.wait(5)

@@ -26,19 +26,15 @@ waits on that compiler without need:
 
 from __future__ import annotations
 
-import ast
 import contextlib
 import functools
-import hashlib
 import importlib
 import importlib.util
 import os
-import pickle
-import re
-import stat
 import sys
-import tempfile
 import threading
+
+# ast, hashlib, pickle, re, stat and tempfile are imported where they are used: `import twolink` stays light.
 
 __all__ = ["load", "enabled", "available", "is_cached", "cache_dir", "policy", "publish", "eager_here",
            "MODULES", "compile_estimate", "prepare_cache", "warmed", "mark_warmed", "policy_name", "private_temp_dir"]
@@ -240,6 +236,8 @@ def load(name: str, work=None):
 # ------------------------------------------------------------------ the cache on disk
 def _writable_dir(path: str) -> bool:
     """numba's own test of a cache folder: create it, then a temporary file in it."""
+    import tempfile
+
     try:
         os.makedirs(path, exist_ok=True)
         tempfile.TemporaryFile(dir=path).close()
@@ -250,6 +248,8 @@ def _writable_dir(path: str) -> bool:
 
 def _subpath() -> str:
     """The folder numba uses inside a user-provided or user-wide cache for this package's kernels."""
+    import hashlib
+
     return "_".join([os.path.basename(_HERE), hashlib.sha1(_HERE.encode()).hexdigest()])
 
 
@@ -290,6 +290,9 @@ def _find_choice(user: str):
 
 def private_temp_dir():
     """A cache folder in the temp directory that only this user can write, or None."""
+    import stat
+    import tempfile
+
     uid = getattr(os, "getuid", lambda: None)()
     base = tempfile.gettempdir()
     path = os.path.join(base, f"twolink-numba-cache-{uid if uid is not None else 'user'}")
@@ -324,7 +327,7 @@ def prepare_cache() -> None:
     if choice is not None:
         _state["cache"] = choice
         return
-    fallback = private_temp_dir()
+    fallback = _fallback_dir()
     places = f"{os.path.join(_HERE, '__pycache__')} or the user's cache folder"
     if fallback is not None:
         os.environ["NUMBA_CACHE_DIR"] = fallback   # read by numba at import, and by our subprocesses
@@ -341,12 +344,19 @@ def prepare_cache() -> None:
                 "running them uncached (they compile in every process)")
 
 
+def _fallback_dir():
+    """The temp-folder fallback, found once per process (a refused folder means a fresh one each look)."""
+    if "fallback" not in _state:
+        _state["fallback"] = private_temp_dir()
+    return _state["fallback"]
+
+
 def cache_dir():
     """The folder holding the compiled kernels (numba's choice, or the fallback), or None if uncached."""
     if _state["cache"] is None:
         choice = _numba_choice()
         if choice is None:
-            fallback = private_temp_dir()
+            fallback = _fallback_dir()
             return None if fallback is None else os.path.join(fallback, _subpath())
         return choice
     return _state["cache"] or None
@@ -363,12 +373,20 @@ class _Opaque:
         pass
 
 
-class _IndexReader(pickle.Unpickler):
-    def find_class(self, module, name):
-        return _Opaque
+def _read_index(f):
+    """numba's index after its version header: ``(stamp, overloads)``, read without importing a class."""
+    import pickle
+
+    class IndexReader(pickle.Unpickler):
+        def find_class(self, module, name):
+            return _Opaque
+
+    return IndexReader(f).load()
 
 
 def _numba_version():
+    import re
+
     spec = importlib.util.find_spec("numba")
     if spec is None or not spec.origin:
         return None
@@ -383,6 +401,8 @@ def _numba_version():
 @functools.lru_cache(maxsize=16)
 def _entries(source: str) -> list[str]:
     """Qualified names of the functions a module compiles on its own (njit, not inlined)."""
+    import ast
+
     names = []
     for node in ast.parse(source).body:
         if not isinstance(node, ast.FunctionDef):
@@ -399,12 +419,14 @@ def _entries(source: str) -> list[str]:
 
 
 def _fresh(index_path: str, stamps, version) -> bool:
+    import pickle
+
     try:
         with open(index_path, "rb") as f:
             found_version = pickle.load(f)
             if version is not None and found_version != version:
                 return False
-            found_stamp, overloads = _IndexReader(f).load()
+            found_stamp, overloads = _read_index(f)
     except Exception:  # unreadable or foreign: numba would recompile too
         return False
     if found_stamp not in stamps:
@@ -441,6 +463,8 @@ _cached_seen: dict = {}
 
 
 def _is_cached(name, folder, path, st) -> bool:
+    import hashlib
+
     try:
         with open(path, "rb") as f:
             source = f.read()
@@ -466,6 +490,8 @@ def _is_cached(name, folder, path, st) -> bool:
 # ------------------------------------------------------------------ warmed up?
 def _marker(name: str):
     """The file ``twolink warmup`` leaves beside the cache once ``name``'s workloads ran on this source."""
+    import hashlib
+
     folder = cache_dir()
     if not folder:
         return None
