@@ -395,3 +395,43 @@ def test_lab_on_a_cold_cache_runs_at_once_and_says_it_compiles(tmp_path):
     r = _run(["-c", code], NUMBA_CACHE_DIR=tmp_path / "cache")
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["compiling", "True", "False", "True", "True"]
+
+
+def test_lab_keeps_frames_short_while_the_kernels_come_in():
+    """While compiling or loading, a frame feeds at most 1/30 s to the physics (the numpy path may fall
+    behind real time then); the lab's own clamp comes back once the kernels are in, or failed."""
+    from twolink.app.kernels import LOADING_MAX_FRAME, LabKernels
+    from twolink.app.loop import FixedStepLoop
+
+    class Loader:
+        state, error, seconds, status = "idle", None, 3.0, None
+        outcome = None
+
+        def start(self):
+            self.state = "compiling"
+
+        def poll(self):
+            return self.outcome
+
+        def close(self):
+            pass
+
+    loop = FixedStepLoop(dt=1e-3, max_frame=0.25)
+    messages = []
+    kernels = LabKernels(messages.append, background=True, loop=loop)
+    kernels.loader.close()
+    kernels.loader = Loader()
+    try:
+        kernels.poll()                                  # the first frame: nothing starts yet
+        assert kernels.loader.state == "idle" and loop.max_frame == 0.25
+        kernels.poll()                                  # the second: the compile starts
+        assert kernels.loader.state == "compiling" and loop.max_frame == LOADING_MAX_FRAME
+        assert loop.advance(1.0) == round(LOADING_MAX_FRAME / 1e-3)   # a 1 s stall feeds 33 steps
+        kernels.loader.state = "loading"
+        kernels.poll()
+        assert loop.max_frame == LOADING_MAX_FRAME
+        kernels.loader.state, kernels.loader.outcome = "ready", "ready"
+        kernels.poll()
+        assert loop.max_frame == 0.25 and messages == ["fast kernels ready"]
+    finally:
+        kernels.close()

@@ -106,7 +106,7 @@ class Lab:
         from .kernels import LabKernels
 
         background = (not headless) if background_kernels is None else background_kernels
-        self.kernels = LabKernels(self.ctx.message, background)   # numpy until the compiled stepper is in
+        self.kernels = LabKernels(self.ctx.message, background, loop=self.loop)   # numpy until compiled is in
 
     # ------------------------------------------------------------ window
     def _open(self, size) -> None:

@@ -20,6 +20,12 @@ import contextlib
 from .. import warmup
 
 NAMES = ("step",)   # what the scenes' simulators use
+# While the kernels load in a thread they share the GIL with the frames (and a compile shares the CPU
+# on a machine with one free core), so the numpy physics can fall behind real time; frames that fed
+# 0.25 s to the physics would then take ever longer (a few fps). Fed at most this much, frames stay
+# short, and the motion runs slower than real time until the kernels are in. A machine that keeps up
+# never notices: its frames feed less than this anyway.
+LOADING_MAX_FRAME = 1.0 / 30.0
 
 
 class LabKernels:
@@ -34,10 +40,15 @@ class LabKernels:
     start : bool
         Start the background load with the second frame, once the first is
         on the screen (tests start it themselves).
+    loop : FixedStepLoop, optional
+        The lab's clock: while the kernels compile or load, a frame feeds at
+        most :data:`LOADING_MAX_FRAME` to the physics.
     """
 
-    def __init__(self, message, background: bool, start: bool = True):
+    def __init__(self, message, background: bool, start: bool = True, loop=None):
         self.message = message
+        self.loop = loop
+        self._max_frame = None
         self.loader = None
         self._autostart = start
         self._polls = 0
@@ -59,10 +70,20 @@ class LabKernels:
         if self._autostart and self._polls == 2:
             self.loader.start()   # after the first frame: numba's import would only delay it
         done = self.loader.poll()
+        self._clamp(self.loader.state in ("compiling", "loading"))
         if done == "ready" and self.loader.seconds is not None and self.loader.seconds > 2.0:
             self.message("fast kernels ready")
         elif done == "failed":
             self.message(f"fast kernels unavailable ({self.loader.error}); the lab carries on with numpy")
+
+    def _clamp(self, on: bool) -> None:
+        if self.loop is None:
+            return
+        if on and self._max_frame is None:
+            self._max_frame = self.loop.max_frame
+            self.loop.max_frame = max(min(self._max_frame, LOADING_MAX_FRAME), self.loop.dt)
+        elif not on and self._max_frame is not None:
+            self.loop.max_frame, self._max_frame = self._max_frame, None
 
     def prepare(self, steps) -> None:
         """A headless run of ``steps`` physics steps: load the stepper now if it pays (deterministic)."""
@@ -70,6 +91,7 @@ class LabKernels:
             warmup.load_for(NAMES, steps)
 
     def close(self) -> None:
+        self._clamp(False)
         if self.loader is not None:
             self.loader.close()
         self._stack.close()
