@@ -54,7 +54,7 @@ MODULES = ("arm", "sim", "step", "sweep")
 # time per unit of work (one arm-step, or one state for "arm"), and the cost
 # of loading a cached module.
 COMPILE_SECONDS = {"arm": 5.0, "sim": 20.0, "step": 15.0, "sweep": 12.0}
-NUMPY_SECONDS = {"arm": 3e-7, "sim": 4e-4, "step": 4e-4, "sweep": 2e-5}
+NUMPY_SECONDS = {"arm": 3e-7, "sim": 5e-4, "step": 5e-4, "sweep": 2e-5}
 LOAD_SECONDS = 0.1
 NUMPY_BUDGET = 2.0   # s: small work on a cold cache runs on numpy up to this estimate
 
@@ -150,9 +150,10 @@ def _worth_loading(name: str, work):
     Returns False (numpy), True (load), or the line announcing a compile.
 
     Cached kernels load unless the work is tinier than the load itself (the
-    end-effector track of a short run); unknown work (None) loads. Cold kernels compile only when numpy
-    would take longer than ``NUMPY_BUDGET``: the compile is paid once, and
-    every later run gains. That compile is announced once, on one line.
+    end-effector track of a short run); unknown work (None) loads. Cold
+    kernels compile only when numpy would take longer than
+    ``NUMPY_BUDGET``: the compile is paid once, and every later run gains.
+    That compile is announced once, on one line.
     """
     if work is not None:
         numpy_s = float(work) * NUMPY_SECONDS.get(name, 0.0)
