@@ -293,7 +293,7 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
     >>> res["overshoot"].shape
     (2, 2)
     """
-    from . import sim
+    from . import _kernels, sim
     from ._validate import check_int, check_positive
     from .parallel import chunk_slices, default_chunk_size, run_chunks
 
@@ -321,6 +321,9 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
     steps = max(1, int(round(check_positive("duration", duration) / whole.dt)))
     if steps > _MAX_STEPS:
         raise ValueError(f"duration / dt = {steps} steps is too many (at most {_MAX_STEPS:.0e})")
+    if fast is None and whole.integrator in ("rk4", "semi-implicit-euler") and not _kernels.wanted(
+            "sweep", n_runs * steps):
+        fast = False   # decided once for the whole sweep: one chunk is too small to judge
     settings = dict(arm=arm, rest=tuple(np.asarray(rest, dtype=float)), start=tuple(np.asarray(start, dtype=float)),
                     q0=tuple(q0), steps=steps, dt=whole.dt, control_steps=int(round(whole.control_dt / whole.dt)),
                     integrator=whole.integrator, substeps=int(substeps),
@@ -375,7 +378,7 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     state = np.empty((m, 4))
     kern = None
     if fast is not False and integrator in ("rk4", "semi-implicit-euler"):
-        kern = _kernels.load("sweep", work=m * steps)
+        kern = _kernels.load("sweep")   # (spring_sweep decided for the whole sweep)
     if kern is None:
         metrics, state, failure = _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps,
                                                integrator, substeps, torque_limits)

@@ -36,8 +36,8 @@ import threading
 
 # ast, hashlib, pickle, re, stat and tempfile are imported where they are used: `import twolink` stays light.
 
-__all__ = ["load", "enabled", "available", "is_cached", "cache_dir", "policy", "publish", "eager_here",
-           "MODULES", "compile_estimate", "prepare_cache", "warmed", "mark_warmed", "policy_name", "private_temp_dir"]
+__all__ = ["load", "wanted", "enabled", "available", "is_cached", "cache_dir", "policy", "policy_name", "publish",
+           "eager_here", "MODULES", "compile_estimate", "prepare_cache", "warmed", "mark_warmed", "private_temp_dir"]
 
 # Options shared by every kernel. error_model="numpy" lets divisions return
 # inf/nan instead of raising, which keeps the loops vectorisable; contraction
@@ -210,28 +210,51 @@ def load(name: str, work=None):
     mod = _loaded.get(name)
     if mod is False:
         return None
-    mode = "eager" if getattr(_local, "eager", False) else _state["policy"]
+    mode = policy_name()
     if mode == "background":
         return mod if mod is not None and name in _ready else None
     if mod is not None:
         return mod
-    if not available():
-        _loaded[name] = False
-        return None
-    verdict = _worth_loading(name, work) if mode == "auto" else True
-    if verdict is False:
+    if not _decide(name, work, mode):
         return None
     with _lock:
         mod = _loaded.get(name)
         if mod is None:
-            prepare_cache()
-            if isinstance(verdict, str) and not _state["announced"]:
-                _state["announced"] = True   # one line per command, however many modules compile
-                _report(verdict)
             _use_full_vector_width()
             mod = importlib.import_module(f"{__name__}.{name}")
             _loaded[name] = mod
     return mod
+
+
+def wanted(name: str, work=None) -> bool:
+    """Whether :func:`load` would hand out ``name`` for ``work`` now, decided without importing it.
+
+    For work split over processes (a sweep's chunks): decide once for the
+    whole, as ``load`` would, announcing a compile the same way.
+    """
+    mod = _loaded.get(name)
+    if mod is False:
+        return False
+    mode = policy_name()
+    if mode == "background":
+        return mod is not None and name in _ready
+    return mod is not None or _decide(name, work, mode)
+
+
+def _decide(name: str, work, mode: str) -> bool:
+    """Load ``name`` (not loaded yet) under ``mode``? Prepares the cache and says what needs saying."""
+    if not available():
+        _loaded[name] = False
+        return False
+    verdict = _worth_loading(name, work) if mode == "auto" else True
+    if verdict is False:
+        return False
+    with _lock:
+        prepare_cache()
+        if isinstance(verdict, str) and not _state["announced"]:
+            _state["announced"] = True   # one line per command, however many modules compile
+            _report(verdict)
+    return True
 
 
 # ------------------------------------------------------------------ the cache on disk
