@@ -422,8 +422,8 @@ def test_lab_keeps_frames_short_while_the_kernels_come_in():
     kernels.loader.close()
     kernels.loader = Loader()
     try:
-        kernels.poll()                                  # the first frame: nothing starts yet
-        assert kernels.loader.state == "idle" and loop.max_frame == 0.25
+        kernels.poll()                                  # the first frame: nothing starts yet ...
+        assert kernels.loader.state == "idle" and loop.max_frame == LOADING_MAX_FRAME   # ... nor feeds start-up
         kernels.poll()                                  # the second: the compile starts
         assert kernels.loader.state == "compiling" and loop.max_frame == LOADING_MAX_FRAME
         assert loop.advance(1.0) == round(LOADING_MAX_FRAME / 1e-3)   # a 1 s stall feeds 33 steps

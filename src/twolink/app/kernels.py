@@ -70,7 +70,8 @@ class LabKernels:
         if self._autostart and self._polls == 2:
             self.loader.start()   # after the first frame: numba's import would only delay it
         done = self.loader.poll()
-        self._clamp(self.loader.state in ("compiling", "loading"))
+        # (also the first frame: its clock counted the whole start-up, which is no time the user saw move)
+        self._clamp(self.loader.state in ("idle", "compiling", "loading"))
         if done == "ready" and self.loader.seconds is not None and self.loader.seconds > 2.0:
             self.message("fast kernels ready")
         elif done == "failed":
