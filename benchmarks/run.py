@@ -433,18 +433,30 @@ def _e2e_env(cold):
 
 
 def _e2e_time(cmd, cold, runs, cwd):
-    """Median wall time (s) of ``runs`` separate processes of ``cmd``; a fresh numba cache for each if ``cold``."""
+    """Median wall time (s) of ``runs`` separate processes of ``cmd``; a fresh numba cache for each if ``cold``.
+
+    The median CPU time of the processes (user + system, children included) goes to ``E2E_CPU[-1]``: on a
+    shared machine it moves less than the wall time.
+    """
+    import resource
     import shutil
 
-    times = []
+    times, cpus = [], []
     for _ in range(runs):
         env = _e2e_env(cold)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=cwd, preexec_fn=_all_cpus, timeout=900)
         times.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
         if cold:
             shutil.rmtree(env["NUMBA_CACHE_DIR"], ignore_errors=True)
+    E2E_CPU.append(float(np.median(cpus)))
     return float(np.median(times))
+
+
+E2E_CPU: list = []
 
 
 def _lab_probe(cold, runs, seconds, cwd):
@@ -486,26 +498,34 @@ def bench_end_to_end(table, quick):
     subprocess.run(twolink_cmd + ["warmup", "--quiet"], check=True, env=_e2e_env(False), preexec_fn=_all_cpus)
     runs, cold_runs = (3, 1) if quick else (7, 3)
     work = tempfile.mkdtemp(prefix="twolink-bench-e2e-")
+    # Anchors from the same run: the interpreter alone and numpy's import, for reading the rows on a busy machine.
+    t_py = _e2e_time([sys.executable, "-c", "pass"], False, runs, work)
+    t_np = _e2e_time([sys.executable, "-c", "import numpy"], False, runs, work)
+    cpu_np = E2E_CPU[-1]
+    table.add(f"end to end, anchors: python -c pass {t_py * 1e3:.0f} ms; python -c 'import numpy' "
+              f"(cpu {cpu_np:.2f} s)", t_np)
     t_imp = _e2e_time([sys.executable, "-c", "import twolink"], False, runs, work)
-    table.add("end to end: python -c 'import twolink' (numba not imported)", t_imp, goal="≤ 0.2 s",
-              ok=t_imp <= 0.2)
+    table.add(f"end to end: python -c 'import twolink' (numba not imported; cpu {E2E_CPU[-1]:.2f} s)", t_imp,
+              goal="≤ 0.2 s", ok=t_imp <= 0.2)
 
     probe_s = 3.0 if quick else 6.0
     for cold in (False, True):
         first, ready, slowest = _lab_probe(cold, cold_runs if cold else runs, probe_s, work)
         when = ("kernels still compiling at the end" if ready is None else f"compiled stepper in after {ready:.2f} s")
         table.add(f"end to end: lab first frame, {'cold' if cold else 'warm'} cache (headless, real clock, kernels "
-                  f"in the background; {when}; slowest frame of {probe_s:g} s: {slowest * 1e3:.0f} ms)", first,
-                  goal="≤ 1 s", ok=first <= 1.0)
+                  f"in the background; {when}; slowest later frame in {probe_s:g} s: {slowest * 1e3:.0f} ms)",
+                  first, goal="≤ 1 s", ok=first <= 1.0)
 
     for name, args, goal in E2E_COMMANDS:
         warm = _e2e_time(twolink_cmd + args, False, runs, work)
+        cpu_warm = E2E_CPU[-1]
         cold = _e2e_time(twolink_cmd + args, True, cold_runs, work)
-        table.add(f"end to end: twolink {name} (cold cache: {cold:.2f} s)", warm,
-                  goal=f"≤ {goal:g} s warm" if goal else "", ok=None if goal is None else warm <= goal)
+        table.add(f"end to end: twolink {name} (cpu {cpu_warm:.2f} s; cold cache: {cold:.2f} s, cpu "
+                  f"{E2E_CPU[-1]:.2f} s)", warm, goal=f"≤ {goal:g} s warm" if goal else "",
+                  ok=None if goal is None else warm <= goal)
 
     ws = _e2e_time(twolink_cmd + ["workspace", "--out", "ws.png"], False, runs, work)
-    table.add("end to end: twolink workspace --out ws.png (no kernels: cold = warm)", ws)
+    table.add(f"end to end: twolink workspace --out ws.png (no kernels: cold = warm; cpu {E2E_CPU[-1]:.2f} s)", ws)
 
     from twolink.config import arm_from_config
     from twolink.sweep import spring_sweep
@@ -514,13 +534,17 @@ def bench_end_to_end(table, quick):
     sweep = twolink_cmd + ["sweep", "spring", "--k", f"50:2000:{grid}", "--b", f"0:100:{grid}", "--start", "1.3",
                            "-0.2", "--rest", "0.9", "0.4", "--out", "map.png", "--csv", "map.csv"]
     t_cmd = _e2e_time(sweep, False, 3 if not quick else 1, work)
+    cpu_cmd = E2E_CPU[-1]
     arm = arm_from_config({})
     k, b = np.linspace(50, 2000, grid), np.linspace(0, 100, grid)
     spring_sweep(arm, k[None, :2], b[:2, None], (0.9, 0.4), (1.3, -0.2), duration=0.01)
+    c0 = time.process_time()
     t_own = best(lambda: spring_sweep(arm, k[None, :], b[:, None], (0.9, 0.4), (1.3, -0.2)), repeat=2)
+    cpu_own = (time.process_time() - c0) / 2
     t_cold = _e2e_time(sweep, True, 1, work)
     table.add(f"end to end: twolink sweep spring {grid}×{grid}, --out and --csv, over the sweep's own "
-              f"{t_own:.2f} s (command {t_cmd:.2f} s warm, {t_cold:.2f} s cold)", t_cmd / t_own,
+              f"{t_own:.2f} s (command {t_cmd:.2f} s warm, {t_cold:.2f} s cold; in cpu time the command is "
+              f"{cpu_cmd / cpu_own:.2f}× the sweep)", t_cmd / t_own,
               unit="× the sweep", goal="≤ 1.3", ok=t_cmd / t_own <= 1.3)
 
 
