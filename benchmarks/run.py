@@ -413,6 +413,31 @@ print("stats", ready if ready is not None else -1.0, slowest, flush=True)
 """
 
 
+# The sweep command with its phases timed: the spring sweep (including the numba load its first call does,
+# as the issue measured it) and the figure; the process's whole wall time is measured by the parent.
+_SWEEP_PROBE = """
+import sys, time
+t0 = time.perf_counter()
+import twolink.plotting.sim as plots
+import twolink.sweep as sweeps
+from twolink.cli import main
+spent = {}
+def timed(name, fn):
+    def run(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - t
+    return run
+sweeps.spring_sweep = timed("sweep", sweeps.spring_sweep)   # the command imports both names when it runs
+plots.plot_spring_maps = timed("figure", plots.plot_spring_maps)
+code = main(sys.argv[1:])
+print("phases", spent["sweep"], spent["figure"], time.perf_counter() - t0, flush=True)
+sys.exit(code)
+"""
+
+
 def _all_cpus():
     """Undo the bench's pinning in a child: whole commands get the machine a user has."""
     try:
@@ -533,19 +558,30 @@ def bench_end_to_end(table, quick):
     grid = 30 if quick else 100
     sweep = twolink_cmd + ["sweep", "spring", "--k", f"50:2000:{grid}", "--b", f"0:100:{grid}", "--start", "1.3",
                            "-0.2", "--rest", "0.9", "0.4", "--out", "map.png", "--csv", "map.csv"]
-    t_cmd = _e2e_time(sweep, False, 3 if not quick else 1, work)
-    cpu_cmd = E2E_CPU[-1]
+    # The ratio the issue measured: the whole process over its own sweep call (which loads numba), both timed
+    # in the same process, so that a busy machine slows both alike. Also the sweep alone in a warm process.
+    ratios, totals, sweeps, figures = [], [], [], []
+    for _ in range(3 if not quick else 1):
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, "-c", _SWEEP_PROBE, *sweep[len(twolink_cmd):]], check=True,
+                           capture_output=True, text=True, env=_e2e_env(False), cwd=work, preexec_fn=_all_cpus,
+                           timeout=900)
+        total = time.perf_counter() - t0
+        t_sweep, t_fig, _inner = (float(x) for x in r.stdout.split("phases")[-1].split()[:3])
+        ratios.append(total / t_sweep)
+        totals.append(total)
+        sweeps.append(t_sweep)
+        figures.append(t_fig)
     arm = arm_from_config({})
     k, b = np.linspace(50, 2000, grid), np.linspace(0, 100, grid)
     spring_sweep(arm, k[None, :2], b[:2, None], (0.9, 0.4), (1.3, -0.2), duration=0.01)
-    c0 = time.process_time()
-    t_own = best(lambda: spring_sweep(arm, k[None, :], b[:, None], (0.9, 0.4), (1.3, -0.2)), repeat=2)
-    cpu_own = (time.process_time() - c0) / 2
+    t_alone = best(lambda: spring_sweep(arm, k[None, :], b[:, None], (0.9, 0.4), (1.3, -0.2)), repeat=2)
     t_cold = _e2e_time(sweep, True, 1, work)
-    table.add(f"end to end: twolink sweep spring {grid}×{grid}, --out and --csv, over the sweep's own "
-              f"{t_own:.2f} s (command {t_cmd:.2f} s warm, {t_cold:.2f} s cold; in cpu time the command is "
-              f"{cpu_cmd / cpu_own:.2f}× the sweep)", t_cmd / t_own,
-              unit="× the sweep", goal="≤ 1.3", ok=t_cmd / t_own <= 1.3)
+    ratio = float(np.median(ratios))
+    table.add(f"end to end: twolink sweep spring {grid}×{grid}, --out and --csv, over its own sweep call "
+              f"(command {np.median(totals):.2f} s: sweep {np.median(sweeps):.2f} s with numba's load, figure "
+              f"{np.median(figures):.2f} s; the sweep alone in a warm process {t_alone:.2f} s; cold "
+              f"{t_cold:.2f} s)", ratio, unit="× the sweep", goal="≤ 1.3", ok=ratio <= 1.3)
 
 
 LAB_SCENARIOS = ("follow, dynamic, cursor moving", "follow, kinematic, cursor moving", "wall, pushing",
