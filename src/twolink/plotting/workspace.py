@@ -106,7 +106,9 @@ def plot_workspace(arm, limits=None, *, dq1: float = math.radians(1.0), dq2: flo
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, lw=0.4, alpha=0.5)
-    leg = ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    # matplotlib's loc="best" tests every sample point against every place it tries: 4 s of a 10 s
+    # `twolink workspace --out` for 1.3e5 points. The same choice made on a subsample costs nothing.
+    leg = ax.legend(loc=_emptiest_corner(points, bnd.loops, (x0, x1), (y0, y1)), fontsize=8, framealpha=0.85)
     for handle in getattr(leg, "legend_handles", getattr(leg, "legendHandles", [])):
         if hasattr(handle, "set_sizes"):   # the point cloud's marker, made visible in the legend
             handle.set_sizes([20.0])
@@ -114,6 +116,25 @@ def plot_workspace(arm, limits=None, *, dq1: float = math.radians(1.0), dq2: flo
         ax.set_title(f"Workspace, exact area {bnd.area:.4f} m\u00b2\n"
                      f"l1 = {arm.l1:g} m, l2 = {arm.l2:g} m; {limits_label(lim)}", fontsize=10)
     return fig
+
+
+# Where a legend may go, in matplotlib's order of preference, and the part of the axes it covers
+# (x0, x1, y0, y1 as fractions; a legend of four short lines takes about a third by a quarter).
+_LEGEND_PLACES = (("upper right", (0.62, 1.0, 0.72, 1.0)), ("upper left", (0.0, 0.38, 0.72, 1.0)),
+                  ("lower left", (0.0, 0.38, 0.0, 0.28)), ("lower right", (0.62, 1.0, 0.0, 0.28)),
+                  ("center left", (0.0, 0.38, 0.36, 0.64)), ("center right", (0.62, 1.0, 0.36, 0.64)),
+                  ("lower center", (0.31, 0.69, 0.0, 0.28)), ("upper center", (0.31, 0.69, 0.72, 1.0)))
+
+
+def _emptiest_corner(points, loops, xlim, ylim, most: int = 4000) -> str:
+    """The legend place covering the fewest sample points and boundary vertices (a subsample of them)."""
+    pts = [np.asarray(points, dtype=float)[:: max(1, len(points) // most)]]
+    pts += [np.asarray(loop, dtype=float)[:: max(1, len(loop) // 200)] for loop in loops]
+    xy = np.concatenate([p.reshape(-1, 2) for p in pts], axis=0)
+    u = (xy[:, 0] - xlim[0]) / (xlim[1] - xlim[0])
+    v = (xy[:, 1] - ylim[0]) / (ylim[1] - ylim[0])
+    counts = [np.count_nonzero((u >= a) & (u <= b) & (v >= c) & (v <= d)) for _name, (a, b, c, d) in _LEGEND_PLACES]
+    return _LEGEND_PLACES[int(np.argmin(counts))][0]
 
 
 def _draw_poses(ax, arm, limits, n):
