@@ -25,6 +25,7 @@ COMMANDS = (
     "twolink.cli.lab_cmd",
     "twolink.cli.export_cmd",
     "twolink.cli.check_cmd",
+    "twolink.cli.warmup_cmd",
 )
 
 
@@ -92,10 +93,11 @@ def main(argv=None) -> int:
             parser.print_help()
             return 0
         from ..output import Outputs
+        from ..warmup import by_cost  # kernels by cost: small work on a cold cache runs on numpy
 
         # The command's output files: checked and reserved before its work, renamed into place when it
         # commits them; whatever was not committed (an error, a refused run) is removed here.
-        with Outputs() as args.outputs:
+        with Outputs() as args.outputs, by_cost(lambda line: print(f"twolink: {line}", file=sys.stderr)):
             return int(args.handler(args) or 0)
     except CliError as exc:
         print(str(exc), file=sys.stderr)
