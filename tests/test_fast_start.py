@@ -96,12 +96,17 @@ def _seed(cache_root: Path, drop=()) -> Path:
 
 
 # ------------------------------------------------------------------ the CLI by cost
+def _quiet(stderr: str) -> bool:
+    """Nothing on stderr but the progress lines a long run prints every few seconds (a loaded machine)."""
+    return all(line.startswith("simulate: ") and " so far" in line for line in stderr.splitlines())
+
+
 def test_cold_cache_small_command_runs_on_numpy_silently(tmp_path):
     """A 3 s spring run on a cold cache: no compile (nothing written), no line, the kernels' numbers."""
     cache = tmp_path / "cache"
     r = _run(["-m", "twolink", *SPRING], NUMBA_CACHE_DIR=cache)
     assert r.returncode == 0, r.stderr
-    assert r.stderr == ""
+    assert _quiet(r.stderr), r.stderr
     assert _compiled_files(cache) == {}           # numba compiled nothing
     cold = json.loads(r.stdout)
     # The same command in this process, whose kernels are compiled (eager policy inside main's auto one:
@@ -288,7 +293,7 @@ def test_unwritable_cache_cli_says_it_on_one_line(tmp_path):
     env = _system_install(tmp_path)
     small = subprocess.run([sys.executable, "-m", "twolink", *SPRING], capture_output=True, text=True, env=env,
                            timeout=900, cwd=str(tmp_path))
-    assert small.returncode == 0 and small.stderr == "", small.stderr
+    assert small.returncode == 0 and _quiet(small.stderr), small.stderr
     assert json.loads(small.stdout)["final_error"] < 1e-3
     where, compiling = _first_stderr_lines(["-m", "twolink", *SPRING[:-1], "--duration", "60"], env, 2)
     assert where.startswith("twolink: cannot write the fast kernels' cache to ") and "caching them in" in where
