@@ -49,6 +49,7 @@ from .guard import (
     check_control_rate,
     choose_substeps,
     contact_rate,
+    contact_substeps,
     control_rate,
     mass_bounds,
     stiffness_rate,
@@ -251,12 +252,18 @@ class Simulator:
         self.tau = np.array(tau)
         return self.tau
 
-    def contact_substeps(self) -> int:
+    def contact_substeps(self, f_contact=None) -> int:
         """Physics substeps per ``dt`` for the contacts at the current state.
 
         The fixed ``substeps`` if they were given, else the stiffness guard's
-        choice from the contact stiffness, damping and (with friction) the
-        current contact force.
+        choice (:func:`twolink.guard.contact_substeps`) from the contact
+        stiffness, damping and, with friction, the larger of twice the
+        contact force and the controller's ``contact_force_bound()``.
+
+        Parameters
+        ----------
+        f_contact : array_like, shape (..., 2), optional
+            Count this contact force (N) instead of the current one.
 
         Raises
         ------
@@ -265,7 +272,8 @@ class Simulator:
         """
         if self._fixed_substeps is not None:
             return self._fixed_substeps
-        return choose_substeps(contact_rate(self.arm, self.env, self.f_contact), self.dt, self.integrator)
+        return contact_substeps(self.arm, self.env, self.dt, self.integrator,
+                                self.f_contact if f_contact is None else f_contact, self.controller)
 
     def check(self):
         """Apply the stiffness guard now; returns the substeps it chooses.
@@ -336,7 +344,7 @@ class Simulator:
             if kin:
                 n -= self._skip_kinematic(n)
             else:
-                kern = _kernels.load("step")
+                kern = _kernels.load("step", work=n)
                 if kern is not None:
                     n -= kern.advance_simulator(self, n)
         stepper = STEPPERS[self.integrator]
@@ -471,7 +479,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     kin = controller is not None and getattr(controller, "kinematic", False)
 
     arrays = None
-    kern = None if fast is False or kin else _kernels.load("sim")  # (imports numba on first use)
+    kern = None if fast is False or kin else _kernels.load("sim", work=n * (sim.q.size // 2))  # (numba on first use)
     if kern is not None:
         arrays = kern.run_simulator(sim, n)
     events = []
@@ -503,7 +511,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
         events = list(arrays.get("events", []))
         if callback is not None:
             callback(n, n)
-    fast_arm = None if fast is False else _kernels.load("arm")
+    fast_arm = None if fast is False else _kernels.load("arm", work=Q.size // 2)
     ee, ee_vel = fast_arm.ee_state(arm.packed, Q, QD) if fast_arm else _model.ee_state(arm.params, Q, QD)
     info = controller.describe() if controller is not None and hasattr(controller, "describe") else {}
     return Result(t=t, q=Q, qd=QD, tau=TAU, ee=ee, ee_vel=ee_vel, f_contact=FC, saturated=SAT, arm=arm,

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..output import atomic_write
 from .keys import KEY_BY_NAME, KEY_BY_TOGGLE
-from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock
+from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock, check_until, steps_from_time
 from .scenes import SCENE_CLASSES
 from .scenes.base import LabContext
 from .settings import SCENES, SET_NAMES, Settings
@@ -29,6 +30,7 @@ DEFAULT_SIZE = (1280, 780)
 MIN_SIZE = (640, 420)
 ARM_NAMES = {"l1", "l2", "base", "gravity"}
 ALL_NAMES = set(SET_NAMES) | {"use_limits"}
+WORLD_LIMIT = 1e9   # m: pointer positions beyond this (only a script can give them) are pulled back along their ray
 
 
 class Lab:
@@ -52,11 +54,14 @@ class Lab:
     render : bool
         Draw every frame (a window always does; headless runs draw only
         when a picture is needed unless this is True).
+    background_kernels : bool, optional
+        Run on numpy while the compiled kernels load in the background
+        (default: with a window); see :mod:`twolink.app.kernels`.
     """
 
     def __init__(self, settings: Settings | None = None, size=DEFAULT_SIZE, headless: bool = False,
                  masses=(1.0, 1.0), save_dir=".", clock=None, render: bool | None = None,
-                 max_frame: float = 0.25):
+                 max_frame: float = 0.25, background_kernels: bool | None = None):
         import pygame
 
         self.pygame = pygame
@@ -74,9 +79,9 @@ class Lab:
         self.render_every_frame = (not headless) if render is None else render
         self.paused = False
         self.recoveries = 0       # scenes reset after a diverging simulation
-        self._until = None
+        self._until_steps = None  # stop step of the script clock during run(until=...)
         self.pending: list = []
-        self.paused_time = 0.0
+        self.paused_steps = 0     # steps of the script clock spent paused
         self.help = False
         self.running = True
         self.frames = 0
@@ -100,6 +105,10 @@ class Lab:
         self._seen: dict = {}
         self.scene = None
         self.switch(self.settings.scene)
+        from .kernels import LabKernels
+
+        background = (not headless) if background_kernels is None else background_kernels
+        self.kernels = LabKernels(self.ctx.message, background, loop=self.loop)   # numpy until compiled is in
 
     # ------------------------------------------------------------ window
     def _open(self, size) -> None:
@@ -196,18 +205,41 @@ class Lab:
     def world_from_screen(self, pos):
         return self.view.world_from_screen(np.asarray(pos, float))
 
+    def _world_point(self, p_world, what: str):
+        """A pointer position as a (2,) array, pulled back inside :data:`WORLD_LIMIT` (with a message).
+
+        None (with a message) if it is not finite.
+        """
+        p = np.array(p_world, dtype=float).reshape(2)
+        if not np.all(np.isfinite(p)):
+            self.ctx.message(f"{what}: the point must be finite, got ({p[0]:g}, {p[1]:g}); ignored")
+            return None
+        big = float(np.max(np.abs(p)))
+        if big > WORLD_LIMIT:
+            q = p * (WORLD_LIMIT / big)
+            self.ctx.message(f"{what}: ({p[0]:g}, {p[1]:g}) m is beyond the lab's world (|x|, |y| <= "
+                             f"{WORLD_LIMIT:g} m); taken as ({q[0]:g}, {q[1]:g}) m, in the same direction")
+            p = q
+        return p
+
     def move(self, p_world) -> None:
         """The cursor moved to a world point."""
-        self.cursor_world = np.asarray(p_world, float)
-        self._guarded(self.scene.on_move, np.asarray(p_world, float))
+        p = self._world_point(p_world, "move")
+        if p is None:
+            return
+        self.cursor_world = p
+        self._guarded(self.scene.on_move, p.copy())
 
     def click(self, p_world, button: int = 1) -> None:
         """A mouse click at a world point (button 1 left, 3 right)."""
-        self.cursor_world = np.asarray(p_world, float)
+        p = self._world_point(p_world, "right click" if button == 3 else "click")
+        if p is None:
+            return
+        self.cursor_world = p
         if button == 3:
-            self._guarded(self.scene.on_right_click, np.asarray(p_world, float))
+            self._guarded(self.scene.on_right_click, p.copy())
         else:
-            self._guarded(self.scene.on_click, np.asarray(p_world, float))
+            self._guarded(self.scene.on_click, p.copy())
 
     def apply_set(self, values: dict) -> None:
         """Set parameters from display-unit values (a script's ``set`` table)."""
@@ -241,7 +273,6 @@ class Lab:
     def key_pause(self, key: str, shift: bool = False) -> None:
         """Space: pause or resume."""
         self.paused = not self.paused
-        self.loop.discard()
         self.ctx.message("paused" if self.paused else "running")
 
     def key_reset(self, key: str, shift: bool = False) -> None:
@@ -258,8 +289,11 @@ class Lab:
 
     def key_screenshot(self, key: str, shift: bool = False) -> None:
         """S: save a screenshot into the save directory."""
-        path = self.screenshot()
-        self.ctx.message(f"screenshot saved to {path}")
+        try:
+            path = self.screenshot()
+            self.ctx.message(f"screenshot saved to {path}")
+        except (ValueError, OSError) as exc:
+            self.ctx.message(f"no screenshot: {_one_line(exc)}")
 
     def key_figure(self, key: str, shift: bool = False) -> None:
         """P: save a figure of the last 10 s into the save directory."""
@@ -267,7 +301,7 @@ class Lab:
             path = self.figure()
             self.ctx.message(f"figure of the last 10 s saved to {path}")
         except (ValueError, OSError) as exc:
-            self.ctx.message(f"no figure: {exc}")
+            self.ctx.message(f"no figure: {_one_line(exc)}")
 
     def key_help(self, key: str, shift: bool = False) -> None:
         """H: show or hide the help overlay."""
@@ -378,75 +412,92 @@ class Lab:
     # ------------------------------------------------------------ frame
     @property
     def time(self) -> float:
-        """Simulated time (s)."""
-        return self.loop.sim_time
+        """Simulated time (s): the physics steps run so far."""
+        return (self.loop.steps - self.paused_steps) * self.loop.dt
+
+    @property
+    def script_steps(self) -> int:
+        """Clock of scripted events and of ``until``, in whole steps: physics steps plus paused ones."""
+        return self.loop.steps
 
     @property
     def script_time(self) -> float:
         """Clock of scripted events: simulated time, which also runs on while paused (s)."""
-        return self.loop.sim_time + self.paused_time
+        return self.loop.steps * self.loop.dt
+
+    @property
+    def paused_time(self) -> float:
+        """Time spent paused (s), in whole steps."""
+        return self.paused_steps * self.loop.dt
+
+    def event_step(self, ev) -> int:
+        """The step of the script clock at which event ``ev`` happens (:func:`~.loop.steps_from_time`)."""
+        return steps_from_time(ev.t, self.loop.dt)
 
     def frame(self, pending=None) -> int:
         """Run one frame; returns the physics steps taken.
+
+        The clock's whole steps for this frame (:meth:`FixedStepLoop.advance`)
+        are run as physics steps, or counted as paused ones while paused. A
+        stop time set by :meth:`run` caps them; the surplus waits in the
+        loop's accumulator.
 
         Parameters
         ----------
         pending : list of Event, optional
             Scripted events still to come, sorted by time; those due are
-            popped and applied between physics steps, at their times.
+            popped and applied between physics steps, at their steps.
         """
         elapsed = self.clock.tick(self.settings.fps)
+        self.kernels.poll()
         if not self.headless:
             for ev in self.pygame.event.get():
                 self.handle_pygame_event(ev)
                 if not self.running:
                     return 0
-        if self.paused:
-            n = 0
-            self.loop.discard()
-            self.paused_time += elapsed
-            if pending:
-                self._deliver(pending, self.script_time)
-        else:
-            n = self.loop.advance(elapsed)
-            if self._until is not None:
-                # Stop exactly at ``until``; the unused time stays in the accumulator.
-                cap = max(0, int(round((self._until - self.script_time) / self.loop.dt)) + n)
-                if n > cap:
-                    self.loop.give_back(n - cap)
-                    n = cap
-            if not pending:
-                self._safe_advance(n)
-            else:
-                n = self._advance_scripted(n, pending)
+        n = self.loop.advance(elapsed)
+        if self._until_steps is not None:
+            left = max(self._until_steps - (self.loop.steps - n), 0)
+            if n > left:
+                self.loop.give_back(n - left)
+                n = left
+        ran = self._run_steps(n, pending)
         self.ctx.time = self.script_time
-        self.meter.record(elapsed, n * self.loop.dt)
+        self.meter.record(elapsed, ran * self.loop.dt)
         self.frames += 1
         if self.render_every_frame:
             self.render()
             if self._window is not None:
                 self.pygame.display.flip()
-        return n
+        return ran
 
-    def _advance_scripted(self, n: int, pending) -> int:
-        """Run ``n`` steps, applying scripted events at their times; returns the steps run."""
-        dt = self.loop.dt
-        done = 0
-        self.loop.hold(n)             # counted again chunk by chunk below, so events see their own time
+    def _run_steps(self, n: int, pending) -> int:
+        """Run the frame's ``n`` clock steps, applying scripted events at their steps; returns the physics steps.
+
+        The steps are held back from the loop's count and released chunk by
+        chunk, so an event sees the time of the steps run before it. While
+        paused they pass as paused steps. After a scripted quit the rest of
+        the frame is dropped.
+        """
+        self.loop.hold(n)
+        done = ran = 0
         while True:
-            self._deliver(pending, self.script_time)
-            if self.paused or not self.running:
-                break                 # a scripted pause or quit: the rest of the frame is not simulated
-            if done >= n:
+            if pending:
+                self._deliver(pending)
+            if not self.running or done >= n:
                 break
             k = n - done
             if pending:
-                k = min(k, max(1, int(math.ceil((pending[0].t - self.script_time) / dt - 1e-6))))
-            self._safe_advance(k)
-            self.ctx.time = self.script_time
+                k = min(k, max(1, self.event_step(pending[0]) - self.loop.steps))
+            if self.paused:
+                self.paused_steps += k
+            else:
+                self._safe_advance(k)
+                ran += k
             self.loop.release(k)
             done += k
-        return done
+            self.ctx.time = self.script_time
+        return ran
 
     def _safe_advance(self, n: int) -> None:
         """Advance the scene; a diverging or refused simulation resets the scene with a message."""
@@ -468,36 +519,51 @@ class Lab:
         except (SimulationError, ValueError) as exc:
             self.ctx.message(_one_line(exc))
 
-    def _deliver(self, pending, now: float) -> None:
-        while pending and pending[0].t <= now + 1e-9 and self.running:
+    def _deliver(self, pending) -> None:
+        while pending and self.running and self.event_step(pending[0]) <= self.loop.steps:
             self.handle_script_event(pending.pop(0))
 
     def run(self, until: float | None = None, script=None, on_frame=None) -> dict:
-        """Run frames until quit (or until simulated time ``until``); returns the report.
+        """Run frames until quit (or until the script clock reaches ``until``); returns the report.
 
         Parameters
         ----------
         until : float, optional
-            Stop once the simulated time reaches this (s).
+            Stop once the script clock (simulated time plus time paused)
+            reaches this (s): at step :func:`~.loop.steps_from_time`
+            ``(until, dt)``, within half a step of it. At most
+            :data:`MAX_RUN_STEPS` steps.
         script : Script, optional
-            Events to apply at their simulated times. Without one, the events
-            left over from the previous call's script carry on.
+            Events to apply at their times. Without one, the events left
+            over from the previous call's script carry on.
         on_frame : callable(lab), optional
             Called after every frame (the demo recorder uses it).
+
+        Raises
+        ------
+        ValueError
+            If ``until`` is not a finite time >= 0, or asks for more than
+            :data:`MAX_RUN_STEPS` steps from now.
         """
+        until_steps = None
+        if until is not None:
+            until_steps = steps_from_time(check_until(until, self.loop.dt, self.loop.steps), self.loop.dt)
         if script is not None:
             self.pending = list(script.events)
         pending = self.pending
-        self._until = until
+        self._until_steps = until_steps
+        if until_steps is not None:
+            self.kernels.prepare(until_steps - self.loop.steps)
         try:
             while self.running:
-                if until is not None and self.script_time >= until - 1e-9:
+                if until_steps is not None and self.loop.steps >= until_steps:
+                    self._deliver(pending)   # events at the stop step happen (as they do at a frame's end)
                     break
                 self.frame(pending)
                 if on_frame is not None:
                     on_frame(self)
         finally:
-            self._until = None
+            self._until_steps = None
         return self.report()
 
     # ------------------------------------------------------------ output
@@ -517,8 +583,9 @@ class Lab:
             avoid.append(self.view.screen_from_world(snap.cursor))
         origin = self._readout_origin(snap)
         draw_readouts(self.surface, origin, self.fonts, snap, self.meter.fps, self.meter.real_time_factor, avoid)
+        status = self.kernels.status    # shown for as long as it lasts
         draw_bottom(self.surface, pg.Rect(self.view_rect), self.fonts, snap.instruction,
-                    self.ctx.messages, self.script_time)
+                    self.ctx.messages + ([(self.script_time, status)] if status else []), self.script_time)
         self.panel.draw(self.surface, pg.Rect(self.panel_rect), self.fonts, self.settings, self.settings.scene,
                         self.paused)
         if self.help:
@@ -558,16 +625,32 @@ class Lab:
                 return path
 
     def screenshot(self, path=None) -> Path:
-        """Draw the current frame and save it as PNG (default: save_dir/twolink-<scene>-NNN.png)."""
+        """Draw the current frame and save it as PNG (default: save_dir/twolink-<scene>-NNN.png).
+
+        The file is written whole or not at all (:func:`twolink.output.atomic_write`).
+
+        Raises
+        ------
+        ValueError
+            If ``path`` does not end in ``.png``.
+        OSError
+            If the file cannot be written (pygame's own errors are turned into one).
+        """
         if path is None:
             path = self._next_path(self.scene.name, "png", self._shot_count)
             self._shot_count += 1
         path = Path(path)
-        if path.parent and not path.parent.exists():
-            path.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix.lower() != ".png":
+            raise ValueError(f"a screenshot is a PNG file: its name must end in .png, got {str(path)!r}")
         self.render()
-        self.pygame.image.save(self.surface, str(path))
+        atomic_write(path, self._save_png)
         return path
+
+    def _save_png(self, path) -> None:
+        try:
+            self.pygame.image.save(self.surface, str(path))
+        except self.pygame.error as exc:   # pygame reports a full disk or a vanished folder this way
+            raise OSError(f"cannot save the image: {exc}") from None
 
     def figure(self, path=None) -> Path:
         """Save a matplotlib figure of the last 10 s of the current scene."""
@@ -595,6 +678,7 @@ class Lab:
         return np.transpose(self.pygame.surfarray.array3d(self.surface), (1, 0, 2))
 
     def close(self) -> None:
+        self.kernels.close()
         if self._window is not None:
             self.pygame.display.quit()
             self._window = None

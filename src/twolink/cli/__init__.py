@@ -25,6 +25,7 @@ COMMANDS = (
     "twolink.cli.lab_cmd",
     "twolink.cli.export_cmd",
     "twolink.cli.check_cmd",
+    "twolink.cli.warmup_cmd",
 )
 
 
@@ -32,7 +33,16 @@ class CliError(Exception):
     """A usage error the CLI reports on one line with exit status 2."""
 
 
+# What counts as a negative number rather than an option: argparse before Python 3.13 misses exponents and
+# infinities, so `reach -1e3 0` and `--base -inf 0` stopped at "expected 2 arguments".
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*(e[+-]?\d+)?|\.\d+(e[+-]?\d+)?|inf|infinity|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
     def error(self, message):  # argparse prints usage + message; we want one line
         raise CliError(f"{self.prog}: {message}")
 
@@ -82,7 +92,13 @@ def main(argv=None) -> int:
         if not getattr(args, "handler", None):
             parser.print_help()
             return 0
-        return int(args.handler(args) or 0)
+        from ..output import Outputs
+        from ..warmup import by_cost  # kernels by cost: small work on a cold cache runs on numpy
+
+        # The command's output files: checked and reserved before its work, renamed into place when it
+        # commits them; whatever was not committed (an error, a refused run) is removed here.
+        with Outputs() as args.outputs, by_cost(lambda line: print(f"twolink: {line}", file=sys.stderr)):
+            return int(args.handler(args) or 0)
     except CliError as exc:
         print(str(exc), file=sys.stderr)
         return 2
