@@ -4,7 +4,7 @@ Nothing here imports Gymnasium. A task (:class:`ReachTask`, :class:`PushTask`)
 holds the validated numbers of one environment kind: the arm, the torque
 limits, the time step and substeps, the episode length, the reward weights
 and the distributions its episodes are drawn from. It packs them for the
-compiled kernels (:attr:`Task.constants`, columns ``RC_*`` / ``PC_*`` of
+compiled kernels (the task's ``constants`` array, columns ``RC_*`` / ``PC_*`` of
 :mod:`twolink._kernels.layout`) and gives the bounds of the observation.
 
 A :class:`Batch` holds the state of ``B`` environments of one task and steps
