@@ -152,6 +152,16 @@ def test_building_the_parser_imports_no_heavy_module():
     assert res.stdout.strip() == "[]"
 
 
+def test_the_simulation_commands_import_no_scipy():
+    """scipy.linalg costs a start-up ~0.3 s; only LQR's gain design needs it, and imports it there."""
+    code = ("import sys; import twolink.control, twolink.sim, twolink.sweep, twolink.trajectory, twolink.workspace; "
+            "from twolink.cli import simulate_cmd, sweep_cmd; "
+            "print(sorted(m for m in sys.modules if m == 'scipy' or m.startswith('scipy.')))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize("argv", [["simulate", "follow", "--target", "1", "1"],
                                   ["sweep", "spring", "--k", "0:1:2", "--b", "0:1:2", "--start", "1", "0",
                                    "--rest", "1", "0.2", "--out", "m.png"]])

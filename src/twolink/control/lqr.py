@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from .. import _model
 from ..angles import wrap_angle
@@ -141,6 +140,8 @@ class LQR(Controller):
         model = self._model(arm)
         if self._for == model.params:
             return self.K
+        import scipy.linalg  # here, not at import: it costs a CLI start-up ~0.3 s that no other command needs
+
         A, B = model.linearize(self.q_goal)
         try:
             P = scipy.linalg.solve_continuous_are(A, B, self.Q, self.R)
