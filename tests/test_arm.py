@@ -752,20 +752,23 @@ GOOD = dict(l1=1.0, l2=0.7, m1=1.0, m2=1.0)
 
 
 @pytest.mark.parametrize("changes, match", [
-    ({"l1": 0.0}, r"l1 must be in \(0, inf\), got 0$"),
-    ({"l1": -1.0}, r"l1 must be in \(0, inf\), got -1$"),
-    ({"l2": float("nan")}, r"l2 must be a finite number in \(0, inf\), got nan"),
-    ({"l2": float("inf")}, r"l2 must be a finite number in \(0, inf\), got inf"),
-    ({"l1": "long"}, r"l1 must be a number in \(0, inf\), got 'long'"),
-    ({"m1": 0.0}, r"m1 must be in \(0, inf\), got 0$"),
-    ({"m2": -2.5}, r"m2 must be in \(0, inf\), got -2\.5"),
+    ({"l1": 0.0}, r"l1 must be in \[0\.001, 1000\] m, got 0$"),
+    ({"l1": -1.0}, r"l1 must be in \[0\.001, 1000\] m, got -1$"),
+    ({"l2": float("nan")}, r"l2 must be a finite number in \[0\.001, 1000\] m, got nan"),
+    ({"l2": float("inf")}, r"l2 must be a finite number in \[0\.001, 1000\] m, got inf"),
+    ({"l2": 1e308}, r"l2 must be in \[0\.001, 1000\] m, got 1e\+308"),     # m l^2 would overflow
+    ({"l1": "long"}, r"l1 must be a number in \[0\.001, 1000\] m, got 'long'"),
+    ({"l1": True}, r"l1 must be a number in \[0\.001, 1000\] m, got True"),  # TOML `l1 = true`
+    ({"m1": 0.0}, r"m1 must be in \[1e-06, 1e\+06\] kg, got 0$"),
+    ({"m2": -2.5}, r"m2 must be in \[1e-06, 1e\+06\] kg, got -2\.5"),
     ({"m2": float("nan")}, r"m2 must be a finite number"),
-    ({"I1": -0.1}, r"I1 must be in \[0, inf\), got -0\.1"),
-    ({"I2": float("inf")}, r"I2 must be a finite number in \[0, inf\), got inf"),
+    ({"I1": -0.1}, r"I1 must be in \[0, 1e\+12\] kg m\^2, got -0\.1"),
+    ({"I2": float("inf")}, r"I2 must be a finite number in \[0, 1e\+12\] kg m\^2, got inf"),
     ({"lc1": float("nan")}, r"lc1 must be a finite number"),
-    ({"lc2": None, "I2": -1e-3}, r"I2 must be in \[0, inf\), got -0\.001"),
-    ({"g": -9.81}, r"g must be in \[0, inf\), got -9\.81"),
-    ({"g": float("nan")}, r"g must be a finite number in \[0, inf\), got nan"),
+    ({"lc2": None, "I2": -1e-3}, r"I2 must be in \[0, 1e\+12\] kg m\^2, got -0\.001"),
+    ({"g": -9.81}, r"g must be in \[0, 1000\] m/s\^2, got -9\.81"),
+    ({"g": float("nan")}, r"g must be a finite number in \[0, 1000\] m/s\^2, got nan"),
+    ({"base": (1e300, 0.0)}, r"base must have \|x\|, \|y\| <= 1e\+06 m .* got \(1e\+300, 0\)"),
     ({"base": (0.0, float("nan"))}, r"base must be a point \(x, y\) of two finite numbers, got \(0\.0, nan\)"),
     ({"base": (1.0, 2.0, 3.0)}, r"base must be a point \(x, y\) .*got shape \(3,\)"),
     ({"base": "origin"}, r"base must be a point \(x, y\) .*got 'origin'"),
@@ -804,7 +807,7 @@ def test_replace_rederives_defaults_and_keeps_explicit_values():
     assert (new.g, new.base) == (3.0, (1.0, 2.0))
     # passing None goes back to the default; replace validates like the constructor
     assert custom.replace(lc2=None).lc2 == 0.35
-    with pytest.raises(ValueError, match=r"m1 must be in \(0, inf\), got -1"):
+    with pytest.raises(ValueError, match=r"m1 must be in \[1e-06, 1e\+06\] kg, got -1"):
         arm.replace(m1=-1.0)
     with pytest.raises(TypeError):
         arm.replace(length=2.0)

@@ -110,7 +110,7 @@ def test_subcommand_gets_arm_from_options(fake_cli, tmp_path):
 @pytest.mark.parametrize("argv, match", [
     (["fake", "--fail", "value"], r"^twolink: error: bad thing: on two lines$"),
     (["fake", "--fail", "os"], r"^twolink: error: \[Errno 2\] No such file or directory: 'out/x\.csv'$"),
-    (["fake", "--l1", "-1"], r"^twolink: error: l1 must be in \(0, inf\), got -1$"),
+    (["fake", "--l1", "-1"], r"^twolink: error: l1 must be in \[0\.001, 1000\] m, got -1$"),
     (["fake", "--count", "many"], r"^twolink fake: argument --count: invalid int value: 'many'$"),
     (["fake", "--config", "/nonexistent/c.toml"],
      r"^twolink: error: config file '/nonexistent/c\.toml' cannot be read"),

@@ -104,13 +104,14 @@ def test_unknown_key_and_section(tmp_path):
 
 
 @pytest.mark.parametrize("line, match", [
-    ("l1 = -1.0", r"l1 must be in \(0, inf\), got -1"),
-    ("g = -9.81", r"g must be in \[0, inf\), got -9\.81"),
-    ('m1 = "heavy"', r"m1 must be a number .*got 'heavy'"),
-    ("base = [1.0]", r"base must be a point \(x, y\)"),
+    ("l1 = -1.0", r"l1 must be in \[0\.001, 1000\] m, got -1"),
+    ("g = -9.81", r"g must be in \[0, 1000\] m/s\^2, got -9\.81"),
+    ('m1 = "heavy"', r"\[arm\] m1 must be a number, got 'heavy'"),
+    ("l1 = true", r"\[arm\] l1 must be a number, got True"),
+    ("base = [1.0]", r"\[arm\] base must be \[x, y\], two numbers in m, got \[1\.0\]"),
     ("I1 = nan", r"I1 must be a finite number"),
 ])
 def test_bad_values_are_reported_by_the_arm(tmp_path, line, match):
-    cfg = load_config(write(tmp_path, f"[arm]\n{line}\n"))
+    # Wrong TOML types are refused by load_config (naming the file and the key), bad numbers by the Arm.
     with pytest.raises(ValueError, match=match):
-        arm_from_config(cfg)
+        arm_from_config(load_config(write(tmp_path, f"[arm]\n{line}\n")))

@@ -148,7 +148,8 @@ BAD = [
     # N <= 0 and tf <= 0
     (["simulate", "follow", "--target", "1", "0", "--mode", "kinematic", "--steps", "0"],
      "steps must be an integer in [1, inf), got 0"),
-    (["simulate", "follow", "--target", "1", "0", "--steps", "-3"], "steps must be an integer in [1, inf), got -3"),
+    (["simulate", "follow", "--target", "1", "0", "--mode", "kinematic", "--steps", "-3"],
+     "steps must be an integer in [1, inf), got -3"),
     (["simulate", "follow", "--target", "1", "0", "--tf", "0"], "tf must be in (0, inf), got 0"),
     (["simulate", "follow", "--target", "1", "0", "--tf", "-1"], "tf must be in (0, inf), got -1"),
     (["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0", "--force", "5", "--tf", "0"],
@@ -159,7 +160,7 @@ BAD = [
     (["simulate", "wall", "--wall", "2.5", "-1", "2.5", "1", "--at", "2.5", "0", "--force", "5"], "out of reach"),
     (["simulate", "spring", "--k", "1", "--b", "1", "--rest", "1", "0", "--start", "3", "0"], "start: point (3, 0)"),
     (["simulate", "follow", "--target", "1", "0", "--duration", "0"], "duration must be in (0, inf), got 0"),
-    (["simulate", "follow", "--target", "1", "0", "--l1", "-1"], "l1 must be in (0, inf), got -1"),
+    (["simulate", "follow", "--target", "1", "0", "--l1", "-1"], "l1 must be in [0.001, 1000] m, got -1"),
     (["simulate", "follow", "--target", "1", "0", "--torque-limit", "5", "-1"], "torque-limit T2"),
     (["simulate", "follow", "--target", "1", "0", "--integrator", "euler"], "invalid choice"),
 ]

@@ -41,6 +41,14 @@ _REACH_RTOL = 1e-9      # points this close (relative) outside the annulus snap 
 _SINGULAR_TOL = 1e-9    # |sin q2| below this is treated as a singular configuration
 
 
+# Allowed parameter ranges (SI): see the Arm docstring.
+LENGTH_RANGE = (1e-3, 1e3)
+MASS_RANGE = (1e-6, 1e6)
+INERTIA_MAX = 1e12
+G_MAX = 1e3
+BASE_MAX = 1e6
+
+
 class UnreachableError(ValueError):
     """A Cartesian target lies outside the arm's reachable annulus.
 
@@ -62,19 +70,22 @@ class Arm:
     Parameters
     ----------
     l1, l2 : float
-        Link lengths (m), > 0.
+        Link lengths (m), in [1e-3, 1e3].
     m1, m2 : float
-        Link masses (kg), > 0.
+        Link masses (kg), in [1e-6, 1e6].
     lc1, lc2 : float, optional
         Distance from each link's proximal joint to its centre of mass along
-        the link (m). Defaults to ``l / 2`` (uniform rod).
+        the link (m), |lc| <= 1e3. Defaults to ``l / 2`` (uniform rod).
     I1, I2 : float, optional
         Moment of inertia of each link about its own centre of mass
-        (kg m^2), >= 0. Defaults to ``m l^2 / 12`` (uniform rod).
+        (kg m^2), in [0, 1e12]. Defaults to ``m l^2 / 12`` (uniform rod).
     g : float
-        Gravitational acceleration (m/s^2), >= 0, acting along world -y.
+        Gravitational acceleration (m/s^2), in [0, 1e3], acting along world -y.
     base : (float, float)
-        World position of the shoulder joint (m).
+        World position of the shoulder joint (m), ``|x|, |y| <= 1e6``.
+
+    The ranges keep every term of the dynamics (``m l^2``, ``det M``, ...)
+    far from overflow and underflow, from a millimetre robot to a crane.
 
     Raises
     ------
@@ -106,10 +117,11 @@ class Arm:
 
     def __post_init__(self):
         set_ = object.__setattr__
-        set_(self, "l1", check_number("l1", self.l1, 0.0, lo_open=True))
-        set_(self, "l2", check_number("l2", self.l2, 0.0, lo_open=True))
-        set_(self, "m1", check_number("m1", self.m1, 0.0, lo_open=True))
-        set_(self, "m2", check_number("m2", self.m2, 0.0, lo_open=True))
+        (l_lo, l_hi), (m_lo, m_hi), i_hi, g_hi, base_hi = LENGTH_RANGE, MASS_RANGE, INERTIA_MAX, G_MAX, BASE_MAX
+        set_(self, "l1", check_number("l1", self.l1, l_lo, l_hi, hint="m"))
+        set_(self, "l2", check_number("l2", self.l2, l_lo, l_hi, hint="m"))
+        set_(self, "m1", check_number("m1", self.m1, m_lo, m_hi, hint="kg"))
+        set_(self, "m2", check_number("m2", self.m2, m_lo, m_hi, hint="kg"))
         defaulted = set()
         for name, default in (("lc1", self.l1 / 2), ("lc2", self.l2 / 2),
                               ("I1", self.m1 * self.l1 ** 2 / 12), ("I2", self.m2 * self.l2 ** 2 / 12)):
@@ -118,12 +130,16 @@ class Arm:
                 defaulted.add(name)
                 value = default
             elif name.startswith("I"):
-                value = check_number(name, value, 0.0)
+                value = check_number(name, value, 0.0, i_hi, hint="kg m^2")
             else:
-                value = check_number(name, value)
+                value = check_number(name, value, -l_hi, l_hi, hint="m")
             set_(self, name, float(value))
-        set_(self, "g", check_number("g", self.g, 0.0))
-        set_(self, "base", check_point("base", self.base))
+        set_(self, "g", check_number("g", self.g, 0.0, g_hi, hint="m/s^2"))
+        base = check_point("base", self.base)
+        if max(abs(base[0]), abs(base[1])) > base_hi:
+            raise ValueError(f"base must have |x|, |y| <= {base_hi:g} m (farther out the arm's millimetres are lost "
+                             f"to rounding), got ({base[0]:g}, {base[1]:g})")
+        set_(self, "base", base)
         if self.I1 + self.m1 * self.lc1 ** 2 <= 0.0:
             raise ValueError(f"link 1 has no rotational inertia about its joint: I1 + m1*lc1^2 must be > 0, "
                              f"got I1={self.I1:g}, lc1={self.lc1:g}")

@@ -64,12 +64,30 @@ def load_config(path) -> dict:
                              f"expected one of {', '.join('[' + s + ']' for s in SECTIONS)}")
         if not isinstance(value, dict):
             raise ValueError(f"config file {str(path)!r}: {section} must be a table [{section}]")
-        for key in value:
+        for key, v in value.items():
             if key not in SECTIONS[section]:
                 raise ValueError(f"config file {str(path)!r}: unknown key {key!r} in [{section}], "
                                  f"expected one of {', '.join(SECTIONS[section])}")
+            _check_type(path, section, key, v)
         out[section] = dict(value)
     return out
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_type(path, section: str, key: str, v) -> None:
+    """A value of the right TOML type: numbers for numbers (``true`` is not 1), a pair for ``base``."""
+    where = f"config file {str(path)!r}: [{section}] {key}"
+    if key == "integrator":
+        if not isinstance(v, str):
+            raise ValueError(f"{where} must be a string such as \"rk4\", got {v!r}")
+    elif key == "base":
+        if not (isinstance(v, list) and len(v) == 2 and all(_is_number(x) for x in v)):
+            raise ValueError(f"{where} must be [x, y], two numbers in m, got {v!r}")
+    elif not _is_number(v):
+        raise ValueError(f"{where} must be a number, got {v!r}")
 
 
 def arm_from_config(config: dict, **overrides):

@@ -288,3 +288,19 @@ class Progress:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+
+
+def given(args, option: str) -> bool:
+    """Whether ``option`` (``"--step-time"``) was given: its value is not None (such options default to None)."""
+    value = getattr(args, option.lstrip("-").replace("-", "_"), None)
+    return value is not None and value is not False
+
+
+def reject_options(args, options, why: str) -> None:
+    """Refuse options that do nothing here: ``ValueError`` naming the first one given and ``why`` it does not apply.
+
+    Examples: ``--path does not apply to --mode kinematic (it is for --mode dynamic)``.
+    """
+    for option in options:
+        if given(args, option):
+            raise ValueError(f"{option} does not apply to {why}")

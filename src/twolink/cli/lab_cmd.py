@@ -17,10 +17,13 @@ from ._common import (
     check_input_path,
     load_args_config,
     plan_outputs,
+    reject_options,
     write_json,
 )
 
 SCENE_CHOICES = ("follow", "wall", "spring", "workspace")
+LAB_ARM_KEYS = ("l1", "l2", "m1", "m2", "base", "g")   # what the lab's arm takes from a config's [arm]
+SCENE_MODES = {"follow": ("kinematic", "dynamic"), "spring": ("location", "drag")}
 
 
 def register(subparsers) -> None:
@@ -42,9 +45,13 @@ def register(subparsers) -> None:
     p.add_argument("--save-dir", metavar="DIR", default=".", help="where S and P save their files (default .)")
     p.add_argument("--fallback-demo", metavar="DIR",
                    help="if no display is available, say so, render the demo into DIR instead and exit 0")
-    g = p.add_argument_group("live parameters (also adjustable in the lab; angles in degrees)")
+    g = p.add_argument_group(
+        "live parameters (also adjustable in the lab; angles in degrees)",
+        "Each option sets the starting value of a live parameter. A parameter of a scene or mode other than the "
+        "starting one (--force with --scene follow, say) takes effect when the lab switches to it; out-of-range "
+        "values are clamped with a message.")
     g.add_argument("--mode", choices=("kinematic", "dynamic", "location", "drag"),
-                   help="follow mode (kinematic|dynamic) or spring mode (location|drag)")
+                   help="mode of the starting scene: kinematic|dynamic for follow, location|drag for spring")
     g.add_argument("--steps", type=int, metavar="N", help="kinematic follow: number of joint steps")
     g.add_argument("--path", choices=("joint", "line"),
                    help="dynamic follow: joint-space quintic (joint) or straight end-effector line (line)")
@@ -97,7 +104,14 @@ def _settings_from_args(args):
     settings = Settings()
     warnings = []
     config = load_args_config(args)
+    if "sim" in config:
+        raise ValueError("--config: the lab does not use a [sim] table (its physics step is 1 ms); remove it or "
+                         "use a config without one")
     arm_cfg = config.get("arm", {})
+    unused = sorted(set(arm_cfg) - set(LAB_ARM_KEYS))
+    if unused:
+        raise ValueError(f"--config: the lab builds its arm from {', '.join(LAB_ARM_KEYS)} only; "
+                         f"[arm] {unused[0]} would be ignored")
     masses = (float(args.m1 if args.m1 is not None else arm_cfg.get("m1", 1.0)),
               float(args.m2 if args.m2 is not None else arm_cfg.get("m2", 1.0)))
     values = {}
@@ -134,6 +148,9 @@ def run_lab(args) -> int:
     plan_outputs(args, [("--report", "json"), ("--screenshot", "png")])
     check_dir("--save-dir", args.save_dir)
     if args.fallback_demo is not None:
+        if args.headless:
+            raise ValueError("--fallback-demo does not apply with --headless (it replaces a window that cannot "
+                             "be opened, and --headless opens none)")
         check_dir("--fallback-demo", args.fallback_demo)
     script = None
     if args.script is not None:
@@ -145,8 +162,20 @@ def run_lab(args) -> int:
     if headless and until is None:
         until = (script.events[-1].t if script is not None and script.events else 0.0) + 1.0
         check_until(until, name="the default --until (1 s after the script's last event)")
+    settings, masses, warnings = _settings_from_args(args)
+    for w in warnings:
+        print(f"twolink lab: {w}", file=sys.stderr)
+    if script is not None:
+        settings.scene = script.scene
+    if args.scene:
+        settings.scene = args.scene
+    if args.mode is not None and args.mode not in SCENE_MODES.get(settings.scene, ()):
+        modes = SCENE_MODES.get(settings.scene)
+        raise ValueError(f"--mode {args.mode} does not apply to the {settings.scene} scene the lab starts in "
+                         + (f"(its modes are {' and '.join(modes)})" if modes else "(it has no modes)"))
     if not headless and not display_available():
         if args.fallback_demo:
+            _reject_for_the_demo(args)
             print("twolink lab: no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
                   "rendering the demo instead.")
             return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0, "--fallback-demo")
@@ -156,13 +185,6 @@ def run_lab(args) -> int:
     if headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
-    settings, masses, warnings = _settings_from_args(args)
-    for w in warnings:
-        print(f"twolink lab: {w}", file=sys.stderr)
-    if script is not None:
-        settings.scene = script.scene
-    if args.scene:
-        settings.scene = args.scene
     size = tuple(args.size) if args.size else (script.size if script is not None and script.size else None)
 
     from ..app import WindowError
@@ -172,6 +194,7 @@ def run_lab(args) -> int:
         lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir)
     except WindowError as exc:
         if args.fallback_demo:
+            _reject_for_the_demo(args)
             print(f"twolink lab: cannot open a window ({exc}); rendering the demo instead.")
             return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0, "--fallback-demo")
         raise ValueError(f"cannot open a window: {exc}; use --headless or `twolink demo`") from None
@@ -199,6 +222,17 @@ def run_lab(args) -> int:
     if shot_error is not None:
         raise shot_error
     return 0
+
+
+# Everything the lab takes except where its files go: none of it reaches the fallback demo.
+_NOT_FOR_THE_DEMO = ("--scene", "--script", "--until", "--report", "--screenshot", "--size", "--mode", "--steps",
+                     "--path", "--tf", "--fps", "--force", "--k", "--b", "--rest", "--dq1", "--dq2", "--q1", "--q2",
+                     "--angles", "--gravity", "--l1", "--l2", "--m1", "--m2", "--base", "--g", "--config")
+
+
+def _reject_for_the_demo(args) -> None:
+    reject_options(args, _NOT_FOR_THE_DEMO, "the fallback demo, which renders its own built-in scripts (no "
+                                            "window could be opened); run with --headless to use it")
 
 
 def _write_report(path, report) -> None:

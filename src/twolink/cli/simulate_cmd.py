@@ -18,10 +18,22 @@ from ._common import (
     plan_outputs,
     print_json,
     rad,
+    reject_options,
     sim_settings,
 )
 
 SETTLE_TOL = 1e-3   # m: follow and wall settle when within 1 mm of the goal
+
+# `simulate follow`: the options each mode alone uses (an option given for the other mode is an error), and
+# the defaults of the mode's own options.
+FOLLOW_ONLY = {
+    "kinematic": ("--steps", "--step-time"),
+    "dynamic": ("--tf", "--kp", "--kd", "--ki", "--path", "--model-error", "--integrator", "--control-dt",
+                "--torque-limit"),
+}
+OTHER_MODE = {"kinematic": "dynamic", "dynamic": "kinematic"}
+FOLLOW_DEFAULTS = {"steps": 50, "step_time": 0.02, "tf": 1.0, "kp": 400.0, "ki": 0.0, "path": "joint",
+                   "model_error": 0.0}
 
 
 def register(subparsers) -> None:
@@ -41,18 +53,17 @@ def register(subparsers) -> None:
     f.add_argument("--target", type=float, nargs=2, metavar=("X", "Y"), required=True, help="target point (m)")
     f.add_argument("--mode", choices=("kinematic", "dynamic"), default="dynamic",
                    help="kinematic: N joint steps, no dynamics; dynamic (default): computed torque")
-    f.add_argument("--steps", type=int, default=50, metavar="N", help="kinematic: number of joint steps (default 50)")
-    f.add_argument("--step-time", type=float, default=0.02, metavar="S",
-                   help="kinematic: time per step (s, default 0.02)")
-    f.add_argument("--tf", type=float, default=1.0, metavar="S",
+    f.add_argument("--steps", type=int, metavar="N", help="kinematic: number of joint steps (default 50)")
+    f.add_argument("--step-time", type=float, metavar="S", help="kinematic: time per step (s, default 0.02)")
+    f.add_argument("--tf", type=float, metavar="S",
                    help="dynamic: duration of the motion (s, default 1.0); larger is slower")
-    f.add_argument("--kp", type=float, default=400.0, metavar="1/S2", help="dynamic: position gain (default 400)")
+    f.add_argument("--kp", type=float, metavar="1/S2", help="dynamic: position gain (default 400)")
     f.add_argument("--kd", type=float, metavar="1/S", help="dynamic: rate gain (default 2 sqrt(kp), critical)")
-    f.add_argument("--ki", type=float, default=0.0, metavar="1/S3", help="dynamic: integral gain (default 0)")
-    f.add_argument("--path", choices=("joint", "line"), default="joint",
+    f.add_argument("--ki", type=float, metavar="1/S3", help="dynamic: integral gain (default 0)")
+    f.add_argument("--path", choices=("joint", "line"),
                    help="dynamic: joint (default), a quintic in joint space; line, a straight line of the end "
                         "effector (through inverse kinematics; the target must lie inside the workspace)")
-    f.add_argument("--model-error", type=float, default=0.0, metavar="FRAC",
+    f.add_argument("--model-error", type=float, metavar="FRAC",
                    help="dynamic: the controller's model has masses scaled by 1 + FRAC (e.g. 0.2), to test "
                         "robustness")
     _add_start(f)
@@ -167,6 +178,11 @@ def run_follow(args) -> int:
     from ..control import ComputedTorque, KinematicFollower
 
     _plan(args)
+    reject_options(args, FOLLOW_ONLY[OTHER_MODE[args.mode]],
+                   f"--mode {args.mode} (it is for --mode {OTHER_MODE[args.mode]})")
+    for name, default in FOLLOW_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
     arm = arm_from_args(args)
     check_int("steps", args.steps, 1)
     check_positive("step-time", args.step_time)

@@ -26,6 +26,7 @@ from ._common import (
 _PROGRESS_FROM = 2_000_000
 _PROGRESS_FROM_NUMPY = 100_000
 _CHUNK_ARM_STEPS = 10_000_000
+MAX_WORKERS = 256   # local processes; each one imports twolink and numba before it does any work
 
 
 def register(subparsers) -> None:
@@ -50,8 +51,8 @@ def register(subparsers) -> None:
     s.add_argument("--no-gravity-compensation", action="store_true", help="let the spring carry the arm's weight")
     add_sim_args(s)
     e = s.add_argument_group("execution")
-    e.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="run the chunks in N local processes (default 1: this process)")
+    e.add_argument("--workers", type=int, metavar="N",
+                   help="run the chunks in N local processes (default 1: this process; not with --dask)")
     e.add_argument("--dask", metavar="ADDRESS",
                    help="run the chunks on a Dask distributed scheduler, e.g. tcp://host:8786 "
                         "(needs pip install 'twolink[dask]'; twolink must be installed on the workers)")
@@ -78,8 +79,12 @@ def run_spring_sweep(args) -> int:
         raise ValueError(f"--k must have MIN >= 0 (stiffness in N/m), got {args.k!r}")
     if b_lo < 0:
         raise ValueError(f"--b must have MIN >= 0 (damping in N s/m), got {args.b!r}")
-    if args.workers < 1:
-        raise ValueError(f"--workers must be an integer >= 1, got {args.workers}")
+    if args.workers is not None and args.dask is not None:
+        raise ValueError("--workers does not apply with --dask (the Dask cluster's own workers run the chunks)")
+    if args.workers is None:
+        args.workers = 1
+    if not 1 <= args.workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be an integer in 1..{MAX_WORKERS}, got {args.workers}")
     if args.chunk_size is not None and args.chunk_size < 1:
         raise ValueError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.dask is not None and not args.dask.strip():

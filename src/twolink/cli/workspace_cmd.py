@@ -29,7 +29,7 @@ def register(subparsers) -> None:
     o = p.add_argument_group("output (checked before the sampling)")
     add_file_output(o, "--out", "figure", "save a plot of the workspace")
     o.add_argument("--colour", "--color", dest="colour", choices=["manipulability"],
-                   help="colour the points by manipulability |det J|")
+                   help="colour the points of the --out plot by manipulability |det J|")
     o.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
     p.set_defaults(handler=run_workspace)
 
@@ -96,6 +96,8 @@ def run_workspace(args) -> int:
     from .. import workspace as ws
 
     plan_outputs(args, [("--out", "figure")])
+    if args.colour is not None and args.out is None:
+        raise ValueError("--colour does not apply without --out (it colours the plot's points)")
     arm = arm_from_args(args)
     limits, q1, q2, preset_steps = _limits_from_args(args)
     d1 = args.dq1 if args.dq1 is not None else (preset_steps[0] or _DEFAULT_STEP_DEG)
@@ -142,8 +144,8 @@ def run_workspace(args) -> int:
     print(f"limits: {limits_label(limits)}")
     print(f"points: {points.shape[0]} (steps {d1:g} deg, {d2:g} deg)")
     print(f"area (exact): {bnd.area:.6f} m^2, from {len(bnd.arcs)} boundary arcs")
-    print(f"area (sampled estimate): {area_sampled:.6f} m^2 "
-          f"({100.0 * (area_sampled / bnd.area - 1.0) if bnd.area else float('nan'):+.2f} %)")
+    rel = f"{100.0 * (area_sampled / bnd.area - 1.0):+.2f} %" if bnd.area > 0.0 else "the exact area is 0"
+    print(f"area (sampled estimate): {area_sampled:.6f} m^2 ({rel})")
     print(f"bounds: x [{x0:.4f}, {x1:.4f}] m, y [{y0:.4f}, {y1:.4f}] m")
     if args.out:
         print(f"wrote {args.out}")

@@ -154,9 +154,13 @@ class Scene:
     def reset(self) -> None:
         """Back to the scene's starting state (key R)."""
         self._k = 0
-        self._next_sample = 0
+        self._next_sample = self._period()
         self.history.clear()
         self.trail.clear()
+
+    def _period(self) -> int:
+        """Steps between history samples."""
+        return max(int(round(HISTORY_PERIOD / self.ctx.dt)), 1)
 
     @property
     def t(self) -> float:
@@ -169,17 +173,21 @@ class Scene:
         The steps go to :meth:`_physics` in chunks, so a compiled stepper can
         run many at once; a chunk ends where a history sample is due or where
         the scene asked for control back (:meth:`_steps_to_event`).
+
+        A history sample is taken after the step that reaches its time, so its
+        torque is one the controller applied (the one latched for the last
+        step), never the zero a simulator holds before its first tick.
         """
-        period = max(int(round(HISTORY_PERIOD / self.ctx.dt)), 1)
+        period = self._period()
         while n > 0:
-            if self._k >= self._next_sample:
-                self._record()
-                self._next_sample = self._k + period
             k = max(1, min(n, self._next_sample - self._k, self._steps_to_event()))
             self._physics(k)
             self._k += k
             n -= k
             self._after_physics()
+            if self._k >= self._next_sample:
+                self._record()
+                self._next_sample = self._k + period
 
     def step(self) -> None:
         """Advance one physics step."""
