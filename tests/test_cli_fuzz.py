@@ -19,15 +19,16 @@ import io
 import os
 import signal
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from twolink.cli import build_parser, main
 
-CASE_SECONDS = 90          # per case; the slowest valid cases (a GIF, a lab run) take a few seconds
+CASE_SECONDS = 30          # per case; the slowest valid cases (a GIF and a plot of one run) take about 10 s
 FLOAT_ODD = ["nan", "inf", "-inf", "1e308", "-1e308", "0", "-1", "1e-300", "-0.5"]
 INT_ODD = ["0", "-1", "1000000000", "-7"]
 GRID_ODD = ["0:1:100000000", "nan:1:2", "1:0:2", "0:0:1", "50:2000:1", "-1:1:2", "0:1e308:2", "a:b:c", "", "1:2"]
@@ -178,11 +179,13 @@ def check_case(argv):
     out, err = io.StringIO(), io.StringIO()
     cwd = os.getcwd()
     os.chdir(WORK)                  # the lab's default --save-dir "." and any relative path land here
+    t0 = time.perf_counter()
     try:
         with alarm(CASE_SECONDS), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             code = main(argv)
     finally:
         os.chdir(cwd)
+        TIMES.append((time.perf_counter() - t0, argv))
     text = err.getvalue()
     assert "Traceback" not in text and "Warning" not in text, (argv, text)
     assert code in (0, 1, 2), (argv, code, text)
@@ -201,15 +204,22 @@ def check_case(argv):
 
 
 CODES: dict = {}
+TIMES: list = []
 COMMANDS = sorted(LEAVES)
-EXAMPLES = {("demo",): 8, ("sweep", "spring"): 12, ("lab",): 20}
+EXAMPLES = {("demo",): 8, ("sweep", "spring"): 10, ("lab",): 16}
+# TWOLINK_FUZZ_EXAMPLES=500 runs a deeper fuzz by hand; the suite's default keeps the file to well under a minute.
+DEFAULT_EXAMPLES = int(os.environ.get("TWOLINK_FUZZ_EXAMPLES", "16"))
+if "TWOLINK_FUZZ_EXAMPLES" in os.environ:
+    EXAMPLES = {k: DEFAULT_EXAMPLES for k in EXAMPLES}
 # A whole demo takes a minute: its cases always hold an odd value (the valid run is tested in test_app_cli).
 ALWAYS_ODD = {("demo",)}
 
 
 @pytest.mark.parametrize("path", COMMANDS, ids=" ".join)
 def test_cli_fuzz(path):
-    @settings(max_examples=EXAMPLES.get(path, 24), deadline=None, derandomize=True,
+    # No shrinking: a failing case is reported as it was drawn (shrinking a slow CLI case takes minutes).
+    @settings(max_examples=EXAMPLES.get(path, DEFAULT_EXAMPLES), deadline=None, derandomize=True, database=None,
+              phases=[Phase.explicit, Phase.generate], print_blob=False,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(argv=argv_for(path))
     def run(argv):
@@ -218,6 +228,9 @@ def test_cli_fuzz(path):
     run()
     codes = [c for k, v in CODES.items() if tuple(k[:len(path)]) == path for c in v]
     print(path, {c: codes.count(c) for c in sorted(set(codes))})
+    slow = sorted(TIMES, key=lambda x: x[0])[-3:]
+    print("slowest", [(round(t, 2), " ".join(a)) for t, a in slow], "total", round(sum(t for t, _ in TIMES), 1))
+    TIMES.clear()
 
 
 def test_the_fuzzer_builds_its_cases_from_the_parser():

@@ -119,3 +119,42 @@ def test_a_long_lab_run_reports_progress_on_stderr(capsys, monkeypatch):
     assert main(["lab", "--headless", "--until", "0.1"]) == 0
     err = capsys.readouterr().err.splitlines()
     assert err and err[-1].startswith("lab run: 0.1 of 0.1 s of script time (100.0 %)")
+
+
+# Counts made from a ratio of two user numbers (duration / dt, control_dt / dt, 2 pi / dq, the contact rate
+# times dt): compared as floats before they become integers, so that a huge value is a ValueError naming it
+# (exit 2), never an OverflowError traceback. The old code died in round(inf) / math.ceil(inf) on each.
+WALL = ["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0.3", "--force", "10"]
+SPRING = ["simulate", "spring", "--k", "100", "--b", "10", "--rest", "0.9", "0.4", "--start", "1.3", "-0.2"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (WALL + ["--duration", "1e308", "--dt", "0.002"],
+     "duration = 1e+308 s is over 1e+308 steps of dt = 0.002 s, more than the cap of 5e+07 steps"),
+    (SPRING + ["--duration", "1e308"], "duration = 1e+308 s is over 1e+308 steps of dt = 0.001 s"),
+    (SPRING + ["--duration", "0.1", "--dt", "1e-300"], "duration = 0.1 s is 1e+299 steps of dt = 1e-300 s"),
+    (SPRING + ["--duration", "0.1", "--control-dt", "1e308"], "control_dt = 1e+308 s is over 1e+308 steps"),
+    (WALL + ["--tf", "1e308"], "the default duration (--tf + the approach + 1.5 s) = 1e+308 s is over 1e+308"),
+    (["simulate", "follow", "--target", "0.5", "1", "--tf", "1e308"], "the default duration (--tf + 1 s) = 1e+308"),
+    (SWEEP + ["--k", "50:200:2", "--b", "5:10:2", "--duration", "1e308", "--out", "m.png"],
+     "duration = 1e+308 s is over 1e+308 steps"),
+    (WALL + ["--stiffness", "1e308"], "fastest contact rate inf 1/s needs over 1e+308 substeps (> max_substeps"),
+    (WALL + ["--damping", "1e308"], "needs over 1e+308 substeps"),
+    (WALL + ["--mu", "1e308"], "friction mu = 1e+308 is too stiff"),
+    (["simulate", "follow", "--target", "0.5", "1", "--ki", "1e308"], "fastest closed-loop rate 4.642e+102 1/s"),
+    (["workspace", "--dq1", "1e-320"], "gives inf values over 6.28319 rad, more than the cap of 5e+07"),
+])
+def test_huge_ratios_are_refused_not_overflowed(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_library_refuses_huge_ratios_too():
+    arm = tl.Arm(1.0, 0.7, 1.0, 1.0)
+    with pytest.raises(ValueError, match=r"duration = 1e\+308 s is over 1e\+308 steps of dt = 0\.001 s"):
+        tl.simulate(arm, None, q0=(0.3, 0.5), duration=1e308)
+    with pytest.raises(ValueError, match=r"control_dt = 1e\+308 s is over"):
+        tl.simulate(arm, None, q0=(0.3, 0.5), duration=0.1, control_dt=1e308)

@@ -209,8 +209,12 @@ def test_cli_progress_bar_is_fed_by_finished_chunks(tmp_path, capsys, monkeypatc
     assert main(argv) == 0
     assert "in 2 chunks" in capsys.readouterr().out
     assert len(bars) == 1 and bars[0].total == 6 and bars[0].updates == [4, 2] and bars[0].file is sys.stderr
-    assert main(argv + ["--json"]) == 0  # no bar with --json
-    assert len(bars) == 1
+    capsys.readouterr()
+    # With --json the progress still goes to stderr (since issue 13: long work always reports), and stdout
+    # holds nothing but the JSON object.
+    assert main(argv + ["--json"]) == 0
+    assert len(bars) == 2 and bars[1].file is sys.stderr
+    assert json.loads(capsys.readouterr().out)["runs"] == 6
 
 
 @pytest.mark.parametrize("argv, match", [
@@ -221,8 +225,9 @@ def test_cli_progress_bar_is_fed_by_finished_chunks(tmp_path, capsys, monkeypatc
     (["--k", "a:10:3", "--b", "0:1:2"], "'a' is not a number"),
     (["--k", "1:10:3", "--b", "0:1:2", "--dt", "0"], "dt must be in (0, inf), got 0"),
     (["--k", "1:10:3"], "--b"),
-    (["--k", "1:10:3", "--b", "0:1:2", "--workers", "0"], "--workers must be an integer >= 1, got 0"),
-    (["--k", "1:10:3", "--b", "0:1:2", "--workers", "-3"], "--workers must be an integer >= 1, got -3"),
+    (["--k", "1:10:3", "--b", "0:1:2", "--workers", "0"], "--workers must be an integer in 1..256, got 0"),
+    (["--k", "1:10:3", "--b", "0:1:2", "--workers", "-3"], "--workers must be an integer in 1..256, got -3"),
+    (["--k", "1:10:3", "--b", "0:1:2", "--workers", "100000"], "--workers must be an integer in 1..256, got 100000"),
     (["--k", "1:10:3", "--b", "0:1:2", "--workers", "two"], "--workers: invalid int value: 'two'"),
     (["--k", "1:10:3", "--b", "0:1:2", "--workers", "1.5"], "--workers: invalid int value: '1.5'"),
     (["--k", "1:10:3", "--b", "0:1:2", "--chunk-size", "0"], "--chunk-size must be an integer >= 1, got 0"),

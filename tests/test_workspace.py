@@ -430,7 +430,7 @@ def test_sample_counts_and_errors():
         ws.sample(ARM, MINI_PROJECT, -0.1)
     with pytest.raises(ValueError, match=r"dq2 must be <= the range 1.91986 rad, got 2 rad"):
         ws.sample(ARM, MINI_PROJECT, 0.1, 2.0)
-    with pytest.raises(ValueError, match="more than the limit"):
+    with pytest.raises(ValueError, match=r"62832 x 62832 = 3\.95e\+09 configurations, more than the cap of 5e\+07"):
         ws.sample(ARM, None, 1e-4, 1e-4)
 
 

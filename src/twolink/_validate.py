@@ -136,6 +136,22 @@ def check_int(name: str, value, lo: int = 1, hi: int | None = None) -> int:
     return value
 
 
+def check_steps(name: str, duration: float, dt: float, cap: int, dt_name: str = "dt") -> int:
+    """Whole steps of ``dt`` in ``duration`` (nearest, at least 1), refused above ``cap``.
+
+    The ratio is checked as a float before it becomes an integer, so that a
+    huge ``duration`` or a tiny ``dt`` (``1e308 / 1e-3`` is inf) is a
+    ``ValueError`` naming both values and the cap, never an ``OverflowError``.
+    Both values must already be finite and > 0.
+    """
+    ratio = float(duration) / float(dt)
+    if not (math.isfinite(ratio) and ratio <= cap):
+        steps = f"{ratio:.3g}" if math.isfinite(ratio) else "over 1e+308"
+        raise ValueError(f"{name} = {_bound(float(duration))} s is {steps} steps of {dt_name} = {_bound(float(dt))} s, "
+                         f"more than the cap of {cap:.0e} steps")
+    return max(1, int(round(ratio)))
+
+
 def check_point(name: str, value) -> tuple[float, float]:
     """A finite 2-vector, returned as a tuple of floats."""
     try:

@@ -114,8 +114,8 @@ def contact_substeps(arm: Arm, env: Env | None, dt: float, integrator: str = "rk
         raise ValueError(
             f"friction mu = {env.friction:g} is too stiff for dt = {dt:g} s at a contact force of {fn:.4g} N: "
             f"sticking friction acts as a damper of mu f / v_eps = {env.friction * fn / V_EPS:.4g} N s/m, whose "
-            f"rate {rate:.4g} 1/s needs {math.ceil(rate * dt / limit)} substeps (> max_substeps = {max_substeps}); "
-            f"use dt <= {limit / rate:.3g} s or friction mu <= {mu_max:.3g}") from None
+            f"rate {rate:.4g} 1/s needs {_count(rate * dt / limit)} substeps (> max_substeps = {max_substeps}); "
+            f"use {_dt_hint(limit, rate)} or friction mu <= {mu_max:.3g}") from None
 
 
 def control_rate(arm: Arm, controller) -> float:
@@ -146,12 +146,25 @@ def choose_substeps(rate: float, dt: float, integrator: str = "rk4", max_substep
     limit = STEP_LIMIT[integrator]
     if not math.isfinite(limit) or rate * dt <= limit:
         return 1
-    n = math.ceil(rate * dt / limit)
-    if n > max_substeps:
+    ratio = rate * dt / limit     # compared as a float: a wall of stiffness 1e308 makes it inf
+    if not ratio <= max_substeps:
         raise ValueError(f"the run is too stiff for dt = {dt:g} s: its fastest contact rate {rate:.4g} 1/s needs "
-                         f"{n} substeps (> max_substeps = {max_substeps}); use dt <= {limit / rate:.3g} s "
+                         f"{_count(ratio)} substeps (> max_substeps = {max_substeps}); use {_dt_hint(limit, rate)} "
                          "or lower the contact stiffness")
-    return n
+    return math.ceil(ratio)
+
+
+def _count(ratio: float) -> str:
+    """``ceil(ratio)`` for a message, without an OverflowError when the ratio is inf."""
+    if not math.isfinite(ratio):
+        return "over 1e+308"
+    return str(math.ceil(ratio)) if ratio < 1e9 else f"{ratio:.3g}"
+
+
+def _dt_hint(limit: float, rate: float) -> str:
+    """``dt <= ...`` for a message; a rate of inf or near it has no usable step."""
+    dt = limit / rate
+    return f"dt <= {dt:.3g} s" if dt > 0.0 and math.isfinite(dt) and rate < 1e300 else "a smaller dt"
 
 
 def check_control_rate(rate: float, control_dt: float) -> None:
@@ -169,4 +182,4 @@ def check_control_rate(rate: float, control_dt: float) -> None:
     if rate * control_dt > CONTROL_LIMIT:
         raise ValueError(f"the controller gains are too stiff for a control period of {control_dt:g} s: their "
                          f"fastest closed-loop rate {rate:.4g} 1/s needs dt (and control_dt) <= "
-                         f"{CONTROL_LIMIT / rate:.3g} s; lower the gains (k, b, kp, kd) or the time step")
+                         f"{CONTROL_LIMIT / rate:.3g} s; lower the gains (k, b, kp, kd, ki) or the time step")

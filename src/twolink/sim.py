@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _kernels, _model
-from ._validate import as_vec2, check_int, check_number, check_positive
+from ._validate import as_vec2, check_int, check_number, check_positive, check_steps
 from .arm import Arm
 from .env import Env, Wall, contact_force
 from .errors import SimulationError
@@ -151,7 +151,7 @@ class Simulator:
             self._m = 1
         else:
             control_dt = check_positive("control_dt", control_dt)
-            m = round(control_dt / self.dt)
+            m = check_steps("control_dt", control_dt, self.dt, MAX_STEPS)
             if m < 1 or abs(m * self.dt - control_dt) > 1e-9 * control_dt:
                 raise ValueError(f"control_dt must be a whole multiple of dt = {self.dt:g} s, got {control_dt:g} s")
             self._m = m
@@ -465,9 +465,7 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
                     torque_limits=torque_limits, substeps=substeps, t0=t0, fast=fast)
     duration = check_positive("duration", duration)
     sim.check()
-    n = max(1, int(round(duration / sim.dt)))
-    if n > MAX_STEPS:
-        raise ValueError(f"duration / dt = {n} steps is too many (at most 5e7)")
+    n = check_steps("duration", duration, sim.dt, MAX_STEPS)
     t = sim.t0 + np.arange(n + 1) * sim.dt
     kin = controller is not None and getattr(controller, "kinematic", False)
 

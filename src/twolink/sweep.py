@@ -234,9 +234,12 @@ def check_sweep_size(runs: int, duration: float, dt: float) -> None:
         raise ValueError(f"the sweep has {runs:.4g} (k, b) pairs, more than the cap of {MAX_RUNS:.0e}; "
                          "use fewer grid points")
     try:
-        steps = max(1, int(round(float(duration) / float(dt))))
-    except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+        ratio = float(duration) / float(dt)
+    except (TypeError, ValueError, ZeroDivisionError):
         return   # duration and dt are checked (with their own messages) next
+    if not (math.isfinite(ratio) and ratio <= _MAX_STEPS):
+        return   # refused (saying the steps and their cap) next
+    steps = max(1, int(round(ratio)))
     if runs * steps > MAX_ARM_STEPS:
         raise ValueError(f"the sweep is {runs} runs x {steps} steps = {runs * steps:.3g} arm-steps, more than the "
                          f"cap of {MAX_ARM_STEPS:.0e}; use fewer grid points or a shorter duration")
@@ -318,7 +321,7 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
     (2, 2)
     """
     from . import sim
-    from ._validate import check_int, check_positive
+    from ._validate import check_int, check_positive, check_steps
     from .parallel import chunk_slices, default_chunk_size, run_chunks
 
     k = np.asarray(k, dtype=float)
@@ -343,9 +346,7 @@ def spring_sweep(arm, k, b, rest, start, *, duration: float = 3.0, dt: float = 1
     whole = sim.Simulator(arm, ctrl, np.broadcast_to(q0, (n_runs, 2)), dt=dt, integrator=integrator,
                           control_dt=control_dt, torque_limits=torque_limits)
     substeps = whole.check()
-    steps = max(1, int(round(check_positive("duration", duration) / whole.dt)))
-    if steps > _MAX_STEPS:
-        raise ValueError(f"duration / dt = {steps} steps is too many (at most {_MAX_STEPS:.0e})")
+    steps = check_steps("duration", check_positive("duration", duration), whole.dt, _MAX_STEPS)
     settings = dict(arm=arm, rest=tuple(np.asarray(rest, dtype=float)), start=tuple(np.asarray(start, dtype=float)),
                     q0=tuple(q0), steps=steps, dt=whole.dt, control_steps=int(round(whole.control_dt / whole.dt)),
                     integrator=whole.integrator, substeps=int(substeps),

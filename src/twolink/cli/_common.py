@@ -68,10 +68,14 @@ def add_sim_args(parser: argparse.ArgumentParser) -> None:
                    help="per-joint motor torque limits (N m)")
 
 
-def sim_settings(args, default_duration: float) -> dict:
-    """dt, integrator, control_dt and duration from the options, then the config's [sim], then defaults."""
-    from .._validate import check_positive
-    from ..sim import INTEGRATORS
+def sim_settings(args, default_duration: float, default_from: str = "") -> dict:
+    """dt, integrator, control_dt and duration from the options, then the config's [sim], then defaults.
+
+    Also ``steps``, the whole steps of dt in the duration, refused above :data:`twolink.sim.MAX_STEPS`.
+    ``default_from`` says what the default duration is made of (``"--tf + 1 s"``) for that error.
+    """
+    from .._validate import check_positive, check_steps
+    from ..sim import INTEGRATORS, MAX_STEPS
 
     cfg = load_args_config(args).get("sim", {})
 
@@ -86,13 +90,16 @@ def sim_settings(args, default_duration: float) -> dict:
     control_dt = pick("control_dt", "control_dt", None)
     if control_dt is not None:
         control_dt = check_positive("control-dt", control_dt)
-    duration = check_positive("duration", pick("duration", "duration", default_duration))
+    given_duration = getattr(args, "duration", None) is not None or "duration" in cfg
+    name = "duration" if given_duration or not default_from else f"the default duration ({default_from})"
+    duration = check_positive(name, pick("duration", "duration", default_duration))
+    steps = check_steps(name, duration, dt, MAX_STEPS)   # before anything sizes an array or a bar by it
     limits = getattr(args, "torque_limit", None)
     if limits is not None:
         for i, v in enumerate(limits):
             check_positive(f"torque-limit T{i + 1}", v)
     return {"dt": dt, "integrator": integrator, "control_dt": control_dt, "duration": duration,
-            "torque_limits": limits}
+            "steps": steps, "torque_limits": limits}
 
 
 # The run outputs of `simulate`: option, format (a key of twolink.output.FORMATS), help.

@@ -115,7 +115,7 @@ def _run(arm, ctrl, q0, settings, env=None):
     from ..sim import simulate
 
     # A line on stderr every few seconds for long runs (the numpy path reports as it goes).
-    bar = Progress(max(1, round(settings["duration"] / settings["dt"])), "simulate", unit="steps")
+    bar = Progress(settings["steps"], "simulate", unit="steps")
     try:
         return simulate(arm, ctrl, q0, duration=settings["duration"], dt=settings["dt"],
                         integrator=settings["integrator"], env=env, control_dt=settings["control_dt"],
@@ -191,14 +191,14 @@ def run_follow(args) -> int:
     target = np.array(args.target, dtype=float)
     if args.mode == "kinematic":
         ctrl = KinematicFollower(target=target, steps=args.steps, step_time=args.step_time)
-        default_duration = ctrl.duration + 0.5
+        default_duration, default_from = ctrl.duration + 0.5, "--steps x --step-time + 0.5 s"
     else:
         err = check_number("model-error", args.model_error, -0.9, 10.0)
         model = None if err == 0.0 else arm.replace(m1=arm.m1 * (1 + err), m2=arm.m2 * (1 + err))
         ctrl = ComputedTorque(target=target, tf=args.tf, kp=args.kp, kd=args.kd, ki=args.ki, model=model,
                               path=args.path)
-        default_duration = args.tf + 1.0
-    settings = sim_settings(args, default_duration)
+        default_duration, default_from = args.tf + 1.0, "--tf + 1 s"
+    settings = sim_settings(args, default_duration, default_from)
     res = _run(arm, ctrl, q0, settings)
     reached = np.asarray(ctrl.reached, dtype=float)
     final_ee = res.ee[-1]
@@ -247,7 +247,8 @@ def run_wall(args) -> int:
                 friction=args.mu)
     ctrl = WallPush(wall, tuple(args.at), args.force, tf=args.tf)
     q0 = np.array([rad(args.start_deg[0]), rad(args.start_deg[1])])
-    settings = sim_settings(args, float(ctrl.tf) + ctrl.standoff / ctrl.approach_speed + 1.5)
+    settings = sim_settings(args, float(ctrl.tf) + ctrl.standoff / ctrl.approach_speed + 1.5,
+                            "--tf + the approach + 1.5 s")
     res = _run(arm, ctrl, q0, settings, env=Env([wall]))
     n = ctrl.normal
     force = res.f_contact[-1]

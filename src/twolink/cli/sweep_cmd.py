@@ -91,7 +91,7 @@ def run_spring_sweep(args) -> int:
         raise ValueError("--dask must be a scheduler address such as tcp://127.0.0.1:8786, got ''")
     arm = arm_from_args(args)
     settings = sim_settings(args, 3.0)
-    n_steps = max(1, int(round(settings["duration"] / settings["dt"])))
+    n_steps = settings["steps"]
     runs = nk * nb
     if runs > MAX_RUNS:
         raise ValueError(f"--k and --b give {nk} x {nb} = {runs:.4g} (k, b) pairs, more than the cap of "

@@ -199,8 +199,12 @@ class ComputedTorque(Controller):
             self.integral = np.array(integral, dtype=float)
 
     def rates(self, arm):
+        # The error obeys s^3 + kd s^2 + kp s + ki = 0: its roots are no larger than about
+        # max(kd, sqrt(kp), cbrt(ki)) (Fujiwara's bound, within a factor 2), so ki counts as a rate cbrt(ki)
+        # (with the default gains 20 1/s; ki = 2000 adds 12.6 1/s, ki = 1e308 is refused).
         f = model_factor(arm, self.model)
-        return float(np.max(self.kp)) * f, float(np.max(self.kd)) * f
+        w2 = max(float(np.max(self.kp)), float(np.max(self.ki)) ** (2.0 / 3.0))
+        return w2 * f, float(np.max(self.kd)) * f
 
     def describe(self):
         return {"type": "ComputedTorque", "tf": self.tf.tolist(), "kp": self.kp.tolist(), "kd": self.kd.tolist(),

@@ -17,12 +17,15 @@ MAX_POINTS = 50_000_000         # sample() refuses bigger grids (memory)
 def _count(name, lo, hi, step, free, endpoint) -> int:
     """How many joint values lo, lo + step, ... the mini-project's loops produce (counted, not made)."""
     step = check_number(name, step, 0.0, lo_open=True)
+    span = TWO_PI if free else hi - lo
+    if not free and span > 0.0 and step > span:
+        raise ValueError(f"{name} must be <= the range {span:g} rad, got {step:g} rad")
+    if not span / step <= MAX_POINTS:   # compared as a float: 2 pi / 1e-320 is inf
+        raise ValueError(f"{name} = {step:g} rad gives {span / step:.3g} values over {span:g} rad, more than the "
+                         f"cap of {MAX_POINTS:.0e} configurations; use a larger step")
     if free:
         # a free joint: one turn, the end left out so that no pose repeats
         return int(math.ceil(TWO_PI / step - 1e-9))
-    span = hi - lo
-    if span > 0.0 and step > span:
-        raise ValueError(f"{name} must be <= the range {span:g} rad, got {step:g} rad")
     if endpoint:
         return int(math.floor(span / step + 1e-9)) + 1
     return max(1, int(math.ceil(span / step - 1e-9)))
