@@ -172,7 +172,7 @@ def test_sim_settings_checks_the_configs_integrator(tmp_path):
         _common.sim_settings(args, 1.0)
     cfg.write_text('[sim]\nintegrator = "dop853"\ndt = 0.002\n')
     assert _common.sim_settings(args, 1.5) == {"dt": 0.002, "integrator": "dop853", "control_dt": None,
-                                                "duration": 1.5, "torque_limits": None}
+                                                "duration": 1.5, "steps": 750, "torque_limits": None}
 
 
 def test_parse_span_and_grid():

@@ -8,6 +8,9 @@ lab's P figure starting with a torque of 0 at t = 0. (Renamed and unchecked outp
 test_outputs.py.)
 """
 
+import json
+import warnings
+
 import numpy as np
 import pytest
 
@@ -48,6 +51,37 @@ def test_an_input_that_would_do_nothing_is_an_error(tmp_path, capsys, monkeypatc
     assert message in err and "np.float64" not in err
 
 
+@pytest.mark.parametrize("extra, message", [
+    (["--csv", ""], "--csv: the path is empty"),
+    (["--plot", ""], "--plot: the path is empty"),
+    (["--plot", "adir"], "--plot: 'adir' is a folder; give a file name ending in .png, .svg or .pdf"),
+    (["--csv", "adir/"], "--csv: 'adir/' is a folder"),
+    (["--npz", "x.txt"], "--npz must name a .npz file (NumPy archive), got 'x.txt'"),
+    (["--gif", "x.png"], "--gif must name a .gif file (animated GIF), got 'x.png'"),
+    (["--config", "adir"], "--config: 'adir' is a folder, not a file"),
+])
+def test_empty_paths_folders_and_other_formats_are_refused(tmp_path, capsys, monkeypatch, extra, message):
+    # The old code did nothing for "" (exit 0), wrote adir.png, x.txt.npz, and a PNG named x.png for --gif.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "adir").mkdir()
+    assert main(FOLLOW + extra) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"] and not list((tmp_path / "adir").iterdir())
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--screenshot", "x.txt"], "--screenshot must name a .png file (PNG image), got 'x.txt'"),
+    (["--report", ""], "--report: the path is empty"),
+    (["--script", ""], "--script: the path is empty"),
+])
+def test_the_labs_paths_are_checked_too(tmp_path, capsys, monkeypatch, extra, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(["lab", "--headless", "--until", "0.01"] + extra) == 2
+    assert message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("text, message", [
     ("[arm]\nl1 = true\n", "[arm] l1 must be a number, got True"),
     ("[sim]\ndt = false\n", "[sim] dt must be a number, got False"),
@@ -77,6 +111,11 @@ def test_the_lab_takes_the_masses_from_its_config(tmp_path, capsys):
     cfg.write_text("[arm]\nm1 = 2.0\nl1 = 0.9\n")
     rep = tmp_path / "r.json"
     assert main(["lab", "--headless", "--until", "0.01", "--config", str(cfg), "--report", str(rep)]) == 0
+    report = json.loads(rep.read_text())
+    # The follow scene holds its start pose: its torque is the gravity of the configured arm (m1 = 2 kg,
+    # l1 = 0.9 m), 15.29 N m at the shoulder, against 12.74 N m for the lab's default arm.
+    expected = tl.Arm(0.9, 0.7, 2.0, 1.0).gravity(report["q"])
+    np.testing.assert_allclose(report["torques"], expected, rtol=1e-6, atol=1e-9)
 
 
 def test_a_degenerate_workspace_prints_no_nan(capsys):
@@ -85,11 +124,35 @@ def test_a_degenerate_workspace_prints_no_nan(capsys):
     assert "nan" not in out and "the exact area is 0" in out
 
 
-def test_a_degenerate_sweep_gives_no_numpy_warning(tmp_path, capsys):
-    # (RuntimeWarnings are errors in this suite: any from numpy would fail the call.)
-    code = main(["sweep", "spring", "--k", "0:0:1", "--b", "0:0:1", "--start", "1.3", "-0.2", "--rest", "0.9", "0.4",
-                 "--duration", "0.1", "--out", str(tmp_path / "m.png"), "--csv", str(tmp_path / "m.csv")])
+SWEEP = ["sweep", "spring", "--start", "1.3", "-0.2", "--rest", "0.9", "0.4", "--duration", "0.1"]
+
+
+@pytest.mark.parametrize("grid", [["--k", "0:0:1", "--b", "0:0:1"], ["--k", "50:50:1", "--b", "0:10:2"]])
+def test_a_degenerate_sweep_writes_its_map_without_a_warning(tmp_path, capsys, grid):
+    # RuntimeWarnings are errors in this suite; other warnings would reach stderr, which must stay empty.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code = main(SWEEP + grid + ["--out", str(tmp_path / "m.png"), "--csv", str(tmp_path / "m.csv")])
     assert code == 0 and capsys.readouterr().err == ""
+    assert (tmp_path / "m.png").stat().st_size > 0
+
+
+def test_a_grid_of_one_value_repeated_is_refused(tmp_path, capsys):
+    # The old code ran 50 three times and drew the maps on identical limits (matplotlib warned on stderr).
+    assert main(SWEEP + ["--k", "50:50:3", "--b", "0:10:2", "--out", str(tmp_path / "m.png")]) == 2
+    assert "--k: N = 3 would run the same value 50 3 times in '50:50:3'" in capsys.readouterr().err
+
+
+def test_the_sweep_maps_of_repeated_values_draw_without_a_warning():
+    from twolink.plotting.sim import plot_spring_maps
+
+    z = np.ones((2, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")      # the old code: "Attempting to set identical low and high xlims"
+        fig = plot_spring_maps(np.array([50.0, 50.0, 50.0]), np.array([5.0, 5.0]), {"settle_time": z,
+                               "overshoot": z, "peak_torque": z})
+    lo, hi = fig.axes[0].get_xlim()
+    assert lo < 50.0 < hi and hi - lo == pytest.approx(1.0)
 
 
 def test_the_sweep_map_axes_start_at_zero():

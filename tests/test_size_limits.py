@@ -71,7 +71,7 @@ def no_lab_run(monkeypatch):
     monkeypatch.setattr(twolink.app.app.Lab, "run", refuse)
 
 
-@pytest.mark.parametrize("until", ["1e9", "1e5"])
+@pytest.mark.parametrize("until", ["1e9", "1e5", "1e308"])   # 1e308 / 1 ms overflowed in steps_from_time
 def test_a_lab_run_too_long_is_refused(capsys, no_lab_run, until):
     code = main(["lab", "--headless", "--until", until])
     err = capsys.readouterr().err
@@ -80,10 +80,20 @@ def test_a_lab_run_too_long_is_refused(capsys, no_lab_run, until):
 
 def test_a_scripted_event_too_late_is_refused(tmp_path, capsys, no_lab_run):
     script = tmp_path / "s.toml"
-    script.write_text('[[events]]\nt = 1e7\nkey = "tab"\n')
-    code = main(["lab", "--headless", "--script", str(script)])
-    err = capsys.readouterr().err
-    assert code == 2 and "the default --until (1 s after the script's last event)" in err
+    for t in ("1e7", "1e308"):
+        script.write_text(f'[[events]]\nt = {t}\nkey = "tab"\n')
+        code = main(["lab", "--headless", "--script", str(script)])
+        err = capsys.readouterr().err
+        assert code == 2 and "the default --until (1 s after the script's last event)" in err, err
+
+
+def test_the_labs_step_rule_refuses_a_time_of_no_whole_steps():
+    from twolink.app.loop import check_until, steps_from_time
+
+    with pytest.raises(ValueError, match=r"time must be at most 10000000 steps of 0\.001 s, got 1e\+308 s"):
+        steps_from_time(1e308, 1e-3)
+    with pytest.raises(ValueError, match=r"until = 1e\+308 s is over 1e\+308 steps of 0\.001 s from now"):
+        check_until(1e308)
 
 
 def test_progress_prints_lines_off_a_terminal():

@@ -54,7 +54,10 @@ def steps_from_time(t: float, dt: float) -> int:
         raise ValueError(f"time must be a finite number >= 0 s, got {float(t)!r}")
     # The 1e-9 keeps a time written half-way between steps (0.0035 / 0.001 = 3.4999999999999996) on the step
     # above, as the rule says, whatever the rounding of the division.
-    return int(math.floor(t / dt + 0.5 + 1e-9))
+    ratio = t / dt + 0.5 + 1e-9
+    if not math.isfinite(ratio):   # t = 1e308 at a 1 ms step: a float, not a whole number of steps
+        raise ValueError(f"time must be at most {MAX_RUN_STEPS} steps of {dt:g} s, got {t:g} s")
+    return int(math.floor(ratio))
 
 
 MAX_RUN_STEPS = 10_000_000   # longest run(until=...): about 2.8 h of simulated time at the lab's 1 ms step
@@ -75,8 +78,12 @@ def check_until(until, dt: float = 1e-3, start_steps: int = 0, name: str = "unti
     if isinstance(until, bool) or not math.isfinite(t) or t < 0.0:
         raise ValueError(f"{name} must be a finite time >= 0 s, got {plain(until)}")
     limit = (start_steps + MAX_RUN_STEPS) * dt
-    if steps_from_time(t, dt) - start_steps > MAX_RUN_STEPS:
-        raise ValueError(f"{name} = {t:g} s is {steps_from_time(t, dt) - start_steps} steps of {dt:g} s from now, "
+    # Compared as a float first: 1e308 s at a 1 ms step is no whole number of steps (inf).
+    too_far = t / dt > start_steps + MAX_RUN_STEPS + 1 or steps_from_time(t, dt) - start_steps > MAX_RUN_STEPS
+    if too_far:
+        steps = t / dt - start_steps
+        shown = f"{steps:.0f}" if steps < 1e15 else (f"{steps:.3g}" if math.isfinite(steps) else "over 1e+308")
+        raise ValueError(f"{name} = {t:g} s is {shown} steps of {dt:g} s from now, "
                          f"more than the cap of {MAX_RUN_STEPS} (until <= {limit:g} s)")
     return t
 

@@ -170,6 +170,9 @@ def parse_grid(name: str, text: str) -> tuple[float, float, int]:
         raise ValueError(f"{name}: N must be an integer >= 1, got {n} in {text!r}")
     if lo > hi:
         raise ValueError(f"{name} must have MIN <= MAX, got {text!r}")
+    if n > 1 and lo == hi:
+        raise ValueError(f"{name}: N = {n} would run the same value {lo:g} {n} times in {text!r}; give MIN:MIN:1 "
+                         "for one value, or MIN < MAX")
     if n == 1 and lo != hi:
         raise ValueError(f"{name}: N = 1 would keep MIN only and drop MAX in {text!r}; give N >= 2, or MIN:MIN:1 "
                          "for one value")

@@ -182,8 +182,11 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
 
     def edges(v):
         """Cell edges around the values; gains are >= 0, so the axis never shows a negative one."""
-        if len(v) == 1:
-            e = np.array([v[0] - 0.5, v[0] + 0.5]) if v[0] != 0 else np.array([0.0, 1.0])
+        if v[-1] == v[0]:
+            # One value (or the same one repeated): cells of equal width around it, so that the axis has a span
+            # (matplotlib warns about, and then widens, identical limits).
+            lo, hi = (v[0] - 0.5, v[0] + 0.5) if v[0] != 0 else (0.0, 1.0)
+            e = np.linspace(lo, hi, len(v) + 1)
         else:
             mid = 0.5 * (v[1:] + v[:-1])
             e = np.r_[v[0] - (mid[0] - v[0]), mid, v[-1] + (v[-1] - mid[-1])]
@@ -217,7 +220,7 @@ def plot_spring_maps(k, b, metrics: dict, critical: dict | None = None, path=Non
         ax.set_ylabel("b (N s/m)")
         note = grey.get(key) if key != "settle_time" or np.any(~np.isfinite(data)) else None
         ax.set_title(label.split(" (")[0] + (f"  ({note})" if note else ""))
-        if i == 0:
+        if i == 0 and critical:
             ax.legend(fontsize=7, loc="upper left", framealpha=0.8)
     if title:
         fig.suptitle(title)
