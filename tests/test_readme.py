@@ -65,3 +65,14 @@ def test_readme_cli_example_runs(command, tmp_path):
     if "--json" in argv:
         data = json.loads(proc.stdout)
         assert isinstance(data, dict) and data
+
+
+def test_readme_error_example_is_what_the_cli_prints(capsys):
+    """The README's example of a bad-input error: the command it quotes prints exactly the line it quotes."""
+    from twolink.cli import main
+
+    text = " ".join(README.read_text(encoding="utf-8").split())
+    m = re.search(r"For example, `(twolink [^`]+)` prints `(twolink: error: [^`]+)`", text)
+    assert m, "the README quotes no error example"
+    assert main(shlex.split(m.group(1))[1:]) == 2
+    assert capsys.readouterr().err == m.group(2) + "\n"
