@@ -110,7 +110,7 @@ def test_subcommand_gets_arm_from_options(fake_cli, tmp_path):
 @pytest.mark.parametrize("argv, match", [
     (["fake", "--fail", "value"], r"^twolink: error: bad thing: on two lines$"),
     (["fake", "--fail", "os"], r"^twolink: error: \[Errno 2\] No such file or directory: 'out/x\.csv'$"),
-    (["fake", "--l1", "-1"], r"^twolink: error: l1 must be in \(0, inf\), got -1$"),
+    (["fake", "--l1", "-1"], r"^twolink: error: l1 must be in \[0\.001, 1000\] m, got -1$"),
     (["fake", "--count", "many"], r"^twolink fake: argument --count: invalid int value: 'many'$"),
     (["fake", "--config", "/nonexistent/c.toml"],
      r"^twolink: error: config file '/nonexistent/c\.toml' cannot be read"),
@@ -182,7 +182,7 @@ def test_sim_settings_checks_the_configs_integrator(tmp_path):
         _common.sim_settings(args, 1.0)
     cfg.write_text('[sim]\nintegrator = "dop853"\ndt = 0.002\n')
     assert _common.sim_settings(args, 1.5) == {"dt": 0.002, "integrator": "dop853", "control_dt": None,
-                                                "duration": 1.5, "torque_limits": None}
+                                                "duration": 1.5, "steps": 750, "torque_limits": None}
 
 
 def test_parse_span_and_grid():

@@ -71,7 +71,7 @@ def no_lab_run(monkeypatch):
     monkeypatch.setattr(twolink.app.app.Lab, "run", refuse)
 
 
-@pytest.mark.parametrize("until", ["1e9", "1e5"])
+@pytest.mark.parametrize("until", ["1e9", "1e5", "1e308"])   # 1e308 / 1 ms overflowed in steps_from_time
 def test_a_lab_run_too_long_is_refused(capsys, no_lab_run, until):
     code = main(["lab", "--headless", "--until", until])
     err = capsys.readouterr().err
@@ -80,10 +80,20 @@ def test_a_lab_run_too_long_is_refused(capsys, no_lab_run, until):
 
 def test_a_scripted_event_too_late_is_refused(tmp_path, capsys, no_lab_run):
     script = tmp_path / "s.toml"
-    script.write_text('[[events]]\nt = 1e7\nkey = "tab"\n')
-    code = main(["lab", "--headless", "--script", str(script)])
-    err = capsys.readouterr().err
-    assert code == 2 and "the default --until (1 s after the script's last event)" in err
+    for t in ("1e7", "1e308"):
+        script.write_text(f'[[events]]\nt = {t}\nkey = "tab"\n')
+        code = main(["lab", "--headless", "--script", str(script)])
+        err = capsys.readouterr().err
+        assert code == 2 and "the default --until (1 s after the script's last event)" in err, err
+
+
+def test_the_labs_step_rule_refuses_a_time_of_no_whole_steps():
+    from twolink.app.loop import check_until, steps_from_time
+
+    with pytest.raises(ValueError, match=r"time must be at most 10000000 steps of 0\.001 s, got 1e\+308 s"):
+        steps_from_time(1e308, 1e-3)
+    with pytest.raises(ValueError, match=r"until = 1e\+308 s is over 1e\+308 steps of 0\.001 s from now"):
+        check_until(1e308)
 
 
 def test_progress_prints_lines_off_a_terminal():
@@ -119,3 +129,42 @@ def test_a_long_lab_run_reports_progress_on_stderr(capsys, monkeypatch):
     assert main(["lab", "--headless", "--until", "0.1"]) == 0
     err = capsys.readouterr().err.splitlines()
     assert err and err[-1].startswith("lab run: 0.1 of 0.1 s of script time (100.0 %)")
+
+
+# Counts made from a ratio of two user numbers (duration / dt, control_dt / dt, 2 pi / dq, the contact rate
+# times dt): compared as floats before they become integers, so that a huge value is a ValueError naming it
+# (exit 2), never an OverflowError traceback. The old code died in round(inf) / math.ceil(inf) on each.
+WALL = ["simulate", "wall", "--wall", "1.2", "-1", "1.2", "1", "--at", "1.2", "0.3", "--force", "10"]
+SPRING = ["simulate", "spring", "--k", "100", "--b", "10", "--rest", "0.9", "0.4", "--start", "1.3", "-0.2"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (WALL + ["--duration", "1e308", "--dt", "0.002"],
+     "duration = 1e+308 s is over 1e+308 steps of dt = 0.002 s, more than the cap of 5e+07 steps"),
+    (SPRING + ["--duration", "1e308"], "duration = 1e+308 s is over 1e+308 steps of dt = 0.001 s"),
+    (SPRING + ["--duration", "0.1", "--dt", "1e-300"], "duration = 0.1 s is 1e+299 steps of dt = 1e-300 s"),
+    (SPRING + ["--duration", "0.1", "--control-dt", "1e308"], "control_dt = 1e+308 s is over 1e+308 steps"),
+    (WALL + ["--tf", "1e308"], "the default duration (--tf + the approach + 1.5 s) = 1e+308 s is over 1e+308"),
+    (["simulate", "follow", "--target", "0.5", "1", "--tf", "1e308"], "the default duration (--tf + 1 s) = 1e+308"),
+    (SWEEP + ["--k", "50:200:2", "--b", "5:10:2", "--duration", "1e308", "--out", "m.png"],
+     "duration = 1e+308 s is over 1e+308 steps"),
+    (WALL + ["--stiffness", "1e308"], "fastest contact rate inf 1/s needs over 1e+308 substeps (> max_substeps"),
+    (WALL + ["--damping", "1e308"], "needs over 1e+308 substeps"),
+    (WALL + ["--mu", "1e308"], "friction mu = 1e+308 is too stiff"),
+    (["simulate", "follow", "--target", "0.5", "1", "--ki", "1e308"], "fastest closed-loop rate 4.642e+102 1/s"),
+    (["workspace", "--dq1", "1e-320"], "gives inf values over 6.28319 rad, more than the cap of 5e+07"),
+])
+def test_huge_ratios_are_refused_not_overflowed(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_library_refuses_huge_ratios_too():
+    arm = tl.Arm(1.0, 0.7, 1.0, 1.0)
+    with pytest.raises(ValueError, match=r"duration = 1e\+308 s is over 1e\+308 steps of dt = 0\.001 s"):
+        tl.simulate(arm, None, q0=(0.3, 0.5), duration=1e308)
+    with pytest.raises(ValueError, match=r"control_dt = 1e\+308 s is over"):
+        tl.simulate(arm, None, q0=(0.3, 0.5), duration=0.1, control_dt=1e308)
