@@ -74,6 +74,8 @@ def _files():
         "arm.toml": "[arm]\nl1 = 1.0\nl2 = 0.7\n",
         "sim.toml": '[arm]\nl1 = 0.9\n[sim]\ndt = 0.002\nintegrator = "rk4"\n',
         "bool.toml": "[arm]\nl1 = true\n",
+        "broken.py": "def fk(q1, q2, l1, l2:\n    return 0\n",
+        "raises.py": "raise RuntimeError('at import')\n",
         "broken.toml": "[arm\nl1 = ",
         "late.toml": '[[events]]\nt = 1e12\nkey = "space"\n',
         "far.toml": '[[events]]\nt = 0.01\nmove = [1e300, -1e300]\n[[events]]\nt = 0.02\nclick = [1e10, 1e10]\n',
@@ -94,12 +96,23 @@ def _ext(action) -> str:
     return ".png"
 
 
+ROOT = Path(__file__).resolve().parents[1]
+EXERCISES = ROOT / "examples" / "exercises"
+
+
 def _path_values(action, draw):
-    name = action.option_strings[0]
+    name = action.option_strings[0] if action.option_strings else action.dest
     ext = _ext(action)
     out = WORK / "out"
     out.mkdir(exist_ok=True)
-    if name in ("--script", "--config"):
+    if name == "file":    # twolink check FILE.py: a student's file, right, unfinished, wrong or broken
+        good = [str(EXERCISES / "solutions" / "task0_relative.py")]
+        odd = [str(EXERCISES / "task0_template.py"), str(EXERCISES / "mini_project_as_written.py"),
+               FILES["broken.py"], FILES["raises.py"], FILES["arm.toml"], "", str(WORK), str(WORK / "missing.py")]
+    elif name == "kernels":   # twolink warmup KERNEL ...
+        good = ["sim"]
+        odd = ["bogus", "", "sim,step", "_kernels"]
+    elif name in ("--script", "--config"):
         good = [FILES["good.toml"] if name == "--script" else FILES["arm.toml"]]
         odd = list(FILES.values()) + ["", str(WORK), str(WORK / "missing.toml"), "/proc/x.toml"]
     elif "DIR" in str(action.metavar):
@@ -189,7 +202,10 @@ def check_case(argv):
     text = err.getvalue()
     assert "Traceback" not in text and "Warning" not in text, (argv, text)
     assert code in (0, 1, 2), (argv, code, text)
-    if code == 1:
+    if code == 1 and argv[0] == "check":
+        # `twolink check`: a function that disagrees with the model (the table says which) is exit 1
+        assert "agree" in out.getvalue() or '"functions"' in out.getvalue(), (argv, out.getvalue(), text)
+    elif code == 1:
         assert text.startswith("twolink: error: simulation failed: ") and text.count("\n") == 1, (argv, text)
     if code == 2:
         last = text.splitlines()[-1]
@@ -236,6 +252,7 @@ def test_cli_fuzz(path):
 def test_the_fuzzer_builds_its_cases_from_the_parser():
     # Every leaf command, and each one's own options, are found in the parser itself.
     assert set(COMMANDS) == {("simulate", "follow"), ("simulate", "wall"), ("simulate", "spring"),
-                             ("sweep", "spring"), ("workspace",), ("reach",), ("lab",), ("demo",)}
+                             ("sweep", "spring"), ("workspace",), ("reach",), ("lab",), ("demo",),
+                             ("export",), ("check",), ("warmup",)}
     options = {o for a in LEAVES[("simulate", "wall")]._actions for o in a.option_strings}
     assert {"--wall", "--mu", "--csv", "--gif", "--torque-limit", "--config"} <= options
