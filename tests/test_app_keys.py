@@ -101,7 +101,7 @@ def test_help_lists_every_key_and_only_the_table_keys():
 def test_panel_toggles_are_the_toggle_keys():
     toggles = [(k.toggle.attr, k.label, k.toggle.panel) for k in keys.KEYS if k.toggle is not None]
     assert hud.TOGGLES == toggles
-    assert [attr for attr, _, _ in toggles] == ["trail", "ellipse", "boundary", "use_limits"]
+    assert [attr for attr, _, _ in toggles] == ["trail", "ellipse", "boundary", "use_limits", "user", "compare"]
     for attr, _, _ in toggles:
         assert isinstance(getattr(Settings(), attr), bool)
 
@@ -157,8 +157,10 @@ def test_representative_keys_do_what_help_says(lab):
     assert s.use_limits and lab.ctx.messages[-1][1] == "joint ranges in every scene: on"
     lab.press("e")
     assert s.ellipse and lab.ctx.messages[-1][1] == "manipulability ellipse: on"
-    lab.press("g")
+    lab.press("w")                                  # W (weight): G is the compare ghost
     assert not s.gravity and lab.ctx.arm.g == 0.0 and lab.ctx.messages[-1][1] == "gravity off"
+    lab.press("g")
+    assert s.compare and lab.ctx.messages[-1][1].startswith("compare ghost: on")
     lab.panel.selected = 3
     assert lab.panel.selected_row("follow") == ("tf", None)
     lab.press("right")
@@ -182,7 +184,12 @@ def test_escape_steps_back_in_the_wall_scene(lab):
     assert lab.scene.report()["stage"] == 1
 
 
+def _hold(t, q, qd, goal, arm):
+    return arm.gravity(q)
+
+
 def test_panel_toggle_clicks_press_the_toggle_keys(lab):
+    lab.load_controller(_hold)      # C needs a controller of yours to switch to
     lab.render()
     for attr, _, _ in hud.TOGGLES:
         rect = next(r for r, action in lab.panel.regions if action == ("toggle", attr))

@@ -7,7 +7,9 @@ when headless), the four scenes and the fixed-step loop. Each frame it
 2. turns pygame events into scene calls in world coordinates,
 3. runs the whole physics steps the accumulator allows (scripted events are
    delivered between steps, at their exact simulated times),
-4. draws the scene's :class:`~twolink.app.scenes.base.Frame` and the HUD.
+4. draws the scene's :class:`~twolink.app.scenes.base.Frame` and the HUD,
+5. every :data:`RELOAD_POLL` seconds of its clock, checks whether your
+   controller's file was saved, and reloads it (a ``stat``, never a wait).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from .keys import KEY_BY_NAME, KEY_BY_TOGGLE
 from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock, check_until, steps_from_time
 from .scenes import SCENE_CLASSES
 from .scenes.base import LabContext
-from .settings import SCENES, SET_NAMES, Settings
+from .settings import SCENES, SET_NAMES, USER_PREFIX, USER_SCENES, Settings
 from .view import View
 
 DEFAULT_SIZE = (1280, 780)
@@ -31,6 +33,7 @@ MIN_SIZE = (640, 420)
 ARM_NAMES = {"l1", "l2", "base", "gravity"}
 ALL_NAMES = set(SET_NAMES) | {"use_limits"}
 WORLD_LIMIT = 1e9   # m: pointer positions beyond this (only a script can give them) are pulled back along their ray
+RELOAD_POLL = 0.25  # s of the lab's clock between checks of your controller's file (reloaded within 0.5 s)
 
 
 class Lab:
@@ -54,11 +57,19 @@ class Lab:
     render : bool
         Draw every frame (a window always does; headless runs draw only
         when a picture is needed unless this is True).
+    controller : str, Path, callable or Controller, optional
+        Your controller (``"FILE.py[:NAME]"``, a function ``torque(t, q, qd, goal, arm)``
+        or a :class:`twolink.Controller`); it drives follow, wall and spring
+        until C gives the arm back to twolink's own.
+    params : dict, optional
+        Values for its ``PARAMS``.
+    compare : bool
+        Show the ghost of twolink's own controller beside yours (key G).
     """
 
     def __init__(self, settings: Settings | None = None, size=DEFAULT_SIZE, headless: bool = False,
                  masses=(1.0, 1.0), save_dir=".", clock=None, render: bool | None = None,
-                 max_frame: float = 0.25):
+                 max_frame: float = 0.25, controller=None, params=None, compare: bool = False):
         import pygame
 
         self.pygame = pygame
@@ -101,7 +112,63 @@ class Lab:
         self.scenes: dict = {}
         self._seen: dict = {}
         self.scene = None
+        self._since_poll = 0.0
+        if controller is not None:
+            self.load_controller(controller, params)
+        if compare:
+            self.settings.compare = True
         self.switch(self.settings.scene)
+
+    # ------------------------------------------------------------ your controller
+    @property
+    def user(self):
+        """Your controller (a :class:`twolink.control.UserController`), or None."""
+        return self.ctx.user
+
+    def load_controller(self, source, params=None) -> None:
+        """Load your controller and let it drive (follow, wall, spring).
+
+        Raises
+        ------
+        ValueError
+            If the file cannot be used (:class:`twolink.usercode.UserCodeError`) or a
+            parameter is unknown or out of its range.
+        """
+        from ..control.user import UserController
+
+        if isinstance(source, UserController):
+            user = source
+        else:
+            user = UserController(source, params=params, budget=1.0 / 60.0)
+        if user.strict:
+            raise ValueError("the lab runs your controller with its safety net: give it strict=False")
+        self.ctx.user = user
+        self.ctx.user_owner = None
+        self.settings.user = True
+        self.settings.set_user_params(user.specs, user.params)
+        self.panel.selected = 0
+        self.ctx.message(f"your controller: {user.label} drives follow, wall and spring (C: twolink's own)")
+        self._drain_user()
+
+    def _drain_user(self) -> None:
+        user = self.ctx.user
+        if user is None:
+            return
+        while user.messages:
+            self.ctx.message(user.messages.pop(0))
+
+    def poll_user(self) -> bool:
+        """Reload your file if it was saved since it was loaded; True if a new version took over."""
+        user = self.ctx.user
+        if user is None or not user.changed_on_disk():
+            return False
+        ok = user.reload()
+        if ok:
+            self.settings.set_user_params(user.specs, user.params)
+            for scene in self.scenes.values():
+                scene.user_reloaded()
+        self._drain_user()
+        return ok
 
     # ------------------------------------------------------------ window
     def _open(self, size) -> None:
@@ -235,15 +302,35 @@ class Lab:
             self._guarded(self.scene.on_click, p.copy())
 
     def apply_set(self, values: dict) -> None:
-        """Set parameters from display-unit values (a script's ``set`` table)."""
+        """Set parameters from display-unit values (a script's ``set`` table).
+
+        Your controller's parameters (``your.NAME``, or ``NAME`` where the lab has no
+        parameter of that name) that it does not have are reported, not refused.
+        """
         changed = set()
         for name, value in values.items():
+            name = self.settings.resolve(name)
+            if name.startswith(USER_PREFIX) and name not in self.settings.names():
+                what = f"{self.ctx.user.label} has no parameter {name[len(USER_PREFIX):]!r}" if self.ctx.user \
+                    else "no controller of yours is loaded"
+                self.ctx.message(f"set {name[len(USER_PREFIX):]}: {what}; ignored")
+                continue
             for msg in self.settings.set(name, value):
                 self.ctx.message(msg)
             changed.add(name)
         self._changed(changed)
 
     def _changed(self, names: set) -> None:
+        user = self.ctx.user
+        if user is not None:
+            values = self.settings.user_params()
+            for name in names:
+                if name.startswith(USER_PREFIX):
+                    bare = name[len(USER_PREFIX):]
+                    self._guarded(user.set_param, bare, values[bare])
+        names = {n for n in names if not n.startswith(USER_PREFIX)}
+        if not names:
+            return
         self._guarded(self.scene.on_settings_changed, names)
         if names & (ARM_NAMES | self.scene.fit_names):
             self.refit()
@@ -318,13 +405,31 @@ class Lab:
         self.apply_set({"gravity": not self.settings.gravity})
         self.ctx.message(f"gravity {'on' if self.settings.gravity else 'off'}")
 
+    def key_user(self, key: str, shift: bool = False) -> None:
+        """C: your controller or twolink's own drives the arm (follow, wall, spring)."""
+        if self.ctx.user is None:
+            self.ctx.message("no controller of yours is loaded: start the lab with --controller FILE.py")
+            return
+        self.settings.user = not self.settings.user
+        who = f"yours ({self.ctx.user.label})" if self.settings.user else "twolink's own"
+        where = "" if self.scene.name in USER_SCENES else " (in follow, wall and spring)"
+        self.ctx.message(f"controller: {who}{where}")
+
+    def key_compare(self, key: str, shift: bool = False) -> None:
+        """G: the ghost of twolink's own controller beside yours."""
+        self.settings.compare = not self.settings.compare
+        extra = ""
+        if self.settings.compare and (self.ctx.user is None or not self.settings.user):
+            extra = " (it runs while your controller drives: --controller FILE.py, then C)"
+        self.ctx.message(f"compare ghost: {'on' if self.settings.compare else 'off'}{extra}")
+
     def key_select(self, key: str, shift: bool = False) -> None:
         """Up, Down: select the previous or next panel row."""
-        self.panel.move_selection(self.settings.scene, -1 if key == "up" else 1)
+        self.panel.move_selection(self.settings.scene, -1 if key == "up" else 1, self.settings)
 
     def key_nudge(self, key: str, shift: bool = False) -> None:
         """Left, Right (Shift: big steps), PgDn, PgUp (big steps): change the selected parameter."""
-        name, index = self.panel.selected_row(self.settings.scene)
+        name, index = self.panel.selected_row(self.settings.scene, self.settings)
         direction = 1 if key in ("right", "page up") else -1
         self.nudge(name, index, direction, shift or key.startswith("page"))
 
@@ -377,7 +482,7 @@ class Lab:
             if action is not None and action[0] in ("select", "nudge"):
                 if action[0] == "select":
                     self.panel.selected = action[1]
-                name, index = self.panel.selected_row(self.settings.scene)
+                name, index = self.panel.selected_row(self.settings.scene, self.settings)
                 self.nudge(name, index, 1 if ev.y > 0 else -1, self.shift)
         elif ev.type == pg.KEYDOWN:
             self.shift = bool(ev.mod & pg.KMOD_SHIFT)
@@ -400,6 +505,11 @@ class Lab:
             self.press(ev.value)
         elif ev.action == "set":
             self.apply_set(ev.value)
+        elif ev.action == "controller":
+            try:
+                self.load_controller(ev.value)
+            except ValueError as exc:
+                self.ctx.message(f"controller not loaded: {_one_line(exc)}")
         self.events_handled += 1
 
     # ------------------------------------------------------------ frame
@@ -455,6 +565,13 @@ class Lab:
                 n = left
         ran = self._run_steps(n, pending)
         self.ctx.time = self.script_time
+        if self.ctx.user is not None:
+            # Your file: a cheap stat every RELOAD_POLL s of the lab's clock (wall time in a window).
+            self._since_poll += elapsed
+            if self._since_poll >= RELOAD_POLL:
+                self._since_poll = 0.0
+                self.poll_user()
+            self._drain_user()
         self.meter.record(elapsed, ran * self.loop.dt)
         self.frames += 1
         if self.render_every_frame:
@@ -499,8 +616,14 @@ class Lab:
             self.scene.advance(n)
         except (SimulationError, ValueError) as exc:
             self.recoveries += 1
-            self.ctx.message(f"{self.scene.name}: {_one_line(exc)}; the scene was reset")
-            self.scene.reset()
+            scene = self.scene
+            if getattr(scene, "user_driving", False):
+                # Your law made the run diverge: the scene restarts and the safe hold drives until a reload.
+                self.ctx.user.fail(f"the simulation failed under your controller: {_one_line(exc)}",
+                                   getattr(scene.sim, "t", None))
+                self._drain_user()
+            self.ctx.message(f"{scene.name}: {_one_line(exc)}; the scene was reset")
+            scene.reset()
 
     def _guarded(self, fn, *args) -> None:
         """Run an input handler; bad input becomes a message, never a crash."""
@@ -575,6 +698,10 @@ class Lab:
         draw_readouts(self.surface, origin, self.fonts, snap, self.meter.fps, self.meter.real_time_factor, avoid)
         draw_bottom(self.surface, pg.Rect(self.view_rect), self.fonts, snap.instruction,
                     self.ctx.messages, self.script_time)
+        if snap.alert:
+            from .hud import draw_alert
+
+            draw_alert(self.surface, pg.Rect(self.view_rect), self.fonts, snap.alert)
         self.panel.draw(self.surface, pg.Rect(self.panel_rect), self.fonts, self.settings, self.settings.scene,
                         self.paused)
         if self.help:

@@ -290,6 +290,29 @@ def draw_arm(surface, view: View, arm, q) -> None:
     disc(surface, EE, pts[2], w * 0.5)
 
 
+GHOST = (150, 200, 255, 110)   # the compare ghost: twolink's own controller, translucent
+_GHOST_LAYER: dict = {}
+
+
+def draw_ghost_arm(surface, view: View, arm, q) -> None:
+    """A translucent arm at ``q`` (the compare ghost), drawn through a cached transparent layer."""
+    size = surface.get_size()
+    layer = _GHOST_LAYER.get(size)
+    if layer is None:
+        _GHOST_LAYER.clear()
+        layer = _GHOST_LAYER[size] = pygame.Surface(size, pygame.SRCALPHA)
+    pts = view.screen_from_world(arm.joint_positions(np.asarray(q, float)))
+    w = max(6.0, min(16.0, view.scale * 0.045))
+    box = pygame.Rect(np.min(pts[:, 0]) - 2 * w, np.min(pts[:, 1]) - 2 * w, np.ptp(pts[:, 0]) + 4 * w,
+                      np.ptp(pts[:, 1]) + 4 * w).clip(layer.get_rect())
+    layer.fill((0, 0, 0, 0), box)
+    for a, b, width in ((pts[0], pts[1], w), (pts[1], pts[2], w * 0.8)):
+        pygame.draw.line(layer, GHOST, a, b, max(int(width), 1))
+    for p, r in ((pts[1], w * 0.6), (pts[2], w * 0.5)):
+        pygame.draw.circle(layer, GHOST, p, max(r, 1.0))
+    surface.blit(layer, box.topleft, box)
+
+
 def draw_ellipse(surface, view: View, arm, q) -> None:
     """The velocity (manipulability) ellipse at the end effector, for a unit joint-rate norm.
 
@@ -510,6 +533,8 @@ def draw_frame(surface, view: View, snap, settings, font=None, points_layer: Poi
             disc(surface, REST, r, 5)
             ring(surface, REST, r, 10)
         draw_base(surface, view, arm.base)
+        if snap.ghost_q is not None:
+            draw_ghost_arm(surface, view, arm, snap.ghost_q)
         draw_arm(surface, view, arm, snap.q)
         if settings.ellipse:
             draw_ellipse(surface, view, arm, snap.q)

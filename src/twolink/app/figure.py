@@ -7,6 +7,14 @@ import numpy as np
 from ..angles import deg_from_rad
 
 
+def _ghost_error(hist: dict):
+    g = hist.get("ghost_ee_error")
+    if g is None:
+        return np.full(len(hist["t"]), np.nan)
+    g = np.asarray(g, float)
+    return np.hypot(g[:, 0], g[:, 1]) * 1e3
+
+
 def save_history_figure(hist: dict, path, title: str = "twolink lab") -> None:
     """Save q, qdot, tau, end-effector error and force over time as a PNG.
 
@@ -44,7 +52,7 @@ def save_history_figure(hist: dict, path, title: str = "twolink lab") -> None:
         (axes[0], [(q[:, 0], "q1"), (q[:, 1], "q2")], "q (deg)"),
         (axes[1], [(qd[:, 0], "q1 rate"), (qd[:, 1], "q2 rate")], "q̇ (deg/s)"),
         (axes[2], [(hist["tau"][:, 0], "τ1"), (hist["tau"][:, 1], "τ2")], "τ (N m)"),
-        (axes[3], [(err_norm, "|ee − target|")], "ee error (mm)"),
+        (axes[3], [(err_norm, "|ee − target|"), (_ghost_error(hist), "twolink's ghost")], "ee error (mm)"),
         (axes[4], [(force[:, 0], "Fx"), (force[:, 1], "Fy"), (np.hypot(force[:, 0], force[:, 1]), "|F|")],
          f"{hist.get('force_label', 'force')} (N)"),
     ]

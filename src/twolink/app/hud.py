@@ -14,7 +14,7 @@ import pygame
 
 from ..angles import deg_from_rad
 from .keys import HELP_ROWS, TOGGLE_KEYS
-from .settings import PARAM_BY_NAME, SCENES
+from .settings import PARAM_BY_NAME, SCENES, USER_PREFIX, USER_SCENES
 
 PANEL_W = 310
 READOUT_W = 330   # typical width of the readout box (px), kept clear by the view when possible
@@ -94,6 +94,8 @@ def _box(width: int, height: int, colour) -> pygame.Surface:
 
 
 def row_label(name: str, index) -> str:
+    if name.startswith(USER_PREFIX):
+        return f"yours: {name[len(USER_PREFIX):]}"
     p = PARAM_BY_NAME[name]
     if index is None:
         return p.label
@@ -123,16 +125,23 @@ class Panel:
         self._surface = None
 
     @staticmethod
-    def rows(scene: str) -> list[tuple[str, int | None]]:
-        return SCENE_ROWS[scene] + COMMON_ROWS
+    def user_rows(scene: str, settings=None) -> list[tuple[str, None]]:
+        """Rows of your controller's PARAMS (after the scene's own, in follow, wall and spring)."""
+        if settings is None or scene not in USER_SCENES:
+            return []
+        return [(p.name, None) for p in settings.user_rows]
 
-    def selected_row(self, scene: str):
-        rows = self.rows(scene)
+    @classmethod
+    def rows(cls, scene: str, settings=None) -> list[tuple[str, int | None]]:
+        return SCENE_ROWS[scene] + cls.user_rows(scene, settings) + COMMON_ROWS
+
+    def selected_row(self, scene: str, settings=None):
+        rows = self.rows(scene, settings)
         self.selected %= len(rows)
         return rows[self.selected]
 
-    def move_selection(self, scene: str, direction: int) -> None:
-        self.selected = (self.selected + direction) % len(self.rows(scene))
+    def move_selection(self, scene: str, direction: int, settings=None) -> None:
+        self.selected = (self.selected + direction) % len(self.rows(scene, settings))
 
     def hit(self, pos):
         """The action under a click: ("scene", name), ("nudge", name, index, dir), ("select", i), ("toggle", attr)."""
@@ -171,11 +180,12 @@ class Panel:
         hint = fonts.small.render("arrow keys, - +, wheel", True, DIM)
         surface.blit(hint, (rect.right - hint.get_width() - 12, y + 5))
         y += 28
-        rows = self.rows(scene)
+        rows = self.rows(scene, settings)
         self.selected %= len(rows)
         row_h = max(20, int(round(25 * fonts.scale)))
+        breaks = {len(SCENE_ROWS[scene]), len(SCENE_ROWS[scene]) + len(self.user_rows(scene, settings))}
         for i, (name, index) in enumerate(rows):
-            if i == len(SCENE_ROWS[scene]):
+            if i in breaks:
                 y += 6
                 pygame.draw.line(surface, (50, 58, 76), (x0, y - 3), (rect.right - 12, y - 3))
             r = pygame.Rect(rect.left + 6, y, rect.width - 12, row_h - 2)
@@ -220,6 +230,8 @@ class Panel:
 
 
 def _row_enabled(settings, scene: str, name: str) -> bool:
+    if name.startswith(USER_PREFIX):
+        return bool(settings.user)
     if scene == "follow":
         if name == "steps":
             return settings.follow_mode == "kinematic"
@@ -359,6 +371,19 @@ def _wrap(string: str, font, width: int) -> list[str]:
             _WRAP.clear()
         _WRAP[key] = out
     return out
+
+
+def draw_alert(surface, view_rect: pygame.Rect, fonts: Fonts, lines) -> None:
+    """A lasting red box at the top right of the world view (your controller failed: what and where)."""
+    width = min(640, view_rect.width - 40)
+    wrapped = [w for line in lines for w in _wrap(line, fonts.small, width - 20)][:12]
+    line_h = fonts.small.get_linesize()
+    h = line_h * len(wrapped) + 14
+    w = max(text_size(fonts.small, t)[0] for t in wrapped) + 24
+    x, y = view_rect.right - w - 12, view_rect.top + 12
+    surface.blit(_box(w, h, (90, 20, 20, 225)), (x, y))
+    for i, t in enumerate(wrapped):
+        surface.blit(render_text(fonts.small, t, (255, 235, 230) if i else BAD), (x + 12, y + 7 + i * line_h))
 
 
 def draw_help(surface, rect: pygame.Rect, fonts: Fonts) -> None:

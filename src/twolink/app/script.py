@@ -19,8 +19,16 @@ lists timed events. Positions are world metres, times are seconds of
     set = { k = 1000, b = 30, mode = "drag", rest = [1.0, 0.2] }
 
 Each event has ``t`` and exactly one of ``move``, ``click``, ``right_click``,
-``key``, ``set``. An optional top-level ``size = [width, height]`` sets the
-window size in pixels.
+``key``, ``set``, ``controller``. An optional top-level ``size = [width, height]``
+sets the window size in pixels.
+
+Your own controller (docs/your-code.md) comes in with a top-level
+``controller = "FILE.py"`` (or ``"FILE.py:NAME"``), or at a time with a
+``controller`` event; a relative path is taken from the script's folder. Its
+``PARAMS`` are set like the lab's own parameters, in a ``set`` table:
+``set = { kp = 300 }``, or ``set = { "your.tf" = 2.0 }`` where the name is
+also one of the lab's (``set.kp = 300`` is the same in TOML's dotted form).
+A name your controller does not have is reported in the lab, not refused.
 """
 
 from __future__ import annotations
@@ -28,16 +36,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+from pathlib import Path
 
 from .keys import KEY_NAMES
-from .settings import SCENES, check_value
+from .settings import SCENES, USER_PREFIX, check_value, is_user_name
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-ACTIONS = ("move", "click", "right_click", "key", "set")
+ACTIONS = ("move", "click", "right_click", "key", "set", "controller")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,9 +79,10 @@ class Script:
     scene: str = "follow"
     events: tuple = ()
     size: tuple | None = None
+    controller: str | None = None   # your controller, FILE.py[:NAME]
 
 
-def load_script(path) -> Script:
+def load_script(path, user_names=()) -> Script:
     """Read and check a script file.
 
     Raises
@@ -90,17 +100,27 @@ def load_script(path) -> Script:
         raise ValueError(f"script {str(path)!r} is not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise ValueError(f"script {str(path)!r} is not valid TOML: not UTF-8 text") from None
-    return parse_script(data, source=str(path))
+    return parse_script(data, source=str(path), folder=Path(path).parent, user_names=user_names)
 
 
-def parse_script(data: dict, source: str = "<script>") -> Script:
-    """Check a script already loaded as a dict (see the module docstring)."""
+def parse_script(data: dict, source: str = "<script>", folder=None, user_names=()) -> Script:
+    """Check a script already loaded as a dict (see the module docstring).
+
+    ``folder`` is where relative ``controller`` paths are taken from (default: as given).
+    ``user_names`` are the ``PARAMS`` of the controller the lab was given; a bare name in
+    ``set`` that is neither the lab's nor one of those is refused unless the script
+    loads a controller itself (its names are known only then).
+    """
     where = f"script {source!r}"
     if not isinstance(data, dict):
         raise ValueError(f"{where}: must be a TOML table")
-    unknown = set(data) - {"scene", "events", "size"}
+    unknown = set(data) - {"scene", "events", "size", "controller"}
     if unknown:
-        raise ValueError(f"{where}: unknown top-level key {sorted(unknown)[0]!r}; expected scene, events, size")
+        raise ValueError(f"{where}: unknown top-level key {sorted(unknown)[0]!r}; expected scene, events, size, "
+                         "controller")
+    controller = data.get("controller")
+    if controller is not None:
+        controller = _controller_path(f"{where}: controller", controller, folder)
     scene = data.get("scene", "follow")
     if scene not in SCENES:
         raise ValueError(f"{where}: scene must be one of {', '.join(SCENES)}, got {scene!r}")
@@ -116,13 +136,28 @@ def parse_script(data: dict, source: str = "<script>") -> Script:
     if not isinstance(raw, list):
         raise ValueError(f"{where}: events must be an array of tables [[events]]")
     events = []
+    loads = controller is not None or any(isinstance(ev, dict) and "controller" in ev for ev in raw)
+    names = None if loads else frozenset(user_names)
     for i, ev in enumerate(raw, start=1):
-        events.append(_parse_event(where, i, ev))
+        events.append(_parse_event(where, i, ev, folder, names))
     events.sort(key=lambda e: (e.t, e.index))
-    return Script(scene=scene, events=tuple(events), size=size)
+    return Script(scene=scene, events=tuple(events), size=size, controller=controller)
 
 
-def _parse_event(where: str, i: int, ev) -> Event:
+def _controller_path(label: str, value, folder) -> str:
+    """A script's ``controller`` value, a relative path taken from the script's folder."""
+    if not isinstance(value, str) or not value.strip():
+        raise ValueError(f"{label} must be a file name FILE.py or FILE.py:NAME, got {value!r}")
+    if folder is None:
+        return value
+    path, sep, name = value.rpartition(":") if ":" in value and not value.endswith(".py") else (value, "", "")
+    if not Path(path).suffix == ".py":
+        path, sep, name = value, "", ""
+    full = Path(path) if Path(path).is_absolute() else Path(folder) / path
+    return f"{full}{sep}{name}"
+
+
+def _parse_event(where: str, i: int, ev, folder=None, user_names=None) -> Event:
     if not isinstance(ev, dict):
         raise ValueError(f"{where}: event {i} must be a table, got {ev!r}")
     t = ev.get("t")
@@ -149,11 +184,21 @@ def _parse_event(where: str, i: int, ev) -> Event:
         if not isinstance(value, str) or value.lower() not in KEY_NAMES:
             raise ValueError(f"{label}: field 'key' must be one of {', '.join(map(repr, KEY_NAMES))}, got {value!r}")
         value = value.lower()
+    elif action == "controller":
+        value = _controller_path(f"{label}: field 'controller'", value, folder)
     else:
         if not isinstance(value, dict) or not value:
             raise ValueError(f"{label}: field 'set' must be a non-empty table of parameters, got {value!r}")
         checked = {}
         for name, v in value.items():
+            if is_user_name(name) and (user_names is None or name.startswith(USER_PREFIX) or name in user_names):
+                # your controller's PARAMS: checked against its ranges in the lab
+                if not _is_number(v):
+                    raise ValueError(f"{label}: field 'set.{name}': your controller's parameters are numbers, "
+                                     f"got {v!r}")
+                bare = name[len(USER_PREFIX):] if name.startswith(USER_PREFIX) else name
+                checked[USER_PREFIX + bare] = float(v)
+                continue
             try:
                 checked[name] = check_value(name, v)
             except ValueError as exc:

@@ -8,6 +8,13 @@ here through :func:`twolink.angles.rad_from_deg` and ``deg_from_rad``.
 Out-of-range values are clamped with a message, never refused; values of the
 wrong type raise ``ValueError`` naming the parameter (that is what makes a
 script malformed).
+
+A user's controller file (``twolink lab --controller FILE.py``) brings its own
+``PARAMS``; :meth:`Settings.set_user_params` turns each into a dynamic
+:class:`Param` row named ``your.NAME`` (:data:`USER_PREFIX`), shown in the
+follow, wall and spring panels and set, nudged and clamped like the fixed
+rows. In a script's ``set`` table a user parameter may be written without the
+prefix when its name is not one of the lab's own (:meth:`Settings.resolve`).
 """
 
 from __future__ import annotations
@@ -65,6 +72,26 @@ PARAMS = (
 )
 PARAM_BY_NAME = {p.name: p for p in PARAMS}
 SET_NAMES = tuple(PARAM_BY_NAME)
+USER_PREFIX = "your."                        # panel rows and script names of a user controller's PARAMS
+USER_SCENES = ("follow", "wall", "spring")   # scenes the user's controller can drive
+
+
+def user_param(name: str, default: float, lo: float, hi: float) -> Param:
+    """The panel row of one of a user file's ``PARAMS`` entries: ``(default, low, high)``."""
+    span = hi - lo
+    if math.isfinite(span) and span > 0:
+        step = 10.0 ** math.floor(math.log10(span / 50.0))
+    else:
+        step = 10.0 ** math.floor(math.log10(abs(default))) / 10.0 if default else 0.1
+    return Param(USER_PREFIX + name, name, "", "float", lo, hi, step, scenes=USER_SCENES)
+
+
+def is_user_name(name) -> bool:
+    """Whether ``name`` is a user parameter in a script (``your.NAME``, or a bare name the lab does not use)."""
+    if not isinstance(name, str):
+        return False
+    bare = name[len(USER_PREFIX):] if name.startswith(USER_PREFIX) else name
+    return bare.isidentifier() and (name.startswith(USER_PREFIX) or name not in PARAM_BY_NAME)
 
 
 @dataclasses.dataclass
@@ -99,6 +126,41 @@ class Settings:
     ellipse: bool = False
     boundary: bool = False
     use_limits: bool = False  # apply the joint ranges in follow / wall / spring too
+    user: bool = False        # your controller drives the arm (key C), when one is loaded
+    compare: bool = False     # the reference controller's ghost arm beside yours (key G)
+    # Your controller's PARAMS: dynamic rows (Param named "your.NAME") and their values, both tuples so
+    # that the panel's cache sees every change.
+    user_rows: tuple = ()
+    user_values: tuple = ()
+
+    def param(self, name: str) -> Param:
+        """The :class:`Param` of ``name``: a fixed row, or one of the user's (``your.NAME``)."""
+        p = PARAM_BY_NAME.get(name)
+        if p is None:
+            for row in self.user_rows:
+                if row.name == name:
+                    return row
+            raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(self.names())}")
+        return p
+
+    def names(self) -> tuple:
+        """Every name :meth:`set` accepts now."""
+        return SET_NAMES + tuple(row.name for row in self.user_rows)
+
+    def resolve(self, name: str) -> str:
+        """``name`` as a row name: a bare user parameter ``kp`` becomes ``your.kp`` (lab names win)."""
+        if name in PARAM_BY_NAME or name.startswith(USER_PREFIX):
+            return name
+        return USER_PREFIX + name
+
+    def set_user_params(self, specs: dict, values: dict) -> None:
+        """Make the user's ``PARAMS`` (``{name: (default, lo, hi)}``) the dynamic rows, with ``values``."""
+        self.user_rows = tuple(user_param(k, *spec) for k, spec in specs.items())
+        self.user_values = tuple((USER_PREFIX + k, float(values.get(k, spec[0]))) for k, spec in specs.items())
+
+    def user_params(self) -> dict:
+        """The user's parameter values by their own names (without ``your.``)."""
+        return {k[len(USER_PREFIX):]: v for k, v in self.user_values}
 
     @property
     def g(self) -> float:
@@ -112,9 +174,11 @@ class Settings:
     # ------------------------------------------------------------ display values
     def display(self, name: str):
         """The value of ``name`` in display units (degrees for angles)."""
-        p = PARAM_BY_NAME[name]
+        p = self.param(name)
         if name == "mode":
             return self.mode_of(self.scene) or self.follow_mode
+        if name.startswith(USER_PREFIX):
+            return dict(self.user_values)[name]
         v = getattr(self, name)
         if p.degrees:
             if p.kind == "span":
@@ -124,7 +188,9 @@ class Settings:
 
     def format(self, name: str, index: int | None = None) -> str:
         """Text for the panel, with the unit."""
-        p = PARAM_BY_NAME[name]
+        p = self.param(name)
+        if name.startswith(USER_PREFIX):
+            return f"{self.display(name):.6g}"
         v = self.display(name)
         if p.kind == "bool":
             return ("on" if v else "off") + (f" ({self.g_on:g} m/s^2)" if name == "gravity" and v else "")
@@ -162,11 +228,16 @@ class Settings:
             If ``name`` is unknown or ``value`` has the wrong type or an
             unknown choice; the message names the parameter.
         """
-        p = PARAM_BY_NAME.get(name)
-        if p is None:
-            raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(SET_NAMES)}")
-        value = check_value(name, value)
+        name = self.resolve(name)
+        p = self.param(name)
         messages: list[str] = []
+        if name.startswith(USER_PREFIX):
+            if not _is_number(value):
+                raise ValueError(f"{name} must be a number in [{p.lo:g}, {p.hi:g}], got {value!r}")
+            v = self._clamp(p, name, float(value), p.lo, p.hi, messages)
+            self.user_values = tuple((k, v if k == name else x) for k, x in self.user_values)
+            return messages
+        value = check_value(name, value)
         if name == "mode":
             if value in FOLLOW_MODES:
                 self.follow_mode = value
@@ -222,7 +293,7 @@ class Settings:
 
     def nudge(self, name: str, direction: int, big: bool = False, index: int | None = None) -> list[str]:
         """One keyboard/widget step of ``name`` up (+1) or down (-1); returns clamp messages."""
-        p = PARAM_BY_NAME[name]
+        p = self.param(name)
         direction = 1 if direction > 0 else -1
         if name == "mode":
             modes = SPRING_MODES if self.scene == "spring" else FOLLOW_MODES

@@ -408,6 +408,13 @@ class UserController(Controller):
             self._note(f"not reloaded: {text}")
         return None if arm is None else self.hold(arm, q, qd)
 
+    def fail(self, message: str, t=None) -> None:
+        """Record a failure found outside the call (e.g. the run diverged under this law); the safe hold takes over.
+
+        Raises :class:`UserRuntimeError` in strict mode, as any other failure does.
+        """
+        self._fail(message, t)
+
     def _note(self, text):
         self.messages.append(text)
         del self.messages[:-20]

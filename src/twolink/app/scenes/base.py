@@ -51,6 +51,8 @@ class LabContext:
         self._arm_key = None
         self._limits = None
         self._limits_key = None
+        self.user = None          # your controller (a twolink.control.UserController), if one is loaded
+        self.user_owner = None    # the scene that last started it (its reset ran from that scene's state)
 
     def message(self, text: str) -> None:
         """Show ``text`` to the user (the HUD fades it after a few seconds)."""
@@ -119,8 +121,15 @@ class Frame:
     points: np.ndarray | None = None          # workspace sweep (N, 2)
     boundary: list | None = None              # polylines (M, 2)
     trail: np.ndarray | None = None
+    ghost_q: np.ndarray | None = None         # the compare ghost's joint angles (twolink's own controller)
+    alert: tuple = ()                         # lines of a lasting warning (your controller failed)
     instruction: str = ""
     readouts: list = dataclasses.field(default_factory=list)  # extra (label, text) lines
+
+
+def file_label(label: str) -> str:
+    """The file name of a controller's label (``dir/file.py:NAME`` -> ``file.py:NAME``)."""
+    return label.replace("\\", "/").rsplit("/", 1)[-1]
 
 
 class Scene:
@@ -136,6 +145,9 @@ class Scene:
         self.trail = collections.deque(maxlen=int(round(TRAIL_SECONDS / HISTORY_PERIOD)))
         self._k = 0
         self._next_sample = 0
+        self.ghost = None          # Simulator of the compare ghost, or None
+        self._user_on = False      # your controller drives this scene's arm now
+        self._user_goal_key = None
         self.reset()
 
     # ----------------------------------------------------------- lifecycle
@@ -157,6 +169,9 @@ class Scene:
         self._next_sample = 0
         self.history.clear()
         self.trail.clear()
+        self.ghost = None
+        self._user_on = False
+        self._user_goal_key = None
 
     @property
     def t(self) -> float:
@@ -171,6 +186,7 @@ class Scene:
         the scene asked for control back (:meth:`_steps_to_event`).
         """
         period = max(int(round(HISTORY_PERIOD / self.ctx.dt)), 1)
+        self.sync_user()
         while n > 0:
             if self._k >= self._next_sample:
                 self._record()
@@ -188,6 +204,128 @@ class Scene:
     def _physics(self, k: int) -> None:
         """Run ``k`` physics steps (scenes with dynamics override this)."""
 
+    # ----------------------------------------------------------- your controller and the ghost
+    # Scenes that your controller can drive (follow, wall, spring) keep a Simulator ``self.sim`` whose
+    # ``controller`` is always the scene's own; while yours drives, it takes the controller's place for
+    # the steps only (:meth:`_step_sim`), and the scene's own is replanned from the arm's state when it
+    # takes over again (:meth:`_resume_builtin`).
+    user_capable = False
+
+    def user_goal(self):
+        """``(target, force)`` for your controller now (m, N), or None where the scene's own drives."""
+        return None
+
+    def _reference(self, target, force):
+        """A fresh instance of twolink's own controller for this goal (the compare ghost's)."""
+        raise NotImplementedError
+
+    def _resume_builtin(self) -> None:
+        """The scene's own controller takes over again: replan it from the arm's current state."""
+
+    @property
+    def user_driving(self) -> bool:
+        """Whether your controller drives the arm now."""
+        return self._user_on and self.ctx.user is not None
+
+    def driver(self):
+        """The controller that drives the arm now (yours or the scene's own)."""
+        return self.ctx.user if self.user_driving else self.sim.controller
+
+    def sync_user(self) -> None:
+        """Hand the arm to your controller or back, and pass it the scene's goal (called before each advance)."""
+        if not self.user_capable:
+            return
+        user = self.ctx.user
+        goal = self.user_goal() if (user is not None and self.settings.user) else None
+        sim = self.sim
+        if goal is None:
+            if self._user_on:
+                self._user_on = False
+                self.ghost = None
+                self._resume_builtin()
+            return
+        target, force = (np.asarray(v, dtype=float) for v in goal)
+        key = (target.tobytes(), force.tobytes())
+        if not self._user_on or self.ctx.user_owner is not self:
+            # Take over from the arm's state: your reset() runs there, the ghost starts there.
+            self._user_on = True
+            self.ctx.user_owner = self
+            user.set_goal(target=target, force=force)
+            user.reset(sim.arm, sim.t, sim.q, sim.qd)
+            self._user_goal_key = key
+            self._start_ghost(target, force)
+        elif key != self._user_goal_key:
+            self._user_goal_key = key
+            user.set_goal(target=target, force=force, arm=sim.arm, t=sim.t, q=sim.q, qd=sim.qd)
+            if self.ghost is not None:
+                g = self.ghost
+                g.controller = self._reference(target, force)
+                g.controller.reset(g.arm, g.t, g.q, g.qd)
+        if self.settings.compare and self.ghost is None:
+            self._start_ghost(target, force)
+        elif not self.settings.compare:
+            self.ghost = None
+
+    def user_reloaded(self) -> None:
+        """Your file was reloaded: its reset() runs from the arm's current state."""
+        if self.user_driving and self.ctx.user_owner is self:
+            sim = self.sim
+            self.ctx.user.reset(sim.arm, sim.t, sim.q, sim.qd)
+
+    def _start_ghost(self, target, force) -> None:
+        """The compare ghost: twolink's own controller from the arm's state now, in the same physics."""
+        from ...sim import Simulator
+
+        if not self.settings.compare:
+            self.ghost = None
+            return
+        sim = self.sim
+        self.ghost = Simulator(sim.arm, self._reference(target, force), q0=sim.q, qd0=sim.qd, dt=sim.dt,
+                               env=sim.env, t0=sim.t)
+
+    def _step_sim(self, k: int) -> None:
+        """``k`` steps of the arm (driven by yours or the scene's own controller) and of the ghost."""
+        sim = self.sim
+        if self.user_driving:
+            own, sim.controller = sim.controller, self.ctx.user
+            try:
+                sim.step(k)
+            finally:
+                sim.controller = own
+        else:
+            sim.step(k)
+        g = self.ghost
+        if g is not None:
+            g.arm, g.env = sim.arm, sim.env
+            g.step(k)
+
+    def user_readouts(self, st) -> tuple[list, tuple]:
+        """Readout lines and the lasting alert about your controller and the ghost."""
+        user = self.ctx.user
+        if not self.user_capable or user is None:
+            return [], ()
+        lines, alert = [], ()
+        if not self.user_driving:
+            why = "C: yours" if not self.settings.user else "this stage"
+            lines.append(("controller:", f"twolink's  ({why})"))
+            return lines, alert
+        state = "HOLDING (safe hold)" if user.failed else "running"
+        lines.append(("controller:", f"yours, {file_label(user.label)}  {state}"))
+        if user.failed and user.error:
+            alert = ("Your controller failed; the arm is in the safe hold (gravity compensation + damping).",
+                     *user.error.splitlines(), "Save the file to reload it.")
+        elif user.slow:
+            lines.append(("slow:", user.slow))
+        target = st.get("target")
+        g = self.ghost
+        if g is not None:
+            ee, gee = self.sim.arm.fk(self.sim.q), g.arm.fk(g.q)
+            lines.append(("ghost:", f"tips {np.hypot(*(ee - gee)) * 1e3:.1f} mm apart"))
+            if target is not None:
+                lines.append(("tracking error", f"yours {np.hypot(*(ee - target)) * 1e3:.1f} mm, "
+                                                f"twolink's {np.hypot(*(gee - target)) * 1e3:.1f} mm"))
+        return lines, alert
+
     def _steps_to_event(self) -> int:
         """Most steps to run before the scene needs control back (e.g. a phase change)."""
         return 1 << 30
@@ -201,14 +339,21 @@ class Scene:
         err = np.asarray(st["ee"]) - np.asarray(target) if target is not None else np.full(2, np.nan)
         force = st.get("force")
         force = np.zeros(2) if force is None else np.asarray(force, dtype=float)
-        self.history.append((self.t, *st["q"], *st["qd"], *st["torques"], *err, *force))
+        g = self.ghost
+        gerr = (np.asarray(g.arm.fk(g.q)) - np.asarray(target)) if g is not None and target is not None \
+            else np.full(2, np.nan)
+        self.history.append((self.t, *st["q"], *st["qd"], *st["torques"], *err, *force, *gerr))
         self.trail.append(np.asarray(st["ee"], dtype=float).copy())
 
     def history_arrays(self) -> dict:
-        """The last 10 s as arrays: t (N,), q, qd, tau, ee_error, force (N, 2)."""
-        h = np.array(self.history, dtype=float).reshape(-1, 11)
+        """The last 10 s as arrays: t (N,), q, qd, tau, ee_error, force, ghost_ee_error (N, 2).
+
+        ``ghost_ee_error`` is the compare ghost's tip error (NaN where there was no ghost).
+        """
+        h = np.array(self.history, dtype=float).reshape(-1, 13)
         return {"t": h[:, 0], "q": h[:, 1:3], "qd": h[:, 3:5], "tau": h[:, 5:7],
-                "ee_error": h[:, 7:9], "force": h[:, 9:11], "force_label": self.force_label}
+                "ee_error": h[:, 7:9], "force": h[:, 9:11], "ghost_ee_error": h[:, 11:13],
+                "force_label": self.force_label}
 
     force_label = "force"
 
@@ -270,6 +415,21 @@ class Scene:
         st = self.state()
         vals = [st["q"], st["qd"], st["ee"], st["torques"]]
         return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals)
+
+    def user_report(self) -> dict:
+        """Your controller's part of the report (empty without one)."""
+        user = self.ctx.user
+        if not self.user_capable or user is None:
+            return {}
+        out = {"controller": "yours" if self.user_driving else "twolink", "user_failed": bool(user.failed),
+               "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads}
+        g = self.ghost
+        if g is not None:
+            out["ghost_q"] = np.asarray(g.q, float).tolist()
+            out["ghost_qd"] = np.asarray(g.qd, float).tolist()
+            out["ghost_ee"] = np.asarray(g.arm.fk(g.q), float).tolist()
+            out["ghost_t"] = float(g.t)
+        return out
 
     def _trail_array(self):
         if not self.settings.trail or len(self.trail) < 2:

@@ -21,6 +21,7 @@ class FollowScene(Scene):
     name = "follow"
     modes = ("kinematic", "dynamic")
     force_label = "force"
+    user_capable = True
 
     def reset(self) -> None:
         from ...sim import Simulator
@@ -28,6 +29,28 @@ class FollowScene(Scene):
         super().reset()
         self.sim = Simulator(self.arm, None, q0=Q_START, dt=self.ctx.dt)
         self.aim = None          # the cursor position the controller aims at
+        self._goal_cache = (None, None)
+        self._install_controller()
+
+    # ------------------------------------------------------------ your controller
+    def user_goal(self):
+        """The cursor's closest reachable point (before the cursor moves: where the tip started)."""
+        from ...workspace import closest_reachable
+
+        p = self.aim if self.aim is not None else self.sim.arm.fk(np.asarray(Q_START))
+        key = (np.asarray(p, float).tobytes(), self.sim.arm, self.ctx.limits())
+        if self._goal_cache[0] != key:
+            point = np.asarray(closest_reachable(self.sim.arm, p, self.ctx.limits()).point, float)
+            self._goal_cache = (key, point)
+        return self._goal_cache[1], np.zeros(2)
+
+    def _reference(self, target, force):
+        from ...control import ComputedTorque
+
+        # The ghost moves along a joint-space quintic (a straight line may not exist from its state).
+        return ComputedTorque(target=target, tf=self.settings.tf, joint_limits=self.ctx.limits())
+
+    def _resume_builtin(self) -> None:
         self._install_controller()
 
     # ------------------------------------------------------------ control
@@ -103,12 +126,12 @@ class FollowScene(Scene):
                 self._retarget()
 
     def _physics(self, k: int) -> None:
-        self.sim.step(k)
+        self._step_sim(k)
 
     # ------------------------------------------------------------ output
     def _torques(self):
         sim = self.sim
-        if self.mode == "kinematic":
+        if self.mode == "kinematic" and not self.user_driving:
             # No dynamics are simulated: show the static torque that would hold the pose.
             return sim.arm.gravity(sim.q)
         return sim.tau
@@ -116,6 +139,8 @@ class FollowScene(Scene):
     def state(self) -> dict:
         sim = self.sim
         reached = getattr(sim.controller, "reached", None)
+        if self.user_driving:
+            reached = self.ctx.user.goal.target
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": self._torques(),
                 "target": None if self.aim is None else reached, "force": None}
 
@@ -126,8 +151,10 @@ class FollowScene(Scene):
         if self.cursor is not None and st["target"] is not None:
             if np.hypot(*(np.asarray(st["target"]) - self.cursor)) > 1e-6:
                 reach_line = (self.cursor, np.asarray(st["target"]))
-        readouts = []
-        if self.mode == "kinematic":
+        readouts, alert = self.user_readouts(st)
+        if self.user_driving:
+            pass
+        elif self.mode == "kinematic":
             readouts.append(("kinematic:", f"N = {self.settings.steps} steps of 20 ms; tau = static G(q)"))
         else:
             path = "straight line" if self.settings.path == "line" else "joint-space quintic"
@@ -140,4 +167,10 @@ class FollowScene(Scene):
         return Frame(scene=self.name, mode=self.mode, t=self.t, arm=sim.arm, q=sim.q.copy(), qd=sim.qd.copy(),
                      ee=st["ee"], torques=np.asarray(st["torques"]), energy=sim.arm.energy(sim.q, sim.qd),
                      target=st["target"], cursor=self.cursor, reach_line=reach_line,
-                     trail=self._trail_array(), instruction=instruction, readouts=readouts)
+                     trail=self._trail_array(), instruction=instruction, readouts=readouts, alert=alert,
+                     ghost_q=None if self.ghost is None else self.ghost.q.copy())
+
+    def report(self) -> dict:
+        rep = super().report()
+        rep.update(self.user_report())
+        return rep

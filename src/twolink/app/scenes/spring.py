@@ -33,6 +33,7 @@ class SpringScene(Scene):
     name = "spring"
     modes = ("location", "drag")
     force_label = "spring force"
+    user_capable = True
 
     def reset(self) -> None:
         from ...sim import Simulator
@@ -42,6 +43,22 @@ class SpringScene(Scene):
         # Start at rest at the equilibrium (or the pose closest to it).
         q0 = closest_reachable(self.arm, self.rest, None).q
         self.sim = Simulator(self.arm, None, q0=q0, dt=self.ctx.dt)
+        self._install()
+
+    # ------------------------------------------------------------ your controller
+    def user_goal(self):
+        """The equilibrium point (its closest reachable point)."""
+        from ...workspace import closest_reachable
+
+        return np.asarray(closest_reachable(self.sim.arm, self.rest, self.ctx.limits()).point, float), np.zeros(2)
+
+    def _reference(self, target, force):
+        from ...control import Impedance
+
+        s = self.settings
+        return Impedance(k=s.k, b=s.b, rest=self.rest, tf=s.tf, joint_limits=self.ctx.limits())
+
+    def _resume_builtin(self) -> None:
         self._install()
 
     @property
@@ -65,11 +82,15 @@ class SpringScene(Scene):
     # ------------------------------------------------------------ input
     def on_move(self, p) -> None:
         super().on_move(p)
-        if self.phase == "drag":
+        if self.phase == "drag" and not self.user_driving:
             self.sim.controller.drag(self.cursor)
 
     def on_click(self, p) -> None:
         super().on_click(p)
+        if self.user_driving:
+            self.ctx.message("spring: your controller drives the arm to the equilibrium; right-click moves it "
+                             "(C: twolink's own)")
+            return
         sim, ctrl = self.sim, self.sim.controller
         if self.mode == "location":
             ctrl.move_to(sim.arm, self.cursor, sim.t, sim.q, sim.qd, tf=self.settings.tf)
@@ -97,13 +118,15 @@ class SpringScene(Scene):
             return
         if names & {"k", "b"}:
             ctrl.set_gains(k=self.settings.k, b=self.settings.b)
+            if self.ghost is not None:
+                self.ghost.controller.set_gains(k=self.settings.k, b=self.settings.b)
         if "rest" in names:
             ctrl.rest = self.rest.copy()
         if "tf" in names:
             ctrl.tf = np.asarray(self.settings.tf, float)
 
     def _physics(self, k: int) -> None:
-        self.sim.step(k)
+        self._step_sim(k)
 
     # ------------------------------------------------------------ output
     def spring_force(self) -> np.ndarray | None:
@@ -134,6 +157,8 @@ class SpringScene(Scene):
             target = ctrl.drag_target
         else:
             target = self.rest
+        if self.user_driving:
+            target = self.ctx.user.goal.target
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": sim.tau, "target": target,
                 "force": self.spring_force()}
 
@@ -144,6 +169,7 @@ class SpringScene(Scene):
         rep.update(rest=self.rest.tolist(), phase=self.phase, k=self.settings.k, b=self.settings.b,
                    spring_force=None if f is None else f.tolist(),
                    release_pull=None if pull is None else pull.tolist())
+        rep.update(self.user_report())
         return rep
 
     def _damping_ratio(self):
@@ -166,6 +192,8 @@ class SpringScene(Scene):
         zeta = self._damping_ratio()
         if zeta is not None:
             readouts.append(("damping ratio", f"{zeta:.2f} (at the equilibrium)"))
+        extra, alert = self.user_readouts(st)
+        readouts += extra
         pull = self.release_pull()
         if pull is not None:
             readouts.append(("pull on release", f"{np.hypot(*pull):.2f} N (spring k times stretch)"))
@@ -176,5 +204,7 @@ class SpringScene(Scene):
                      ee=ee, torques=np.asarray(sim.tau), energy=sim.arm.energy(sim.q, sim.qd),
                      target=st["target"], draw_target=phase == "move", cursor=self.cursor,
                      force=st["force"], force_label=label, rest=self.rest, spring=(self.rest, ee),
-                     grabbed=phase == "drag", trail=self._trail_array(), instruction=INSTRUCTIONS[key],
-                     readouts=readouts)
+                     grabbed=phase == "drag", trail=self._trail_array(), readouts=readouts, alert=alert,
+                     instruction=("Your controller drives the arm to the equilibrium.  Right-click moves it."
+                                  if self.user_driving else INSTRUCTIONS[key]),
+                     ghost_q=None if self.ghost is None else self.ghost.q.copy())

@@ -31,6 +31,7 @@ INSTRUCTIONS = {
 }
 # Stage 4 by the controller's phase: the push starts only once the approach touches the wall.
 PUSH_INSTRUCTIONS = {
+    "yours": "Your controller pushes: goal.target is the point, goal.force is F along the normal.",
     "move": "Moving to a point in front of the wall.  Click 5 starts over.",
     "approach": "Approaching the wall along its normal until it is touched.  Click 5 starts over.",
 }
@@ -41,6 +42,7 @@ class WallScene(Scene):
 
     name = "wall"
     force_label = "contact force"
+    user_capable = True
 
     def reset(self) -> None:
         from ...sim import Simulator
@@ -53,6 +55,38 @@ class WallScene(Scene):
         self.push = None
         self.sim = Simulator(self.arm, None, q0=Q_START, dt=self.ctx.dt)
         self._hold()
+
+    # ------------------------------------------------------------ your controller
+    def user_goal(self):
+        """Stage 4: the contact point and F along the wall's normal (into the wall); stage 0: the cursor."""
+        from ...sim import Wall
+        from ...workspace import closest_reachable
+
+        if self.stage == 4 and self.push is not None:
+            n = Wall(tuple(self.a), tuple(self.b)).normal(self.sim.arm.base)
+            return np.asarray(self.point, float), float(self.settings.force) * n
+        if self.stage == 0 and self.cursor is not None:
+            return np.asarray(closest_reachable(self.sim.arm, self.cursor, self.ctx.limits()).point, float), \
+                np.zeros(2)
+        return None
+
+    def _reference(self, target, force):
+        from ...control import ComputedTorque, WallPush
+        from ...sim import Wall
+
+        if self.stage == 4:
+            return WallPush(wall=Wall(tuple(self.a), tuple(self.b)), point=tuple(self.point),
+                            force=self.settings.force, tf=self.settings.tf)
+        return ComputedTorque(target=target, tf=self.settings.tf, joint_limits=self.ctx.limits())
+
+    def _resume_builtin(self) -> None:
+        sim = self.sim
+        if self.stage == 0:
+            self._follow_or_hold(self.cursor)
+        elif self.stage == 4 and self.push is not None:
+            self.push.reset(sim.arm, sim.t, sim.q, sim.qd)
+        else:
+            self._hold()
 
     # ------------------------------------------------------------ controllers
     def _follow_or_hold(self, target=None):
@@ -194,7 +228,7 @@ class WallScene(Scene):
         return abs(rel[0] * u[1] - rel[1] * u[0]) < 1e-6
 
     def _physics(self, k: int) -> None:
-        self.sim.step(k)
+        self._step_sim(k)
 
     # ------------------------------------------------------------ output
     def state(self) -> dict:
@@ -204,6 +238,8 @@ class WallScene(Scene):
             target = self.point
         elif self.stage == 0 and self.cursor is not None:
             target = getattr(sim.controller, "reached", None)
+            if self.user_driving:
+                target = self.ctx.user.goal.target
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": sim.tau, "target": target,
                 "force": sim.f_contact}
 
@@ -221,7 +257,8 @@ class WallScene(Scene):
             rep["normal"] = n.tolist()
             rep["normal_force"] = float(np.dot(sim.f_contact, n))
         rep["force_setpoint"] = self.settings.force
-        rep["phase"] = getattr(sim.controller, "phase", "")
+        rep["phase"] = getattr(self.driver(), "phase", "")
+        rep.update(self.user_report())
         return rep
 
     def snapshot(self) -> Frame:
@@ -236,6 +273,11 @@ class WallScene(Scene):
         f = np.asarray(sim.f_contact, float)
         phase = getattr(sim.controller, "phase", "")
         readouts = [("clicks", f"{self.stage} of 4  (controller: {phase})")]
+        extra, alert = self.user_readouts(st)
+        if self.user_driving:
+            phase = "yours"
+            readouts = [("clicks", f"{self.stage} of 4")]
+        readouts += extra
         if self.stage == 4:
             start = self.point
             if np.hypot(*f) > 1e-6:
@@ -250,6 +292,7 @@ class WallScene(Scene):
                      arrow=arrow, wall=wall, wall_preview=preview,
                      wall_points=tuple(p for p in (self.a,) if p is not None and self.b is None),
                      projected=projected, contact_point=self.point if self.stage == 4 else None,
-                     trail=self._trail_array(), readouts=readouts,
+                     trail=self._trail_array(), readouts=readouts, alert=alert,
+                     ghost_q=None if self.ghost is None else self.ghost.q.copy(),
                      instruction=PUSH_INSTRUCTIONS.get(phase, INSTRUCTIONS[4]) if self.stage == 4
                      else INSTRUCTIONS[self.stage])
