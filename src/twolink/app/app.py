@@ -134,12 +134,12 @@ class Lab:
             If the file cannot be used (:class:`twolink.usercode.UserCodeError`) or a
             parameter is unknown or out of its range.
         """
-        from ..control.user import UserController
+        from ..control.user import LAB_PERIOD, UserController
 
         if isinstance(source, UserController):
             user = source
         else:
-            user = UserController(source, params=params, budget=1.0 / 60.0)
+            user = UserController(source, params=params, budget=1.0 / 60.0, period=LAB_PERIOD)
         if user.strict:
             raise ValueError("the lab runs your controller with its safety net: give it strict=False")
         self.ctx.user = user
@@ -149,6 +149,8 @@ class Lab:
         self.panel.selected = 0
         self.ctx.message(f"your controller: {user.label} drives follow, wall and spring (C: twolink's own)")
         self._drain_user()
+        if self.scene is not None:
+            self._guarded(self.scene.sync_user)
 
     def _drain_user(self) -> None:
         user = self.ctx.user
@@ -414,6 +416,7 @@ class Lab:
         who = f"yours ({self.ctx.user.label})" if self.settings.user else "twolink's own"
         where = "" if self.scene.name in USER_SCENES else " (in follow, wall and spring)"
         self.ctx.message(f"controller: {who}{where}")
+        self._guarded(self.scene.sync_user)
 
     def key_compare(self, key: str, shift: bool = False) -> None:
         """G: the ghost of twolink's own controller beside yours."""
@@ -422,6 +425,7 @@ class Lab:
         if self.settings.compare and (self.ctx.user is None or not self.settings.user):
             extra = " (it runs while your controller drives: --controller FILE.py, then C)"
         self.ctx.message(f"compare ghost: {'on' if self.settings.compare else 'off'}{extra}")
+        self._guarded(self.scene.sync_user)
 
     def key_select(self, key: str, shift: bool = False) -> None:
         """Up, Down: select the previous or next panel row."""

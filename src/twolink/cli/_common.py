@@ -288,3 +288,39 @@ class Progress:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+
+
+def add_controller_args(parser, compare_help: str) -> None:
+    """``--controller FILE.py[:NAME] --set NAME=VALUE ... --compare`` (your own controller)."""
+    g = parser.add_argument_group("your controller (docs/your-code.md)")
+    g.add_argument("--controller", metavar="FILE.py[:NAME]",
+                   help="a Python file with torque(t, q, qd, goal, arm) or a twolink.Controller subclass; "
+                        "it runs with your own rights, and nothing but the file you name is executed")
+    g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a value for one of the file's PARAMS (repeatable)")
+    g.add_argument("--compare", action="store_true", help=compare_help)
+
+
+def parse_sets(items) -> dict:
+    """``["kp=300", ...]`` from ``--set`` as ``{"kp": 300.0}``; the ranges are the controller's to check."""
+    out = {}
+    for item in items or ():
+        name, sep, value = str(item).partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ValueError(f"--set must be NAME=VALUE, got {item!r}")
+        try:
+            x = float(value)
+        except ValueError:
+            raise ValueError(f"--set {name}: {value.strip()!r} is not a number") from None
+        if not math.isfinite(x):
+            raise ValueError(f"--set {name}: must be a finite number, got {value.strip()!r}")
+        out[name] = x
+    return out
+
+
+def load_user_controller(source, sets, strict: bool, period=None):
+    """Your controller from ``--controller`` with the ``--set`` values (errors are ValueErrors: exit 2)."""
+    from ..control.user import UserController
+
+    return UserController(source, params=parse_sets(sets), strict=strict, period=period)

@@ -13,9 +13,11 @@ import sys
 from ._common import (
     Progress,
     add_arm_args,
+    add_controller_args,
     add_file_output,
     check_input_path,
     load_args_config,
+    load_user_controller,
     plan_outputs,
     write_json,
 )
@@ -61,6 +63,7 @@ def register(subparsers) -> None:
     g.add_argument("--angles", choices=("absolute", "relative"), help="convention of the joint ranges")
     g.add_argument("--gravity", choices=("on", "off"), help="gravity on or off")
     add_arm_args(p)
+    add_controller_args(p, "show the ghost of twolink's own controller beside yours (key G)")
     p.set_defaults(handler=run_lab)
 
     d = subparsers.add_parser(
@@ -135,11 +138,21 @@ def run_lab(args) -> int:
     check_dir("--save-dir", args.save_dir)
     if args.fallback_demo is not None:
         check_dir("--fallback-demo", args.fallback_demo)
+    from ..control.user import LAB_PERIOD
+
+    user = None
+    if args.controller is not None:
+        user = load_user_controller(args.controller, args.set, strict=False, period=LAB_PERIOD)
     script = None
     if args.script is not None:
         from ..app.script import load_script
 
-        script = load_script(check_input_path("--script", args.script))
+        script = load_script(check_input_path("--script", args.script),
+                             user_names=() if user is None else tuple(user.specs))
+        if user is None and script.controller is not None:
+            user = load_user_controller(script.controller, args.set, strict=False, period=LAB_PERIOD)
+    if user is None and args.set:
+        raise ValueError("--set gives values to your controller's PARAMS: it needs --controller FILE.py")
     headless = bool(args.headless)
     until = args.until
     if headless and until is None:
@@ -169,7 +182,8 @@ def run_lab(args) -> int:
     from ..app.app import DEFAULT_SIZE, Lab
 
     try:
-        lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir)
+        lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir,
+                  controller=user, compare=args.compare)
     except WindowError as exc:
         if args.fallback_demo:
             print(f"twolink lab: cannot open a window ({exc}); rendering the demo instead.")

@@ -55,6 +55,7 @@ __all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_D
 HOLD_DAMPING_RATE = 6.0     # 1/s: joint damping of the safe hold, relative to each joint's inertia
 DEFAULT_TIMEOUT = 0.5       # s of CPU time: a call that computes longer is interrupted
 DEFAULT_BUDGET = 1.0 / 60.0  # s: a call slower than this (a frame at 60 fps) is reported
+LAB_PERIOD = 0.004          # s: the lab calls your law at 250 Hz and holds its torque in between
 
 
 class UserRuntimeError(RuntimeError):
@@ -164,6 +165,11 @@ class UserController(Controller):
         Seconds above which a call is reported as slow (:attr:`slow`).
     model : Arm, optional
         The arm model the safe hold uses (default the simulated arm).
+    period : float, optional
+        Seconds between calls of your law; in between its last torque is held (a
+        zero-order hold, as a robot's control loop does). None calls it at every
+        controller tick. The lab uses :data:`LAB_PERIOD` so that a law written in
+        plain Python keeps up with real time.
 
     Attributes
     ----------
@@ -180,8 +186,12 @@ class UserController(Controller):
     phase = "run"
 
     def __init__(self, source, params=None, strict: bool = False, timeout: float = DEFAULT_TIMEOUT,
-                 budget: float = DEFAULT_BUDGET, model=None):
+                 budget: float = DEFAULT_BUDGET, model=None, period: float | None = None):
         super().__init__(model)
+        if period is not None and not (isinstance(period, (int, float)) and 0.0 < period < 1.0):
+            raise ValueError(f"period must be None or a time in (0, 1) s, got {period!r}")
+        self.period = None if period is None else float(period)
+        self._held = None             # (time of the last call, its torque) under the zero-order hold
         self.strict = bool(strict)
         self.timeout = float(timeout)
         self.budget = float(budget)
@@ -236,6 +246,7 @@ class UserController(Controller):
         self._reset_fn = reset if callable(reset) else None
         self._law = law
         self._instance = None
+        self._held = None
         if kind == "class":
             try:
                 self._instance = law(**self.params) if self.params else law()
@@ -311,6 +322,8 @@ class UserController(Controller):
                 changed |= value != self._targets[key]
                 self._targets[key] = value
         self._goal = Goal.make(self._targets["target"], self._targets["force"], self._goal.f_contact, self.params)
+        if changed:
+            self._held = None
         if changed and arm is not None and t is not None:
             self._call_reset(arm, t, q, qd)
 
@@ -327,6 +340,7 @@ class UserController(Controller):
         if not (lo <= x <= hi):
             raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {x:g}")
         self.params[name] = x
+        self._held = None
         self._goal = Goal.make(self._targets["target"], self._targets["force"], self._goal.f_contact, self.params)
         if self._kind == "class" and hasattr(self._instance, name):
             setattr(self._instance, name, x)
@@ -334,6 +348,7 @@ class UserController(Controller):
 
     # ------------------------------------------------------------ controller interface
     def reset(self, arm, t, q, qd):
+        self._held = None
         self._started = (arm, float(t), np.array(q, dtype=float), np.array(qd, dtype=float))
         self.failed = False if self.error is None else self.failed
         self._call_reset(arm, t, q, qd)
@@ -357,6 +372,9 @@ class UserController(Controller):
             self._goal = Goal.make(self._targets["target"], self._targets["force"], f, self.params)
         if self.failed:
             return self.hold(arm, q, qd)
+        held = self._held
+        if held is not None and self.period is not None and 0.0 <= float(t) - held[0] < self.period - 1e-9:
+            return held[1]
         start = time.perf_counter()
         try:
             if self._kind == "function":
@@ -384,6 +402,8 @@ class UserController(Controller):
                               t, arm, q, qd)
         if not np.all(np.isfinite(tau)):
             return self._fail(f"torque() returned {tau.tolist()} at t = {float(t):.4g} s (not finite)", t, arm, q, qd)
+        if self.period is not None:
+            self._held = (float(t), tau)
         return tau
 
     def hold(self, arm, q, qd):
