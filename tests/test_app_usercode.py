@@ -245,3 +245,56 @@ def test_script_refuses_unknown_names_unless_a_controller_may_have_them():
         parse_script({"events": [{"t": 0, "set": {"your.kp": "big"}}]})
     with pytest.raises(ValueError, match=r"field 'controller' must be a file name"):
         parse_script({"events": [{"t": 0, "controller": 3}]})
+
+
+# ------------------------------------------------------------------ fuzz: broken saves never crash the lab
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+BODY = "def torque(t, q, qd, goal, arm):\n    {}\n"
+BROKEN = {
+    "syntax": "def torque(t, q, qd, goal, arm)\n    return q\n",
+    "indent": "def torque(t, q, qd, goal, arm):\nreturn q\n",
+    "import": "import no_such_module_for_twolink\n" + BODY.format("return q"),
+    "at import": "x = [][1]\n" + BODY.format("return q"),
+    "params": 'PARAMS = {"k": (5.0, 10.0, 0.0)}\n' + BODY.format("return q"),
+    "signature": "def torque(t, q):\n    return q\n",
+    "nothing": "def other(t, q, qd, goal, arm):\n    return q\n",
+    "raises": BODY.format("raise RuntimeError('boom at ' + str(t))"),
+    "nan": BODY.format("return [float('nan'), 0.0]"),
+    "inf": BODY.format("return [0.0, float('inf')]"),
+    "shape 3": BODY.format("return [1.0, 2.0, 3.0]"),
+    "scalar": BODY.format("return 1.0"),
+    "string": BODY.format("return 'ab'"),
+    "none": BODY.format("pass"),
+    "matrix": BODY.format("return [[1.0, 2.0]]"),
+    "huge": BODY.format("return [1e12, -1e12]"),
+    "wild": "import numpy as np\n" + BODY.format("return np.random.default_rng(0).normal(0, 1e4, 2)"),
+    "slow": "import time\nN = [0]\n" + BODY.format("N[0] += 1\n    time.sleep(0.02 if N[0] < 3 else 0.0)\n"
+                                                   "    return arm.gravity(q)"),
+    "reset raises": "def reset(t, q, qd, goal, arm):\n    raise ValueError('no')\n" + BODY.format("return q"),
+    "exit": BODY.format("raise SystemExit(3)"),
+    "good": BODY.format("return arm.gravity(q) - 5.0 * qd"),
+}
+
+
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(scene=st.sampled_from(["follow", "spring", "wall"]),
+       saves=st.lists(st.sampled_from(sorted(BROKEN)), min_size=1, max_size=2))
+def test_fuzz_broken_saves_never_crash_and_the_state_stays_finite(tmp_path, scene, saves):
+    lab, path = lab_with(tmp_path, BROKEN["good"], scene=scene)
+    lab.move((0.5, 1.0))
+    for name in saves:
+        write(path, BROKEN[name])
+        for _ in range(20):                          # > RELOAD_POLL of frames: the save is seen, then runs
+            lab.frame()
+            assert lab.scene.is_finite()
+        rep = lab.report()
+        assert finite(rep) and rep["t"] > 0
+        if name == "slow":
+            assert "ms budget" in lab.user.slow
+        elif name not in ("good", "wild"):
+            # Either the save did not load (the last good law runs on) or it failed in the run (the hold).
+            assert lab.user.error is not None
+    lab.image_array()                                # and the HUD draws whatever it says

@@ -250,7 +250,9 @@ class UserController(Controller):
         if kind == "class":
             try:
                 self._instance = law(**self.params) if self.params else law()
-            except Exception as exc:  # the user's constructor
+            except KeyboardInterrupt:
+                raise
+            except BaseException as exc:  # the user's constructor (SystemExit too)
                 raise UserCodeError(f"{self._label()}: building {law.__name__} failed: "
                                     f"{self._describe(exc, one_line=True)}") from None
         elif kind == "instance":
@@ -363,7 +365,9 @@ class UserController(Controller):
             elif self._instance is not None:
                 self._instance.goal = self._goal
                 call_limited(self._instance.reset, arm, float(t), _ro(q), _ro(qd), timeout=self.timeout)
-        except Exception as exc:  # the user's reset: never crash the run
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # the user's reset (SystemExit too): never crash the run
             self._fail(f"reset failed: {self._describe(exc)}", t)
 
     def torque(self, arm, t, q, qd, f_contact, dt):
@@ -386,7 +390,9 @@ class UserController(Controller):
         except UserTimeout:
             return self._fail(f"torque() did not return within {self.timeout:g} s (an endless loop?); "
                               "it was interrupted", t, arm, q, qd)
-        except Exception as exc:  # the user's code
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # the user's code (SystemExit too)
             return self._fail(self._describe(exc), t, arm, q, qd)
         elapsed = time.perf_counter() - start
         if elapsed > self.budget:
