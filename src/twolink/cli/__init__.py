@@ -5,7 +5,9 @@ the module's heavy imports happen inside its handler, so ``twolink --help``
 stays fast. This is the only place that turns errors into exit codes: a
 ``ValueError`` (bad input) or ``OSError`` (a file) becomes one line on stderr
 and exit status 2; a :class:`twolink.sim.SimulationError` (a run diverged)
-one line saying so and exit status 1.
+one line saying so and exit status 1, as does a
+:class:`twolink.control.user.UserRuntimeError` (your controller failed in a run),
+with the frames of your own file and the simulated time.
 """
 
 from __future__ import annotations
@@ -111,8 +113,14 @@ def main(argv=None) -> int:
         print(f"twolink: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except RuntimeError as exc:
+        from ..control.user import UserRuntimeError
         from ..sim import SimulationError  # already imported if a run raised it
 
+        if isinstance(exc, UserRuntimeError):
+            # Your controller failed in the run: its own frames (file:line, function, code) and the time; exit 1.
+            when = f" at t = {exc.t:.4g} s (simulated)" if exc.t == exc.t else ""
+            print(f"twolink: error: your controller failed{when}: {exc}", file=sys.stderr)
+            return 1
         if not isinstance(exc, SimulationError):
             raise
         # A diverged run says at which simulated time and what to change; exit 1, not 2: the input was valid.

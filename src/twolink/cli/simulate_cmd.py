@@ -1,4 +1,4 @@
-"""``twolink simulate follow|wall|spring``: the mini-project's Tasks 1-3, headless.
+"""``twolink simulate follow|wall|spring|custom``: the mini-project's Tasks 1-3, and your own controller, headless.
 
 Angles on the command line are in degrees; everything else, and all JSON
 output, is SI with angles in radians.
@@ -12,9 +12,11 @@ from ._common import (
     RUN_OUTPUTS,
     Progress,
     add_arm_args,
+    add_controller_args,
     add_output_args,
     add_sim_args,
     arm_from_args,
+    load_user_controller,
     plan_outputs,
     print_json,
     rad,
@@ -92,6 +94,28 @@ def register(subparsers) -> None:
     add_arm_args(s)
     add_output_args(s)
     s.set_defaults(handler=run_spring)
+
+    c = sub.add_parser("custom", help="run your own controller file (docs/your-code.md)",
+                       description="Run your controller (a Python file with torque(t, q, qd, goal, arm) or a "
+                                   "twolink.Controller subclass) to a target, optionally pushing on a wall, and "
+                                   "report the final state, tip error, peak torque and energy. An error in your "
+                                   "code stops the run with exit status 1, your own file's lines and the "
+                                   "simulated time. The file runs with your own rights; nothing else is executed.")
+    c.add_argument("--target", type=float, nargs=2, metavar=("X", "Y"), required=True,
+                   help="goal.target (m); a point out of reach is replaced by the closest reachable one")
+    c.add_argument("--wall", type=float, nargs=4, metavar=("AX", "AY", "BX", "BY"),
+                   help="a wall between A and B (m); goal.force is then F along its normal, into the wall")
+    c.add_argument("--force", type=float, metavar="F", help="with --wall: the push F (N), > 0")
+    c.add_argument("--tf", type=float, default=1.0, metavar="S",
+                   help="--compare: motion time of twolink's own controller (s, default 1.0)")
+    _add_start(c)
+    add_sim_args(c)
+    add_arm_args(c)
+    add_output_args(c)
+    # --controller is required here; the group's help says what it is.
+    add_controller_args(c, "also run twolink's own controller (computed torque, or the wall push) from the same "
+                           "start and report its metrics beside yours")
+    c.set_defaults(handler=run_custom)
 
 
 def _add_start(parser):
@@ -295,4 +319,83 @@ def run_spring(args) -> int:
         f"{_vec(modes['effective_mass'])} kg)",
     ]
     _outputs(args, res, rest=rest)
+    return _report(args, out, lines)
+
+
+# ------------------------------------------------------------------ custom
+def _metrics(arm, res, target, wall_normal=None) -> dict:
+    import numpy as np
+
+    k, v = (float(x) for x in arm.energy(res.q[-1], res.qd[-1]))
+    out = {
+        "final_q": res.q[-1], "final_qd": res.qd[-1], "final_ee": res.ee[-1],
+        "final_error": float(np.linalg.norm(res.ee[-1] - target)),
+        "peak_torque": float(np.max(np.abs(res.tau))), "max_abs_torque": np.max(np.abs(res.tau), axis=0),
+        "final_torque": res.tau[-1], "energy": k + v, "kinetic_energy": k, "potential_energy": v,
+        "settle_time": _finite_or_none(res.settle_time(target, SETTLE_TOL)),
+    }
+    if wall_normal is not None:
+        out["contact_force"] = res.f_contact[-1]
+        out["normal_force"] = float(res.f_contact[-1] @ wall_normal)
+    return out
+
+
+def run_custom(args) -> int:
+    import numpy as np
+
+    from .._validate import check_positive
+    from ..control import ComputedTorque, WallPush
+    from ..sim import Env, Wall
+    from ..workspace import closest_reachable
+
+    _plan(args)
+    if args.controller is None:
+        raise ValueError("--controller FILE.py[:NAME] is required: the file with your torque() or Controller")
+    arm = arm_from_args(args)
+    if (args.wall is None) != (args.force is None):
+        raise ValueError("--wall AX AY BX BY and --force F go together (the push is F along the wall's normal)")
+    check_positive("tf", args.tf)
+    user = load_user_controller(args.controller, args.set, strict=True)
+    wanted = np.array(args.target, dtype=float)
+    env = wall = normal = None
+    force = np.zeros(2)
+    if args.wall is not None:
+        check_positive("force", args.force)
+        wall = Wall(tuple(args.wall[:2]), tuple(args.wall[2:]))
+        env = Env([wall])
+        normal = wall.normal(arm.base)
+        force = float(args.force) * normal
+    target = np.asarray(closest_reachable(arm, wanted).point, dtype=float)
+    user.set_goal(target=target, force=force)
+    q0 = np.array([rad(args.start_deg[0]), rad(args.start_deg[1])])
+    settings = sim_settings(args, 3.0)
+    res = _run(arm, user, q0, settings, env=env)
+    out = {"controller": user.label, "params": dict(user.params), "target": target,
+           "target_clamped": bool(np.max(np.abs(target - wanted)) > 1e-12), "force": force,
+           **_metrics(arm, res, target, normal),
+           "duration": float(res.t[-1] - res.t[0]), "dt": res.dt, "integrator": res.integrator,
+           "substeps": res.substeps}
+    lines = [
+        f"your controller {user.label}: target {_vec(target)} m"
+        + (f" (clamped from {_vec(wanted)})" if out["target_clamped"] else "")
+        + (f", push {args.force:g} N along {_vec(normal)}" if normal is not None else ""),
+        f"final end effector {_vec(res.ee[-1])} m, error {out['final_error']:.3g} m, settle time "
+        f"{_fmt(out['settle_time'], ' s')}",
+        f"peak |torque| {out['peak_torque']:.4g} N m, final energy {out['energy']:.4g} J"
+        + (f", normal force {out['normal_force']:.4g} N" if normal is not None else ""),
+    ]
+    if args.compare:
+        if wall is not None:
+            ref = WallPush(wall, tuple(target), float(args.force), tf=args.tf)
+        else:
+            ref = ComputedTorque(target=target, tf=args.tf)
+        ref_res = _run(arm, ref, q0, settings, env=env)
+        out["reference"] = {"controller": type(ref).__name__, **_metrics(arm, ref_res, target, normal)}
+        r = out["reference"]
+        lines.append(f"twolink's {type(ref).__name__}: error {r['final_error']:.3g} m, peak |torque| "
+                     f"{r['peak_torque']:.4g} N m, final energy {r['energy']:.4g} J")
+    draw = {"target": target}
+    if wall is not None:
+        draw["wall"] = (wall.a, wall.b)
+    _outputs(args, res, **draw)
     return _report(args, out, lines)
