@@ -298,3 +298,59 @@ def test_fuzz_broken_saves_never_crash_and_the_state_stays_finite(tmp_path, scen
             # Either the save did not load (the last good law runs on) or it failed in the run (the hold).
             assert lab.user.error is not None
     lab.image_array()                                # and the HUD draws whatever it says
+
+
+# ------------------------------------------------------------------ compare: the ghost is a plain run of twolink's own
+def test_the_ghost_equals_a_plain_run_of_the_reference_controller(tmp_path):
+    from twolink.app.scenes.base import Q_START
+    from twolink.control import ComputedTorque
+    from twolink.sim import Simulator
+
+    lab, _ = lab_with(tmp_path, PD, compare=True)
+    lab.move((0.6, 1.1))
+    lab.run(until=0.4)
+    lab.move((0.2, 1.3))                      # the ghost replans from its own state, as set_target would
+    lab.run(until=0.9)
+    ghost = lab.scene.ghost
+    first = ghost.steps_taken - int(round(0.5 / ghost.dt))
+    plain = Simulator(ARM, ComputedTorque(target=(0.6, 1.1), tf=lab.settings.tf), q0=Q_START, dt=ghost.dt)
+    plain.step(first)
+    plain.controller = ComputedTorque(target=(0.2, 1.3), tf=lab.settings.tf)
+    plain.controller.reset(plain.arm, plain.t, plain.q, plain.qd)
+    plain.step(ghost.steps_taken - first)
+    assert plain.t == pytest.approx(ghost.t, abs=1e-12)
+    np.testing.assert_allclose(ghost.q, plain.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ghost.qd, plain.qd, rtol=0, atol=1e-12)
+    # What the HUD and the report say about it.
+    rep = lab.report()
+    np.testing.assert_allclose(rep["ghost_ee"], ARM.fk(plain.q), atol=1e-12)
+    lines = dict(lab.scene.snapshot().readouts)
+    d = np.hypot(*(ARM.fk(lab.scene.sim.q) - ARM.fk(plain.q))) * 1e3
+    assert lines["ghost:"] == f"tips {d:.1f} mm apart"
+    assert lines["tracking error"].startswith("yours ")
+    hist = lab.scene.history_arrays()
+    g = hist["ghost_ee_error"]
+    assert np.all(np.isfinite(g)) and np.hypot(*g[-1]) == pytest.approx(np.hypot(*(ARM.fk(ghost.q) - [0.2, 1.3])),
+                                                                         abs=0.05)
+    lab.figure(tmp_path / "both.png")          # the P figure plots both
+    assert (tmp_path / "both.png").stat().st_size > 0
+    lab.press("g")
+    lab.frame()
+    assert lab.scene.ghost is None and "ghost_q" not in lab.report()
+
+
+def test_python_entry_runs_a_function_headless_and_returns_the_report():
+    import twolink.lab
+
+    def torque(t, q, qd, goal, arm):
+        return goal.params["kp"] * (arm.ik_near(goal.target, q) - q) - 40.0 * qd + arm.gravity(q)
+
+    torque.PARAMS = {"kp": (400.0, 0.0, 1000.0)}
+    rep = twolink.lab.run(torque, scene="spring", compare=True, headless=True, until=1.2, k=800,
+                          script={"events": [{"t": 0.0, "set": {"kp": 500}}, {"t": 0.1, "right_click": [0.8, 1.0]}]})
+    assert rep["k"] == 800 and rep["rest"] == [0.8, 1.0]     # the scene started at (1.0, 0.6), then moved
+    assert rep["controller"] == "yours" and rep["user_params"] == {"kp": 500.0}
+    assert np.hypot(*(ARM.fk(rep["q"]) - [0.8, 1.0])) < 2e-3
+    assert "ghost_q" in rep and finite(rep)
+    with pytest.raises(ValueError, match="unknown parameter 'kq'"):
+        twolink.lab.run(torque, headless=True, until=0.1, params={"kq": 1.0})
