@@ -1,0 +1,70 @@
+"""docs/your-code.md runs as written: its files are written out and each ``$ twolink ...`` line runs.
+
+Lab commands that would open a window run headless (``--headless --until 1``
+added), as a test machine has no display.
+"""
+
+import json
+import os
+import pathlib
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PAGE = ROOT / "docs" / "your-code.md"
+OUTPUT_FLAGS = ("--screenshot", "--report", "--csv", "--plot")
+
+
+def _files():
+    """The page's Python blocks that start with ``# NAME.py``: the files it asks you to save."""
+    out = {}
+    for block in re.findall(r"```python\n(.*?)```", PAGE.read_text(encoding="utf-8"), re.S):
+        m = re.match(r"# (\w+\.py)", block)
+        if m:
+            out[m.group(1)] = block
+    return out
+
+
+def _commands():
+    blocks = re.findall(r"```console\n(.*?)```", PAGE.read_text(encoding="utf-8"), re.S)
+    return [line[2:].strip() for block in blocks for line in block.splitlines() if line.startswith("$ twolink ")]
+
+
+def test_the_page_has_its_files_and_commands():
+    assert {"my_pd.py", "my_impedance.py"} <= set(_files())
+    assert len(_commands()) >= 7
+    assert "your own user rights" in PAGE.read_text(encoding="utf-8")
+    assert "docs/your-code.md" in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("command", _commands())
+def test_each_command_runs(command, tmp_path):
+    shutil.copytree(ROOT / "docs" / "scripts", tmp_path / "docs" / "scripts")
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    for name, text in _files().items():
+        (tmp_path / name).write_text(text)
+    argv = shlex.split(command)[1:]
+    if argv[0] == "lab" and "--headless" not in argv:
+        argv += ["--headless", "--until", "1"]
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy", MPLBACKEND="Agg")
+    proc = subprocess.run([sys.executable, "-m", "twolink", *argv], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for flag in OUTPUT_FLAGS:
+        if flag in argv:
+            assert (tmp_path / argv[argv.index(flag) + 1]).stat().st_size > 0
+    if "--json" in argv:
+        data = json.loads(proc.stdout)
+        if argv[:2] == ["simulate", "custom"]:
+            assert data["final_error"] < 0.05          # each example law gets near its goal
+            if "--compare" in argv:
+                assert "reference" in data
+    if "--report" in argv:
+        rep = json.loads((tmp_path / argv[argv.index("--report") + 1]).read_text())
+        assert rep["controller"] == "yours" and rep["user_params"]["kp"] == 300.0
