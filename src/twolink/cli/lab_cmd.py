@@ -30,8 +30,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "lab", help="open the interactive lab (pygame-ce window), or run a script headless",
         description="The mini-project's four tasks as live scenes. Keys: 1-4 scenes, Tab mode, Space pause, "
-                    "R reset, H help, S screenshot, P figure, Esc cancel, Q quit. With --headless the lab "
-                    "runs off-screen on a simulated clock (deterministic).")
+                    "R reset, H help, S screenshot, P figure, Esc cancel, Q quit, W gravity, C your controller, "
+                    "G compare ghost. With --headless the lab runs off-screen on a simulated clock "
+                    "(deterministic). --controller FILE.py puts your own law in the loop (docs/your-code.md).")
     p.add_argument("--scene", choices=SCENE_CHOICES, help="starting scene (default: follow, or the script's)")
     p.add_argument("--headless", action="store_true", help="no window: SDL dummy driver and a simulated clock")
     p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md)")
