@@ -177,6 +177,7 @@ def test_broken_saves_hold_or_keep_the_last_version_and_a_fix_resumes(tmp_path):
     frames_for(lab, 0.3)
     assert not lab.user.failed and lab.user.reloads == 0
     assert any("not reloaded" in m and "mine.py:10: syntax error" in m for _, m in lab.ctx.messages)
+    assert "did not load" in lab.scene.snapshot().alert[0]
     write(path, PD.replace("    q_goal =", "    x = 1 / 0\n    q_goal ="))
     frames_for(lab, 0.3)
     assert lab.user.failed and lab.report()["user_failed"]

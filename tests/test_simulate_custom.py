@@ -48,13 +48,13 @@ def test_json_holds_the_final_state_error_peak_torque_and_energy(capsys):
 
 
 def test_compare_reports_the_reference_beside_yours(capsys, tmp_path):
-    rc, out, err = run(["simulate", "custom", "--controller", PD, "--target", "0.8", "0.9", "--duration", "1.2",
-                        "--compare", "--json", "--csv", str(tmp_path / "run.csv")], capsys)
+    rc, out, err = run(["simulate", "custom", "--controller", PD, "--target", "0.8", "0.9", "--duration", "0.6",
+                        "--compare", "--tf", "0.4", "--json", "--csv", str(tmp_path / "run.csv")], capsys)
     assert rc == 0, err
     out = json.loads(out)
     ref = out["reference"]
     assert ref["controller"] == "ComputedTorque"
-    assert ref["final_error"] < 1e-5                             # computed torque on the exact model
+    assert ref["final_error"] < 1e-3                             # computed torque with tf = 0.4 s, settled by 0.6 s
     for key in ("final_q", "final_error", "peak_torque", "energy"):
         assert key in ref
     assert (tmp_path / "run.csv").stat().st_size > 0
@@ -69,7 +69,7 @@ def test_wall_push_goal_force_is_F_along_the_normal(capsys, tmp_path):
             return 300.0 * (q_goal - q) - 30.0 * np.asarray(qd) + arm.gravity(q) + arm.static_torque(q, goal.force)
         """)
     rc, out, err = run(["simulate", "custom", "--controller", path, "--target", "1.2", "0.3", "--wall", "1.2",
-                        "-1", "1.2", "1", "--force", "10", "--duration", "1.0", "--start-deg", "10", "60",
+                        "-1", "1.2", "1", "--force", "10", "--duration", "0.7", "--start-deg", "10", "60",
                         "--json"], capsys)
     assert rc == 0, err
     out = json.loads(out)

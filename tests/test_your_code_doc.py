@@ -5,15 +5,14 @@ added), as a test machine has no display.
 """
 
 import json
-import os
 import pathlib
 import re
 import shlex
 import shutil
-import subprocess
-import sys
 
 import pytest
+
+from twolink.cli import main
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "your-code.md"
@@ -43,7 +42,8 @@ def test_the_page_has_its_files_and_commands():
 
 
 @pytest.mark.parametrize("command", _commands())
-def test_each_command_runs(command, tmp_path):
+def test_each_command_runs(command, tmp_path, monkeypatch, capsys):
+    # In this process (the README's commands run as subprocesses; these share its imports to stay quick).
     shutil.copytree(ROOT / "docs" / "scripts", tmp_path / "docs" / "scripts")
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
     for name, text in _files().items():
@@ -51,16 +51,16 @@ def test_each_command_runs(command, tmp_path):
     argv = shlex.split(command)[1:]
     if argv[0] == "lab" and "--headless" not in argv:
         argv += ["--headless", "--until", "1"]
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy", MPLBACKEND="Agg")
-    proc = subprocess.run([sys.executable, "-m", "twolink", *argv], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    assert "Traceback" not in proc.stderr
+    monkeypatch.chdir(tmp_path)
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "Traceback" not in err
     for flag in OUTPUT_FLAGS:
         if flag in argv:
             assert (tmp_path / argv[argv.index(flag) + 1]).stat().st_size > 0
     if "--json" in argv:
-        data = json.loads(proc.stdout)
+        data = json.loads(out)
         if argv[:2] == ["simulate", "custom"]:
             assert data["final_error"] < 0.05          # each example law gets near its goal
             if "--compare" in argv:

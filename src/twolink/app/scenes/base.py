@@ -314,7 +314,10 @@ class Scene:
         if user.failed and user.error:
             alert = ("Your controller failed; the arm is in the safe hold (gravity compensation + damping).",
                      *user.error.splitlines(), "Save the file to reload it.")
-        elif user.slow:
+        elif user.error:
+            alert = ("Your last save did not load; the version before it still drives the arm.",
+                     *user.error.splitlines())
+        if user.slow and not user.failed:
             lines.append(("slow:", user.slow))
         target = st.get("target")
         g = self.ghost
