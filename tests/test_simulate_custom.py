@@ -133,3 +133,23 @@ def test_a_frame_chain_shows_every_user_frame(capsys, tmp_path):
     assert "ZeroDivisionError: division by zero" in err
     assert "mine.py:2 in torque: return helper(t)" in err and "mine.py:5 in helper: return 1 / 0" in err
     assert "at t = 0 s (simulated)" in err
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--controller", "/no/such/file.py"], r"/no/such/file.py: no such file"),
+    (["--set", "kp=3"], r"--set gives values to your controller's PARAMS: it needs --controller FILE.py"),
+    (["--controller", PD, "--set", "kp=5000"], r"kp must be in \[0, 1000\], got 5000"),
+])
+def test_lab_refuses_bad_controllers_before_it_opens(capsys, tmp_path, argv, match):
+    rc, out, err = run(["lab", "--headless", "--until", "0.1", "--report", str(tmp_path / "r.json"), *argv], capsys)
+    assert rc == 2 and len(err.strip().splitlines()) == 1
+    assert __import__("re").search(match, err), err
+    assert not (tmp_path / "r.json").exists()
+
+
+def test_lab_headless_with_a_controller_reports_it(capsys, tmp_path):
+    rc, out, err = run(["lab", "--headless", "--until", "0.3", "--controller", PD, "--set", "kd=30", "--compare",
+                        "--report", str(tmp_path / "r.json")], capsys)
+    assert rc == 0, err
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["controller"] == "yours" and rep["user_params"] == {"kp": 120.0, "kd": 30.0} and "ghost_q" in rep
