@@ -202,6 +202,7 @@ class UserController(Controller):
         self.params: dict = {}
         self.error = None
         self.slow = None
+        self.slow_at = None           # simulated time of that call (s)
         self.failed = False
         self.reloads = 0
         self.messages: list = []      # (time, text) for the lab's HUD
@@ -396,6 +397,7 @@ class UserController(Controller):
             return self._fail(self._describe(exc), t, arm, q, qd)
         elapsed = time.perf_counter() - start
         if elapsed > self.budget:
+            self.slow_at = float(t)
             self.slow = (f"torque() took {elapsed * 1e3:.1f} ms at t = {float(t):.3f} s, more than the "
                          f"{self.budget * 1e3:.1f} ms budget")
         try:

@@ -26,6 +26,7 @@ Q_START = (math.radians(30.0), math.radians(60.0))   # a comfortable first pose
 HISTORY_PERIOD = 0.01    # s between samples kept for the P figure and the trail
 HISTORY_SECONDS = 10.0
 TRAIL_SECONDS = 2.0
+SLOW_NOTE_SECONDS = 3.0  # s: how long the readout shows your last call over its budget
 
 
 class LabContext:
@@ -317,7 +318,8 @@ class Scene:
         elif user.error:
             alert = ("Your last save did not load; the version before it still drives the arm.",
                      *user.error.splitlines())
-        if user.slow and not user.failed:
+        recent = user.slow_at is not None and abs(self.sim.t - user.slow_at) < SLOW_NOTE_SECONDS
+        if user.slow and recent and not user.failed:
             lines.append(("slow:", user.slow))
         target = st.get("target")
         g = self.ghost
