@@ -13,9 +13,11 @@ import sys
 from ._common import (
     Progress,
     add_arm_args,
+    add_controller_args,
     add_file_output,
     check_input_path,
     load_args_config,
+    load_user_controller,
     plan_outputs,
     reject_options,
     write_json,
@@ -31,8 +33,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "lab", help="open the interactive lab (pygame-ce window), or run a script headless",
         description="The mini-project's four tasks as live scenes. Keys: 1-4 scenes, Tab mode, Space pause, "
-                    "R reset, H help, S screenshot, P figure, Esc cancel, Q quit. With --headless the lab "
-                    "runs off-screen on a simulated clock (deterministic).")
+                    "R reset, H help, S screenshot, P figure, Esc cancel, Q quit, W gravity, C your controller, "
+                    "G compare ghost. With --headless the lab runs off-screen on a simulated clock "
+                    "(deterministic). --controller FILE.py puts your own law in the loop (docs/your-code.md).")
     p.add_argument("--scene", choices=SCENE_CHOICES, help="starting scene (default: follow, or the script's)")
     p.add_argument("--headless", action="store_true", help="no window: SDL dummy driver and a simulated clock")
     p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md)")
@@ -68,6 +71,7 @@ def register(subparsers) -> None:
     g.add_argument("--angles", choices=("absolute", "relative"), help="convention of the joint ranges")
     g.add_argument("--gravity", choices=("on", "off"), help="gravity on or off")
     add_arm_args(p)
+    add_controller_args(p, "show the ghost of twolink's own controller beside yours (key G)")
     p.set_defaults(handler=run_lab)
 
     d = subparsers.add_parser(
@@ -152,11 +156,21 @@ def run_lab(args) -> int:
             raise ValueError("--fallback-demo does not apply with --headless (it replaces a window that cannot "
                              "be opened, and --headless opens none)")
         check_dir("--fallback-demo", args.fallback_demo)
+    from ..control.user import LAB_PERIOD
+
+    user = None
+    if args.controller is not None:
+        user = load_user_controller(args.controller, args.set, strict=False, period=LAB_PERIOD)
     script = None
     if args.script is not None:
         from ..app.script import load_script
 
-        script = load_script(check_input_path("--script", args.script))
+        script = load_script(check_input_path("--script", args.script),
+                             user_names=() if user is None else tuple(user.specs))
+        if user is None and script.controller is not None:
+            user = load_user_controller(script.controller, args.set, strict=False, period=LAB_PERIOD)
+    if user is None and args.set:
+        raise ValueError("--set gives values to your controller's PARAMS: it needs --controller FILE.py")
     headless = bool(args.headless)
     until = args.until
     if headless and until is None:
@@ -191,7 +205,8 @@ def run_lab(args) -> int:
     from ..app.app import DEFAULT_SIZE, Lab
 
     try:
-        lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir)
+        lab = Lab(settings, size=size or DEFAULT_SIZE, headless=headless, masses=masses, save_dir=args.save_dir,
+                  controller=user, compare=args.compare)
     except WindowError as exc:
         if args.fallback_demo:
             _reject_for_the_demo(args)
