@@ -76,6 +76,7 @@ def _files():
         "bool.toml": "[arm]\nl1 = true\n",
         "broken.py": "def fk(q1, q2, l1, l2:\n    return 0\n",
         "raises.py": "raise RuntimeError('at import')\n",
+        "nan_law.py": "def torque(t, q, qd, goal, arm):\n    return [float('nan'), 1 / (t - t)]\n",
         "broken.toml": "[arm\nl1 = ",
         "late.toml": '[[events]]\nt = 1e12\nkey = "space"\n',
         "far.toml": '[[events]]\nt = 0.01\nmove = [1e300, -1e300]\n[[events]]\nt = 0.02\nclick = [1e10, 1e10]\n',
@@ -105,7 +106,14 @@ def _path_values(action, draw):
     ext = _ext(action)
     out = WORK / "out"
     out.mkdir(exist_ok=True)
-    if name == "file":    # twolink check FILE.py: a student's file, right, unfinished, wrong or broken
+    if name == "--controller":   # your controller: a good one, one with an error in its law, broken files
+        good = [str(ROOT / "examples" / "controllers" / "pd_gravity.py")]
+        odd = [FILES["broken.py"], FILES["raises.py"], FILES["nan_law.py"], FILES["arm.toml"], "", str(WORK),
+               str(WORK / "missing.py"), str(ROOT / "examples" / "controllers" / "pd_gravity.py") + ":nope"]
+    elif name == "--set":
+        good = ["kp=100"]
+        odd = ["kp", "=1", "kp=nan", "kp=1e308", "nope=1", "kp=x", ""]
+    elif name == "file":    # twolink check FILE.py: a student's file, right, unfinished, wrong or broken
         good = [str(EXERCISES / "solutions" / "task0_relative.py")]
         odd = [str(EXERCISES / "task0_template.py"), str(EXERCISES / "mini_project_as_written.py"),
                FILES["broken.py"], FILES["raises.py"], FILES["arm.toml"], "", str(WORK), str(WORK / "missing.py")]
@@ -205,6 +213,8 @@ def check_case(argv):
     if code == 1 and argv[0] == "check":
         # `twolink check`: a function that disagrees with the model (the table says which) is exit 1
         assert "agree" in out.getvalue() or '"functions"' in out.getvalue(), (argv, out.getvalue(), text)
+    elif code == 1 and text.startswith("twolink: error: your controller failed"):
+        pass   # your law raised or returned NaN: exit 1 with your own frames and the time (test_simulate_custom)
     elif code == 1:
         assert text.startswith("twolink: error: simulation failed: ") and text.count("\n") == 1, (argv, text)
     if code == 2:
@@ -253,6 +263,7 @@ def test_the_fuzzer_builds_its_cases_from_the_parser():
     # Every leaf command, and each one's own options, are found in the parser itself.
     assert set(COMMANDS) == {("simulate", "follow"), ("simulate", "wall"), ("simulate", "spring"),
                              ("sweep", "spring"), ("workspace",), ("reach",), ("lab",), ("demo",),
-                             ("export",), ("check",), ("warmup",)}
+                             ("export",), ("check",), ("warmup",),
+                             ("simulate", "custom")}
     options = {o for a in LEAVES[("simulate", "wall")]._actions for o in a.option_strings}
     assert {"--wall", "--mu", "--csv", "--gif", "--torque-limit", "--config"} <= options

@@ -242,7 +242,8 @@ def run_lab(args) -> int:
 # Everything the lab takes except where its files go: none of it reaches the fallback demo.
 _NOT_FOR_THE_DEMO = ("--scene", "--script", "--until", "--report", "--screenshot", "--size", "--mode", "--steps",
                      "--path", "--tf", "--fps", "--force", "--k", "--b", "--rest", "--dq1", "--dq2", "--q1", "--q2",
-                     "--angles", "--gravity", "--l1", "--l2", "--m1", "--m2", "--base", "--g", "--config")
+                     "--angles", "--gravity", "--l1", "--l2", "--m1", "--m2", "--base", "--g", "--config",
+                     "--controller", "--set", "--compare")
 
 
 def _reject_for_the_demo(args) -> None:
