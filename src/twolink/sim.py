@@ -328,7 +328,11 @@ class Simulator:
         (:func:`twolink._kernels.step.advance_simulator`) runs as many of
         the steps as it covers, and a kinematic controller skips straight
         to the chunk's last step; the numpy reference loop runs the rest.
-        All give the same states, torques, phases and errors (to rounding).
+        A controller that holds a torque between calls of a law the stepper
+        cannot compile (``held_torque``, as :class:`~twolink.control.UserController`
+        under a ``period``) gets its law's calls in the reference loop and
+        the steps in between compiled. All give the same states, torques,
+        phases and errors (to rounding).
 
         Raises
         ------
@@ -343,10 +347,19 @@ class Simulator:
         if n > 0 and self.fast is not False and self.q.shape == (2,):
             if kin:
                 n -= self._skip_kinematic(n)
+            elif getattr(ctrl, "held_torque", None) is not None:
+                n -= self._step_held(n)
             else:
                 kern = _kernels.load("step", work=n)
                 if kern is not None:
                     n -= kern.advance_simulator(self, n)
+        self._reference_steps(n)
+        return self
+
+    def _reference_steps(self, n: int) -> None:
+        """The numpy reference loop: ``n`` steps, the controller ticking every ``control_steps``."""
+        ctrl = self.controller
+        kin = ctrl is not None and getattr(ctrl, "kinematic", False)
         stepper = STEPPERS[self.integrator]
         p = self.arm.params
         for _ in range(n):
@@ -369,7 +382,37 @@ class Simulator:
                     f"{self.integrator!r}; lower dt, the gains or the stiffness", t=self.t)
             self.q, self.qd = q, qd
             self.f_contact = self._sense()
-        return self
+
+    def _step_held(self, n: int) -> int:
+        """Steps for a controller with a held torque: its calls in the reference loop, the steps between compiled.
+
+        Returns the steps taken (fewer than ``n`` where the compiled stepper declined or stopped before
+        a diverging step: the reference loop takes the rest and raises its error).
+        """
+        kern = _kernels.load("step", work=n)
+        if kern is None:
+            return 0
+        ctrl, m, done = self.controller, self._m, 0
+        while done < n:
+            k, left = self._k, n - done
+            # The steps up to the first tick at which the controller would compute: the ticks' times as
+            # the reference computes them.
+            tick, tau = k + (-k % m), self.tau
+            while tick < k + left:
+                held = ctrl.held_torque(self.t0 + tick * self.dt)
+                if held is None:
+                    break
+                tau, tick = held, tick + m
+            covered = min(tick, k + left) - k
+            if covered == 0:
+                self._reference_steps(1)   # the tick that calls the law
+                done += 1
+                continue
+            ran = kern.advance_held(self, covered, tau)
+            done += ran
+            if ran < covered:
+                break
+        return done
 
     def _skip_kinematic(self, n: int) -> int:
         """A kinematic controller's state after a step depends only on the time: run the chunk's last step.

@@ -59,6 +59,9 @@ METHODS = {"rk4": RK4, "semi-implicit-euler": SEMI_IMPLICIT_EULER}
 
 # ------------------------------------------------------------ controller kinds
 PASSIVE, COMPUTED_TORQUE, PD_GRAVITY, IMPEDANCE, WALL_PUSH = range(5)
+# A torque held from an earlier controller tick (a zero-order hold, as a user's law at its own period):
+# at a tick the lab stepper applies C[0, HT_TAU1:HT_TAU2 + 1] (before saturation) and computes nothing.
+HELD_TORQUE = 5
 
 # Phase names per kind, by code: the kernels switch phases by code.
 PHASES = {
@@ -67,6 +70,7 @@ PHASES = {
     PD_GRAVITY: ("move", "hold"),
     IMPEDANCE: ("spring", "move", "drag"),
     WALL_PUSH: ("move", "approach", "push"),
+    HELD_TORQUE: ("run",),
 }
 MOVE, HOLD = 0, 1                       # computed torque, PD gravity
 SPRING, IMP_MOVE, DRAG = 0, 1, 2        # impedance
@@ -104,7 +108,12 @@ assert IMP_B - IMP_K == IMP_DRAG_B - IMP_DRAG_K == IMP_DAMPING_OFFSET
  WP_KP1, WP_KP2, WP_KD1, WP_KD2, WP_APPROACH_SPEED, WP_T_END) = range(19)
 WP_SIZE = 19
 
-C_SIZE = {PASSIVE: 1, COMPUTED_TORQUE: CT_SIZE, PD_GRAVITY: PD_SIZE, IMPEDANCE: IMP_SIZE, WALL_PUSH: WP_SIZE}
+# Held torque: the torque before saturation (N m).
+HT_TAU1, HT_TAU2 = range(2)
+HT_SIZE = 2
+
+C_SIZE = {PASSIVE: 1, COMPUTED_TORQUE: CT_SIZE, PD_GRAVITY: PD_SIZE, IMPEDANCE: IMP_SIZE, WALL_PUSH: WP_SIZE,
+          HELD_TORQUE: HT_SIZE}
 
 # --------------------------------------------------------- lab stepper state S
 S_Q1, S_Q2, S_QD1, S_QD2 = 0, 1, 2, 3
@@ -116,7 +125,8 @@ S_I1, S_I2 = 11, 12          # the controller's integral terms
 S_SUBSTEPS = 13
 S_TICKED = 14                # out: whether a controller tick ran
 S_STATUS = 15                # out: DONE, PHASE_CHANGED or DIVERGED
-S_SIZE = 16
+S_TICK_FC1, S_TICK_FC2 = 16, 17  # out: the sensed contact force the last tick ran with (if one ran)
+S_SIZE = 18
 DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
 
 # ------------------------------------------------------------ whole-run events
@@ -131,7 +141,7 @@ N_METRICS = 5
 
 # Pairs that the adapters read and write as slices must stay adjacent.
 assert S_Q2 == S_Q1 + 1 and S_QD2 == S_QD1 + 1 and S_TAU2 == S_TAU1 + 1 and S_FC2 == S_FC1 + 1
-assert S_SAT2 == S_SAT1 + 1 and S_I2 == S_I1 + 1
+assert S_SAT2 == S_SAT1 + 1 and S_I2 == S_I1 + 1 and S_TICK_FC2 == S_TICK_FC1 + 1 and HT_TAU2 == HT_TAU1 + 1
 assert CT_KP2 == CT_KP1 + 1 and CT_KD2 == CT_KD1 + 1 and CT_KI2 == CT_KI1 + 1
 assert PD_KP2 == PD_KP1 + 1 and PD_KD2 == PD_KD1 + 1 and PD_QG2 == PD_QG1 + 1
 assert PL_END2 == PL_END1 + 1 and PL_VEND2 == PL_VEND1 + 1

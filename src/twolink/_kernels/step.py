@@ -42,6 +42,10 @@ from .laws import control, saturate
 from .layout import (
     DIVERGED,
     DONE,
+    HELD_TORQUE,
+    HT_SIZE,
+    HT_TAU1,
+    HT_TAU2,
     METHODS,
     PASSIVE,
     PHASE_CHANGED,
@@ -62,11 +66,13 @@ from .layout import (
     S_SUBSTEPS,
     S_TAU1,
     S_TAU2,
+    S_TICK_FC1,
+    S_TICK_FC2,
     S_TICKED,
 )
 from .physics import accel_at, diverged, integrate, sensed, start
 
-__all__ = ["advance", "advance_simulator"]
+__all__ = ["advance", "advance_simulator", "advance_held"]
 
 _OPT = JIT_OPTIONS
 _NO_REF = np.zeros((1, 1, 6))
@@ -99,6 +105,7 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
     i1, i2 = S[S_I1], S[S_I2]
     sub = np.int64(S[S_SUBSTEPS])
     ticked = S[S_TICKED]
+    tfx, tfy = S[S_TICK_FC1], S[S_TICK_FC2]
     status = DONE
     cdt = m * dt
     done = 0
@@ -119,6 +126,9 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
             if kind == PASSIVE:
                 t1 = 0.0
                 t2 = 0.0
+            elif kind == HELD_TORQUE:
+                t1 = C[0, HT_TAU1]
+                t2 = C[0, HT_TAU2]
             else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
                 t1, t2, phase, i1, i2 = control(kind, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2, s1, c1,
                                                 s2, c2, fcx, fcy, phase, i1, i2, cdt)
@@ -133,6 +143,8 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
             break
         if tick:
             ticked = 1.0
+            tfx = fcx
+            tfy = fcy
         q1, q2, w1, w2 = n1, n2, u1, u2
         done += 1
         if phase != old_phase:
@@ -148,6 +160,7 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
     S[S_I1], S[S_I2] = i1, i2
     S[S_SUBSTEPS] = sub
     S[S_TICKED] = ticked
+    S[S_TICK_FC1], S[S_TICK_FC2] = tfx, tfy
     S[S_STATUS] = status
     return done
 
@@ -174,26 +187,53 @@ def advance_simulator(sim, n: int) -> int:
     returns how many it ran (0 to decline); the simulator and its controller
     are left exactly as the reference loop would leave them after those steps.
     """
-    method = METHODS.get(sim.integrator)
-    limits = sim.torque_limits
-    if method is None or sim.q.shape != (2,) or (limits is not None and limits.shape != (2,)):
+    if not _covered(sim):
         return 0
-    arm, ctrl = sim.arm, sim.controller
-    W = _walls_for(arm, sim.env)
-    if W is None:
-        return 0
-    dt, t0, k = sim.dt, sim.t0, sim.steps_taken
+    ctrl = sim.controller
     if ctrl is None:
-        kind, C, PL, phase, integ, model = PASSIVE, _NO_CONSTANTS, _NO_PLAN, 0, (0.0, 0.0), arm
-    else:
-        spec = getattr(ctrl, "kernel_spec", lambda _shape: None)(())
-        if spec is None:
-            return 0
-        kind, C, phase = spec.kind, spec.C, spec.phase
-        PL = _NO_PLAN if spec.PL is None else spec.PL
-        integ = spec.integral[0]
-        model = arm if ctrl.model is None else ctrl.model
-    lim = _INF2 if limits is None else limits
+        return _run(sim, n, PASSIVE, _NO_CONSTANTS, _NO_PLAN, 0, (0.0, 0.0), sim.arm, None)
+    spec = getattr(ctrl, "kernel_spec", lambda _shape: None)(())
+    if spec is None:
+        return 0
+    return _run(sim, n, spec.kind, spec.C, _NO_PLAN if spec.PL is None else spec.PL, spec.phase, spec.integral[0],
+                sim.arm if ctrl.model is None else ctrl.model, ctrl.kernel_update)
+
+
+def advance_held(sim, n: int, tau) -> int:
+    """Advance a single-arm :class:`~twolink.sim.Simulator` by up to ``n`` steps under a held torque.
+
+    For a controller whose ``torque`` returns the same ``tau`` (N m, shape (2,), before the
+    torque limits) at every controller tick of these steps without computing anything: a
+    user's law between its calls (:meth:`twolink.control.UserController.held_torque`). Each tick
+    still latches the clipped torque and runs the stiffness guard's substeps, as the reference
+    does; the controller sees each tick's sensed contact force through its ``sense`` method,
+    if it has one (once, with the last tick's). Returns the steps run (0 to decline).
+    """
+    if not _covered(sim):
+        return 0
+    C = np.empty((1, HT_SIZE))
+    C[0, HT_TAU1:HT_TAU2 + 1] = tau
+    sense = getattr(sim.controller, "sense", None)
+    return _run(sim, n, HELD_TORQUE, C, _NO_PLAN, 0, (0.0, 0.0), sim.arm, None, sense)
+
+
+def _covered(sim) -> bool:
+    """Whether :func:`advance` covers the simulator's integrator, batch, limits and walls."""
+    limits = sim.torque_limits
+    return (METHODS.get(sim.integrator) is not None and sim.q.shape == (2,)
+            and (limits is None or limits.shape == (2,)) and _walls_for(sim.arm, sim.env) is not None)
+
+
+def _run(sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> int:
+    """:func:`advance` in as many calls as there are phase changes; the state handed back through ``sim.adopt``.
+
+    ``update(phase, integral, ticked)`` (if given) takes the controller's state after each call,
+    ``sense(f_contact)`` (if given) the contact force of the last tick of each call that ticked.
+    """
+    arm, W, lim = sim.arm, _walls_for(sim.arm, sim.env), sim.torque_limits
+    method = METHODS[sim.integrator]
+    dt, t0, k = sim.dt, sim.t0, sim.steps_taken
+    lim = _INF2 if lim is None else lim
     m = sim.control_steps
     S = np.empty(S_SIZE)
     S[S_Q1:S_Q2 + 1] = sim.q
@@ -204,6 +244,7 @@ def advance_simulator(sim, n: int) -> int:
     S[S_PHASE] = phase
     S[S_I1:S_I2 + 1] = integ
     S[S_SUBSTEPS] = sim.substeps
+    S[S_TICK_FC1:S_TICK_FC2 + 1] = 0.0
     total = 0
     while total < n:
         k0 = k + total
@@ -226,8 +267,10 @@ def advance_simulator(sim, n: int) -> int:
                       substeps=int(S[S_SUBSTEPS]) if ticked else None,
                       f_contact=S[S_FC1:S_FC2 + 1] if W.shape[0] else np.zeros(2))
             total += done
-            if ctrl is not None:
-                ctrl.kernel_update(int(S[S_PHASE]), S[S_I1:S_I2 + 1], ticked)
+            if update is not None:
+                update(int(S[S_PHASE]), S[S_I1:S_I2 + 1], ticked)
+            if sense is not None and ticked:
+                sense(S[S_TICK_FC1:S_TICK_FC2 + 1].copy())
         if S[S_STATUS] != PHASE_CHANGED:
             break
     return total

@@ -371,15 +371,35 @@ class UserController(Controller):
         except BaseException as exc:  # the user's reset (SystemExit too): never crash the run
             self._fail(f"reset failed: {self._describe(exc)}", t)
 
-    def torque(self, arm, t, q, qd, f_contact, dt):
+    def sense(self, f_contact) -> np.ndarray:
+        """Take the measured contact force (N, shape (2,)) into the goal, as every call of :meth:`torque` does first."""
         f = np.asarray(f_contact, dtype=float)
         if not np.array_equal(f, self._goal.f_contact):
             self._goal = Goal.make(self._targets["target"], self._targets["force"], f, self.params)
+        return f
+
+    def held_torque(self, t):
+        """The torque :meth:`torque` returns at time ``t`` (s) without calling your law, or None.
+
+        Under a ``period`` your law's last torque (N m, shape (2,), before any torque limits) is
+        held until a period after its call; None when the law is due at ``t``: no period, no
+        torque held (the start, a new goal, parameter or file), or the safe hold driving the arm.
+        Between the calls the simulator runs the steps compiled (its stiffness guard and the
+        torque limits still apply at every tick); it hands this controller each tick's contact
+        force through :meth:`sense`.
+        """
+        held = self._held
+        if self.failed or held is None or self.period is None or not 0.0 <= float(t) - held[0] < self.period - 1e-9:
+            return None
+        return held[1]
+
+    def torque(self, arm, t, q, qd, f_contact, dt):
+        f = self.sense(f_contact)
         if self.failed:
             return self.hold(arm, q, qd)
-        held = self._held
-        if held is not None and self.period is not None and 0.0 <= float(t) - held[0] < self.period - 1e-9:
-            return held[1]
+        held = self.held_torque(t)
+        if held is not None:
+            return held
         start = time.perf_counter()
         try:
             if self._kind == "function":
