@@ -356,14 +356,17 @@ class Simulator:
         self._reference_steps(n)
         return self
 
-    def _reference_steps(self, n: int) -> None:
-        """The numpy reference loop: ``n`` steps, the controller ticking every ``control_steps``."""
+    def _reference_steps(self, n: int, ticked: bool = False) -> None:
+        """The numpy reference loop: ``n`` steps, the controller ticking every ``control_steps``.
+
+        ``ticked``: the first step's tick has run already (its guard and torque are in effect).
+        """
         ctrl = self.controller
         kin = ctrl is not None and getattr(ctrl, "kinematic", False)
         stepper = STEPPERS[self.integrator]
         p = self.arm.params
-        for _ in range(n):
-            if self._k % self._m == 0:
+        for i in range(n):
+            if self._k % self._m == 0 and not (ticked and i == 0):
                 self.substeps = 1 if kin else self.check()
                 self.command()
             if kin:
@@ -405,8 +408,14 @@ class Simulator:
                 tau, tick = held, tick + m
             covered = min(tick, k + left) - k
             if covered == 0:
-                self._reference_steps(1)   # the tick that calls the law
-                done += 1
+                # The tick that calls the law, as the reference loop runs it. From then on the controller holds
+                # that torque (the next round hands this step to the compiled stepper, whose tick latches the
+                # same torque again) unless it does not (no period, the safe hold): then the reference steps.
+                self.substeps = self.check()
+                self.command()
+                if ctrl.held_torque(self.t) is None:
+                    self._reference_steps(1, ticked=True)
+                    done += 1
                 continue
             ran = kern.advance_held(self, covered, tau)
             done += ran
