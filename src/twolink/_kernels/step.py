@@ -15,6 +15,11 @@ from :mod:`twolink._kernels.laws` (the same code as the whole-run loop of
 :mod:`twolink._kernels.sim`); results equal the numpy reference loop to
 rounding (tests/test_step_paths.py checks 1e-12).
 
+A controller whose law cannot be compiled but which holds its torque between
+calls (a user's law at its own period, ``UserController.held_torque``) gets
+the steps between those calls from :func:`advance_held`: the same kernel with
+the kind ``HELD_TORQUE``, whose tick applies the held torque.
+
 The kernel stops early, and the reference loop takes the remaining steps,
 
 * after a controller tick that changed the phase (the adapter then hands
@@ -86,11 +91,11 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
     ------------------------
     P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
     W : (n_walls, W_SIZE) wall table.
-    kind : controller kind; C : (1, nc) its constants.
+    kind : controller kind; C : (1, nc) its constants (HELD_TORQUE: the torque to apply at every tick).
     PL : (1, PL_SIZE) the quintic plan (see :func:`twolink._kernels.laws.reference`); REF : unused table.
     S : (S_SIZE,) state in and out (the ``S_`` indices of :mod:`twolink._kernels.layout`): q, qd, tau,
         f_contact (sensed, by the arm), saturated (0/1), phase code, integral (2), substeps in effect; out:
-        whether a tick ran, the status (DONE, PHASE_CHANGED, DIVERGED).
+        whether a tick ran, the status (DONE, PHASE_CHANGED, DIVERGED), the sensed force of the last tick.
     n, k0, m : steps, index of the first one, controller period in steps.
     dt, t0 : step and the simulator's start time (s); tick time ``t0 + k dt`` as in the reference.
     sub_tick : substeps the guard chose for ticks in this call.
