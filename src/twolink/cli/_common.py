@@ -301,9 +301,10 @@ class Progress:
 
 
 def given(args, option: str) -> bool:
-    """Whether ``option`` (``"--step-time"``) was given: its value is not None (such options default to None)."""
+    """Whether ``option`` (``"--step-time"``) was given: its value is not None (such options default to None),
+    False (a flag) or an empty list (a repeatable option such as ``--set``)."""
     value = getattr(args, option.lstrip("-").replace("-", "_"), None)
-    return value is not None and value is not False
+    return value is not None and value is not False and not (isinstance(value, list) and not value)
 
 
 def reject_options(args, options, why: str) -> None:
