@@ -187,3 +187,14 @@ def test_plain_numbers_in_messages():
         ["nan", "1.5", "3", "True", "[2.0]"]
     with pytest.raises(ValueError, match=r"got nan$"):
         tl.ComputedTorque(target=(1.0, 0.0), kp=np.float64("nan"))
+
+
+def test_joint_ranges_too_far_out_to_keep_their_angle_are_refused(capsys):
+    # The old code took --q1 -1e308:1e308 (deg) and sampled garbage: an area 99.6 % below the exact one and
+    # bounds x [-0.41, -0.07] m for an arm that reaches 1.7 m all round.
+    assert main(["workspace", "--q1", "-1e308:1e308"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "q1 min must be in [-1e+06, 1e+06] rad, got -1.74533e+306" in err, err
+    # A range of many turns inside the bounds is still free rotation, as before.
+    assert main(["workspace", "--q1", "-1e7:1e7"]) == 0
+    assert "limits: free rotation" in capsys.readouterr().out

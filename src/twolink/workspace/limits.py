@@ -13,6 +13,7 @@ __all__ = ["JointLimits", "MINI_PROJECT", "in_range", "rep", "as_limits", "NO_LI
            "TOL_ANGLE", "TOL_LEN", "CONVENTIONS"]
 
 TWO_PI = 2.0 * math.pi
+ANGLE_MAX = 1e6                        # rad: joint-range bounds are within +-ANGLE_MAX
 FULL_TURN = TWO_PI * (1.0 - 1e-12)   # spans at least this wide mean free rotation
 TOL_ANGLE = 1e-9                     # rad: joint-limit slack for points on the boundary
 TOL_LEN = 1e-9                       # times (l1 + l2): geometric slack
@@ -26,8 +27,10 @@ def _span(name, value):
         lo, hi = value
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a pair (min, max) of angles in rad or None, got {value!r}") from None
-    lo = check_number(f"{name} min", lo)
-    hi = check_number(f"{name} max", hi)
+    # Bounds farther out lose the angle itself to rounding (the spacing of floats near 1e306 is far more than
+    # a turn): a range of +-1e308 deg sampled as garbage; 1e6 rad keeps 1e-10 rad.
+    lo = check_number(f"{name} min", lo, -ANGLE_MAX, ANGLE_MAX, hint="rad")
+    hi = check_number(f"{name} max", hi, -ANGLE_MAX, ANGLE_MAX, hint="rad")
     if lo > hi:
         raise ValueError(f"{name} must have min <= max, got ({lo:g}, {hi:g}) rad")
     return (lo, hi)
