@@ -312,8 +312,8 @@ def whole_runs(monkeypatch):
     ran = []
     fn = sim_kernels.run_simulator
 
-    def counted(s, n):
-        out = fn(s, n)
+    def counted(s, n, *args, **kwargs):
+        out = fn(s, n, *args, **kwargs)
         ran.append(out)
         return out
 
@@ -427,7 +427,7 @@ def test_controller_phase_after_a_run_ending_on_the_plan_end(monkeypatch):
     # the controller to hold without an event (no step follows); the compiled loop must agree.
     ran = []
     fn = sim_kernels.run_simulator
-    monkeypatch.setattr(sim_kernels, "run_simulator", lambda *a: ran.append(fn(*a)) or ran[-1])
+    monkeypatch.setattr(sim_kernels, "run_simulator", lambda *a, **k: ran.append(fn(*a, **k)) or ran[-1])
     out = []
     for fast in (True, False):
         ctrl = ComputedTorque(target=(0.5, 1.2), tf=0.25)

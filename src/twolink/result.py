@@ -7,12 +7,65 @@ Arrays are time-first, ``(N, ..., 2)``. Plotting lives in
 from __future__ import annotations
 
 import dataclasses
+import operator
 
 import numpy as np
 
 from .arm import Arm
 
-__all__ = ["Result", "settle_time"]
+__all__ = ["Result", "settle_time", "kept_steps", "record_every", "record_rows", "record_bytes", "RECORD_CHOICES"]
+
+RECORD_CHOICES = "'all', 'final' or a whole number of steps K >= 1"
+#: Bytes a Result holds per recorded row and arm: q, qd, tau, ee, ee_vel, f_contact (float64 pairs)
+#: and saturated (a bool pair).
+BYTES_PER_SAMPLE = 6 * 2 * 8 + 2 * 1
+
+
+def record_every(record) -> int:
+    """The stride of a ``record`` option: 1 for ``"all"``, 0 for ``"final"``, ``K`` for a whole number ``K >= 1``.
+
+    Raises
+    ------
+    ValueError
+        For anything else (0, negative numbers, fractions, other strings, booleans), naming the
+        parameter, its value and the allowed values.
+    """
+    if isinstance(record, str):
+        if record == "all":
+            return 1
+        if record == "final":
+            return 0
+    elif not isinstance(record, (bool, np.bool_)):
+        try:
+            k = operator.index(record)
+        except TypeError:
+            k = None
+        if k is not None and k >= 1:
+            return int(k)
+    raise ValueError(f"record must be {RECORD_CHOICES}, got {record!r}")
+
+
+def kept_steps(n: int, every: int) -> np.ndarray:
+    """The step indices a run of ``n`` steps records: every ``every``-th from 0, and always the last.
+
+    ``every = 1`` keeps all ``n + 1`` rows, ``every = 0`` the last alone.
+    """
+    if every == 0:
+        return np.array([n])
+    k = np.arange(0, n + 1, every)
+    return k if k[-1] == n else np.append(k, n)
+
+
+def record_rows(n: int, every: int) -> int:
+    """``len(kept_steps(n, every))``, without making the array."""
+    if every == 0:
+        return 1
+    return n // every + 1 + (1 if n % every else 0)
+
+
+def record_bytes(n: int, every: int, batch: int) -> int:
+    """Bytes the arrays of a :class:`Result` of ``batch`` arms take when a run of ``n`` steps keeps ``every``."""
+    return record_rows(n, every) * (8 + batch * BYTES_PER_SAMPLE)
 
 
 @dataclasses.dataclass
@@ -44,9 +97,16 @@ class Result:
         True for kinematic controllers, which set the state directly; their
         torques are reported as zero because no dynamics were simulated.
     events : list of (float, str)
-        Controller phase changes (time, new phase).
+        Controller phase changes (time, new phase). Always at the step where they happened,
+        whatever ``record`` kept.
     info : dict
         The controller's description (gains, targets, ...).
+    record : str or int
+        Which rows were kept: ``"all"`` (every step), ``"final"`` (the last state alone) or ``K``
+        (every K-th step from the start, and the last). The arrays hold the kept rows only, each
+        exactly what ``"all"`` would hold there; ``t`` gives their times.
+    steps : int or None
+        Physics steps the run took (None: ``len(t) - 1``, the recording of every step).
     """
 
     t: np.ndarray
@@ -65,6 +125,8 @@ class Result:
     kinematic: bool = False
     events: list = dataclasses.field(default_factory=list)
     info: dict = dataclasses.field(default_factory=dict)
+    record: str | int = "all"
+    steps: int | None = None
 
     def __len__(self):
         return len(self.t)
@@ -98,9 +160,16 @@ class Result:
         return settle_time(self.t, err, tol)
 
     def summary(self) -> dict:
-        """Key numbers of the run as plain values (SI, radians)."""
+        """Key numbers of the run as plain values (SI, radians).
+
+        Maxima, fractions and the energy are over the recorded rows: with ``record=K`` they see every
+        K-th step, with ``record="final"`` the last state alone (and no start energy). ``duration``
+        is the simulated time in every case; ``record`` and ``steps`` are listed unless every step
+        was recorded.
+        """
+        final_only = self.record == "final"
         out = {
-            "duration": float(self.t[-1] - self.t[0]),
+            "duration": float(self.steps * self.dt) if final_only else float(self.t[-1] - self.t[0]),
             "samples": int(len(self.t)),
             "dt": self.dt,
             "control_dt": self.control_dt,
@@ -116,8 +185,12 @@ class Result:
         }
         if not self.kinematic:
             e = self.energy()
-            out["energy_start"] = np.asarray(e[0]).tolist()
+            if not final_only:
+                out["energy_start"] = np.asarray(e[0]).tolist()
             out["energy_end"] = np.asarray(e[-1]).tolist()
+        if self.record != "all":
+            out["record"] = self.record
+            out["steps"] = None if self.steps is None else int(self.steps)
         if self.events:
             out["events"] = [[float(t), str(name)] for t, name in self.events]
         if self.info:

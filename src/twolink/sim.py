@@ -34,6 +34,7 @@ and the stiffness guard.
 from __future__ import annotations
 
 import operator
+import os
 from typing import NamedTuple
 
 import numpy as np
@@ -54,13 +55,54 @@ from .guard import (
     stiffness_rate,
 )
 from .integrators import INTEGRATORS, STEPPERS, check_integrator, step
-from .result import Result
+from .result import Result, kept_steps, record_bytes, record_every
 
 __all__ = ["simulate", "step", "Simulator", "Snapshot", "Result", "Env", "Wall", "SimulationError",
            "INTEGRATORS", "stiffness_rate", "contact_rate", "control_rate", "choose_substeps",
-           "check_control_rate", "mass_bounds", "MAX_SUBSTEPS", "QD_LIMIT"]
+           "check_control_rate", "mass_bounds", "MAX_SUBSTEPS", "QD_LIMIT", "record_memory_limit"]
 
-MAX_STEPS = 50_000_000   # simulate() refuses longer runs (memory)
+MAX_STEPS = 50_000_000   # simulate() refuses longer runs
+RECORD_MEMORY_FRACTION = 0.5   # simulate() refuses to record more than this share of the machine's memory
+_FALLBACK_MEMORY = 16 << 30    # bytes assumed where the OS does not tell
+
+
+def record_memory_limit() -> int:
+    """The most bytes :func:`simulate` may record: half of the machine's physical memory.
+
+    From ``os.sysconf`` (``SC_PAGE_SIZE * SC_PHYS_PAGES``); 8 GiB where that is not available.
+    """
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        total = _FALLBACK_MEMORY
+    return int(total * RECORD_MEMORY_FRACTION)
+
+
+def _check_record_memory(n: int, every: int, batch: int, record) -> None:
+    """Refuse a recording that would not fit, naming the memory it needs and the option that fits."""
+    need, limit = record_bytes(n, every, batch), record_memory_limit()
+    if need <= limit:
+        return
+    gb = 1e9
+    what = {1: "every step", 0: "the final state"}.get(every, f"every {every}-th step")
+    msg = (f"record={record!r} ({what} of {batch} arm(s) over {n} steps) would need {need / gb:.3g} GB, more than "
+           f"the {limit / gb:.3g} GB a run may record here (half of this machine's memory); ")
+    final = record_bytes(n, 0, batch)
+    if final > limit:
+        raise ValueError(msg + f"even record='final' needs {final / gb:.3g} GB: simulate fewer arms per call")
+    k = max(every, 1)
+    while record_bytes(n, k, batch) > limit:
+        k *= 2
+    lo = k // 2 + 1 if k > max(every, 1) else k
+    while lo < k:  # the smallest stride that fits
+        mid = (lo + k) // 2
+        if record_bytes(n, mid, batch) <= limit:
+            k = mid
+        else:
+            lo = mid + 1
+    fits = f"record={k} (every {k}-th step, {record_bytes(n, k, batch) / gb:.3g} GB)" if k <= n else None
+    raise ValueError(msg + (f"pass {fits} or more, or " if fits else "pass ")
+                     + f"record='final' for the final state alone ({final / gb:.3g} GB)")
 
 
 class Snapshot(NamedTuple):
@@ -396,7 +438,7 @@ def _finite_state(q, qd, shape=None) -> bool:
 def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float = 1.0, dt: float = 1e-3,
              integrator: str = "rk4", env: Env | None = None, control_dt: float | None = None,
              torque_limits=None, substeps: int | None = None, t0: float = 0.0, callback=None,
-             fast: bool | None = None) -> Result:
+             fast: bool | None = None, record="all") -> Result:
     """Simulate the arm under a controller for a fixed time.
 
     Parameters
@@ -429,11 +471,18 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
         ``callback(steps_done, steps_total)``, called about every 1% of the
         run (for progress bars).
     fast : bool, optional
-        Run the whole simulation in the compiled loop of
-        :mod:`twolink._kernels.sim` where it covers the controller (default);
-        where it does not, the per-step loop still uses the compiled chunk
+        Run the whole simulation in the compiled loops of
+        :mod:`twolink._kernels.sim` where they cover the controller (default):
+        a single arm in a loop over time, a batch in a loop over time with the
+        arms inside in SIMD lanes (the same bits for an arm either way).
+        Where they do not, the per-step loop still uses the compiled chunk
         stepper of :meth:`Simulator.step`. ``False`` forces the numpy
         reference throughout.
+    record : {"all", "final"} or int
+        Which rows the Result keeps: ``"all"`` every step (default);
+        ``"final"`` the final state alone; ``K`` (an integer >= 1) every K-th
+        step from the start, and the final one. Every step is simulated and
+        watched (events, divergence) whatever is kept; see :class:`Result`.
 
     Returns
     -------
@@ -442,7 +491,9 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     Raises
     ------
     ValueError
-        For bad parameters, or a run too stiff for ``dt`` even with substeps.
+        For bad parameters, a run too stiff for ``dt`` even with substeps, or
+        a recording that would take more than :func:`record_memory_limit`
+        (half of the machine's memory; the message names the ``record`` that fits).
     SimulationError
         If the run diverges.
 
@@ -453,52 +504,59 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     >>> res.q.shape, float(res.t[-1])
     ((101, 2), 0.1)
     """
+    every = record_every(record)
     sim = Simulator(arm, controller, q0, qd0, dt=dt, integrator=integrator, env=env, control_dt=control_dt,
                     torque_limits=torque_limits, substeps=substeps, t0=t0, fast=fast)
     duration = check_positive("duration", duration)
-    sim.check()
     n = max(1, int(round(duration / sim.dt)))
     if n > MAX_STEPS:
         raise ValueError(f"duration / dt = {n} steps is too many (at most 5e7)")
-    t = sim.t0 + np.arange(n + 1) * sim.dt
+    _check_record_memory(n, every, int(np.prod(sim.q.shape[:-1])), record)
+    sim.check()
+    kept = kept_steps(n, every)
+    t = sim.t0 + kept * sim.dt
     kin = controller is not None and getattr(controller, "kinematic", False)
 
     arrays = None
     kern = None if fast is False or kin else _kernels.load("sim")  # (imports numba on first use)
     if kern is not None:
-        arrays = kern.run_simulator(sim, n)
+        arrays = kern.run_simulator(sim, n, every, callback=callback)
     events = []
     max_sub = 1
     if arrays is None:
-        shape = (n + 1,) + sim.q.shape
+        shape = (len(kept),) + sim.q.shape
         Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
         SAT = np.zeros(shape, dtype=bool)
         phase = getattr(controller, "phase", None)
-        every = max(1, n // 100)
+        report = max(1, n // 100)
+        row = 0
         for k in range(n):
-            Q[k], QD[k], FC[k] = sim.q, sim.qd, sim.f_contact
+            keep = kept[row] == k
+            if keep:
+                Q[row], QD[row], FC[row] = sim.q, sim.qd, sim.f_contact
             sim.step()
-            TAU[k], SAT[k] = sim.tau, sim.saturated
+            if keep:
+                TAU[row], SAT[row] = sim.tau, sim.saturated
+                row += 1
             max_sub = max(max_sub, sim.substeps)
             new_phase = getattr(controller, "phase", None)
             if new_phase != phase:
                 events.append((float(sim.t), str(new_phase)))
                 phase = new_phase
-            if callback is not None and (k + 1) % every == 0:
+            if callback is not None and (k + 1) % report == 0:
                 callback(k + 1, n)
-        Q[n], QD[n], FC[n] = sim.q, sim.qd, sim.f_contact
+        Q[row], QD[row], FC[row] = sim.q, sim.qd, sim.f_contact
         if n % sim.control_steps == 0:
             sim.command()
-        TAU[n], SAT[n] = sim.tau, sim.saturated
+        TAU[row], SAT[row] = sim.tau, sim.saturated
     else:
         Q, QD, TAU, FC, SAT = (arrays[k] for k in ("q", "qd", "tau", "f_contact", "saturated"))
         max_sub = int(arrays["substeps"])
         events = list(arrays.get("events", []))
-        if callback is not None:
-            callback(n, n)
     fast_arm = None if fast is False else _kernels.load("arm")
     ee, ee_vel = fast_arm.ee_state(arm.packed, Q, QD) if fast_arm else _model.ee_state(arm.params, Q, QD)
     info = controller.describe() if controller is not None and hasattr(controller, "describe") else {}
     return Result(t=t, q=Q, qd=QD, tau=TAU, ee=ee, ee_vel=ee_vel, f_contact=FC, saturated=SAT, arm=arm,
                   dt=sim.dt, control_dt=sim.control_dt, integrator=sim.integrator, substeps=max_sub,
-                  kinematic=kin, events=events, info=info)
+                  kinematic=kin, events=events, info=info,
+                  record={1: "all", 0: "final"}.get(every, every), steps=None if every == 1 else n)

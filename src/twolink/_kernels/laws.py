@@ -2,17 +2,20 @@
 
 Each law is the ``torque`` method of its controller in :mod:`twolink.control`
 (the numpy reference) written for one arm in scalars; :func:`control` picks
-one by kind and is what :func:`twolink._kernels.sim.run` (whole runs) and
-:func:`twolink._kernels.step.advance` (the lab's chunks) call at every
-controller tick; :func:`spring` alone also feeds the sweep kernel.
+one by kind and is what :func:`twolink._kernels.sim.run` (whole runs of one
+arm), :func:`twolink._kernels.batch.run_batch` (whole runs of a batch, arms
+in SIMD lanes) and :func:`twolink._kernels.step.advance` (the lab's chunks)
+call at every controller tick; :func:`spring` alone also feeds the sweep kernel.
 
 The controller's numbers arrive as one row ``C[b]`` per arm of a float64
 table, laid out per kind, and the plan as one row ``PL[b]``; both layouts,
 the kind codes and the phase codes are named in :mod:`twolink._kernels.layout`
 and packed by each controller's ``kernel_spec`` method.
 
-Planned references come from :func:`reference`. Which functions are inlined
-into their callers, and why ``reference`` is not, is explained in
+Planned references come from :func:`reference_at`, which the batch loop
+inlines, and :func:`reference`, the same code as an ordinary compiled
+function for the scalar loops. Which functions are inlined into their
+callers, and why ``reference`` is not, is explained in
 :mod:`twolink._kernels.physics`.
 """
 
@@ -25,12 +28,9 @@ from .layout import (
     APPROACH,
     COMPUTED_TORQUE,
     CT_ANY_KI,
-    CT_KD1,
-    CT_KD2,
     CT_KI1,
     CT_KI2,
     CT_KP1,
-    CT_KP2,
     CT_T_END,
     DRAG,
     HOLD,
@@ -39,7 +39,6 @@ from .layout import (
     IMP_DRAG_TARGET,
     IMP_GC,
     IMP_K,
-    IMP_KD,
     IMP_KP,
     IMP_MOVE,
     IMP_RELEASE_AT,
@@ -67,6 +66,10 @@ from .layout import (
     PL_VEND2,
     PUSH,
     SPRING,
+    TRACK_KD1,
+    TRACK_KD2,
+    TRACK_KP1,
+    TRACK_KP2,
     WALL_PUSH,
     WP_APPROACH_SPEED,
     WP_BN,
@@ -74,12 +77,9 @@ from .layout import (
     WP_CX,
     WP_CY,
     WP_FORCE,
-    WP_KD1,
-    WP_KD2,
     WP_KF,
     WP_KI,
     WP_KP1,
-    WP_KP2,
     WP_KT,
     WP_MOVE,
     WP_NX,
@@ -96,10 +96,17 @@ _INLINE = dict(inline="always", **JIT_OPTIONS)
 
 @nb.njit(**JIT_OPTIONS)
 def reference(REF, PL, i, b, t):
+    """:func:`reference_at` as an ordinary compiled function, for the scalar loops (see the module docstring)."""
+    return reference_at(REF, PL, i, b, t)
+
+
+@nb.njit(**_INLINE)
+def reference_at(REF, PL, i, b, t):
     """Planned ``(q1, q2, qd1, qd2, qdd1, qdd2)`` of arm ``b`` at tick ``i`` / time ``t`` (s).
 
     From the quintic's row of ``PL`` if it has rows (past the end the plan goes on at the end
     rate ``vend / T``), else from the table ``REF`` (ticks, arms, 6) sampled in numpy.
+    Inlined: the batch loop evaluates it for many arms in SIMD lanes.
     """
     if PL.shape[0] == 0:
         return REF[i, b, 0], REF[i, b, 1], REF[i, b, 2], REF[i, b, 3], REF[i, b, 4], REF[i, b, 5]
@@ -153,23 +160,38 @@ def spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, x0, y0, gc):
 
 
 @nb.njit(**_INLINE)
-def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt):
+def wall_measured(C, b, fcx, fcy):
+    """The sensed normal force ``fc . n`` on the wall (N) of arm ``b``, from its sensed contact force ``fc``."""
+    return fcx * C[b, WP_NX] + fcy * C[b, WP_NY]
+
+
+@nb.njit(**_INLINE)
+def wall_touching(C, b, fcx, fcy):
+    """Whether arm ``b``'s sensed normal force passes the contact threshold (approach -> push)."""
+    return wall_measured(C, b, fcx, fcy) > C[b, WP_THRESHOLD]
+
+
+@nb.njit(**_INLINE)
+def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt, touching):
     """WallPush in the approach or push phase; returns ``(t1, t2, phase, i1)``.
 
     Normal: approach at ``approach_speed`` until the sensed force ``fc . n`` passes the
     threshold (then push, integral reset), push to ``force`` with feedback ``kf``, integral
     ``ki`` (clamped to ``force / ki``) and damping ``bn``. Tangent: a spring ``kt, bt`` to the
     contact point. Gravity is compensated. ``cdt`` is the controller period (s).
+
+    ``touching`` says whether the threshold is passed: :func:`wall_touching` of this arm for a
+    single arm, of every arm for a batch (the reference switches a batch when all arms touch).
     """
     nx, ny, ux, uy = C[b, WP_NX], C[b, WP_NY], C[b, WP_UX], C[b, WP_UY]
     x, y, vx, vy = ee(PM, s1, c1, s2, c2, w1, w2)
-    f_meas = fcx * nx + fcy * ny
+    f_meas = wall_measured(C, b, fcx, fcy)
     vn = vx * nx + vy * ny
     vt = vx * ux + vy * uy
     f_t = C[b, WP_KT] * ((C[b, WP_CX] - x) * ux + (C[b, WP_CY] - y) * uy) - C[b, WP_BT] * vt
     f_n = 0.0
     if phase == APPROACH:
-        if f_meas > C[b, WP_THRESHOLD]:
+        if touching:
             phase = PUSH
             i1 = 0.0
         else:
@@ -187,66 +209,65 @@ def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt):
 
 
 @nb.njit(**_INLINE)
-def control(kind, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt):
+def control(kind, ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt,
+            touching):
     """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s).
 
-    ``(s1, c1, s2, c2)`` are the sines and cosines of ``(q1, q2)``, which the caller has
-    computed for the integrator too. ``PM`` is the controller's model, ``C`` its constants,
-    ``REF, PL`` its plan (:func:`reference`), ``(fcx, fcy)`` the sensed contact force (N),
-    ``phase`` and ``(i1, i2)`` its phase code and integral term, ``cdt`` the controller period (s).
+    ``ref`` is :func:`reference` (the scalar loops) or :func:`reference_at` (inlined, the batch
+    loop); they compute the same numbers. ``(s1, c1, s2, c2)`` are the sines and cosines of
+    ``(q1, q2)``, which the caller has computed for the integrator too. ``PM`` is the controller's
+    model, ``C`` its constants, ``REF, PL`` its plan, ``(fcx, fcy)`` the sensed contact force (N),
+    ``phase`` and ``(i1, i2)`` its phase code and integral term, ``cdt`` the controller period (s),
+    ``touching`` whether a wall push may switch from approach to push (see :func:`wall_force`).
 
     Returns ``(t1, t2, phase, i1, i2)``: the torque before saturation (N m) and the updated state
     (PASSIVE: zero torque). Phase switches: move to hold at ``t >= t_end``; impedance move to spring
     at ``release_at``; wall push move to approach at ``t_end``, approach to push on contact.
+    Every switch is global over a batch: it depends on the time and ``touching`` alone.
     """
     t1 = 0.0
     t2 = 0.0
     if kind == PASSIVE:
         return t1, t2, phase, i1, i2
-    if kind == COMPUTED_TORQUE:
-        r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
-        v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, CT_KP1], C[b, CT_KP2], C[b, CT_KD1],
-                          C[b, CT_KD2])
-        if C[b, CT_ANY_KI] != 0.0:
+    # Each piece of code once (the reference, the tracking law), so that numba inlines one copy of each.
+    ct = kind == COMPUTED_TORQUE
+    tracked = ct or (kind == IMPEDANCE and phase == IMP_MOVE) or (kind == WALL_PUSH and phase == WP_MOVE
+                                                                  and t < C[b, WP_T_END])
+    pd_plan = kind == PD_GRAVITY and C[b, PD_HAS_PLAN] != 0.0
+    r1 = r2 = rd1 = rd2 = rdd1 = rdd2 = 0.0
+    if tracked or pd_plan:
+        r1, r2, rd1, rd2, rdd1, rdd2 = ref(REF, PL, i, b, t)
+    if tracked:  # computed torque along the plan
+        g = CT_KP1 if ct else (IMP_KP if kind == IMPEDANCE else WP_KP1)
+        v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, g + TRACK_KP1], C[b, g + TRACK_KP2],
+                          C[b, g + TRACK_KD1], C[b, g + TRACK_KD2])
+        if ct and C[b, CT_ANY_KI] != 0.0:
             v1 += C[b, CT_KI1] * i1
             v2 += C[b, CT_KI2] * i2
             i1 += (r1 - q1) * cdt
             i2 += (r2 - q2) * cdt
-        if t >= C[b, CT_T_END]:
+        if ct and t >= C[b, CT_T_END]:
             phase = HOLD
+        elif kind == IMPEDANCE and t >= C[b, IMP_RELEASE_AT]:
+            phase = SPRING
         t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
     elif kind == PD_GRAVITY:
-        if C[b, PD_HAS_PLAN] != 0.0:
-            r1, r2, rd1, rd2, _a1, _a2 = reference(REF, PL, i, b, t)
+        if pd_plan:
             if t >= C[b, PD_T_END]:
                 phase = HOLD
         else:
-            r1, r2, rd1, rd2 = C[b, PD_QG1], C[b, PD_QG2], 0.0, 0.0
+            r1, r2 = C[b, PD_QG1], C[b, PD_QG2]
         g1, g2 = gravity(PM, s1, c1, s2, c2)
         t1 = C[b, PD_KP1] * (r1 - q1) + C[b, PD_KD1] * (rd1 - w1) + g1
         t2 = C[b, PD_KP2] * (r2 - q2) + C[b, PD_KD2] * (rd2 - w2) + g2
-    elif kind == IMPEDANCE:
-        if phase == IMP_MOVE:
-            r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
-            v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, IMP_KP], C[b, IMP_KP + 1],
-                              C[b, IMP_KD], C[b, IMP_KD + 1])
-            t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
-            if t >= C[b, IMP_RELEASE_AT]:
-                phase = SPRING
-        else:  # the spring to rest, or in drag the coupling to the drag point
-            drag = phase == DRAG
-            o = IMP_DRAG_K if drag else IMP_K
-            x0 = IMP_DRAG_TARGET if drag else IMP_REST
-            t1, t2 = spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, x0], C[b, x0 + 1], C[b, IMP_GC] != 0.0)
+    elif kind == IMPEDANCE:  # the spring to rest, or in drag the coupling to the drag point
+        drag = phase == DRAG
+        o = IMP_DRAG_K if drag else IMP_K
+        x0 = IMP_DRAG_TARGET if drag else IMP_REST
+        t1, t2 = spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, x0], C[b, x0 + 1], C[b, IMP_GC] != 0.0)
     elif kind == WALL_PUSH:
-        if phase == WP_MOVE and t < C[b, WP_T_END]:
-            r1, r2, rd1, rd2, rdd1, rdd2 = reference(REF, PL, i, b, t)
-            v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, WP_KP1], C[b, WP_KP2],
-                              C[b, WP_KD1], C[b, WP_KD2])
-            t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
-        else:
-            t1, t2, phase, i1 = wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, APPROACH), fcx, fcy, i1,
-                                           cdt)
+        t1, t2, phase, i1 = wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, APPROACH), fcx, fcy, i1, cdt,
+                                       touching)
     return t1, t2, phase, i1, i2
 
 

@@ -25,6 +25,11 @@ Arrays:
     row-major; flags 0/1).
 ``S``, shape (S_SIZE,)
     The lab stepper's state, in and out (the ``S_`` indices).
+``X``, shape (X_SIZE, B)
+    The batch loop's state, in and out, one row per quantity and one column per arm (structure
+    of arrays, so that the loops over arms run in SIMD lanes; the ``X_`` rows).
+``SC``, shape (SC_SIZE, B)
+    The batch loop's scratch: the sines and the walls' force at the start of a step (``SC_`` rows).
 
 Numba caches a compiled kernel by its own source file only: after editing
 this module, clear the cache (``__pycache__/*.nbi``, ``*.nbc`` under
@@ -104,6 +109,13 @@ assert IMP_B - IMP_K == IMP_DRAG_B - IMP_DRAG_K == IMP_DAMPING_OFFSET
  WP_KP1, WP_KP2, WP_KD1, WP_KD2, WP_APPROACH_SPEED, WP_T_END) = range(19)
 WP_SIZE = 19
 
+# The tracking law's gains sit in four columns in this order for every kind that tracks a plan with
+# computed torque: kp1, kp2, kd1, kd2 from CT_KP1, IMP_KP and WP_KP1.
+TRACK_KP1, TRACK_KP2, TRACK_KD1, TRACK_KD2 = range(4)
+assert (CT_KP2 - CT_KP1, CT_KD1 - CT_KP1, CT_KD2 - CT_KP1) == (TRACK_KP2, TRACK_KD1, TRACK_KD2)
+assert (IMP_KP + 1 - IMP_KP, IMP_KD - IMP_KP, IMP_KD + 1 - IMP_KP) == (TRACK_KP2, TRACK_KD1, TRACK_KD2)
+assert (WP_KP2 - WP_KP1, WP_KD1 - WP_KP1, WP_KD2 - WP_KP1) == (TRACK_KP2, TRACK_KD1, TRACK_KD2)
+
 C_SIZE = {PASSIVE: 1, COMPUTED_TORQUE: CT_SIZE, PD_GRAVITY: PD_SIZE, IMPEDANCE: IMP_SIZE, WALL_PUSH: WP_SIZE}
 
 # --------------------------------------------------------- lab stepper state S
@@ -121,9 +133,20 @@ DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
 
 # ------------------------------------------------------------ whole-run events
 # EV[p - 1] is the step at which the run switched into phase p (1, 2), -1 if never;
-# EV[EV_FINAL_PHASE] is the final phase of the last arm.
+# EV[EV_FINAL_PHASE] is the final phase of the last arm (the batch loop: the phase in and out).
 EV_FINAL_PHASE = 3
 EV_SIZE = 4
+
+# ------------------------------------------------------ batch loop state X, scratch SC
+X_Q1, X_Q2, X_QD1, X_QD2 = 0, 1, 2, 3
+X_TAU1, X_TAU2 = 4, 5        # the torque latched at the last controller tick
+X_FC1, X_FC2 = 6, 7          # sensed contact force (by the arm on the walls)
+X_SAT1, X_SAT2 = 8, 9        # 0/1
+X_I1, X_I2 = 10, 11          # the controller's integral terms
+X_SIZE = 12
+SC_S1, SC_C1, SC_S2, SC_C2 = 0, 1, 2, 3   # sin, cos of q1 and q2
+SC_FX, SC_FY = 4, 5                       # the walls' force on the end effector (N)
+SC_SIZE = 6
 
 # ------------------------------------------------------------- spring sweep out
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)

@@ -272,6 +272,25 @@ def integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
     return q1, q2, w1, w2
 
 
+@nb.njit(**JIT_OPTIONS)
+def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """:func:`integrate` without walls (``W`` is ignored), with :func:`accel_free`: branch-free, angles within
+    SINCOS_MAX.
+
+    One arm's share of the batch loop's SIMD passes, in the same order of operations, so that a
+    run of one arm and the same arm in a batch give the same bits: the caller checks the angles
+    at the start of the step (as the batch loop does) and otherwise calls :func:`integrate`.
+    """
+    for i in range(sub):
+        if i > 0:
+            a1, b1 = accel_free(P, W, q1, q2, w1, w2, t1, t2)
+        if method == RK4:
+            q1, q2, w1, w2 = rk4_from(accel_free, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+        else:
+            q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
+    return q1, q2, w1, w2
+
+
 @nb.njit(**_INLINE)
 def start(P, W, q1, q2, w1, w2):
     """What a step needs of its start state once: ``(s1, c1, s2, c2, fx, fy)``.

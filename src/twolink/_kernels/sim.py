@@ -1,35 +1,52 @@
 """Compiled whole-simulation loops for :func:`twolink.simulate`.
 
-:func:`run` runs the whole simulation inside numba: no Python object is
-touched per step. It reproduces the numpy reference loop of
-:func:`twolink.simulate` step for step (zero-order-hold torque, controller
-period, substeps, saturation, contact forces inside the integrator, the
-sensed contact force after each step) and agrees with it to rounding error;
-tests/test_kernels.py checks that to 1e-12. :func:`run_simulator` is its
-adapter: :func:`twolink.simulate` calls it with the
-:class:`~twolink.sim.Simulator` it has set up.
+Two loops run a whole simulation inside numba, with no Python object touched
+per step, and :func:`run_simulator`, their adapter, picks one by batch size:
+
+* :func:`run`, for one arm: time in the loop, the state in registers.
+* :func:`run_batch`, for a batch: time outside, arms inside. The state lives
+  in structure-of-arrays rows (``X``, named in :mod:`twolink._kernels.layout`)
+  and every pass over the arms is straight-line code (the branches on the
+  controller tick, the integrator and the walls sit outside it), so LLVM runs
+  several arms per SIMD instruction. With time outside, a phase switch that
+  is global over the batch (a wall push starts pushing when every arm
+  touches) happens where the reference makes it.
+
+Both reproduce the numpy reference loop of :func:`twolink.simulate` step for
+step (zero-order-hold torque, controller period, substeps, saturation,
+contact forces inside the integrator, the sensed contact force after each
+step, phase events) and agree with it to rounding error; tests/test_kernels.py
+checks that to 1e-12. They give the same bits as each other: an arm's run
+does not depend on the batch it is in, nor on how the batch is cut into
+calls. Each arm's step takes one of two paths, the same in both loops: the
+polynomial ``sincos`` without walls while its angles are within
+``SINCOS_MAX`` (:func:`~twolink._kernels.physics.integrate_free`; in the
+batch loop a SIMD pass over all arms when every arm qualifies), else libm and
+the walls (:func:`~twolink._kernels.physics.integrate`).
 
 The adapter declines (returns None, and the reference runs) for what the
-loop does not cover: the dop853 integrator, controllers without a
-``kernel_spec`` (kinematic ones, user controllers), and any run that
-diverges, so that the reference raises its own
+loops do not cover: the dop853 integrator, walls with friction (the
+reference picks substeps per tick from the measured force), controllers
+without a ``kernel_spec`` (kinematic ones, user controllers), and any run
+that diverges, so that the reference raises its own
 :class:`twolink.SimulationError`. Covered:
 
 * no controller (passive arm), with or without walls;
 * :class:`~twolink.control.ComputedTorque`: a quintic plan is evaluated
   inside the loop, any other plan at every controller tick in numpy first
-  (it depends only on the start state);
+  (it depends only on the start state; a batch samples it a segment of the
+  run at a time);
 * :class:`~twolink.control.PDGravity` (step or quintic reference);
 * :class:`~twolink.control.Impedance` starting in its spring phase, scalar
   or matrix and per-batch gains;
-* :class:`~twolink.control.WallPush` on a single arm (its phase switches are
-  global over a batch).
+* :class:`~twolink.control.WallPush`, its phase switches global over a batch.
+
+Both loops record only the rows the caller keeps (``every``): every step,
+every K-th step and the last, or the last alone.
 
 The controller laws are those of :mod:`twolink._kernels.laws` and the
 physics that of :mod:`twolink._kernels.physics`, shared with the lab's
-stepper (:mod:`twolink._kernels.step`). The batch loop runs arm by arm
-(state in registers, time inner), writing the time-first arrays the Result
-wants.
+stepper (:mod:`twolink._kernels.step`) and the sweep.
 """
 
 from __future__ import annotations
@@ -39,18 +56,71 @@ import numpy as np
 
 from ..env import wall_table
 from ..guard import QD_LIMIT
+from ..result import record_rows
 from . import JIT_OPTIONS
-from .laws import control, saturate
-from .layout import EV_FINAL_PHASE, EV_SIZE, IMPEDANCE, METHODS, PASSIVE, PHASES, PL_SIZE, SPRING, WALL_PUSH
-from .physics import accel_at, diverged, integrate, start
+from ._math import in_range, sincos
+from .laws import control, reference, reference_at, saturate, wall_touching
+from .layout import (
+    EV_FINAL_PHASE,
+    EV_SIZE,
+    IMPEDANCE,
+    METHODS,
+    PASSIVE,
+    PHASES,
+    PL_SIZE,
+    RK4,
+    SC_C1,
+    SC_C2,
+    SC_FX,
+    SC_FY,
+    SC_S1,
+    SC_S2,
+    SC_SIZE,
+    SPRING,
+    WALL_PUSH,
+    X_FC1,
+    X_FC2,
+    X_I1,
+    X_I2,
+    X_Q1,
+    X_Q2,
+    X_QD1,
+    X_QD2,
+    X_SAT1,
+    X_SAT2,
+    X_SIZE,
+    X_TAU1,
+    X_TAU2,
+)
+from .physics import (
+    accel_at,
+    accel_free,
+    diverged,
+    integrate,
+    integrate_free,
+    rk4,
+    semi_implicit_euler,
+    start,
+)
 
 _OPT = JIT_OPTIONS
 
 
+@nb.njit(inline="always", **_OPT)
+def record_row(k, n, every, rows):
+    """The row of step ``k`` in a record of ``rows`` rows that keeps every ``every``-th step and the last
+    (``every = 0``: the last alone), or -1 if the step is not kept. :func:`twolink.result.kept_steps` in numba."""
+    if every > 0 and k % every == 0:
+        return k // every
+    if k == n:
+        return rows - 1
+    return -1
+
+
 @nb.njit(**_OPT)
-def run(P, PM, W, kind, C, REF, PL, PH0, I0, n, dt, m, substeps, method, lim, t0, qd_limit, Q, QD, TAU, FC, SAT,
-        EV):
-    """Simulate every arm of the batch; returns 0, or 1 if a run diverged.
+def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method, lim, t0, qd_limit, every, Q, QD,
+        TAU, FC, SAT, EV):
+    """Simulate every arm of the batch, arm by arm; returns 0, or 1 if a run diverged.
 
     Parameters (all trusted)
     ------------------------
@@ -60,23 +130,29 @@ def run(P, PM, W, kind, C, REF, PL, PH0, I0, n, dt, m, substeps, method, lim, t0
     REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick, used when ``PL`` has no rows;
         PL : (B, PL_SIZE) the quintic plans (see :func:`~twolink._kernels.laws.reference`).
     PH0 : (B,) int64 start phase code; I0 : (B, 2) start integral terms.
+    q0, qd0 : (B, 2) start state (rad, rad/s).
     n, dt, m, substeps, method : steps, step (s), controller period in steps, substeps, integrator.
     lim : (2,) torque limits (inf for none).
     t0 : start time (s).
     qd_limit : joint rate beyond which a run counts as diverged (rad/s).
-    Q, QD, TAU, FC : (n + 1, B, 2) outputs; SAT (n + 1, B, 2) bool.
+    every : the rows kept (see :func:`record_row`).
+    Q, QD, TAU, FC : (rows, B, 2) outputs; SAT (rows, B, 2) bool.
     EV : (EV_SIZE,) int64 out: ``EV[p - 1]`` the step index of the switch into phase ``p`` = 1, 2 (-1 if
         none; as in the reference, a switch at the last row is not an event), ``EV[EV_FINAL_PHASE]`` the
         last arm's final phase.
     """
-    B = Q.shape[1]
+    B = q0.shape[0]
+    rows = Q.shape[0]
     h = dt / substeps
     cdt = m * dt
+    no_walls = W.shape[0] == 0
     for b in range(B):
-        q1, q2 = Q[0, b, 0], Q[0, b, 1]
-        w1, w2 = QD[0, b, 0], QD[0, b, 1]
+        q1, q2 = q0[b, 0], q0[b, 1]
+        w1, w2 = qd0[b, 0], qd0[b, 1]
         t1 = 0.0
         t2 = 0.0
+        sat1 = False
+        sat2 = False
         integ1 = I0[b, 0]
         integ2 = I0[b, 1]
         phase = PH0[b]
@@ -85,45 +161,167 @@ def run(P, PM, W, kind, C, REF, PL, PH0, I0, n, dt, m, substeps, method, lim, t0
             s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
             fcx = -fx
             fcy = -fy
-            Q[k, b, 0] = q1
-            Q[k, b, 1] = q2
-            QD[k, b, 0] = w1
-            QD[k, b, 1] = w2
-            FC[k, b, 0] = fcx
-            FC[k, b, 1] = fcy
             if k % m == 0:
                 if kind != PASSIVE:  # (the check keeps the law's tables, and their refcounts, off this path)
-                    t1, t2, new_phase, integ1, integ2 = control(kind, PM, C, REF, PL, k // m, b, t0 + k * dt, q1,
-                                                                q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase,
-                                                                integ1, integ2, cdt)
+                    touching = kind == WALL_PUSH and wall_touching(C, b, fcx, fcy)
+                    t1, t2, new_phase, integ1, integ2 = control(kind, reference, PM, C, REF, PL, k // m, b,
+                                                                t0 + k * dt, q1, q2, w1, w2, s1, c1, s2, c2, fcx,
+                                                                fcy, phase, integ1, integ2, cdt, touching)
                     if k < n:
                         for p in range(phase + 1, new_phase + 1):
                             EV[p - 1] = k
                     phase = new_phase
-                t1, t2, SAT[k, b, 0], SAT[k, b, 1] = saturate(t1, t2, lim)
-            else:
-                SAT[k, b, 0] = SAT[k - 1, b, 0]
-                SAT[k, b, 1] = SAT[k - 1, b, 1]
-            TAU[k, b, 0] = t1
-            TAU[k, b, 1] = t2
+                t1, t2, sat1, sat2 = saturate(t1, t2, lim)
+            r = record_row(k, n, every, rows)
+            if r >= 0:
+                Q[r, b, 0] = q1
+                Q[r, b, 1] = q2
+                QD[r, b, 0] = w1
+                QD[r, b, 1] = w2
+                FC[r, b, 0] = fcx
+                FC[r, b, 1] = fcy
+                TAU[r, b, 0] = t1
+                TAU[r, b, 1] = t2
+                SAT[r, b, 0] = sat1
+                SAT[r, b, 1] = sat2
             if k == n:
                 break
             a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-            q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
+            if no_walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
+                q1, q2, w1, w2 = integrate_free(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
+            else:
+                q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
             if diverged(q1, q2, w1, w2, qd_limit):
                 return 1
         EV[EV_FINAL_PHASE] = phase
     return 0
 
 
+@nb.njit(**_OPT)
+def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, method, lim, t0, qd_limit, every, X,
+              SC, PH, EV, Q, QD, TAU, FC, SAT):
+    """Rows ``k0 <= k < k1`` of a batch run (``k1 <= n + 1``), each followed by its step if ``k < n``.
+
+    Time is the outer loop, arms the inner one; the state ``X`` is in and out, so a run can be
+    cut into calls (the caller does that to sample a plan or report progress segment by
+    segment). Returns ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the
+    step after row ``k``.
+
+    Parameters (all trusted)
+    ------------------------
+    P, PM, W, kind, C, PL, dt, m, substeps, method, lim, t0, qd_limit, every : as for :func:`run`.
+    REF : (ticks, B, 6) the sampled plan from tick ``tick0`` on (when ``PL`` has no rows).
+    n : the run's steps (the last row, ``k = n``, takes no step).
+    X : (X_SIZE, B) the state, in and out (``X_`` rows: q, qd, latched torque, sensed contact force,
+        saturation 0/1, integral terms); SC : (SC_SIZE, B) scratch; PH : (B,) int64 scratch.
+    EV : (EV_SIZE,) int64, in and out: the events as in :func:`run`; ``EV[EV_FINAL_PHASE]`` the phase
+        (the same for every arm: all of the reference's switches are global).
+    Q, QD, TAU, FC, SAT : (rows, B, 2) the record, as in :func:`run`.
+    """
+    B = X.shape[1]
+    rows = Q.shape[0]
+    q1, q2, w1, w2 = X[X_Q1], X[X_Q2], X[X_QD1], X[X_QD2]
+    t1, t2, fc1, fc2 = X[X_TAU1], X[X_TAU2], X[X_FC1], X[X_FC2]
+    sat1, sat2, i1, i2 = X[X_SAT1], X[X_SAT2], X[X_I1], X[X_I2]
+    s1, c1, s2, c2, fx, fy = SC[SC_S1], SC[SC_C1], SC[SC_S2], SC[SC_C2], SC[SC_FX], SC[SC_FY]
+    h = dt / substeps
+    cdt = m * dt
+    walls = W.shape[0] > 0
+    phase = EV[EV_FINAL_PHASE]
+    for k in range(k0, k1):
+        tick = k % m == 0
+        ok = True
+        for i in range(B):
+            ok &= in_range(q1[i]) & in_range(q2[i])
+        free = ok and not walls  # every arm on the SIMD path (without walls the sensed force stays -0)
+        if not free:
+            for i in range(B):
+                s1[i], c1[i], s2[i], c2[i], fx[i], fy[i] = start(P, W, q1[i], q2[i], w1[i], w2[i])
+                fc1[i] = -fx[i]
+                fc2[i] = -fy[i]
+        elif tick and kind != PASSIVE:
+            for i in range(B):
+                s1[i], c1[i] = sincos(q1[i])
+                s2[i], c2[i] = sincos(q2[i])
+        if tick:
+            if kind == PASSIVE:
+                for i in range(B):
+                    t1[i], t2[i], x1, x2 = saturate(0.0, 0.0, lim)
+                    sat1[i] = 1.0 if x1 else 0.0
+                    sat2[i] = 1.0 if x2 else 0.0
+            else:
+                touching = kind == WALL_PUSH
+                if touching:  # the reference pushes when every arm touches
+                    for i in range(B):
+                        touching &= wall_touching(C, i, fc1[i], fc2[i])
+                t = t0 + k * dt
+                j = k // m - tick0
+                for i in range(B):
+                    a, b, PH[i], i1[i], i2[i] = control(kind, reference_at, PM, C, REF, PL, j, i, t, q1[i], q2[i],
+                                                        w1[i], w2[i], s1[i], c1[i], s2[i], c2[i], fc1[i], fc2[i],
+                                                        phase, i1[i], i2[i], cdt, touching)
+                    t1[i], t2[i], x1, x2 = saturate(a, b, lim)
+                    sat1[i] = 1.0 if x1 else 0.0
+                    sat2[i] = 1.0 if x2 else 0.0
+                new_phase = PH[0]
+                if k < n:
+                    for p in range(phase + 1, new_phase + 1):
+                        EV[p - 1] = k
+                phase = new_phase
+        r = record_row(k, n, every, rows)
+        if r >= 0:
+            for i in range(B):
+                Q[r, i, 0] = q1[i]
+                Q[r, i, 1] = q2[i]
+                QD[r, i, 0] = w1[i]
+                QD[r, i, 1] = w2[i]
+                FC[r, i, 0] = fc1[i]
+                FC[r, i, 1] = fc2[i]
+                TAU[r, i, 0] = t1[i]
+                TAU[r, i, 1] = t2[i]
+                SAT[r, i, 0] = sat1[i] != 0.0
+                SAT[r, i, 1] = sat2[i] != 0.0
+        if k == n:
+            break
+        if free:
+            for _ in range(substeps):
+                if method == RK4:
+                    for i in range(B):
+                        q1[i], q2[i], w1[i], w2[i] = rk4(accel_free, P, W, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i],
+                                                         h)
+                else:
+                    for i in range(B):
+                        q1[i], q2[i], w1[i], w2[i] = semi_implicit_euler(accel_free, P, W, q1[i], q2[i], w1[i],
+                                                                         w2[i], t1[i], t2[i], h)
+        else:
+            for i in range(B):
+                a, b = accel_at(P, W, s1[i], c1[i], s2[i], c2[i], w1[i], w2[i], t1[i], t2[i], fx[i], fy[i])
+                if not walls and in_range(q1[i]) and in_range(q2[i]):
+                    q1[i], q2[i], w1[i], w2[i] = integrate_free(P, W, method, substeps, h, q1[i], q2[i], w1[i],
+                                                                w2[i], t1[i], t2[i], a, b)
+                else:
+                    q1[i], q2[i], w1[i], w2[i] = integrate(P, W, method, substeps, h, q1[i], q2[i], w1[i], w2[i],
+                                                           t1[i], t2[i], a, b)
+        bad = False
+        for i in range(B):
+            bad |= diverged(q1[i], q2[i], w1[i], w2[i], qd_limit)
+        if bad:
+            EV[EV_FINAL_PHASE] = phase
+            return 1, k
+    EV[EV_FINAL_PHASE] = phase
+    return 0, k1
+
+
 # -------------------------------------------------------------- adapter
 _NO_CONSTANTS = np.zeros((1, 1))
 _NO_REF = np.zeros((1, 1, 6))
+REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
 
 
-def _plan_samples(plan, n, m, dt, t0, bshape):
-    """Plan position, rate and acceleration at every controller tick, shape (n_ticks, B, 6)."""
-    k = np.arange(0, n + 1, m)
+def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
+    """Plan position, rate and acceleration at the controller ticks of steps ``k_lo <= k < k_hi``,
+    shape (n_ticks, B, 6)."""
+    k = np.arange(-(-k_lo // m) * m, k_hi, m)
     t = t0 + k * dt
     pos, vel, acc = plan.eval(t.reshape((-1,) + (1,) * len(bshape)))
     full = (len(k),) + bshape + (2,)
@@ -132,60 +330,112 @@ def _plan_samples(plan, n, m, dt, t0, bshape):
     return np.ascontiguousarray(ref.reshape(len(k), -1, 6))
 
 
-def run_simulator(sim, n: int):
-    """Run ``n`` steps of a freshly reset :class:`~twolink.sim.Simulator` in :func:`run`.
+def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, segment=None):
+    """Run ``n`` steps of a freshly reset :class:`~twolink.sim.Simulator` in :func:`run` or :func:`run_batch`.
 
     Returns the dict of time-first arrays :func:`twolink.simulate` records
-    (``q, qd, tau, f_contact, saturated`` of shape ``(n + 1, ..., 2)``, and
-    ``substeps`` and ``events``), or None to decline. The simulator itself is
-    not advanced; the controller's phase is set to where the run ended.
+    (``q, qd, tau, f_contact, saturated`` of shape ``(rows, ..., 2)`` for the
+    steps :func:`twolink.result.kept_steps` keeps, and ``substeps`` and
+    ``events``), or None to decline. The simulator itself is not advanced;
+    the controller's phase is set to where the run ended.
+
+    Parameters
+    ----------
+    every : int
+        Keep every ``every``-th step and the last (1: all; 0: the last alone).
+    callback : callable, optional
+        ``callback(steps_done, n)`` after each segment of a batch run (about 1% of the run).
+    batch_loop : bool, optional
+        Force :func:`run_batch` (True) or :func:`run` (False); by default a batch of more than one
+        arm takes :func:`run_batch` and a single arm :func:`run` (the same bits either way).
+    segment : int, optional
+        Steps per :func:`run_batch` call (default: the whole run, or less to sample a non-quintic
+        plan or to report progress); the bits do not depend on it.
     """
     method = METHODS.get(sim.integrator)
-    if method is None:
+    if method is None or (sim.env is not None and sim.env.walls and sim.env.friction > 0.0):
         return None
     ctrl = sim.controller
     bshape = sim.q.shape[:-1]
     B = int(np.prod(bshape)) if bshape else 1
     if ctrl is None:
-        kind, C, PL, phase, integ = PASSIVE, _NO_CONSTANTS, None, np.zeros(B, dtype=np.int64), np.zeros((B, 2))
+        kind, C, PL, phase, integ = PASSIVE, _NO_CONSTANTS, None, 0, np.zeros((B, 2))
         model = sim.arm
     else:
         spec = getattr(ctrl, "kernel_spec", lambda _shape: None)(bshape)
         if spec is None:
             return None
         kind, C, PL = spec.kind, spec.C, spec.PL
-        if (kind == WALL_PUSH and B != 1) or (kind == IMPEDANCE and spec.phase != SPRING):
-            return None  # phase switches over a batch, and the impedance move's release, stay in numpy
-        phase = np.full(B, spec.phase, dtype=np.int64)
+        if kind == IMPEDANCE and spec.phase != SPRING:
+            return None  # the impedance move's release stays in numpy
+        phase = spec.phase
         integ = spec.integral
         model = sim.arm if ctrl.model is None else ctrl.model
+    if B == 0:
+        return None
     t0 = float(sim.t)
-    REF = _NO_REF
+    dt, m = float(sim.dt), int(sim.control_steps)
+    plan = getattr(ctrl, "plan", None) if kind != PASSIVE else None
+    sampled = PL is None and plan is not None
     if PL is None:
         PL = np.zeros((0, PL_SIZE))
-        if kind != PASSIVE and getattr(ctrl, "plan", None) is not None:
-            REF = _plan_samples(ctrl.plan, n, sim.control_steps, sim.dt, t0, bshape)
     lim = sim.torque_limits
     lim = np.full(2, np.inf) if lim is None else np.broadcast_to(np.asarray(lim, dtype=float), (2,)).copy()
     substeps = sim.contact_substeps()
-    shape = (n + 1, B, 2)
+    W = wall_table(sim.arm, sim.env)
+    rows = record_rows(n, every)
+    shape = (rows, B, 2)
     Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
     SAT = np.zeros(shape, dtype=np.bool_)
-    Q[0] = sim.q.reshape(B, 2)
-    QD[0] = sim.qd.reshape(B, 2)
     EV = np.full(EV_SIZE, -1, dtype=np.int64)
-    status = run(sim.arm.packed, model.packed, wall_table(sim.arm, sim.env), kind, C, REF, PL, phase,
-                 np.ascontiguousarray(integ, dtype=float), n, float(sim.dt), int(sim.control_steps), int(substeps),
-                 method, lim, t0, float(QD_LIMIT), Q, QD, TAU, FC, SAT, EV)
+    integ = np.ascontiguousarray(np.broadcast_to(np.asarray(integ, dtype=float), (B, 2)))
+    q0 = np.ascontiguousarray(sim.q.reshape(B, 2))
+    qd0 = np.ascontiguousarray(sim.qd.reshape(B, 2))
+    if sampled:
+        ref_bytes = (n // m + 1) * B * 48
+    if batch_loop is None:
+        batch_loop = B > 1 or (sampled and ref_bytes > REF_BYTES)
+    if not batch_loop:
+        REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
+        status = run(sim.arm.packed, model.packed, W, kind, C, REF, PL, np.full(B, phase, dtype=np.int64), integ, q0,
+                     qd0, n, dt, m, int(substeps), method, lim, t0, float(QD_LIMIT), int(every), Q, QD, TAU, FC,
+                     SAT, EV)
+        if callback is not None and status == 0:
+            callback(n, n)
+    else:
+        X = np.zeros((X_SIZE, B))
+        X[X_Q1], X[X_Q2] = q0[:, 0], q0[:, 1]
+        X[X_QD1], X[X_QD2] = qd0[:, 0], qd0[:, 1]
+        X[X_FC1:X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
+        X[X_I1], X[X_I2] = integ[:, 0], integ[:, 1]
+        SC = np.zeros((SC_SIZE, B))
+        PH = np.zeros(B, dtype=np.int64)
+        EV[EV_FINAL_PHASE] = phase
+        if segment is None:
+            segment = n + 1
+            if sampled:
+                segment = max(m, REF_BYTES // (B * 48) * m)
+            if callback is not None:
+                segment = min(segment, max(1, n // 100))
+        k0, status = 0, 0
+        while k0 <= n and status == 0:
+            k1 = min(n + 1, k0 + int(segment))
+            REF = _plan_samples(plan, k0, k1, m, dt, t0, bshape) if sampled else _NO_REF
+            status, _k = run_batch(sim.arm.packed, model.packed, W, kind, C, REF, -(-k0 // m), PL, k0, k1, n, dt, m,
+                                   int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, SC, PH, EV, Q, QD,
+                                   TAU, FC, SAT)
+            k0 = k1
+            if callback is not None and status == 0:
+                callback(min(k1, n), n)
     if status != 0:
         return None  # diverged: let the reference run raise SimulationError
-    out_shape = (n + 1,) + bshape + (2,)
+    out_shape = (rows,) + bshape + (2,)
     events = []
     if ctrl is not None:
         names = PHASES[kind]
         for p in range(1, len(names)):
             if EV[p - 1] >= 0:
-                events.append((t0 + (EV[p - 1] + 1) * float(sim.dt), names[p]))
+                events.append((t0 + (EV[p - 1] + 1) * dt, names[p]))
         ctrl.kernel_update(int(EV[EV_FINAL_PHASE]), None, False)
     return {"q": Q.reshape(out_shape), "qd": QD.reshape(out_shape), "tau": TAU.reshape(out_shape),
             "f_contact": FC.reshape(out_shape), "saturated": SAT.reshape(out_shape),

@@ -38,7 +38,7 @@ import numpy as np
 from ..env import wall_table
 from ..guard import QD_LIMIT
 from . import JIT_OPTIONS
-from .laws import control, saturate
+from .laws import control, reference, saturate, wall_touching
 from .layout import (
     DIVERGED,
     DONE,
@@ -63,6 +63,7 @@ from .layout import (
     S_TAU1,
     S_TAU2,
     S_TICKED,
+    WALL_PUSH,
 )
 from .physics import accel_at, diverged, integrate, sensed, start
 
@@ -120,8 +121,9 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
                 t1 = 0.0
                 t2 = 0.0
             else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
-                t1, t2, phase, i1, i2 = control(kind, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2, s1, c1,
-                                                s2, c2, fcx, fcy, phase, i1, i2, cdt)
+                touching = kind == WALL_PUSH and wall_touching(C, 0, fcx, fcy)
+                t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2,
+                                                s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
             t1, t2, x1, x2 = saturate(t1, t2, lim)
             sat1 = 1.0 if x1 else 0.0
             sat2 = 1.0 if x2 else 0.0

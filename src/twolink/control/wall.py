@@ -11,7 +11,7 @@ from .._kernels import layout as L
 from .._validate import check_nonnegative, check_positive
 from ..arm import UnreachableError
 from ..env import Wall
-from .base import Controller, KernelSpec, check_duration, check_finite_point, model_factor
+from .base import Controller, KernelSpec, check_duration, check_finite_point, model_factor, per_arm
 
 __all__ = ["WallPush"]
 
@@ -192,12 +192,13 @@ class WallPush(Controller):
         if (not self._compiled(WallPush) or self.phase not in L.PHASES[L.WALL_PUSH]
                 or getattr(self, "contact", None) is None or self.plan is None):
             return None
-        integral = np.asarray(self.integral, dtype=float)
         PL = trajectory.kernel_table(self.plan, batch_shape)
-        if PL is None or len(PL) != 1 or integral.size != 1:
-            return None  # one arm: the phase switches are global over a batch
-        C = np.empty((1, L.WP_SIZE))
-        row = C[0]
+        integral = per_arm(np.asarray(self.integral, dtype=float)[..., None], batch_shape, 1)
+        if PL is None or integral is None:
+            return None
+        # One wall and one contact point for the batch; its phase switches are global (a batch pushes when
+        # every arm touches), which the compiled loops take from the constants and the sensed forces.
+        row = np.empty(L.WP_SIZE)
         row[L.WP_FORCE], row[L.WP_KF], row[L.WP_KI], row[L.WP_BN] = self.force, self.kf, self.ki, self.bn
         row[L.WP_KT], row[L.WP_BT], row[L.WP_THRESHOLD] = self.kt, self.bt, self.threshold
         row[L.WP_CX:L.WP_CY + 1] = self.contact
@@ -207,8 +208,9 @@ class WallPush(Controller):
         row[L.WP_KD1] = row[L.WP_KD2] = self.kd
         row[L.WP_APPROACH_SPEED] = self.approach_speed
         row[L.WP_T_END] = float(np.max(self.plan.t_end))
+        C = np.ascontiguousarray(np.broadcast_to(row, (len(PL), L.WP_SIZE)))
         return KernelSpec(L.WALL_PUSH, C, PL, L.PHASES[L.WALL_PUSH].index(self.phase),
-                          np.array([[float(integral.reshape(())), 0.0]]))
+                          np.concatenate([integral, np.zeros_like(integral)], axis=1))
 
     def kernel_update(self, phase, integral, ticked):
         super().kernel_update(phase, integral, ticked)
