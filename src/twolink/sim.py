@@ -84,25 +84,19 @@ def _check_record_memory(n: int, every: int, batch: int, record) -> None:
     if need <= limit:
         return
     gb = 1e9
-    what = {1: "every step", 0: "the final state"}.get(every, f"every {every}-th step")
+    what = {1: "every step", 0: "the final state"}.get(every, f"a row every {every} steps")
     msg = (f"record={record!r} ({what} of {batch} arm(s) over {n} steps) would need {need / gb:.3g} GB, more than "
            f"the {limit / gb:.3g} GB a run may record here (half of this machine's memory); ")
     final = record_bytes(n, 0, batch)
     if final > limit:
         raise ValueError(msg + f"even record='final' needs {final / gb:.3g} GB: simulate fewer arms per call")
-    k = max(every, 1)
-    while record_bytes(n, k, batch) > limit:
-        k *= 2
-    lo = k // 2 + 1 if k > max(every, 1) else k
-    while lo < k:  # the smallest stride that fits
-        mid = (lo + k) // 2
-        if record_bytes(n, mid, batch) <= limit:
-            k = mid
-        else:
-            lo = mid + 1
-    fits = f"record={k} (every {k}-th step, {record_bytes(n, k, batch) / gb:.3g} GB)" if k <= n else None
-    raise ValueError(msg + (f"pass {fits} or more, or " if fits else "pass ")
-                     + f"record='final' for the final state alone ({final / gb:.3g} GB)")
+    rows = limit // record_bytes(0, 0, batch)  # the most rows that fit
+    alone = f"record='final' for the final state alone ({final / gb:.3g} GB)"
+    if rows < 2:
+        raise ValueError(msg + "pass " + alone)
+    k = -(-n // (rows - 1))  # the smallest stride that fits: ceil(n / k) + 1 rows
+    raise ValueError(msg + f"pass record={k} or more (a row every {k} steps: {record_bytes(n, k, batch) / gb:.3g} "
+                     f"GB), or {alone}")
 
 
 class Snapshot(NamedTuple):

@@ -17,6 +17,8 @@ import math
 
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import intrinsic
 
 from . import JIT_OPTIONS
 
@@ -68,3 +70,20 @@ def sincos2(q1, q2):
         s2, c2 = sincos(q2)
         return s1, c1, s2, c2
     return sincos2_libm(q1, q2)
+
+
+@intrinsic
+def select(typingctx, cond, a, b):
+    """``a if cond else b`` as one LLVM ``select``, without the branch a conditional expression makes.
+
+    For the batch loop's passes over arms: a branch inside a law splits it into blocks, numba then
+    keeps reference counts on the arrays the law reads in the loop, and LLVM cannot vectorise it.
+    ``a`` and ``b`` must have the same numba type.
+    """
+    if not isinstance(cond, types.Boolean) or a != b:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.select(args[0], args[1], args[2])
+
+    return a(cond, a, b), codegen

@@ -22,8 +22,10 @@ callers, and why ``reference`` is not, is explained in
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from . import JIT_OPTIONS
+from ._math import select
 from .layout import (
     APPROACH,
     COMPUTED_TORQUE,
@@ -44,7 +46,6 @@ from .layout import (
     IMP_RELEASE_AT,
     IMP_REST,
     IMPEDANCE,
-    PASSIVE,
     PD_GRAVITY,
     PD_HAS_PLAN,
     PD_KD1,
@@ -92,6 +93,7 @@ from .layout import (
 from .physics import ee, gravity, inverse_dynamics, jt_f
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
+assert PL_DEGREE == 5  # quintic_at writes Horner's scheme out for degree 5
 
 
 @nb.njit(**JIT_OPTIONS)
@@ -104,34 +106,56 @@ def reference(REF, PL, i, b, t):
 def reference_at(REF, PL, i, b, t):
     """Planned ``(q1, q2, qd1, qd2, qdd1, qdd2)`` of arm ``b`` at tick ``i`` / time ``t`` (s).
 
-    From the quintic's row of ``PL`` if it has rows (past the end the plan goes on at the end
-    rate ``vend / T``), else from the table ``REF`` (ticks, arms, 6) sampled in numpy.
-    Inlined: the batch loop evaluates it for many arms in SIMD lanes.
+    From the quintic's row of ``PL`` if it has rows (:func:`quintic_at`), else from the table
+    ``REF`` (ticks, arms, 6) sampled in numpy.
     """
     if PL.shape[0] == 0:
         return REF[i, b, 0], REF[i, b, 1], REF[i, b, 2], REF[i, b, 3], REF[i, b, 4], REF[i, b, 5]
-    T = PL[b, PL_DURATION]
-    s_raw = (t - PL[b, PL_T0]) / T
-    s = min(max(s_raw, 0.0), 1.0)
-    if s_raw > 1.0:
-        extra = t - PL[b, PL_T_END]
-        v1 = PL[b, PL_VEND1] / T
-        v2 = PL[b, PL_VEND2] / T
-        return PL[b, PL_END1] + v1 * extra, PL[b, PL_END2] + v2 * extra, v1, v2, 0.0, 0.0
-    p1 = PL[b, PL_C1 + PL_DEGREE]
-    p2 = PL[b, PL_C2 + PL_DEGREE]
-    d1 = 0.0
-    d2 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    for k in range(PL_DEGREE - 1, -1, -1):  # Horner for the value and its first two derivatives
-        a1 = a1 * s + 2.0 * d1
-        a2 = a2 * s + 2.0 * d2
-        d1 = d1 * s + p1
-        d2 = d2 * s + p2
-        p1 = p1 * s + PL[b, PL_C1 + k]
-        p2 = p2 * s + PL[b, PL_C2 + k]
-    return p1, p2, d1 / T, d2 / T, a1 / (T * T), a2 / (T * T)
+    return quintic_at(REF, PL, i, b, t)
+
+
+@nb.njit(**_INLINE)
+def horner_step(p, d, a, s, c):
+    """One step of Horner's scheme for a polynomial in ``s`` and its first two derivatives: ``(p, d, a)``
+    times ``s`` plus the next coefficient ``c`` (and ``p``, ``2 d`` for the derivatives)."""
+    return p * s + c, d * s + p, a * s + 2.0 * d
+
+
+@nb.njit(**_INLINE)
+def quintic_at(REF, PL, i, b, t):
+    """:func:`reference_at` of a quintic plan (``REF`` and ``i`` unused): past its end it goes on at ``vend / T``.
+
+    Written for the batch loop's SIMD passes: the row is read first, then straight-line code with
+    selects (see :func:`~twolink._kernels._math.select`); the polynomial (at the clamped time) and
+    the continuation are both computed.
+    """
+    T, t0, t_end = PL[b, PL_DURATION], PL[b, PL_T0], PL[b, PL_T_END]
+    e1, e2, ve1, ve2 = PL[b, PL_END1], PL[b, PL_END2], PL[b, PL_VEND1], PL[b, PL_VEND2]
+    c10, c11, c12, c13, c14, c15 = (PL[b, PL_C1], PL[b, PL_C1 + 1], PL[b, PL_C1 + 2], PL[b, PL_C1 + 3],
+                                    PL[b, PL_C1 + 4], PL[b, PL_C1 + 5])
+    c20, c21, c22, c23, c24, c25 = (PL[b, PL_C2], PL[b, PL_C2 + 1], PL[b, PL_C2 + 2], PL[b, PL_C2 + 3],
+                                    PL[b, PL_C2 + 4], PL[b, PL_C2 + 5])
+    s_raw = (t - t0) / T
+    s = select(s_raw < 0.0, 0.0, s_raw)
+    s = select(s > 1.0, 1.0, s)
+    p1, d1, a1 = c15, 0.0, 0.0   # Horner from c5 down to c0, the value and its first two derivatives
+    p1, d1, a1 = horner_step(p1, d1, a1, s, c14)
+    p1, d1, a1 = horner_step(p1, d1, a1, s, c13)
+    p1, d1, a1 = horner_step(p1, d1, a1, s, c12)
+    p1, d1, a1 = horner_step(p1, d1, a1, s, c11)
+    p1, d1, a1 = horner_step(p1, d1, a1, s, c10)
+    p2, d2, a2 = c25, 0.0, 0.0
+    p2, d2, a2 = horner_step(p2, d2, a2, s, c24)
+    p2, d2, a2 = horner_step(p2, d2, a2, s, c23)
+    p2, d2, a2 = horner_step(p2, d2, a2, s, c22)
+    p2, d2, a2 = horner_step(p2, d2, a2, s, c21)
+    p2, d2, a2 = horner_step(p2, d2, a2, s, c20)
+    extra = t - t_end
+    v1 = ve1 / T
+    v2 = ve2 / T
+    past = s_raw > 1.0
+    return (select(past, e1 + v1 * extra, p1), select(past, e2 + v2 * extra, p2), select(past, v1, d1 / T),
+            select(past, v2, d2 / T), select(past, 0.0, a1 / (T * T)), select(past, 0.0, a2 / (T * T)))
 
 
 @nb.njit(**_INLINE)
@@ -209,16 +233,93 @@ def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt, touch
 
 
 @nb.njit(**_INLINE)
+def tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, g):
+    """The plan at ``t`` and the tracking law's commanded acceleration, gains from column ``g`` on.
+
+    Returns ``(r1, r2, v1, v2)``: the planned position (rad) and :func:`tracking` with
+    ``kp1, kp2, kd1, kd2`` at ``C[b, g + TRACK_*]`` (rad/s^2).
+    """
+    kp1, kp2, kd1, kd2 = C[b, g + TRACK_KP1], C[b, g + TRACK_KP2], C[b, g + TRACK_KD1], C[b, g + TRACK_KD2]
+    r1, r2, rd1, rd2, rdd1, rdd2 = ref(REF, PL, i, b, t)
+    v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, kp1, kp2, kd1, kd2)
+    return r1, r2, v1, v2
+
+
+@nb.njit(**_INLINE)
+def computed_torque(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase, i1, i2, cdt):
+    """ComputedTorque: ``M (qdd_d + kd e' + kp e + ki int e) + C qd + G``; hold from ``t_end`` on.
+
+    Returns ``(t1, t2, phase, i1, i2)`` as :func:`control` does.
+    """
+    any_ki, ki1, ki2, t_end = C[b, CT_ANY_KI] != 0.0, C[b, CT_KI1], C[b, CT_KI2], C[b, CT_T_END]
+    r1, r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, CT_KP1)
+    # Selects, not branches: the batch loop runs this law in a SIMD pass over arms.
+    v1, v2 = select(any_ki, v1 + ki1 * i1, v1), select(any_ki, v2 + ki2 * i2, v2)
+    i1, i2 = select(any_ki, i1 + (r1 - q1) * cdt, i1), select(any_ki, i2 + (r2 - q2) * cdt, i2)
+    phase = select(t >= t_end, np.int64(HOLD), phase)
+    t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
+    return t1, t2, phase, i1, i2
+
+
+@nb.njit(**_INLINE)
+def pd_gravity(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase):
+    """PDGravity: ``kp (q_d - q) + kd (qd_d - qd) + G(q)`` to a step goal or along a plan; ``(t1, t2, phase)``."""
+    if C[b, PD_HAS_PLAN] != 0.0:
+        r1, r2, rd1, rd2, _a1, _a2 = ref(REF, PL, i, b, t)
+        if t >= C[b, PD_T_END]:
+            phase = HOLD
+    else:
+        r1, r2, rd1, rd2 = C[b, PD_QG1], C[b, PD_QG2], 0.0, 0.0
+    g1, g2 = gravity(PM, s1, c1, s2, c2)
+    t1 = C[b, PD_KP1] * (r1 - q1) + C[b, PD_KD1] * (rd1 - w1) + g1
+    t2 = C[b, PD_KP2] * (r2 - q2) + C[b, PD_KD2] * (rd2 - w2) + g2
+    return t1, t2, phase
+
+
+@nb.njit(**_INLINE)
+def impedance(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase):
+    """Impedance: the move of location mode (computed torque, released into the spring at ``release_at``), or
+    :func:`spring` to rest, or in drag to the drag point; ``(t1, t2, phase)``."""
+    if phase == IMP_MOVE:
+        _r1, _r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, IMP_KP)
+        t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
+        if t >= C[b, IMP_RELEASE_AT]:
+            phase = SPRING
+        return t1, t2, phase
+    t1, t2 = spring_to(PM, s1, c1, s2, c2, w1, w2, C, b, phase == DRAG)
+    return t1, t2, phase
+
+
+@nb.njit(**_INLINE)
+def spring_to(PM, s1, c1, s2, c2, w1, w2, C, b, drag):
+    """Impedance in its spring phase (:func:`spring` to rest) or, if ``drag``, its drag coupling."""
+    o = select(drag, np.int64(IMP_DRAG_K), np.int64(IMP_K))
+    x0 = select(drag, np.int64(IMP_DRAG_TARGET), np.int64(IMP_REST))
+    return spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, x0], C[b, x0 + 1], C[b, IMP_GC] != 0.0)
+
+
+@nb.njit(**_INLINE)
+def wall_push(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, cdt, touching):
+    """WallPush: computed torque along the plan until ``t_end``, then :func:`wall_force`; ``(t1, t2, phase, i1)``."""
+    if phase == WP_MOVE and t < C[b, WP_T_END]:
+        _r1, _r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, WP_KP1)
+        t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
+        return t1, t2, phase, i1
+    return wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, APPROACH), fcx, fcy, i1, cdt, touching)
+
+
+@nb.njit(**_INLINE)
 def control(kind, ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt,
             touching):
-    """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s).
+    """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s): the law of its kind.
 
-    ``ref`` is :func:`reference` (the scalar loops) or :func:`reference_at` (inlined, the batch
-    loop); they compute the same numbers. ``(s1, c1, s2, c2)`` are the sines and cosines of
-    ``(q1, q2)``, which the caller has computed for the integrator too. ``PM`` is the controller's
-    model, ``C`` its constants, ``REF, PL`` its plan, ``(fcx, fcy)`` the sensed contact force (N),
-    ``phase`` and ``(i1, i2)`` its phase code and integral term, ``cdt`` the controller period (s),
-    ``touching`` whether a wall push may switch from approach to push (see :func:`wall_force`).
+    ``ref`` is :func:`reference` (the scalar loops) or an inlined :func:`reference_at` or
+    :func:`quintic_at` (the batch loop); they compute the same numbers. ``(s1, c1, s2, c2)`` are
+    the sines and cosines of ``(q1, q2)``, which the caller has computed for the integrator too.
+    ``PM`` is the controller's model, ``C`` its constants, ``REF, PL`` its plan, ``(fcx, fcy)``
+    the sensed contact force (N), ``phase`` and ``(i1, i2)`` its phase code and integral term,
+    ``cdt`` the controller period (s), ``touching`` whether a wall push may switch from approach
+    to push (see :func:`wall_force`).
 
     Returns ``(t1, t2, phase, i1, i2)``: the torque before saturation (N m) and the updated state
     (PASSIVE: zero torque). Phase switches: move to hold at ``t >= t_end``; impedance move to spring
@@ -227,47 +328,16 @@ def control(kind, ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, 
     """
     t1 = 0.0
     t2 = 0.0
-    if kind == PASSIVE:
-        return t1, t2, phase, i1, i2
-    # Each piece of code once (the reference, the tracking law), so that numba inlines one copy of each.
-    ct = kind == COMPUTED_TORQUE
-    tracked = ct or (kind == IMPEDANCE and phase == IMP_MOVE) or (kind == WALL_PUSH and phase == WP_MOVE
-                                                                  and t < C[b, WP_T_END])
-    pd_plan = kind == PD_GRAVITY and C[b, PD_HAS_PLAN] != 0.0
-    r1 = r2 = rd1 = rd2 = rdd1 = rdd2 = 0.0
-    if tracked or pd_plan:
-        r1, r2, rd1, rd2, rdd1, rdd2 = ref(REF, PL, i, b, t)
-    if tracked:  # computed torque along the plan
-        g = CT_KP1 if ct else (IMP_KP if kind == IMPEDANCE else WP_KP1)
-        v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, C[b, g + TRACK_KP1], C[b, g + TRACK_KP2],
-                          C[b, g + TRACK_KD1], C[b, g + TRACK_KD2])
-        if ct and C[b, CT_ANY_KI] != 0.0:
-            v1 += C[b, CT_KI1] * i1
-            v2 += C[b, CT_KI2] * i2
-            i1 += (r1 - q1) * cdt
-            i2 += (r2 - q2) * cdt
-        if ct and t >= C[b, CT_T_END]:
-            phase = HOLD
-        elif kind == IMPEDANCE and t >= C[b, IMP_RELEASE_AT]:
-            phase = SPRING
-        t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
+    if kind == COMPUTED_TORQUE:
+        t1, t2, phase, i1, i2 = computed_torque(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase,
+                                                i1, i2, cdt)
     elif kind == PD_GRAVITY:
-        if pd_plan:
-            if t >= C[b, PD_T_END]:
-                phase = HOLD
-        else:
-            r1, r2 = C[b, PD_QG1], C[b, PD_QG2]
-        g1, g2 = gravity(PM, s1, c1, s2, c2)
-        t1 = C[b, PD_KP1] * (r1 - q1) + C[b, PD_KD1] * (rd1 - w1) + g1
-        t2 = C[b, PD_KP2] * (r2 - q2) + C[b, PD_KD2] * (rd2 - w2) + g2
-    elif kind == IMPEDANCE:  # the spring to rest, or in drag the coupling to the drag point
-        drag = phase == DRAG
-        o = IMP_DRAG_K if drag else IMP_K
-        x0 = IMP_DRAG_TARGET if drag else IMP_REST
-        t1, t2 = spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, x0], C[b, x0 + 1], C[b, IMP_GC] != 0.0)
+        t1, t2, phase = pd_gravity(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase)
+    elif kind == IMPEDANCE:
+        t1, t2, phase = impedance(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase)
     elif kind == WALL_PUSH:
-        t1, t2, phase, i1 = wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, APPROACH), fcx, fcy, i1, cdt,
-                                       touching)
+        t1, t2, phase, i1 = wall_push(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase,
+                                      i1, cdt, touching)
     return t1, t2, phase, i1, i2
 
 
@@ -276,12 +346,18 @@ def clip(t, lim):
     """Torque ``t`` clipped to ``[-lim, lim]`` (N m).
 
     Scalars in and out: the sweep kernel's SIMD loop over arms did not vectorise with a version
-    that took the limits array and returned a pair.
+    that took the limits array and returned a pair. Selects, ``min(max(t, -lim), lim)`` written
+    out: numba's ``min`` and ``max`` stay calls until after LLVM's vectoriser has given up on the loop.
     """
-    return min(max(t, -lim), lim)
+    lo = select(-lim > t, -lim, t)
+    return select(lim < lo, lim, lo)
 
 
 @nb.njit(**_INLINE)
-def saturate(t1, t2, lim):
-    """Torque clipped to ``[-lim, lim]`` (N m, ``lim`` shape (2,)) and whether each joint was clipped."""
-    return clip(t1, lim[0]), clip(t2, lim[1]), abs(t1) > lim[0], abs(t2) > lim[1]
+def saturate(t1, t2, lim1, lim2):
+    """Torque clipped to ``[-lim1, lim1]`` and ``[-lim2, lim2]`` (N m) and whether each joint was clipped.
+
+    Scalars, for the reason :func:`clip` gives: with the limits as an array the batch loop's law
+    pass did not vectorise (measured 5x slower).
+    """
+    return clip(t1, lim1), clip(t2, lim2), abs(t1) > lim1, abs(t2) > lim2

@@ -28,8 +28,9 @@ Arrays:
 ``X``, shape (X_SIZE, B)
     The batch loop's state, in and out, one row per quantity and one column per arm (structure
     of arrays, so that the loops over arms run in SIMD lanes; the ``X_`` rows).
-``SC``, shape (SC_SIZE, B)
-    The batch loop's scratch: the sines and the walls' force at the start of a step (``SC_`` rows).
+``WK``, shape (blocks, WK_SIZE, BLOCK)
+    The batch loop's own work array, in blocks of ``BLOCK`` arms: the ``X_`` rows, then scratch
+    rows (``SC_``: the sines, the walls' force at the start of a step, the phase each arm reached).
 
 Numba caches a compiled kernel by its own source file only: after editing
 this module, clear the cache (``__pycache__/*.nbi``, ``*.nbc`` under
@@ -144,9 +145,14 @@ X_FC1, X_FC2 = 6, 7          # sensed contact force (by the arm on the walls)
 X_SAT1, X_SAT2 = 8, 9        # 0/1
 X_I1, X_I2 = 10, 11          # the controller's integral terms
 X_SIZE = 12
-SC_S1, SC_C1, SC_S2, SC_C2 = 0, 1, 2, 3   # sin, cos of q1 and q2
-SC_FX, SC_FY = 4, 5                       # the walls' force on the end effector (N)
-SC_SIZE = 6
+SC_S1, SC_C1, SC_S2, SC_C2 = 12, 13, 14, 15   # in WK: sin, cos of q1 and q2
+SC_FX, SC_FY = 16, 17                         # the walls' force on the end effector (N)
+SC_PHASE = 18                                 # the phase code an arm's law reached at a tick
+WK_SIZE = 19
+assert SC_S1 == X_SIZE
+# Arms per block of WK. A compile-time constant, so that LLVM sees the rows of a block a constant
+# distance apart, knows that they do not overlap and vectorises the passes without runtime checks.
+BLOCK = 512
 
 # ------------------------------------------------------------- spring sweep out
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)

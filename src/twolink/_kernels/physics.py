@@ -64,6 +64,19 @@ from .layout import (
 _INLINE = dict(inline="always", **JIT_OPTIONS)
 
 
+@nb.njit(**_INLINE)
+def params_tuple(P):
+    """The packed parameters ``P`` as a tuple, indexed by the same ``P_*`` constants.
+
+    The batch loop hands the laws and the integrators a tuple: numba keeps no reference count
+    on it, where an array read inside a branching law keeps the loop over arms from vectorising.
+    """
+    return (P[P_L1], P[P_L2], P[P_A], P[P_B], P[P_D], P[P_G1], P[P_G2], P[P_BX], P[P_BY])
+
+
+assert (P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY) == tuple(range(9))
+
+
 # --------------------------------------------------------------- kinematics
 @nb.njit(**_INLINE)
 def ee(P, s1, c1, s2, c2, w1, w2):

@@ -59,8 +59,10 @@ from ..guard import QD_LIMIT
 from ..result import record_rows
 from . import JIT_OPTIONS
 from ._math import in_range, sincos
-from .laws import control, reference, reference_at, saturate, wall_touching
+from .laws import computed_torque, control, quintic_at, reference, saturate, spring_to, wall_touching
 from .layout import (
+    BLOCK,
+    COMPUTED_TORQUE,
     EV_FINAL_PHASE,
     EV_SIZE,
     IMPEDANCE,
@@ -73,11 +75,12 @@ from .layout import (
     SC_C2,
     SC_FX,
     SC_FY,
+    SC_PHASE,
     SC_S1,
     SC_S2,
-    SC_SIZE,
     SPRING,
     WALL_PUSH,
+    WK_SIZE,
     X_FC1,
     X_FC2,
     X_I1,
@@ -96,10 +99,14 @@ from .physics import (
     accel_at,
     accel_free,
     diverged,
+    fd_core,
     integrate,
     integrate_free,
+    params_tuple,
     rk4,
+    rk4_from,
     semi_implicit_euler,
+    semi_implicit_euler_from,
     start,
 )
 
@@ -171,7 +178,7 @@ def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method
                         for p in range(phase + 1, new_phase + 1):
                             EV[p - 1] = k
                     phase = new_phase
-                t1, t2, sat1, sat2 = saturate(t1, t2, lim)
+                t1, t2, sat1, sat2 = saturate(t1, t2, lim[0], lim[1])
             r = record_row(k, n, every, rows)
             if r >= 0:
                 Q[r, b, 0] = q1
@@ -197,119 +204,259 @@ def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method
     return 0
 
 
+@nb.njit(inline="always", **_OPT)
+def latch(x, i, t1, t2, ph, lim1, lim2):
+    """Arm ``i``'s command ``(t1, t2)`` (N m), saturated, and the phase ``ph`` its law reached into the block ``x``."""
+    x[X_TAU1, i], x[X_TAU2, i], sat1, sat2 = saturate(t1, t2, lim1, lim2)
+    x[X_SAT1, i] = 1.0 if sat1 else 0.0
+    x[X_SAT2, i] = 1.0 if sat2 else 0.0
+    x[SC_PHASE, i] = ph
+
+
+# The batch loop's passes over the ``nb`` arms of a block ``x`` (``WK`` rows by arm, the first arm
+# ``b0``). Each is straight-line code for LLVM to run in SIMD lanes; the law passes call their law
+# directly (through control() numba keeps reference counts in the loop, and the pass stays scalar).
+@nb.njit(inline="always", **_OPT)
+def sincos_pass(x, nb):
+    for i in range(nb):
+        x[SC_S1, i], x[SC_C1, i] = sincos(x[X_Q1, i])
+        x[SC_S2, i], x[SC_C2, i] = sincos(x[X_Q2, i])
+
+
+@nb.njit(inline="always", **_OPT)
+def start_pass(P, W, x, nb):
+    """Sines (libm where needed) and the walls' force, and the force the arm senses, of every arm."""
+    for i in range(nb):
+        s1, c1, s2, c2, fx, fy = start(P, W, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i])
+        x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], x[SC_FX, i], x[SC_FY, i] = s1, c1, s2, c2, fx, fy
+        x[X_FC1, i] = -fx
+        x[X_FC2, i] = -fy
+
+
+@nb.njit(inline="always", **_OPT)
+def passive_pass(x, nb, phase, lim1, lim2):
+    for i in range(nb):
+        latch(x, i, 0.0, 0.0, phase, lim1, lim2)
+
+
+@nb.njit(inline="always", **_OPT)
+def computed_torque_pass(PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb):
+    """(``C``, ``PL``: the block's rows.)"""
+    for i in range(nb):
+        a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque(
+            quintic_at, PM, C, REF, PL, j, i, t, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[SC_S1, i],
+            x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], phase, x[X_I1, i], x[X_I2, i], cdt)
+        latch(x, i, a, b, ph, lim1, lim2)
+
+
+@nb.njit(inline="always", **_OPT)
+def spring_pass(PM, C, lim1, lim2, x, nb):
+    """(``C``: the block's rows.)"""
+    for i in range(nb):
+        a, b = spring_to(PM, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], x[X_QD1, i], x[X_QD2, i], C, i,
+                         False)
+        latch(x, i, a, b, SPRING, lim1, lim2)
+
+
+@nb.njit(inline="always", **_OPT)
+def law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0):
+    """Any kind, in scalar code (wall pushes and PD control; a computed torque with a sampled plan)."""
+    for i in range(nb):
+        a, b, ph, x[X_I1, i], x[X_I2, i] = control(
+            kind, reference, PM, C, REF, PL, j, b0 + i, t, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i],
+            x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], x[X_FC1, i], x[X_FC2, i], phase, x[X_I1, i],
+            x[X_I2, i], cdt, touching)
+        latch(x, i, a, b, ph, lim1, lim2)
+
+
+@nb.njit(inline="always", **_OPT)
+def free_pass(P, W, method, substeps, h, x, nb, sines):
+    """Every arm's step without walls, polynomial sines: the SIMD path (the bits of :func:`integrate_free`).
+
+    With ``sines`` (the tick's law pass computed them) the first stage takes the start's sines from ``x``.
+    """
+    first = 0
+    if sines:
+        first = 1
+        if method == RK4:
+            for i in range(nb):
+                w1, w2, t1, t2 = x[X_QD1, i], x[X_QD2, i], x[X_TAU1, i], x[X_TAU2, i]
+                a, b = fd_core(P, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], w1, w2, t1, t2)
+                x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = rk4_from(accel_free, a, b, P, W, x[X_Q1, i],
+                                                                            x[X_Q2, i], w1, w2, t1, t2, h)
+        else:
+            for i in range(nb):
+                w1, w2 = x[X_QD1, i], x[X_QD2, i]
+                a, b = fd_core(P, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], w1, w2, x[X_TAU1, i],
+                               x[X_TAU2, i])
+                x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = semi_implicit_euler_from(a, b, x[X_Q1, i],
+                                                                                            x[X_Q2, i], w1, w2, h)
+    for _ in range(first, substeps):
+        if method == RK4:
+            for i in range(nb):
+                x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = rk4(accel_free, P, W, x[X_Q1, i], x[X_Q2, i],
+                                                                       x[X_QD1, i], x[X_QD2, i], x[X_TAU1, i],
+                                                                       x[X_TAU2, i], h)
+        else:
+            for i in range(nb):
+                x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = semi_implicit_euler(
+                    accel_free, P, W, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[X_TAU1, i], x[X_TAU2, i], h)
+
+
+@nb.njit(inline="always", **_OPT)
+def scalar_pass(P, W, method, substeps, h, x, nb):
+    """Every arm's step, each on its own path: with walls or an angle beyond SINCOS_MAX as :func:`run` takes it."""
+    walls = W.shape[0] > 0
+    for i in range(nb):
+        q1, q2, w1, w2, t1, t2 = x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[X_TAU1, i], x[X_TAU2, i]
+        a, b = accel_at(P, W, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], w1, w2, t1, t2, x[SC_FX, i],
+                        x[SC_FY, i])
+        if not walls and in_range(q1) and in_range(q2):
+            q1, q2, w1, w2 = integrate_free(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a, b)
+        else:
+            q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a, b)
+        x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = q1, q2, w1, w2
+
+
 @nb.njit(**_OPT)
 def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, method, lim, t0, qd_limit, every, X,
-              SC, PH, EV, Q, QD, TAU, FC, SAT):
+              EV, Q, QD, TAU, FC, SAT):
     """Rows ``k0 <= k < k1`` of a batch run (``k1 <= n + 1``), each followed by its step if ``k < n``.
 
-    Time is the outer loop, arms the inner one; the state ``X`` is in and out, so a run can be
-    cut into calls (the caller does that to sample a plan or report progress segment by
-    segment). Returns ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the
-    step after row ``k``.
+    Time is the outer loop; inside it the passes run over blocks of ``BLOCK`` arms held in a work
+    array of the loop's own (``WK``). The state ``X`` is in and out, so a run can be cut into calls
+    (the caller does that to sample a plan or report progress segment by segment). Returns
+    ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the step after row ``k``.
 
     Parameters (all trusted)
     ------------------------
-    P, PM, W, kind, C, PL, dt, m, substeps, method, lim, t0, qd_limit, every : as for :func:`run`.
+    P, PM, W, kind, dt, m, substeps, method, lim, t0, qd_limit, every : as for :func:`run`.
+    C, PL : as for :func:`run`.
     REF : (ticks, B, 6) the sampled plan from tick ``tick0`` on (when ``PL`` has no rows).
     n : the run's steps (the last row, ``k = n``, takes no step).
     X : (X_SIZE, B) the state, in and out (``X_`` rows: q, qd, latched torque, sensed contact force,
-        saturation 0/1, integral terms); SC : (SC_SIZE, B) scratch; PH : (B,) int64 scratch.
+        saturation 0/1, integral terms).
     EV : (EV_SIZE,) int64, in and out: the events as in :func:`run`; ``EV[EV_FINAL_PHASE]`` the phase
         (the same for every arm: all of the reference's switches are global).
     Q, QD, TAU, FC, SAT : (rows, B, 2) the record, as in :func:`run`.
     """
     B = X.shape[1]
     rows = Q.shape[0]
-    q1, q2, w1, w2 = X[X_Q1], X[X_Q2], X[X_QD1], X[X_QD2]
-    t1, t2, fc1, fc2 = X[X_TAU1], X[X_TAU2], X[X_FC1], X[X_FC2]
-    sat1, sat2, i1, i2 = X[X_SAT1], X[X_SAT2], X[X_I1], X[X_I2]
-    s1, c1, s2, c2, fx, fy = SC[SC_S1], SC[SC_C1], SC[SC_S2], SC[SC_C2], SC[SC_FX], SC[SC_FY]
+    nblk = (B + BLOCK - 1) // BLOCK
+    WK = np.zeros((nblk, WK_SIZE, BLOCK))
+    for blk in range(nblk):
+        b0 = blk * BLOCK
+        nb = min(BLOCK, B - b0)
+        for r in range(X_SIZE):
+            WK[blk, r, :nb] = X[r, b0:b0 + nb]
+    # The per-arm tables in blocks too, for the SIMD law passes (cb = CB[blk].T is C's block, column-major
+    # with a constant column stride: LLVM then needs no runtime checks of each column against the state).
+    nc = C.shape[1]
+    CB = np.zeros((nblk, nc, BLOCK))
+    PLB = np.zeros((nblk if PL.shape[0] > 0 else 1, PL_SIZE, BLOCK))
+    for blk in range(nblk):
+        b0 = blk * BLOCK
+        nb = min(BLOCK, B - b0)
+        if C.shape[0] == B:  # (no rows for the passive arm)
+            for col in range(nc):
+                CB[blk, col, :nb] = C[b0:b0 + nb, col]
+        if PL.shape[0] == B:
+            for col in range(PL_SIZE):
+                PLB[blk, col, :nb] = PL[b0:b0 + nb, col]
+    free = np.zeros(nblk, dtype=np.bool_)
+    Pt, PMt = params_tuple(P), params_tuple(PM)  # (tuples: no reference counts in the passes)
+    lim1, lim2 = lim[0], lim[1]
     h = dt / substeps
     cdt = m * dt
     walls = W.shape[0] > 0
-    phase = EV[EV_FINAL_PHASE]
-    for k in range(k0, k1):
-        tick = k % m == 0
-        ok = True
-        for i in range(B):
-            ok &= in_range(q1[i]) & in_range(q2[i])
-        free = ok and not walls  # every arm on the SIMD path (without walls the sensed force stays -0)
-        if not free:
-            for i in range(B):
-                s1[i], c1[i], s2[i], c2[i], fx[i], fy[i] = start(P, W, q1[i], q2[i], w1[i], w2[i])
-                fc1[i] = -fx[i]
-                fc2[i] = -fy[i]
-        elif tick and kind != PASSIVE:
-            for i in range(B):
-                s1[i], c1[i] = sincos(q1[i])
-                s2[i], c2[i] = sincos(q2[i])
-        if tick:
-            if kind == PASSIVE:
-                for i in range(B):
-                    t1[i], t2[i], x1, x2 = saturate(0.0, 0.0, lim)
-                    sat1[i] = 1.0 if x1 else 0.0
-                    sat2[i] = 1.0 if x2 else 0.0
-            else:
+    # Arms are independent but for a wall push's switch to pushing, which waits for every arm: a wall push
+    # steps all blocks in lockstep, anything else one block at a time through the run, in cache.
+    coupled = kind == WALL_PUSH
+    phase0 = EV[EV_FINAL_PHASE]
+    phase = phase0
+    status = 0
+    k = k0
+    for g in range(1 if coupled else nblk):
+        g_lo, g_hi = (0, nblk) if coupled else (g, g + 1)
+        phase = phase0
+        k = k0
+        while k < k1:
+            tick = k % m == 0
+            t = t0 + k * dt
+            j = k // m - tick0
+            sines = tick and kind != PASSIVE
+            # The start of the step: the sines, and with walls the contact force, of every arm.
+            for blk in range(g_lo, g_hi):
+                x = WK[blk]
+                nb = min(BLOCK, B - blk * BLOCK)
+                ok = True
+                for i in range(nb):
+                    ok &= in_range(x[X_Q1, i]) & in_range(x[X_Q2, i])
+                free[blk] = ok and not walls  # the block takes the SIMD path
+                if not free[blk]:
+                    start_pass(P, W, x, nb)
+                elif sines:
+                    sincos_pass(x, nb)
+            if tick:
                 touching = kind == WALL_PUSH
                 if touching:  # the reference pushes when every arm touches
-                    for i in range(B):
-                        touching &= wall_touching(C, i, fc1[i], fc2[i])
-                t = t0 + k * dt
-                j = k // m - tick0
-                for i in range(B):
-                    a, b, PH[i], i1[i], i2[i] = control(kind, reference_at, PM, C, REF, PL, j, i, t, q1[i], q2[i],
-                                                        w1[i], w2[i], s1[i], c1[i], s2[i], c2[i], fc1[i], fc2[i],
-                                                        phase, i1[i], i2[i], cdt, touching)
-                    t1[i], t2[i], x1, x2 = saturate(a, b, lim)
-                    sat1[i] = 1.0 if x1 else 0.0
-                    sat2[i] = 1.0 if x2 else 0.0
-                new_phase = PH[0]
+                    for blk in range(g_lo, g_hi):
+                        for i in range(min(BLOCK, B - blk * BLOCK)):
+                            touching &= wall_touching(C, blk * BLOCK + i, WK[blk, X_FC1, i], WK[blk, X_FC2, i])
+                for blk in range(g_lo, g_hi):
+                    x = WK[blk]
+                    b0 = blk * BLOCK
+                    nb = min(BLOCK, B - b0)
+                    if kind == PASSIVE:
+                        passive_pass(x, nb, phase, lim1, lim2)
+                    elif kind == COMPUTED_TORQUE and PL.shape[0] > 0:
+                        computed_torque_pass(PMt, CB[blk].T, REF, PLB[blk].T, j, t, phase, cdt, lim1, lim2, x, nb)
+                    elif kind == IMPEDANCE and phase == SPRING:
+                        spring_pass(PMt, CB[blk].T, lim1, lim2, x, nb)
+                    else:
+                        law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0)
+                new_phase = np.int64(WK[g_lo, SC_PHASE, 0])
                 if k < n:
                     for p in range(phase + 1, new_phase + 1):
                         EV[p - 1] = k
                 phase = new_phase
-        r = record_row(k, n, every, rows)
-        if r >= 0:
-            for i in range(B):
-                Q[r, i, 0] = q1[i]
-                Q[r, i, 1] = q2[i]
-                QD[r, i, 0] = w1[i]
-                QD[r, i, 1] = w2[i]
-                FC[r, i, 0] = fc1[i]
-                FC[r, i, 1] = fc2[i]
-                TAU[r, i, 0] = t1[i]
-                TAU[r, i, 1] = t2[i]
-                SAT[r, i, 0] = sat1[i] != 0.0
-                SAT[r, i, 1] = sat2[i] != 0.0
-        if k == n:
+            r = record_row(k, n, every, rows)
+            if r >= 0:
+                for blk in range(g_lo, g_hi):
+                    x = WK[blk]
+                    b0 = blk * BLOCK
+                    for i in range(min(BLOCK, B - b0)):
+                        Q[r, b0 + i, 0], Q[r, b0 + i, 1] = x[X_Q1, i], x[X_Q2, i]
+                        QD[r, b0 + i, 0], QD[r, b0 + i, 1] = x[X_QD1, i], x[X_QD2, i]
+                        FC[r, b0 + i, 0], FC[r, b0 + i, 1] = x[X_FC1, i], x[X_FC2, i]
+                        TAU[r, b0 + i, 0], TAU[r, b0 + i, 1] = x[X_TAU1, i], x[X_TAU2, i]
+                        SAT[r, b0 + i, 0], SAT[r, b0 + i, 1] = x[X_SAT1, i] != 0.0, x[X_SAT2, i] != 0.0
+            if k == n:
+                k += 1
+                break
+            bad = False
+            for blk in range(g_lo, g_hi):
+                x = WK[blk]
+                nb = min(BLOCK, B - blk * BLOCK)
+                if free[blk]:
+                    free_pass(Pt, W, method, substeps, h, x, nb, sines)
+                else:
+                    scalar_pass(P, W, method, substeps, h, x, nb)
+                for i in range(nb):
+                    bad |= diverged(x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], qd_limit)
+            if bad:
+                status = 1
+                break
+            k += 1
+        if status != 0:
             break
-        if free:
-            for _ in range(substeps):
-                if method == RK4:
-                    for i in range(B):
-                        q1[i], q2[i], w1[i], w2[i] = rk4(accel_free, P, W, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i],
-                                                         h)
-                else:
-                    for i in range(B):
-                        q1[i], q2[i], w1[i], w2[i] = semi_implicit_euler(accel_free, P, W, q1[i], q2[i], w1[i],
-                                                                         w2[i], t1[i], t2[i], h)
-        else:
-            for i in range(B):
-                a, b = accel_at(P, W, s1[i], c1[i], s2[i], c2[i], w1[i], w2[i], t1[i], t2[i], fx[i], fy[i])
-                if not walls and in_range(q1[i]) and in_range(q2[i]):
-                    q1[i], q2[i], w1[i], w2[i] = integrate_free(P, W, method, substeps, h, q1[i], q2[i], w1[i],
-                                                                w2[i], t1[i], t2[i], a, b)
-                else:
-                    q1[i], q2[i], w1[i], w2[i] = integrate(P, W, method, substeps, h, q1[i], q2[i], w1[i], w2[i],
-                                                           t1[i], t2[i], a, b)
-        bad = False
-        for i in range(B):
-            bad |= diverged(q1[i], q2[i], w1[i], w2[i], qd_limit)
-        if bad:
-            EV[EV_FINAL_PHASE] = phase
-            return 1, k
+    for blk in range(nblk):
+        b0 = blk * BLOCK
+        nb = min(BLOCK, B - b0)
+        for r in range(X_SIZE):
+            X[r, b0:b0 + nb] = WK[blk, r, :nb]
     EV[EV_FINAL_PHASE] = phase
-    return 0, k1
+    return status, k
 
 
 # -------------------------------------------------------------- adapter
@@ -408,8 +555,6 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
         X[X_QD1], X[X_QD2] = qd0[:, 0], qd0[:, 1]
         X[X_FC1:X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
         X[X_I1], X[X_I2] = integ[:, 0], integ[:, 1]
-        SC = np.zeros((SC_SIZE, B))
-        PH = np.zeros(B, dtype=np.int64)
         EV[EV_FINAL_PHASE] = phase
         if segment is None:
             segment = n + 1
@@ -422,7 +567,7 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
             k1 = min(n + 1, k0 + int(segment))
             REF = _plan_samples(plan, k0, k1, m, dt, t0, bshape) if sampled else _NO_REF
             status, _k = run_batch(sim.arm.packed, model.packed, W, kind, C, REF, -(-k0 // m), PL, k0, k1, n, dt, m,
-                                   int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, SC, PH, EV, Q, QD,
+                                   int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, EV, Q, QD,
                                    TAU, FC, SAT)
             k0 = k1
             if callback is not None and status == 0:

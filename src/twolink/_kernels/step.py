@@ -124,7 +124,7 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
                 touching = kind == WALL_PUSH and wall_touching(C, 0, fcx, fcy)
                 t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2,
                                                 s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
-            t1, t2, x1, x2 = saturate(t1, t2, lim)
+            t1, t2, x1, x2 = saturate(t1, t2, lim[0], lim[1])
             sat1 = 1.0 if x1 else 0.0
             sat2 = 1.0 if x2 else 0.0
         a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
