@@ -33,6 +33,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import twolink  # noqa: E402
+from bench_linear import bench_export, bench_linearize, bench_lqr  # noqa: E402
 from models import mujoco_model, pinocchio_model  # noqa: E402
 from twolink import Arm  # noqa: E402
 
@@ -444,19 +445,22 @@ def bench_lab_frame(table, rounds=3, frames=120):
     frame, a push in progress, clicks. Times are medians over the frames, best of ``rounds``. The
     numpy column runs the same frames with the reference step loop (compiled steppers off).
     """
-    from twolink import sim as sim_mod
+    from twolink import _kernels
     from twolink.app.app import Lab
+    from twolink.sim import Simulator
 
+    step_kernels = _kernels.load("step")
     lab = Lab(headless=True, size=(1280, 800), render=False)
     try:
         for name in LAB_SCENARIOS:
             p, r = _lab_frames(lab, name, frames, rounds)
-            saved = dict(sim_mod._STEP_PATHS)
-            sim_mod._STEP_PATHS.clear()    # every step path declines: Simulator.step runs numpy
+            # Every compiled chunk declines, and kinematic chunks are not skipped: Simulator.step runs numpy.
+            saved = step_kernels.advance_simulator, Simulator._skip_kinematic
+            step_kernels.advance_simulator = Simulator._skip_kinematic = lambda *_args: 0
             try:
                 p_np, r_np = _lab_frames(lab, name, frames, 1)
             finally:
-                sim_mod._STEP_PATHS.update(saved)
+                step_kernels.advance_simulator, Simulator._skip_kinematic = saved
             table.add(f"lab frame, {name}: physics 1/60 s + render at 1280×800 (physics {p * 1e3:.2g} ms, "
                       f"render {r * 1e3:.2g} ms; numpy: physics {p_np * 1e3:.2g} ms)", p + r, numpy=p_np + r_np,
                       goal="≤ 4 ms", ok=p + r <= 4e-3)
@@ -489,6 +493,69 @@ def bench_lab_realtime(table, seconds=2.0):
         table.add(f"lab real time, follow scene, fps cap {cap or 'off'}: simulated / wall time over "
                   f"{seconds:g} s ({frames / wall:.0f} fps drawn)", simt / wall, unit="× real time", goal="1 ± 0.02",
                   ok=abs(simt / wall - 1.0) <= 0.02)
+
+
+def _steps_per_call(env, actions, n, reset_every=None):
+    """Time per ``env.step`` call over ``n`` calls of the fixed ``actions``, resetting after each episode."""
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        _obs, _r, term, trunc, _info = env.step(actions)
+        if reset_every is not None and (term or trunc):
+            env.reset()
+    return (time.perf_counter() - t0) / n
+
+
+def bench_gym(table, quick):
+    """twolink/Reach-v0 and Push-v0 beside Gymnasium's Reacher-v5 (MuJoCo), measured in turns on one core.
+
+    Every environment is made with ``gymnasium.make`` (so each has Gymnasium's default wrappers: the
+    passive checker, order enforcing, the time limit) and stepped with one fixed in-range action,
+    resetting at the end of each episode. The vector environment is ``gymnasium.make_vec`` with its
+    native vector entry point (one compiled call per step for all B environments, next-step
+    autoreset); its time is per environment-step. Reacher and ours are timed in alternation, best of
+    five rounds each, so that both see the same load of a shared machine.
+    """
+    import gymnasium as gym
+
+    import twolink.envs  # noqa: F401  (registers the environments)
+
+    try:
+        reacher = gym.make("Reacher-v5")
+    except Exception as exc:  # gymnasium[mujoco] missing
+        table.add("gymnasium: Reacher-v5 not available", None, note=f"{type(exc).__name__}: {exc}")
+        return
+    n = 1000 if quick else 4000
+    a_reacher = np.full(2, 0.3, dtype=np.float32)
+    reach = gym.make("twolink/Reach-v0")
+    push = gym.make("twolink/Push-v0")
+    a_ours = np.array([0.3, -0.2])
+    B = 4096
+    vec = gym.make_vec("twolink/Reach-v0", num_envs=B)
+    vpush = gym.make_vec("twolink/Push-v0", num_envs=B)
+    A = np.tile(a_ours, (B, 1))
+    m = 40 if quick else 200
+    rounds = 5
+    t_r = t_reach = t_push = t_vec = t_vpush = float("inf")
+    for _ in range(rounds):
+        t_r = min(t_r, _steps_per_call(reacher, a_reacher, n, True))
+        t_reach = min(t_reach, _steps_per_call(reach, a_ours, n, True))
+        t_push = min(t_push, _steps_per_call(push, a_ours, n, True))
+        t_vec = min(t_vec, _steps_per_call(vec, A, m) / B)
+        t_vpush = min(t_vpush, _steps_per_call(vpush, A, max(m // 10, 5)) / B)
+    ratio_single = t_r / t_reach
+    ratio_vec = t_r / t_vec
+    table.add(f"gym: twolink/Reach-v0 env.step (gymnasium.make; MuJoCo column: Reacher-v5; {1 / t_reach:,.0f} vs "
+              f"{1 / t_r:,.0f} steps/s)", t_reach, mujoco=t_r, goal="≥ 1× Reacher-v5 steps/s", ok=ratio_single >= 1.0)
+    table.add(f"gym: twolink/Reach-v0 native vector env, B = {B}, per env-step (make_vec; MuJoCo column: "
+              f"Reacher-v5 single env; {1 / t_vec:,.3g} env-steps/s)", t_vec, mujoco=t_r,
+              goal="≥ 500× Reacher-v5 single-env steps/s", ok=ratio_vec >= 500.0)
+    table.add(f"gym: twolink/Push-v0 env.step ({1 / t_push:,.0f} steps/s; {push.unwrapped.task.substeps} substeps "
+              "with contact)", t_push, mujoco=t_r, goal="–")
+    table.add(f"gym: twolink/Push-v0 native vector env, B = {B}, per env-step ({1 / t_vpush:,.3g} env-steps/s)",
+              t_vpush, mujoco=t_r, goal="–")
+    for env in (reacher, reach, push, vec, vpush):
+        env.close()
 
 
 # ----------------------------------------------------------------- report
@@ -564,12 +631,17 @@ def main(argv=None):
         fn()
     print("... passive simulation", flush=True)
     drifts = bench_passive(table, args.quick)
+    linear_notes = []
     for name, fn in (("closed-loop simulation", lambda: bench_closed_loop(table)),
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),
                      ("lab frame", lambda: bench_lab_frame(table)),
-                     ("lab real time", lambda: bench_lab_realtime(table))):
+                     ("lab real time", lambda: bench_lab_realtime(table)),
+                     ("linearisation", lambda: linear_notes.extend(bench_linearize(table, best, args.quick))),
+                     ("LQR", lambda: linear_notes.extend(bench_lqr(table, best, args.quick))),
+                     ("exported model files", lambda: bench_export(table, args.quick)),
+                     ("gymnasium environments", lambda: bench_gym(table, args.quick))):
         print(f"... {name}", flush=True)
         try:
             fn()
@@ -583,6 +655,8 @@ def main(argv=None):
              "Times are the best (minimum) of several repeats; the machine may be shared, so absolute "
              "numbers are noisy and the ratios are what to quote. Pinocchio and MuJoCo are called from a "
              "Python loop, one state or one step per call, which is how a Python user drives them."]
+    if linear_notes:
+        extra += ["", "Linearisation and LQR, agreement on the benchmark states:"] + linear_notes
     text = render(table, agreement, drifts, extra)
     print()
     print(text)

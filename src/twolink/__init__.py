@@ -33,11 +33,14 @@ _LAZY = {
     "trajectory": "twolink.trajectory",
     # controllers
     "control": "twolink.control",
+    "Controller": "twolink.control",
+    "UserController": "twolink.control",
     "KinematicFollower": "twolink.control",
     "ComputedTorque": "twolink.control",
     "PDGravity": "twolink.control",
     "Impedance": "twolink.control",
     "WallPush": "twolink.control",
+    "LQR": "twolink.control",
     # gain sweeps
     "sweep": "twolink.sweep",
     "spring_sweep": "twolink.sweep",
@@ -47,6 +50,8 @@ _LAZY = {
     "closest_reachable": "twolink.workspace",
     # config
     "load_config": "twolink.config",
+    # your own code
+    "check": "twolink.check",
 }
 
 __all__ = [

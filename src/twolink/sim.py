@@ -50,6 +50,7 @@ from .guard import (
     check_control_rate,
     choose_substeps,
     contact_rate,
+    contact_substeps,
     control_rate,
     mass_bounds,
     stiffness_rate,
@@ -287,12 +288,18 @@ class Simulator:
         self.tau = np.array(tau)
         return self.tau
 
-    def contact_substeps(self) -> int:
+    def contact_substeps(self, f_contact=None) -> int:
         """Physics substeps per ``dt`` for the contacts at the current state.
 
         The fixed ``substeps`` if they were given, else the stiffness guard's
-        choice from the contact stiffness, damping and (with friction) the
-        current contact force.
+        choice (:func:`twolink.guard.contact_substeps`) from the contact
+        stiffness, damping and, with friction, the larger of twice the
+        contact force and the controller's ``contact_force_bound()``.
+
+        Parameters
+        ----------
+        f_contact : array_like, shape (..., 2), optional
+            Count this contact force (N) instead of the current one.
 
         Raises
         ------
@@ -301,7 +308,8 @@ class Simulator:
         """
         if self._fixed_substeps is not None:
             return self._fixed_substeps
-        return choose_substeps(contact_rate(self.arm, self.env, self.f_contact), self.dt, self.integrator)
+        return contact_substeps(self.arm, self.env, self.dt, self.integrator,
+                                self.f_contact if f_contact is None else f_contact, self.controller)
 
     def check(self):
         """Apply the stiffness guard now; returns the substeps it chooses.
@@ -338,16 +346,16 @@ class Simulator:
         f_contact : array_like, shape (..., 2), optional
             The sensed contact force at the new state (N); computed here if None.
         """
-        self.q = np.array(q, dtype=float)
-        self.qd = np.array(qd, dtype=float)
+        self.q = _own(q, float)
+        self.qd = _own(qd, float)
         self._k += operator.index(steps)
         if tau is not None:
-            self.tau = np.array(tau, dtype=float)
+            self.tau = _own(tau, float)
         if saturated is not None:
-            self.saturated = np.array(saturated, dtype=bool)
+            self.saturated = _own(saturated, bool)
         if substeps is not None:
             self.substeps = int(substeps)
-        self.f_contact = self._sense() if f_contact is None else np.array(f_contact, dtype=float)
+        self.f_contact = self._sense() if f_contact is None else _own(f_contact, float)
 
     def step(self, n: int = 1):
         """Advance ``n`` physics steps of ``dt``.
@@ -418,6 +426,13 @@ class Simulator:
         self.adopt(last[0], last[1], n, tau=zero if ticked else None,
                    saturated=zero.astype(bool) if ticked else None, substeps=1 if ticked else None)
         return n
+
+
+def _own(x, dtype):
+    """A fresh array of ``x`` (a copy even when ``x`` is already an array of that type)."""
+    if type(x) is np.ndarray and x.dtype == dtype:
+        return x.copy()
+    return np.array(x, dtype=dtype)
 
 
 def _finite_state(q, qd, shape=None) -> bool:

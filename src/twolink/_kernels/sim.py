@@ -25,8 +25,10 @@ batch loop a SIMD pass over all arms when every arm qualifies), else libm and
 the walls (:func:`~twolink._kernels.physics.integrate`).
 
 The adapter declines (returns None, and the reference runs) for what the
-loops do not cover: the dop853 integrator, walls with friction (the
-reference picks substeps per tick from the measured force), controllers
+loops do not cover: the dop853 integrator, walls with friction on a batch
+or with a sparse recording (the reference picks substeps per tick from the
+measured force; a single arm recording every step runs compiled and hands
+over when its peak force outgrew the substeps chosen at the start), controllers
 without a ``kernel_spec`` (kinematic ones, user controllers), and any run
 that diverges, so that the reference raises its own
 :class:`twolink.SimulationError`. Covered:
@@ -500,8 +502,9 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
         plan or to report progress); the bits do not depend on it.
     """
     method = METHODS.get(sim.integrator)
-    if method is None or (sim.env is not None and sim.env.walls and sim.env.friction > 0.0):
+    if method is None:
         return None
+    rough = sim.env is not None and bool(sim.env.walls) and sim.env.friction > 0.0
     ctrl = sim.controller
     bshape = sim.q.shape[:-1]
     B = int(np.prod(bshape)) if bshape else 1
@@ -542,6 +545,8 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
         ref_bytes = (n // m + 1) * B * 48
     if batch_loop is None:
         batch_loop = B > 1 or (sampled and ref_bytes > REF_BYTES)
+    if rough and (batch_loop or every != 1):
+        return None  # the check of the substeps below needs every step's force of one arm
     if not batch_loop:
         REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
         status = run(sim.arm.packed, model.packed, W, kind, C, REF, PL, np.full(B, phase, dtype=np.int64), integ, q0,
@@ -574,6 +579,16 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
                 callback(min(k1, n), n)
     if status != 0:
         return None  # diverged: let the reference run raise SimulationError
+    if rough and n > 0:
+        # The substeps were chosen at the start, from the controller's force bound; if the contact force went
+        # past what they resolve, the reference run (which re-chooses them at every tick) decides instead.
+        flat = FC.reshape(-1, 2)
+        peak = flat[np.argmax(np.einsum("ij,ij->i", flat, flat))]
+        try:   # (the guard counts twice the force it is given, a margin for the next tick: give it half the peak)
+            if sim.contact_substeps(0.5 * peak) > substeps:
+                return None
+        except ValueError:
+            return None
     out_shape = (rows,) + bshape + (2,)
     events = []
     if ctrl is not None:

@@ -9,12 +9,76 @@ time is clamped (``max_frame``): after a long stall (a dragged window, a
 debugger) the simulation skips ahead of real time instead of trying to
 catch up with thousands of steps, which would make the next frame slower
 still (the "spiral of death").
+
+A caller that must stop at an exact simulated time returns the surplus steps
+with :meth:`FixedStepLoop.give_back`; one that runs a frame's steps in chunks,
+with events in between that must see the time of the steps run so far, holds
+them back from the count and releases them chunk by chunk
+(:meth:`~FixedStepLoop.hold`, :meth:`~FixedStepLoop.release`).
+
+Time is counted in whole steps. A requested time (a stop time, a scripted
+event) becomes a step count through :func:`steps_from_time`, the one rounding
+rule: the nearest whole step, a time exactly half-way rounding up. Comparing
+integers, a run can neither miss its stop by a rounding error nor wait for a
+remainder that no whole step can reach.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import time
+
+from .._validate import plain
+
+
+def steps_from_time(t: float, dt: float) -> int:
+    """The whole number of steps of ``dt`` nearest to the time ``t`` (a half step rounds up).
+
+    The lab's clock, its stop time and its scripted events all go through
+    this one rule, so an event at ``t`` happens at step ``steps_from_time(t, dt)``,
+    that is at most half a step from ``t``.
+
+    Parameters
+    ----------
+    t : float
+        Time (s), finite and >= 0.
+    dt : float
+        Step (s), > 0.
+
+    Returns
+    -------
+    int
+    """
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ValueError(f"time must be a finite number >= 0 s, got {float(t)!r}")
+    # The 1e-9 keeps a time written half-way between steps (0.0035 / 0.001 = 3.4999999999999996) on the step
+    # above, as the rule says, whatever the rounding of the division.
+    return int(math.floor(t / dt + 0.5 + 1e-9))
+
+
+MAX_RUN_STEPS = 10_000_000   # longest run(until=...): about 2.8 h of simulated time at the lab's 1 ms step
+
+
+def check_until(until, dt: float = 1e-3, start_steps: int = 0, name: str = "until") -> float:
+    """``until`` as a float after checking it is a finite time >= 0 within :data:`MAX_RUN_STEPS` steps.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``, the value and the allowed range.
+    """
+    try:
+        t = float(until)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a time in s, got {until!r}") from None
+    if isinstance(until, bool) or not math.isfinite(t) or t < 0.0:
+        raise ValueError(f"{name} must be a finite time >= 0 s, got {plain(until)}")
+    limit = (start_steps + MAX_RUN_STEPS) * dt
+    if steps_from_time(t, dt) - start_steps > MAX_RUN_STEPS:
+        raise ValueError(f"{name} = {t:g} s is {steps_from_time(t, dt) - start_steps} steps of {dt:g} s from now, "
+                         f"more than the cap of {MAX_RUN_STEPS} (until <= {limit:g} s)")
+    return t
 
 
 class FixedStepLoop:
@@ -36,9 +100,10 @@ class FixedStepLoop:
             raise ValueError(f"max_frame must be >= dt = {dt:g} s, got {max_frame!r}")
         self.dt = float(dt)
         self.max_frame = float(max_frame)
-        self.steps = 0          # physics steps run since the start
-        self.accumulator = 0.0  # real time not yet simulated (s), in [0, dt)
+        self.steps = 0          # physics steps counted since the start
+        self.accumulator = 0.0  # real time not yet simulated (s), in [0, dt) unless steps were given back
         self.dropped = 0.0      # real time cut by the clamp (s)
+        self.held = 0           # steps granted but held back from ``steps`` until released
 
     @property
     def sim_time(self) -> float:
@@ -68,7 +133,57 @@ class FixedStepLoop:
         n = int((self.accumulator + 1e-9 * self.dt) / self.dt)
         self.accumulator = max(self.accumulator - n * self.dt, 0.0)
         self.steps += n
+        self.held = 0
         return n
+
+    def give_back(self, k: int) -> None:
+        """Return the last ``k`` steps granted by :meth:`advance`: they run next frame instead.
+
+        ``steps`` drops by ``k`` (so ``sim_time`` by ``k * dt``) and the
+        accumulator grows by ``k * dt``, which the next :meth:`advance` grants
+        again. The app uses it to stop a frame exactly at a requested time.
+
+        Parameters
+        ----------
+        k : int
+            Steps to return, ``0 <= k <= steps``.
+        """
+        if not 0 <= k <= self.steps:
+            raise ValueError(f"k must be an integer in [0, {self.steps}] (the steps counted), got {k!r}")
+        self.steps -= k
+        self.accumulator += k * self.dt
+
+    def hold(self, k: int) -> None:
+        """Hold ``k`` granted steps back from ``steps`` until :meth:`release` counts them.
+
+        For a frame that runs its steps in chunks, with something in between
+        that must see the simulated time of the steps run so far (the app's
+        scripted events). Steps still held at the next :meth:`advance` are
+        dropped: their time is not simulated (a scripted pause or quit ends
+        the frame early).
+
+        Parameters
+        ----------
+        k : int
+            Steps to hold, ``0 <= k <= steps``.
+        """
+        if not 0 <= k <= self.steps:
+            raise ValueError(f"k must be an integer in [0, {self.steps}] (the steps counted), got {k!r}")
+        self.steps -= k
+        self.held += k
+
+    def release(self, k: int) -> None:
+        """Count ``k`` held steps again (they have run).
+
+        Parameters
+        ----------
+        k : int
+            Steps to release, ``0 <= k <= held``.
+        """
+        if not 0 <= k <= self.held:
+            raise ValueError(f"k must be an integer in [0, {self.held}] (the steps held), got {k!r}")
+        self.held -= k
+        self.steps += k
 
     def discard(self) -> None:
         """Forget the pending fraction of a step (used when pausing)."""

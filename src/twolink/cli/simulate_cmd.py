@@ -6,51 +6,22 @@ output, is SI with angles in radians.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 
-from ._common import add_arm_args, add_output_args, arm_from_args, load_args_config, print_json, rad
+from ._common import (
+    RUN_OUTPUTS,
+    Progress,
+    add_arm_args,
+    add_output_args,
+    add_sim_args,
+    arm_from_args,
+    plan_outputs,
+    print_json,
+    rad,
+    sim_settings,
+)
 
 SETTLE_TOL = 1e-3   # m: follow and wall settle when within 1 mm of the goal
-
-
-def add_sim_args(parser: argparse.ArgumentParser) -> None:
-    """``--dt --integrator --control-dt --duration --torque-limit``."""
-    g = parser.add_argument_group("simulation")
-    g.add_argument("--dt", type=float, metavar="S", help="physics step (s), default 0.001 or the config's [sim] dt")
-    g.add_argument("--integrator", choices=("rk4", "semi-implicit-euler", "dop853"),
-                   help="integrator (default rk4; dop853 is an adaptive reference)")
-    g.add_argument("--control-dt", type=float, metavar="S", help="controller period (s), a multiple of dt")
-    g.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
-    g.add_argument("--torque-limit", type=float, nargs=2, metavar=("T1", "T2"),
-                   help="per-joint motor torque limits (N m)")
-
-
-def sim_settings(args, default_duration: float) -> dict:
-    """dt, integrator, control_dt and duration from the options, then the config's [sim], then defaults."""
-    from .._validate import check_positive
-
-    cfg = load_args_config(args).get("sim", {})
-
-    def pick(name, key, default):
-        value = getattr(args, name, None)
-        return cfg.get(key, default) if value is None else value
-
-    dt = check_positive("dt", pick("dt", "dt", 1e-3))
-    integrator = pick("integrator", "integrator", "rk4")
-    if integrator not in ("rk4", "semi-implicit-euler", "dop853"):
-        raise ValueError(f"integrator must be one of rk4, semi-implicit-euler, dop853, got {integrator!r}")
-    control_dt = pick("control_dt", "control_dt", None)
-    if control_dt is not None:
-        control_dt = check_positive("control-dt", control_dt)
-    duration = check_positive("duration", pick("duration", "duration", default_duration))
-    limits = getattr(args, "torque_limit", None)
-    if limits is not None:
-        for i, v in enumerate(limits):
-            check_positive(f"torque-limit T{i + 1}", v)
-    return {"dt": dt, "integrator": integrator, "control_dt": control_dt, "duration": duration,
-            "torque_limits": limits}
 
 
 def register(subparsers) -> None:
@@ -132,25 +103,37 @@ def _add_start(parser):
 def _run(arm, ctrl, q0, settings, env=None):
     from ..sim import simulate
 
-    return simulate(arm, ctrl, q0, duration=settings["duration"], dt=settings["dt"],
-                    integrator=settings["integrator"], env=env, control_dt=settings["control_dt"],
-                    torque_limits=settings["torque_limits"])
+    # A line on stderr every few seconds for long runs (the numpy path reports as it goes).
+    bar = Progress(max(1, round(settings["duration"] / settings["dt"])), "simulate", unit="steps")
+    try:
+        return simulate(arm, ctrl, q0, duration=settings["duration"], dt=settings["dt"],
+                        integrator=settings["integrator"], env=env, control_dt=settings["control_dt"],
+                        torque_limits=settings["torque_limits"], callback=lambda done, total: bar.set(done))
+    finally:
+        bar.close()
+
+
+def _plan(args) -> None:
+    """Check --csv/--npz/--plot/--gif before the run."""
+    plan_outputs(args, [(option, kind) for option, kind, _ in RUN_OUTPUTS])
 
 
 def _outputs(args, res, **draw):
-    """Write --csv/--npz/--plot/--gif."""
-    if args.csv:
-        res.to_csv(args.csv)
-    if args.npz:
-        res.to_npz(args.npz)
-    if args.plot:
+    """Write --csv/--npz/--plot/--gif, all or nothing."""
+    out = args.outputs
+    if "--csv" in out:
+        out.write("--csv", res.to_csv)
+    if "--npz" in out:
+        out.write("--npz", res.to_npz)
+    if "--plot" in out:
         from ..plotting.sim import plot_result
 
-        plot_result(res, path=args.plot, **draw)
-    if args.gif:
+        out.write("--plot", lambda tmp: plot_result(res, path=tmp, **draw))
+    if "--gif" in out:
         from ..animation import save_gif
 
-        save_gif(res, args.gif, **draw)
+        out.write("--gif", lambda tmp: save_gif(res, tmp, **draw))
+    out.commit()
 
 
 def _finite_or_none(x):
@@ -164,11 +147,6 @@ def _report(args, out: dict, lines: list[str]) -> int:
     else:
         print("\n".join(lines))
     return 0
-
-
-def _simulation_failed(exc) -> int:
-    print(f"twolink: error: simulation failed: {' '.join(str(exc).split())}", file=sys.stderr)
-    return 1
 
 
 def _fmt(v, unit="", digits=4):
@@ -185,12 +163,10 @@ def _vec(v, digits=4):
 def run_follow(args) -> int:
     import numpy as np
 
-    from .._validate import check_number, check_positive
+    from .._validate import check_int, check_number, check_positive
     from ..control import ComputedTorque, KinematicFollower
-    from ..sim import SimulationError
 
-    from .._validate import check_int
-
+    _plan(args)
     arm = arm_from_args(args)
     check_int("steps", args.steps, 1)
     check_positive("step-time", args.step_time)
@@ -207,10 +183,7 @@ def run_follow(args) -> int:
                               path=args.path)
         default_duration = args.tf + 1.0
     settings = sim_settings(args, default_duration)
-    try:
-        res = _run(arm, ctrl, q0, settings)
-    except SimulationError as exc:
-        return _simulation_failed(exc)
+    res = _run(arm, ctrl, q0, settings)
     reached = np.asarray(ctrl.reached, dtype=float)
     final_ee = res.ee[-1]
     final_error = float(np.linalg.norm(final_ee - reached))
@@ -221,7 +194,7 @@ def run_follow(args) -> int:
         "final_error": final_error, "settle_time": settle,
         "max_abs_torque": max_tau,
         "mode": args.mode, "duration": float(res.t[-1] - res.t[0]), "dt": res.dt, "integrator": res.integrator,
-        "substeps": res.substeps, "target_clamped": bool(np.linalg.norm(reached - target) > 1e-12),
+        "substeps": res.substeps, "target_clamped": bool(np.max(np.abs(reached - target)) > 1e-12),
         "final_qd": res.qd[-1], "saturated_fraction": res.summary()["saturated_fraction"],
     }
     if args.mode == "kinematic":
@@ -250,18 +223,16 @@ def run_wall(args) -> int:
     import numpy as np
 
     from ..control import WallPush
-    from ..sim import Env, SimulationError, Wall
+    from ..sim import Env, Wall
 
+    _plan(args)
     arm = arm_from_args(args)
     wall = Wall(tuple(args.wall[:2]), tuple(args.wall[2:]), stiffness=args.stiffness, damping=args.damping,
                 friction=args.mu)
     ctrl = WallPush(wall, tuple(args.at), args.force, tf=args.tf)
     q0 = np.array([rad(args.start_deg[0]), rad(args.start_deg[1])])
     settings = sim_settings(args, float(ctrl.tf) + ctrl.standoff / ctrl.approach_speed + 1.5)
-    try:
-        res = _run(arm, ctrl, q0, settings, env=Env([wall]))
-    except SimulationError as exc:
-        return _simulation_failed(exc)
+    res = _run(arm, ctrl, q0, settings, env=Env([wall]))
     n = ctrl.normal
     force = res.f_contact[-1]
     q = res.q[-1]
@@ -292,17 +263,14 @@ def run_wall(args) -> int:
 def run_spring(args) -> int:
     import numpy as np
 
-    from ..sim import SimulationError
     from ..sweep import spring_metrics, spring_setup  # the metrics `sweep spring` maps, defined once
 
+    _plan(args)
     arm = arm_from_args(args)
     ctrl, q0 = spring_setup(arm, args.k, args.b, args.rest, args.start, args.elbow,
                             not args.no_gravity_compensation)
     settings = sim_settings(args, 3.0)
-    try:
-        res = _run(arm, ctrl, q0, settings)
-    except SimulationError as exc:
-        return _simulation_failed(exc)
+    res = _run(arm, ctrl, q0, settings)
     rest = np.asarray(args.rest, dtype=float)
     m = spring_metrics(res.t, res.ee, res.tau, rest, args.start)
     modes = ctrl.modes(arm, arm.ik_near(rest, q0))

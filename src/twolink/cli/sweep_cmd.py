@@ -8,15 +8,24 @@ the metrics are the ones ``twolink simulate spring`` reports for one run.
 
 from __future__ import annotations
 
-import sys
+from ._common import (
+    Progress,
+    add_arm_args,
+    add_file_output,
+    add_sim_args,
+    arm_from_args,
+    parse_grid,
+    plan_outputs,
+    print_json,
+    sim_settings,
+)
 
-from ._common import add_arm_args, arm_from_args, parse_grid, print_json
-from .simulate_cmd import add_sim_args
-
-# Show a progress bar from this many simulated arm-steps on: about half a second of work for the
-# compiled kernel; the numpy reference is about 20x slower per arm-step.
+# Sweeps of this many simulated arm-steps or more are "long" (about half a second of work for the compiled
+# kernel; the numpy reference is about 20x slower per arm-step): they run in smaller chunks of at most
+# _CHUNK_ARM_STEPS (a second or two each), so that the progress on stderr moves.
 _PROGRESS_FROM = 2_000_000
 _PROGRESS_FROM_NUMPY = 100_000
+_CHUNK_ARM_STEPS = 10_000_000
 
 
 def register(subparsers) -> None:
@@ -36,7 +45,7 @@ def register(subparsers) -> None:
     s.add_argument("--b", required=True, metavar="MIN:MAX:N", help="damping grid (N s/m), MIN >= 0")
     s.add_argument("--start", type=float, nargs=2, required=True, metavar=("X", "Y"), help="release point (m)")
     s.add_argument("--rest", type=float, nargs=2, required=True, metavar=("X", "Y"), help="rest point (m)")
-    s.add_argument("--out", required=True, metavar="MAP.png", help="write the heat maps here")
+    add_file_output(s, "--out", "figure", "write the heat maps here", stem="MAP", required=True)
     s.add_argument("--elbow", choices=("down", "up"), default="down", help="IK branch at the start (default down)")
     s.add_argument("--no-gravity-compensation", action="store_true", help="let the spring carry the arm's weight")
     add_sim_args(s)
@@ -49,8 +58,8 @@ def register(subparsers) -> None:
     e.add_argument("--chunk-size", type=int, metavar="N", help="(k, b) pairs per chunk (default: a few chunks "
                                                                   "per worker)")
     add_arm_args(s)
-    o = s.add_argument_group("output")
-    o.add_argument("--csv", metavar="FILE.csv", help="write one row per (k, b)")
+    o = s.add_argument_group("output (checked before the sweep; written all or nothing)")
+    add_file_output(o, "--csv", "csv", "write one row per (k, b)")
     o.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     s.set_defaults(handler=run_spring_sweep)
 
@@ -58,11 +67,11 @@ def register(subparsers) -> None:
 def run_spring_sweep(args) -> int:
     import numpy as np
 
+    from .._kernels import enabled as jit_enabled
     from ..parallel import default_chunk_size
-    from ..sim import SimulationError
-    from ..sweep import release_mass, spring_sweep
-    from .simulate_cmd import _simulation_failed, sim_settings
+    from ..sweep import MAX_RUNS, check_sweep_size, release_mass, spring_sweep
 
+    plan_outputs(args, [("--out", "figure"), ("--csv", "csv")])
     k_lo, k_hi, nk = parse_grid("--k", args.k)
     b_lo, b_hi, nb = parse_grid("--b", args.b)
     if k_lo < 0:
@@ -75,32 +84,30 @@ def run_spring_sweep(args) -> int:
         raise ValueError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.dask is not None and not args.dask.strip():
         raise ValueError("--dask must be a scheduler address such as tcp://127.0.0.1:8786, got ''")
-    k = np.linspace(k_lo, k_hi, nk)
-    b = np.linspace(b_lo, b_hi, nb)
-    runs = k.size * b.size
     arm = arm_from_args(args)
     settings = sim_settings(args, 3.0)
     n_steps = max(1, int(round(settings["duration"] / settings["dt"])))
-    from .. import _kernels
-
-    compiled = _kernels.enabled() and settings["integrator"] in ("rk4", "semi-implicit-euler")
-    show_bar = (not args.json and sys.stderr.isatty()
-                and n_steps * runs >= (_PROGRESS_FROM if compiled else _PROGRESS_FROM_NUMPY))
+    runs = nk * nb
+    if runs > MAX_RUNS:
+        raise ValueError(f"--k and --b give {nk} x {nb} = {runs:.4g} (k, b) pairs, more than the cap of "
+                         f"{MAX_RUNS:.0e}; use fewer grid points")
+    check_sweep_size(runs, settings["duration"], settings["dt"])   # the size and the cap, before any array
+    k = np.linspace(k_lo, k_hi, nk)
+    b = np.linspace(b_lo, b_hi, nb)
+    compiled = jit_enabled() and settings["integrator"] in ("rk4", "semi-implicit-euler")
+    long = n_steps * runs >= (_PROGRESS_FROM if compiled else _PROGRESS_FROM_NUMPY)
     chunk_size = args.chunk_size
     if chunk_size is None:
-        # More, smaller chunks when a bar is shown, so that it moves; the map does not depend on it.
-        chunk_size = default_chunk_size(runs, 1 if args.dask else args.workers, per_worker=16 if show_bar else 4)
+        # More, smaller chunks for long sweeps, so that progress shows; the map does not depend on it.
+        chunk_size = default_chunk_size(runs, 1 if args.dask else args.workers, per_worker=16 if long else 4)
+        if long:
+            chunk_size = max(1, min(chunk_size, _CHUNK_ARM_STEPS // n_steps))
     where = f"Dask at {args.dask}" if args.dask else (f"{args.workers} processes" if args.workers > 1
                                                       else "this process")
-    bar = None
-    if show_bar:
-        from tqdm import tqdm
-
-        bar = tqdm(total=runs, unit="run", desc=f"{runs} spring runs ({where})", file=sys.stderr, leave=False)
+    bar = Progress(runs, f"sweep: {runs} spring runs ({where})", unit="runs")
 
     def progress(done, total, n_runs):
-        if bar is not None:
-            bar.update(n_runs)
+        bar.update(n_runs)
 
     try:
         res = spring_sweep(arm, k[np.newaxis, :], b[:, np.newaxis], args.rest, args.start,
@@ -108,11 +115,8 @@ def run_spring_sweep(args) -> int:
                            control_dt=settings["control_dt"], torque_limits=settings["torque_limits"],
                            elbow=args.elbow, gravity_compensation=not args.no_gravity_compensation,
                            workers=args.workers, dask=args.dask, chunk_size=chunk_size, callback=progress)
-    except SimulationError as exc:
-        return _simulation_failed(exc)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
 
     rest = np.asarray(args.rest, dtype=float)
     start = np.asarray(args.start, dtype=float)
@@ -127,15 +131,18 @@ def run_spring_sweep(args) -> int:
     critical = {"along the release": m_u, "lightest axis": float(masses[0]), "heaviest axis": float(masses[1])}
     from ..plotting.sim import plot_spring_maps
 
-    plot_spring_maps(k, b, res, critical=critical, path=args.out,
-                     title=f"virtual spring: release at ({start[0]:g}, {start[1]:g}) m, rest "
-                           f"({rest[0]:g}, {rest[1]:g}) m, {res['duration']:g} s, {k.size}x{b.size} runs")
-    if args.csv:
+    title = (f"virtual spring: release at ({start[0]:g}, {start[1]:g}) m, rest ({rest[0]:g}, {rest[1]:g}) m, "
+             f"{res['duration']:g} s, {k.size}x{b.size} runs")
+    outputs = args.outputs
+    outputs.write("--out", lambda tmp: plot_spring_maps(k, b, res, critical=critical, path=tmp, title=title))
+    if "--csv" in outputs:
         rows = np.column_stack([kk.ravel(), bb.ravel(), res["settle_time"].ravel(), res["overshoot"].ravel(),
                                 res["peak_torque"].ravel(), res["final_error"].ravel(), res["max_error"].ravel(),
                                 zeta.ravel()])
-        np.savetxt(args.csv, rows, delimiter=",", fmt="%.10g", comments="",
-                   header="k,b,settle_time,overshoot,peak_torque,final_error,max_error,damping_ratio")
+        outputs.write("--csv", lambda tmp: np.savetxt(
+            tmp, rows, delimiter=",", fmt="%.10g", comments="",
+            header="k,b,settle_time,overshoot,peak_torque,final_error,max_error,damping_ratio"))
+    outputs.commit()
     out = {"k": k, "b": b, "settle_time": res["settle_time"], "overshoot": res["overshoot"],
            "peak_torque": res["peak_torque"], "final_error": res["final_error"], "max_error": res["max_error"],
            "damping_ratio": zeta, "effective_mass_along_release": m_u, "effective_mass": masses,
