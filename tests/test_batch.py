@@ -88,7 +88,7 @@ def _q0(B, seed=0):
 
 
 # ------------------------------------------------------- against the reference
-@pytest.mark.parametrize("integrator, substeps, control_dt", [("rk4", None, None), ("rk4", 3, 3e-3),
+@pytest.mark.parametrize("integrator, substeps, control_dt", [("rk4", None, None), ("rk4", 3, 6e-3),
                                                               ("semi-implicit-euler", 2, 2e-3)])
 def test_batch_passive_equals_reference(loops, integrator, substeps, control_dt):
     q0, qd0 = _q0(9)
@@ -149,7 +149,7 @@ def test_batch_wall_push_switches_when_every_arm_touches(loops):
     # The reference pushes when every arm's measured force passes the threshold (np.all): the arm
     # starting farthest away decides when the batch switches, and the compiled loop must agree.
     env = Env(walls=[((1.5, -1.0), (1.5, 1.5))])
-    q0 = np.array([[0.2, 0.9], [0.5, 0.6], [-0.2, 1.3]])
+    q0 = np.array([[0.2, 0.9], [1.2, -1.0], [-0.2, 1.3]])  # elbows up and down: they touch at different times
     make = lambda: WallPush(wall=env.walls[0], point=(1.5, 0.3), force=8.0, tf=0.4)  # noqa: E731
     fast, ref = _both(make, q0=q0, duration=2.0, env=env)
     assert loops["run_batch"] >= 1
@@ -258,7 +258,7 @@ def test_segments_and_blocks_do_not_change_a_wall_push():
     # A wall push's switch depends on the whole batch, so its bits are the batch's: they must not
     # depend on how the run is cut into calls.
     env = Env(walls=[((1.5, -1.0), (1.5, 1.5))])
-    q0 = np.array([[0.2, 0.9], [0.5, 0.6], [-0.2, 1.3]])
+    q0 = np.array([[0.2, 0.9], [1.2, -1.0], [-0.2, 1.3]])  # elbows up and down: they touch at different times
     runs = [kern.run_simulator(Simulator(ARM, WallPush(wall=env.walls[0], point=(1.5, 0.3), force=8.0, tf=0.4),
                                          q0=q0, env=env), 1500, segment=seg) for seg in (None, 1, 250)]
     assert all(r is not None for r in runs)
@@ -339,3 +339,28 @@ def test_the_batch_loop_reports_progress():
     simulate(ARM, None, q0=np.zeros((4, 2)), duration=0.5, callback=lambda done, total: seen.append((done, total)))
     assert seen[-1] == (500, 500) and len(seen) >= 50
     assert all(a[0] < b[0] for a, b in zip(seen, seen[1:]))
+
+
+# ------------------------------------------------------- against another engine
+def test_a_batch_agrees_with_mujoco_rollout_to_1e_9_rad():
+    # The benchmark's anchor: mujoco.rollout of the model Arm.to_mjcf() writes (RK4 at the same dt, open loop,
+    # zero torque) from the same start states. Two engines, the same equations: the final states agree to
+    # rounding (about 1e-14 rad here); 1e-9 rad is the bound.
+    mujoco = pytest.importorskip("mujoco")
+    rollout = pytest.importorskip("mujoco.rollout")
+    B, n, dt = 300, 1000, 1e-3
+    q0, qd0 = _q0(B, seed=11)
+    model = mujoco.MjModel.from_xml_string(ARM.to_mjcf(timestep=dt))
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    x0 = np.zeros((B, mujoco.mj_stateSize(model, spec)))   # (time, qpos, qvel) for this model
+    x0[:, 1:3], x0[:, 3:5] = q0, qd0
+    with rollout.Rollout(nthread=0) as r:
+        state, _ = r.rollout(model, mujoco.MjData(model), x0, np.zeros((1, 1, model.nu)), nstep=n)
+    res = simulate(ARM, None, q0=q0, qd0=qd0, duration=n * dt, dt=dt, record="final")
+    assert res.q.shape == (1, B, 2)
+    np.testing.assert_allclose(state[:, -1, 0], n * dt, rtol=1e-12)
+    assert np.max(np.abs(res.q[-1] - state[:, -1, 1:3])) < 1e-9
+    assert np.max(np.abs(res.qd[-1] - state[:, -1, 3:5])) < 1e-8
+    # Not vacuous: the arms moved far from where they started.
+    assert np.min(np.max(np.abs(res.q[-1] - q0), axis=1)) > 0.05

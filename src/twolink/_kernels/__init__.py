@@ -19,10 +19,12 @@ import sys
 __all__ = ["load", "enabled"]
 
 # Options shared by every kernel. error_model="numpy" lets divisions return
-# inf/nan instead of raising, which keeps the loops vectorisable; contraction
-# (FMA) is the only fast-math licence, so results stay IEEE apart from fused
-# multiply-adds.
-JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+# inf/nan instead of raising, which keeps the loops vectorisable. No fast-math
+# licence, not even contraction: LLVM fuses multiply-adds by the shape of the
+# code around them, so the single-arm loop and the SIMD batch loop (and the
+# lab's stepper) rounded the same law differently, 1 ulp apart; without it an
+# arm's run has the same bits in any loop and any batch.
+JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy")
 
 _loaded: dict[str, object] = {}
 

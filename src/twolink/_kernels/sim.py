@@ -567,7 +567,7 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
                 segment = max(m, REF_BYTES // (B * 48) * m)
             if callback is not None:
                 segment = min(segment, max(1, n // 100))
-        k0, status = 0, 0
+        k0, status, done = 0, 0, 0
         while k0 <= n and status == 0:
             k1 = min(n + 1, k0 + int(segment))
             REF = _plan_samples(plan, k0, k1, m, dt, t0, bshape) if sampled else _NO_REF
@@ -575,8 +575,9 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
                                    int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, EV, Q, QD,
                                    TAU, FC, SAT)
             k0 = k1
-            if callback is not None and status == 0:
-                callback(min(k1, n), n)
+            if callback is not None and status == 0 and min(k1, n) > done:
+                done = min(k1, n)   # (the last row, k = n, takes no step: no second report of n)
+                callback(done, n)
     if status != 0:
         return None  # diverged: let the reference run raise SimulationError
     if rough and n > 0:
