@@ -33,6 +33,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import twolink  # noqa: E402
+from bench_batch import bench_batch  # noqa: E402
 from bench_linear import bench_export, bench_linearize, bench_lqr  # noqa: E402
 from models import mujoco_model, pinocchio_model  # noqa: E402
 from twolink import Arm  # noqa: E402
@@ -632,7 +633,9 @@ def main(argv=None):
     print("... passive simulation", flush=True)
     drifts = bench_passive(table, args.quick)
     linear_notes = []
+    batch_notes = []
     for name, fn in (("closed-loop simulation", lambda: bench_closed_loop(table)),
+                     ("batched simulate", lambda: batch_notes.extend(bench_batch(table, best, args.quick))),
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("start-up", lambda: bench_startup(table)),
@@ -655,6 +658,8 @@ def main(argv=None):
              "Times are the best (minimum) of several repeats; the machine may be shared, so absolute "
              "numbers are noisy and the ratios are what to quote. Pinocchio and MuJoCo are called from a "
              "Python loop, one state or one step per call, which is how a Python user drives them."]
+    if batch_notes:
+        extra += ["", "Batched simulate:"] + batch_notes
     if linear_notes:
         extra += ["", "Linearisation and LQR, agreement on the benchmark states:"] + linear_notes
     text = render(table, agreement, drifts, extra)

@@ -79,11 +79,16 @@ def test_simulator_steps_equal_simulate_and_time_is_counted():
     arm = tl.Arm(1.0, 0.7, 1.0, 1.0)
     q0 = np.radians([10.0, 80.0])
     res = simulate(arm, ComputedTorque(target=(1.0, 0.5), tf=0.2), q0, duration=0.25, fast=False)
+    # Stepped in chunks of 10 the numpy loop gives the bits of the whole run; the compiled stepper (its
+    # polynomial sincos is within a few ulp of libm) agrees with it to the kernels' 1e-12.
+    ref = Simulator(arm, ComputedTorque(target=(1.0, 0.5), tf=0.2), q0, fast=False)
     sim = Simulator(arm, ComputedTorque(target=(1.0, 0.5), tf=0.2), q0)
     for _ in range(25):
+        ref.step(10)
         sim.step(10)
-    assert sim.t == pytest.approx(0.25, abs=1e-15)
-    np.testing.assert_array_equal(sim.q, res.q[-1])
+    assert sim.t == pytest.approx(0.25, abs=1e-15) and ref.t == sim.t
+    np.testing.assert_array_equal(ref.q, res.q[-1])
+    np.testing.assert_allclose(sim.q, res.q[-1], rtol=1e-12, atol=0)
     snap = sim.snapshot()
     snap.q[0] = 99.0  # a copy: the simulator is untouched
     assert sim.q[0] != 99.0
