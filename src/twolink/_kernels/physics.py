@@ -64,6 +64,19 @@ from .layout import (
 _INLINE = dict(inline="always", **JIT_OPTIONS)
 
 
+@nb.njit(**_INLINE)
+def params_tuple(P):
+    """The packed parameters ``P`` as a tuple, indexed by the same ``P_*`` constants.
+
+    The batch loop hands the laws and the integrators a tuple: numba keeps no reference count
+    on it, where an array read inside a branching law keeps the loop over arms from vectorising.
+    """
+    return (P[P_L1], P[P_L2], P[P_A], P[P_B], P[P_D], P[P_G1], P[P_G2], P[P_BX], P[P_BY])
+
+
+assert (P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY) == tuple(range(9))
+
+
 # --------------------------------------------------------------- kinematics
 @nb.njit(**_INLINE)
 def ee(P, s1, c1, s2, c2, w1, w2):
@@ -267,6 +280,25 @@ def integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
             a1, b1 = accel(P, W, q1, q2, w1, w2, t1, t2)
         if method == RK4:
             q1, q2, w1, w2 = rk4_from(accel, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+        else:
+            q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
+    return q1, q2, w1, w2
+
+
+@nb.njit(**JIT_OPTIONS)
+def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """:func:`integrate` without walls (``W`` is ignored), with :func:`accel_free`: branch-free, angles within
+    SINCOS_MAX.
+
+    One arm's share of the batch loop's SIMD passes, in the same order of operations, so that a
+    run of one arm and the same arm in a batch give the same bits: the caller checks the angles
+    at the start of the step (as the batch loop does) and otherwise calls :func:`integrate`.
+    """
+    for i in range(sub):
+        if i > 0:
+            a1, b1 = accel_free(P, W, q1, q2, w1, w2, t1, t2)
+        if method == RK4:
+            q1, q2, w1, w2 = rk4_from(accel_free, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
         else:
             q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
     return q1, q2, w1, w2

@@ -11,7 +11,7 @@ from .._kernels import layout as L
 from .._validate import check_nonnegative, check_positive
 from ..arm import UnreachableError
 from ..env import Wall
-from .base import Controller, KernelSpec, check_duration, check_finite_point, model_factor
+from .base import Controller, KernelSpec, check_duration, check_finite_point, model_factor, per_arm
 
 __all__ = ["WallPush"]
 
@@ -227,9 +227,9 @@ class WallPush(Controller):
         if (not self._compiled(WallPush) or self.phase not in L.PHASES[L.WALL_PUSH]
                 or getattr(self, "contact", None) is None or self.plan is None):
             return None
-        integral = np.asarray(self.integral, dtype=float)
-        if integral.size != 1:
-            return None  # one arm: the phase switches are global over a batch
+        integral = per_arm(np.asarray(self.integral, dtype=float)[..., None], batch_shape, 1)
+        if integral is None:
+            return None
         key = (batch_shape, self.plan, self.force, self.kf, self.ki, self.bn, self.kt, self.bt,
                self.contact_threshold, self.contact, self.normal, self.tangent, self.kp, self.kd, self.approach_speed)
         tables = self._kernel_tables(key, lambda: self._tables(batch_shape))
@@ -237,14 +237,15 @@ class WallPush(Controller):
             return None
         C, PL = tables
         return KernelSpec(L.WALL_PUSH, C, PL, L.PHASES[L.WALL_PUSH].index(self.phase),
-                          np.array([[float(integral.reshape(())), 0.0]]))
+                          np.concatenate([integral, np.zeros_like(integral)], axis=1))
 
     def _tables(self, batch_shape):
         PL = trajectory.kernel_table(self.plan, batch_shape)
-        if PL is None or len(PL) != 1:
+        if PL is None:
             return None
-        C = np.empty((1, L.WP_SIZE))
-        row = C[0]
+        # One wall and one contact point for the batch; its phase switches are global (a batch pushes when
+        # every arm touches), which the compiled loops take from the constants and the sensed forces.
+        row = np.empty(L.WP_SIZE)
         row[L.WP_FORCE], row[L.WP_KF], row[L.WP_KI], row[L.WP_BN] = self.force, self.kf, self.ki, self.bn
         row[L.WP_KT], row[L.WP_BT], row[L.WP_THRESHOLD] = self.kt, self.bt, self.threshold
         row[L.WP_CX:L.WP_CY + 1] = self.contact
@@ -254,6 +255,7 @@ class WallPush(Controller):
         row[L.WP_KD1] = row[L.WP_KD2] = self.kd
         row[L.WP_APPROACH_SPEED] = self.approach_speed
         row[L.WP_T_END] = float(np.max(self.plan.t_end))
+        C = np.ascontiguousarray(np.broadcast_to(row, (len(PL), L.WP_SIZE)))
         return C, PL
 
     def kernel_update(self, phase, integral, ticked):
