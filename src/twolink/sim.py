@@ -423,7 +423,7 @@ class Simulator:
             self.f_contact = self._sense()
 
     def _step_held(self, n: int) -> int:
-        """Steps for a controller with a held torque: its calls in the reference loop, the steps between compiled.
+        """Steps for a controller with a held torque: its law's ticks as the reference runs them, the steps compiled.
 
         Returns the steps taken (fewer than ``n`` where the compiled stepper declined or stopped before
         a diverging step: the reference loop takes the rest and raises its error).
