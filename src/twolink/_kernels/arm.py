@@ -14,13 +14,13 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from . import JIT_OPTIONS
+from . import with_fma
 from ._math import in_range, sincos, sincos2, sincos2_libm
 from .physics import ee, fd_core, fd_fext_core
 
 __all__ = ["forward_dynamics", "fd_flat", "fd_fext_flat", "fd_one", "ee_state", "ee_flat"]
 
-_OPT = JIT_OPTIONS
+_OPT = with_fma()   # the only loop of its kind: FMAs allowed (see with_fma)
 
 
 @nb.njit(inline="always", **_OPT)

@@ -34,7 +34,7 @@ import math
 import numba as nb
 import numpy as np
 
-from . import JIT_OPTIONS
+from . import with_fma
 from ._math import sincos
 from .layout import (
     P_BX,
@@ -136,12 +136,13 @@ from .physics import accel, accel_free, contact, ee, rk4
 
 __all__ = ["first_bad", "reach_step", "reach_reset", "push_step", "push_reset"]
 
-_INLINE = dict(inline="always", **JIT_OPTIONS)
+_OPT = with_fma()   # one kernel for a single env and a batch: FMAs allowed (see with_fma)
+_INLINE = dict(inline="always", **_OPT)
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
 
-@nb.njit(**JIT_OPTIONS)
+@nb.njit(**_OPT)
 def first_bad(A):
     """Index of the first row of ``A`` (B, 2) with a non-finite entry, or -1."""
     for i in range(A.shape[0]):
@@ -188,7 +189,7 @@ def reach_observe(P, X, i, obs):
     return math.sqrt(dx * dx + dy * dy)
 
 
-@nb.njit(**JIT_OPTIONS)
+@nb.njit(**_OPT)
 def reach_reset(P, K, X, which, U, obs):
     """Reset the environments ``i`` with ``which[i]`` from their draws ``U[i]`` and write their observations.
 
@@ -214,7 +215,7 @@ def reach_reset(P, K, X, which, U, obs):
         reach_observe(P, X, i, obs)
 
 
-@nb.njit(**JIT_OPTIONS)
+@nb.njit(**_OPT)
 def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
     """One environment step of the reaching task for every environment of the batch.
 
@@ -346,7 +347,7 @@ def push_observe(P, X, WT, i, obs):
     return fn
 
 
-@nb.njit(**JIT_OPTIONS)
+@nb.njit(**_OPT)
 def push_reset(P, K, X, WT, which, U, obs):
     """Reset the environments ``i`` with ``which[i]`` from their draws ``U[i]``: a new start, wall and set force.
 
@@ -401,7 +402,7 @@ def push_reset(P, K, X, WT, which, U, obs):
         push_observe(P, X, WT, i, obs)
 
 
-@nb.njit(**JIT_OPTIONS)
+@nb.njit(**_OPT)
 def push_step(P, K, X, WT, A, reset, U, sub, h, obs, rew, trunc, force, tau):
     """One environment step of the wall-push task for every environment of the batch.
 

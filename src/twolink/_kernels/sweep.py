@@ -24,13 +24,13 @@ import math
 import numba as nb
 import numpy as np
 
-from . import JIT_OPTIONS
+from . import with_fma
 from ._math import in_range, sincos
 from .laws import clip, spring
 from .layout import FINAL_ERROR, IMP_GC, IMP_K, MAX_ERROR, OVERSHOOT, PEAK_TORQUE, RK4, SETTLE, W_SIZE
 from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
 
-_OPT = JIT_OPTIONS
+_OPT = with_fma()   # the only loop of its kind: FMAs allowed (see with_fma)
 __all__ = ["spring_metrics"]
 
 
