@@ -322,16 +322,26 @@ def test_a_recording_too_large_for_memory_is_refused_up_front(monkeypatch):
 
 
 def test_ten_thousand_arms_for_ten_seconds_fit_well_under_a_gigabyte():
-    # The example, in a fresh process: 1e4 arms x 1e4 steps, every 100th step kept.
-    code = ("import resource, numpy as np, twolink; "
+    # The example, in a fresh process: 1e4 arms x 1e4 steps, every 100th step kept. A short run of the
+    # same kind first, so that loading (or, on a cold cache, compiling) the kernels is not counted: numpy's
+    # allocations are traced by tracemalloc, and the run's peak must stay far below what `record="all"` would
+    # need (1e4 x 1e4 x 10 float64 = 8 GB). The whole process, interpreter and kernels included, under 1 GB.
+    code = ("import resource, tracemalloc, numpy as np, twolink; "
+            "arm = twolink.Arm(1.0, 0.7, 1.0, 1.0); "
             "q0 = np.column_stack([np.linspace(-0.5, 1.0, 10000), np.full(10000, 0.8)]); "
-            "res = twolink.simulate(twolink.Arm(1.0, 0.7, 1.0, 1.0), None, q0=q0, duration=10.0, record=100); "
+            "twolink.simulate(arm, None, q0=q0[:64], duration=0.2, record=100); "
+            "tracemalloc.start(); "
+            "res = twolink.simulate(arm, None, q0=q0, duration=10.0, record=100); "
+            "peak = tracemalloc.get_traced_memory()[1]; "
             "assert res.q.shape == (101, 10000, 2); "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "print(peak, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    peak_mb = int(r.stdout.strip()) / 1024   # ru_maxrss is in KiB on Linux
-    assert peak_mb < 600, f"peak RSS {peak_mb:.0f} MB"
+    traced, rss = r.stdout.split()
+    run_mb, peak_mb = int(traced) / 2**20, int(rss) / 1024   # ru_maxrss is in KiB on Linux
+    kept_mb = 101 * 10000 * 10 * 8 / 2**20                    # q, qd, tau, f_contact, ee (2 each), kept rows
+    assert kept_mb <= run_mb < 3 * kept_mb + 50, f"the run allocated {run_mb:.0f} MB (kept rows {kept_mb:.0f} MB)"
+    assert peak_mb < 1000, f"peak RSS {peak_mb:.0f} MB"
 
 
 def test_the_batch_loop_reports_progress():
