@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 import twolink
+from _lockstep import same_run
 from twolink import Arm
 from twolink.control import ComputedTorque, Impedance, PDGravity, WallPush
 from twolink.sim import Env, SimulationError, Simulator, Wall, simulate
@@ -29,7 +30,6 @@ kern = pytest.importorskip("twolink._kernels.sim")
 from twolink._kernels._math import SINCOS_MAX  # noqa: E402
 from twolink._kernels.layout import BLOCK  # noqa: E402
 
-RTOL = 1e-12
 ARM = Arm(1.0, 0.7, 1.0, 1.0)
 MODEL = Arm(1.0, 0.7, 1.2, 0.9)
 ARRAYS = ("q", "qd", "tau", "f_contact", "saturated")
@@ -52,15 +52,7 @@ def loops(monkeypatch):
 
 def _close(fast, ref):
     """Every recorded array agrees to 1e-12 of its own scale; saturation, time and events exactly."""
-    for name in ("q", "qd", "tau", "f_contact", "ee", "ee_vel"):
-        a, b = getattr(fast, name), getattr(ref, name)
-        assert a.shape == b.shape, name
-        scale = max(1.0, float(np.max(np.abs(b))))
-        err = float(np.max(np.abs(a - b)))
-        assert err <= RTOL * scale, f"{name}: max |fast - reference| = {err:.3g} (scale {scale:.3g})"
-    np.testing.assert_array_equal(fast.saturated, ref.saturated)
-    np.testing.assert_array_equal(fast.t, ref.t)
-    assert fast.substeps == ref.substeps
+    same_run(fast, ref)
     assert fast.events == ref.events
 
 

@@ -19,13 +19,13 @@ import pytest
 
 import twolink
 import twolink.control.user as user_module
+from _lockstep import close, same_state
 from twolink import Arm
 from twolink.control import UserController
 from twolink.sim import Env, SimulationError, Simulator, Wall, simulate
 
 pytest.importorskip("numba")
 
-RTOL = 1e-12
 ROOT = Path(__file__).resolve().parents[1]
 PD_EXAMPLE = ROOT / "examples" / "controllers" / "pd_gravity.py"
 ARM = Arm(1.0, 0.7, 1.0, 1.0)
@@ -100,27 +100,11 @@ def _pair(body, tmp_path, goal, period=PERIOD, **kwargs):
     return sims
 
 
-def _close(a, b, what, scale=1.0):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape, what
-    err = float(np.max(np.abs(a - b), initial=0.0))
-    scale = max(scale, float(np.max(np.abs(b), initial=0.0)))
-    assert err <= RTOL * scale, f"{what}: |compiled - reference| = {err:.3g} (scale {scale:.3g})"
-
-
 def _same(fast, ref, where=""):
-    for name in ("q", "qd", "tau"):
-        _close(getattr(fast, name), getattr(ref, name), f"{name} {where}")
-    # Contact forces round relative to stiffness x reach (a penetration is a difference of positions).
-    fscale = max([1.0] + [w.stiffness * ref.arm.reach[1] for w in (ref.env.walls if ref.env else ())])
-    _close(fast.f_contact, ref.f_contact, f"f_contact {where}", fscale)
-    np.testing.assert_array_equal(fast.saturated, ref.saturated, err_msg=f"saturated {where}")
-    assert fast.saturated.dtype == bool and fast.tau.shape == (2,)
-    assert fast.steps_taken == ref.steps_taken and fast.t == ref.t
-    assert fast.substeps == ref.substeps, where
+    fscale = same_state(fast, ref, where)
     cf, cr = fast.controller, ref.controller
     # The goal the law sees next carries the force of the last tick, as the reference's does.
-    _close(cf.goal.f_contact, cr.goal.f_contact, f"goal.f_contact {where}", fscale)
+    close(cf.goal.f_contact, cr.goal.f_contact, f"goal.f_contact {where}", fscale)
     error = None if cf.error is None else cf.error.replace("fast.py", "ref.py")
     assert (cf.failed, error, cf.phase) == (cr.failed, cr.error, cr.phase), where
 
@@ -273,8 +257,8 @@ def test_simulate_with_your_controller_equals_the_reference(tmp_path):
         res.append(simulate(ARM, ctrl, q0=Q0, duration=1.0, env=Env(walls=[WALL]), fast=fast))
     a, b = res
     for name in ("q", "qd", "tau"):
-        _close(getattr(a, name), getattr(b, name), name)
-    _close(a.f_contact, b.f_contact, "f_contact", WALL.stiffness * ARM.reach[1])
+        close(getattr(a, name), getattr(b, name), name)
+    close(a.f_contact, b.f_contact, "f_contact", WALL.stiffness * ARM.reach[1])
     np.testing.assert_array_equal(a.saturated, b.saturated)
     assert np.max(np.linalg.norm(b.f_contact, axis=-1)) > 1.0
 

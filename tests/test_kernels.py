@@ -18,14 +18,13 @@ import numpy as np
 import pytest
 
 import twolink
+from _lockstep import RTOL, same_run
 from twolink import Arm
 from twolink import arm as arm_mod
 from twolink._model import coriolis_terms, forward_dynamics, gravity_terms, jacobian
 
 kernels = pytest.importorskip("twolink._kernels.arm")
 from twolink._kernels._math import SINCOS_MAX, sincos  # noqa: E402
-
-RTOL = 1e-12
 
 ARMS = [
     Arm(1.0, 1.0, 1.0, 1.0),
@@ -285,19 +284,6 @@ from twolink.sim import Env, Wall  # noqa: E402
 sim_kernels = twolink._kernels.load("sim")
 
 
-def _assert_runs_equal(fast, ref):
-    """Every recorded array agrees to 1e-12 of its own scale (errors of a run accumulate over steps)."""
-    for name in ("q", "qd", "tau", "f_contact", "ee", "ee_vel"):
-        a, b = getattr(fast, name), getattr(ref, name)
-        assert a.shape == b.shape, name
-        scale = max(1.0, float(np.max(np.abs(b))))
-        err = float(np.max(np.abs(a - b)))
-        assert err <= RTOL * scale, f"{name}: max |fast - reference| = {err:.3g} (scale {scale:.3g})"
-    np.testing.assert_array_equal(fast.saturated, ref.saturated)
-    np.testing.assert_array_equal(fast.t, ref.t)
-    assert fast.substeps == ref.substeps
-
-
 def _both(*args, **kwargs):
     """The same run through the compiled loop and the numpy reference (controllers built fresh each time)."""
     make = kwargs.pop("make", lambda: None)
@@ -335,10 +321,10 @@ def test_the_compiled_loop_covers_every_built_in_dynamic_controller(whole_runs):
 def test_passive_run_equals_reference():
     arm = ARMS[1]
     fast, ref = _both(arm, q0=[[0.3, 0.5], [2.0, -1.0], [-0.5, 3.0]], qd0=(0.5, -1.0), duration=0.5, dt=1e-3)
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
     # semi-implicit Euler and a coarser step with substeps
     fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.3, dt=2e-3, integrator="semi-implicit-euler", substeps=3)
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
 
 
 def test_passive_run_conserves_energy_like_rk4_should():
@@ -354,7 +340,7 @@ def test_passive_run_into_a_wall_equals_reference():
     env = Env(walls=[Wall((1.2, -2.0), (1.2, 2.0), damping=20.0), ((-2.0, -1.5), (2.0, -1.5))])
     fast, ref = _both(arm, q0=(0.2, 0.3), qd0=(-1.0, 0.0), duration=1.0, env=env, dt=1e-3)
     assert np.max(np.linalg.norm(ref.f_contact, axis=-1)) > 1.0  # it did touch
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
 
 
 def test_contact_force_kernel_equals_reference_with_friction():
@@ -387,12 +373,12 @@ def test_impedance_batch_equals_reference():
                       make=lambda: Impedance(k=k, b=b, rest=(1.0, 0.5), model=model), torque_limits=(30.0, 20.0),
                       control_dt=2e-3)
     assert np.any(ref.saturated)
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
     # Matrix gains, no gravity compensation.
     K = np.array([[300.0, 50.0], [50.0, 100.0]])
     fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.3,
                       make=lambda: Impedance(k=K, b=np.eye(2) * 10.0, rest=(0.5, 1.0), gravity_compensation=False))
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
 
 
 def test_computed_torque_equals_reference_and_records_the_same_events():
@@ -400,12 +386,12 @@ def test_computed_torque_equals_reference_and_records_the_same_events():
     model = arm.replace(m1=1.3)
     fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.8, dt=1e-3,
                       make=lambda: ComputedTorque(target=(0.5, 1.2), tf=0.5, kp=300.0, ki=50.0, model=model))
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
     assert ref.events and [e[1] for e in ref.events] == ["hold"]
     assert fast.events == ref.events
     fast, ref = _both(arm, q0=[[0.3, 0.5], [1.0, -0.5]], duration=0.4,
                       make=lambda: ComputedTorque(target=[[0.5, 1.2], [1.5, 0.0]], tf=0.3, kp=[[200.0], [400.0]]))
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
 
 
 def test_pd_gravity_equals_reference_and_records_the_same_events(whole_runs):
@@ -416,10 +402,10 @@ def test_pd_gravity_equals_reference_and_records_the_same_events(whole_runs):
                                              model=model))
     assert whole_runs[0] is not None and [e[1] for e in ref.events] == ["hold"]
     assert fast.events == ref.events and np.any(ref.saturated)
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
     fast, ref = _both(arm, q0=(0.3, 0.5), duration=0.3, make=lambda: PDGravity(target=(0.6, -0.2), kp=40.0))
     assert whole_runs[1] is not None and ref.events == fast.events == []
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
 
 
 def test_controller_phase_after_a_run_ending_on_the_plan_end(monkeypatch):
@@ -444,7 +430,7 @@ def test_wall_push_equals_reference():
     fast, ref = _both(arm, q0=(0.3, 0.5), duration=3.0, env=env, make=make)
     assert [e[1] for e in ref.events] == ["approach", "push"]
     assert fast.events == ref.events
-    _assert_runs_equal(fast, ref)
+    same_run(fast, ref)
 
 
 def test_unsupported_runs_fall_back_to_the_reference():

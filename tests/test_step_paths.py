@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 import twolink
+from _lockstep import close, same_state
 from twolink import Arm
 from twolink.control import ComputedTorque, Impedance, KinematicFollower, PDGravity, WallPush
 from twolink.sim import Env, SimulationError, Simulator, Wall
 
 pytest.importorskip("numba")
 
-RTOL = 1e-12
 ARM = Arm(1.0, 0.7, 1.0, 1.0)
 MODEL = Arm(1.0, 0.7, 1.3, 0.8)          # a wrong mass estimate for the controller
 WALL = Wall((1.3, -0.5), (1.3, 1.0))
@@ -54,31 +54,13 @@ def _pair(make, **kwargs):
     return fast, ref
 
 
-def _close(a, b, what, scale=1.0):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    assert a.shape == b.shape, what
-    err = float(np.max(np.abs(a - b), initial=0.0))
-    scale = max(scale, float(np.max(np.abs(b), initial=0.0)))
-    assert err <= RTOL * scale, f"{what}: |compiled - reference| = {err:.3g} (scale {scale:.3g})"
-
-
 def _same(fast, ref, where=""):
-    for name in ("q", "qd", "tau"):
-        _close(getattr(fast, name), getattr(ref, name), f"{name} {where}")
-    # A penetration is a difference of positions of about a metre, so its rounding is relative to
-    # the reach, not to the (small) depth: the contact force's scale is stiffness x reach.
-    walls = () if ref.env is None else ref.env.walls
-    _close(fast.f_contact, ref.f_contact, f"f_contact {where}",
-           max([1.0] + [w.stiffness * ref.arm.reach[1] for w in walls]))
-    np.testing.assert_array_equal(fast.saturated, ref.saturated, err_msg=f"saturated {where}")
-    assert fast.saturated.dtype == bool and fast.tau.shape == (2,)
-    assert fast.steps_taken == ref.steps_taken and fast.t == ref.t
-    assert fast.substeps == ref.substeps, where
+    same_state(fast, ref, where)
     cf, cr = fast.controller, ref.controller
     if cr is not None:
         assert cf.phase == cr.phase, f"phase {where}: {cf.phase} vs {cr.phase}"
         if getattr(cr, "integral", None) is not None:
-            _close(cf.integral, cr.integral, f"integral {where}")
+            close(cf.integral, cr.integral, f"integral {where}")
 
 
 def _drive(fast, ref, script):
