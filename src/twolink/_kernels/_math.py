@@ -17,6 +17,7 @@ import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
@@ -34,14 +35,60 @@ _C0, _C1, _C2 = -1.13585365213876817300e-11, 2.08757008419747316778e-09, -2.7557
 _C3, _C4, _C5 = 2.48015872888517045348e-05, -1.38888888888730564116e-03, 4.16666666666665929218e-02
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (IEEE fused multiply-add, ``llvm.fma.f64``).
+
+    The kernels are compiled without FMA contraction, so that LLVM cannot fuse
+    a multiply-add in one loop and not in another (the single-arm loop, the
+    SIMD batch loop and the lab's stepper would then differ by an ulp). The
+    multiply-adds that matter for speed are written with this instead: they
+    round the same in every loop and at every vector width. Every x86-64 CPU
+    since 2013 and every 64-bit ARM has the instruction; elsewhere LLVM calls
+    libm's ``fma`` (slower, same bits).
+    """
+    if not all(isinstance(t, (types.Float, types.Integer)) for t in (a, b, c)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        vals = [context.cast(builder, v, t, types.float64) for v, t in zip(args, signature.args)]
+        d = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
+        return builder.call(fn, vals)
+
+    return types.float64(a, b, c), codegen
+
+
+@intrinsic
+def prefer_wide_vectors(typingctx):
+    """Let LLVM vectorise the calling kernel's loops at the CPU's full width (512 bits with AVX-512).
+
+    LLVM's default for AVX-512 CPUs is to vectorise at 256 bits (``prefer-vector-width=256``) because
+    wide instructions can lower the clock for the rest of the program; for the batch loops, hundreds
+    of floating-point operations per arm over thousands of arms, 512 bits run ~1.8x faster here. The
+    hint is a function attribute of the kernel that calls this (all of whose callees are inlined), so
+    nothing else in the process is affected; on a CPU without AVX-512 it changes nothing. The value
+    returned is nothing; call it as a statement.
+    """
+    def codegen(context, builder, signature, args):
+        # llvmlite's FunctionAttributes takes only the LLVM enum attributes it knows; this is a
+        # string attribute, which LLVM's IR parser reads in the same list, quoted.
+        set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
 @nb.njit(inline="always", **JIT_OPTIONS)
 def sincos(x):
     """``(sin x, cos x)`` for ``|x| <= SINCOS_MAX``; vectorisable."""
     n = math.floor(x * _TWO_OVER_PI + 0.5)
-    r = ((x - n * _P1) - n * _P2) - n * _P3
+    r = fma(-n, _P3, fma(-n, _P2, fma(-n, _P1, x)))
     z = r * r
-    s = r + r * z * (((((_S0 * z + _S1) * z + _S2) * z + _S3) * z + _S4) * z + _S5)
-    c = 1.0 - 0.5 * z + z * z * (((((_C0 * z + _C1) * z + _C2) * z + _C3) * z + _C4) * z + _C5)
+    ps = fma(fma(fma(fma(fma(_S0, z, _S1), z, _S2), z, _S3), z, _S4), z, _S5)
+    pc = fma(fma(fma(fma(fma(_C0, z, _C1), z, _C2), z, _C3), z, _C4), z, _C5)
+    s = fma(r * z, ps, r)
+    c = fma(z * z, pc, fma(-0.5, z, 1.0))
     k = np.int64(n)
     if k & 1:
         s, c = c, -s

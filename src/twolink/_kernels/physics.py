@@ -35,7 +35,7 @@ import math
 import numba as nb
 
 from . import JIT_OPTIONS
-from ._math import sincos, sincos2
+from ._math import fma, sincos, sincos2
 from .layout import (
     P_A,
     P_B,
@@ -105,8 +105,8 @@ def jt_f(P, s1, c1, s2, c2, fx, fy):
 @nb.njit(**_INLINE)
 def gravity(P, s1, c1, s2, c2):
     """Gravity torques ``G(q)`` (N m)."""
-    gg2 = P[P_G2] * (c1 * c2 - s1 * s2)
-    return P[P_G1] * c1 + gg2, gg2
+    gg2 = P[P_G2] * fma(c1, c2, -(s1 * s2))
+    return fma(P[P_G1], c1, gg2), gg2
 
 
 @nb.njit(**_INLINE)
@@ -115,16 +115,16 @@ def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
-    r1 = t1 + h * (2.0 * w1 * w2 + w2 * w2) - g1
-    r2 = t2 - h * w1 * w1 - g2
-    return P[P_A] + 2.0 * bc, P[P_D] + bc, r1, r2
+    r1 = fma(h, w2 * fma(2.0, w1, w2), t1) - g1
+    r2 = fma(-h * w1, w1, t2) - g2
+    return fma(2.0, bc, P[P_A]), P[P_D] + bc, r1, r2
 
 
 @nb.njit(**_INLINE)
 def solve(m11, m12, m22, r1, r2):
     """``M^{-1} r`` for symmetric 2x2 ``M`` by Cramer's rule, one division."""
-    inv = 1.0 / (m11 * m22 - m12 * m12)
-    return (m22 * r1 - m12 * r2) * inv, (m11 * r2 - m12 * r1) * inv
+    inv = 1.0 / fma(m11, m22, -(m12 * m12))
+    return fma(m22, r1, -(m12 * r2)) * inv, fma(m11, r2, -(m12 * r1)) * inv
 
 
 @nb.njit(**_INLINE)
@@ -239,18 +239,19 @@ def rk4(acc, P, W, q1, q2, w1, w2, t1, t2, h):
 @nb.njit(**_INLINE)
 def rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h):
     """:func:`rk4` given its first stage, the acceleration ``(a1, b1)`` at the start state."""
-    q1b, q2b = q1 + 0.5 * h * w1, q2 + 0.5 * h * w2
-    w1b, w2b = w1 + 0.5 * h * a1, w2 + 0.5 * h * b1
+    hh = 0.5 * h
+    q1b, q2b = fma(hh, w1, q1), fma(hh, w2, q2)
+    w1b, w2b = fma(hh, a1, w1), fma(hh, b1, w2)
     a2, b2 = acc(P, W, q1b, q2b, w1b, w2b, t1, t2)
-    q1c, q2c = q1 + 0.5 * h * w1b, q2 + 0.5 * h * w2b
-    w1c, w2c = w1 + 0.5 * h * a2, w2 + 0.5 * h * b2
+    q1c, q2c = fma(hh, w1b, q1), fma(hh, w2b, q2)
+    w1c, w2c = fma(hh, a2, w1), fma(hh, b2, w2)
     a3, b3 = acc(P, W, q1c, q2c, w1c, w2c, t1, t2)
-    q1d, q2d = q1 + h * w1c, q2 + h * w2c
-    w1d, w2d = w1 + h * a3, w2 + h * b3
+    q1d, q2d = fma(h, w1c, q1), fma(h, w2c, q2)
+    w1d, w2d = fma(h, a3, w1), fma(h, b3, w2)
     a4, b4 = acc(P, W, q1d, q2d, w1d, w2d, t1, t2)
     h6 = h / 6.0
-    return (q1 + h6 * (w1 + 2.0 * w1b + 2.0 * w1c + w1d), q2 + h6 * (w2 + 2.0 * w2b + 2.0 * w2c + w2d),
-            w1 + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), w2 + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4))
+    return (fma(h6, fma(2.0, w1b + w1c, w1 + w1d), q1), fma(h6, fma(2.0, w2b + w2c, w2 + w2d), q2),
+            fma(h6, fma(2.0, a2 + a3, a1 + a4), w1), fma(h6, fma(2.0, b2 + b3, b1 + b4), w2))
 
 
 @nb.njit(**_INLINE)

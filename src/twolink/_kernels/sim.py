@@ -60,7 +60,7 @@ from ..env import wall_table
 from ..guard import QD_LIMIT
 from ..result import record_rows
 from . import JIT_OPTIONS
-from ._math import in_range, sincos
+from ._math import in_range, prefer_wide_vectors, sincos
 from .laws import computed_torque, control, quintic_at, reference, saturate, spring_to, wall_touching
 from .layout import (
     BLOCK,
@@ -219,6 +219,15 @@ def latch(x, i, t1, t2, ph, lim1, lim2):
 # ``b0``). Each is straight-line code for LLVM to run in SIMD lanes; the law passes call their law
 # directly (through control() numba keeps reference counts in the loop, and the pass stays scalar).
 @nb.njit(inline="always", **_OPT)
+def all_in_range(x, nb):
+    """Whether every arm's angles in the block ``x`` are within SINCOS_MAX."""
+    ok = True
+    for i in range(nb):
+        ok &= in_range(x[X_Q1, i]) & in_range(x[X_Q2, i])
+    return ok
+
+
+@nb.njit(inline="always", **_OPT)
 def sincos_pass(x, nb):
     for i in range(nb):
         x[SC_S1, i], x[SC_C1, i] = sincos(x[X_Q1, i])
@@ -342,6 +351,7 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
         (the same for every arm: all of the reference's switches are global).
     Q, QD, TAU, FC, SAT : (rows, B, 2) the record, as in :func:`run`.
     """
+    prefer_wide_vectors()
     B = X.shape[1]
     rows = Q.shape[0]
     nblk = (B + BLOCK - 1) // BLOCK
@@ -382,19 +392,19 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
         g_lo, g_hi = (0, nblk) if coupled else (g, g + 1)
         phase = phase0
         k = k0
+        latched = False   # a passive arm's zero torque is latched at its first tick, once per call
+        for blk in range(g_lo, g_hi):
+            free[blk] = not walls and all_in_range(WK[blk], min(BLOCK, B - blk * BLOCK))
         while k < k1:
             tick = k % m == 0
             t = t0 + k * dt
             j = k // m - tick0
             sines = tick and kind != PASSIVE
-            # The start of the step: the sines, and with walls the contact force, of every arm.
+            # The start of the step: the sines, and with walls the contact force, of every arm. ``free[blk]``:
+            # the block takes the SIMD path (no walls, every angle within SINCOS_MAX), from the last scan.
             for blk in range(g_lo, g_hi):
                 x = WK[blk]
                 nb = min(BLOCK, B - blk * BLOCK)
-                ok = True
-                for i in range(nb):
-                    ok &= in_range(x[X_Q1, i]) & in_range(x[X_Q2, i])
-                free[blk] = ok and not walls  # the block takes the SIMD path
                 if not free[blk]:
                     start_pass(P, W, x, nb)
                 elif sines:
@@ -410,13 +420,15 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
                     b0 = blk * BLOCK
                     nb = min(BLOCK, B - b0)
                     if kind == PASSIVE:
-                        passive_pass(x, nb, phase, lim1, lim2)
+                        if not latched:
+                            passive_pass(x, nb, phase, lim1, lim2)
                     elif kind == COMPUTED_TORQUE and PL.shape[0] > 0:
                         computed_torque_pass(PMt, CB[blk].T, REF, PLB[blk].T, j, t, phase, cdt, lim1, lim2, x, nb)
                     elif kind == IMPEDANCE and phase == SPRING:
                         spring_pass(PMt, CB[blk].T, lim1, lim2, x, nb)
                     else:
                         law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0)
+                latched = kind == PASSIVE
                 new_phase = np.int64(WK[g_lo, SC_PHASE, 0])
                 if k < n:
                     for p in range(phase + 1, new_phase + 1):
@@ -444,8 +456,13 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
                     free_pass(Pt, W, method, substeps, h, x, nb, sines)
                 else:
                     scalar_pass(P, W, method, substeps, h, x, nb)
+                # One scan of the new states: divergence, and the next step's path.
+                ok = True
                 for i in range(nb):
-                    bad |= diverged(x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], qd_limit)
+                    q1, q2 = x[X_Q1, i], x[X_Q2, i]
+                    bad |= diverged(q1, q2, x[X_QD1, i], x[X_QD2, i], qd_limit)
+                    ok &= in_range(q1) & in_range(q2)
+                free[blk] = ok and not walls
             if bad:
                 status = 1
                 break
