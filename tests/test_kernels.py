@@ -99,6 +99,43 @@ def test_sincos_matches_libm_to_a_few_ulp():
     assert np.max(rel) < 1e-10
 
 
+def test_fma_rounds_once_in_scalar_and_vector_loops():
+    """The kernels' multiply-adds are IEEE fused ones, in a scalar call and in a SIMD loop alike.
+
+    (1 + 2^-30)(1 - 2^-30) - 1 is exactly -2^-60; a separate multiply rounds the
+    product to 1 and gives 0. Python's exact rationals are the reference.
+    """
+    from fractions import Fraction
+
+    import numba
+
+    from twolink._kernels._math import fma, prefer_wide_vectors
+
+    @numba.njit
+    def one(a, b, c):
+        return fma(a, b, c)
+
+    @numba.njit
+    def many(a, b, c, out):
+        prefer_wide_vectors()
+        for i in range(a.size):
+            out[i] = fma(a[i], b[i], c[i])
+
+    a, b = 1.0 + 2.0 ** -30, 1.0 - 2.0 ** -30
+    assert a * b - 1.0 == 0.0
+    assert one(a, b, -1.0) == -(2.0 ** -60)
+    rng = np.random.default_rng(5)
+    x, y, z = (rng.normal(size=1001) for _ in range(3))
+    out = np.empty(1001)
+    many(x, y, z, out)
+    exact = np.array([float(Fraction(p) * Fraction(q) + Fraction(r)) for p, q, r in zip(x, y, z)])
+    assert np.array_equal(out, exact)
+    assert np.array_equal(out, [one(p, q, r) for p, q, r in zip(x, y, z)])
+    # The width hint is an attribute of the calling kernel only.
+    assert '"prefer-vector-width"="512"' in many.inspect_llvm(many.signatures[0])
+    assert "prefer-vector-width" not in one.inspect_llvm(one.signatures[0])
+
+
 # --------------------------------------------------------- forward dynamics
 @pytest.mark.parametrize("arm", ARMS, ids=["unit", "odd", "heavy"])
 @pytest.mark.parametrize("with_f", [False, True])

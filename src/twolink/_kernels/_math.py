@@ -4,9 +4,9 @@
 has no SIMD ``sin``/``cos`` without Intel's SVML, and the llvmlite wheels on
 PyPI are built without SVML support, so ``math.sin`` in a loop is a scalar
 libm call (~20 ns here). The reduction is Cody-Waite with pi/2 split in three
-parts (the products ``n * P1`` and ``n * P2`` are exact for ``|n| < 2**29``),
-and the polynomials are the Cephes minimax ones on [-pi/4, pi/4]; the error is
-within a couple of ulp of libm for ``|x| <= SINCOS_MAX``. Callers send larger
+parts (each ``x - n * P`` one fused multiply-add), and the polynomials are the
+Cephes minimax ones on [-pi/4, pi/4]; the error is within a couple of ulp of
+libm (2.2e-16 absolute) for ``|x| <= SINCOS_MAX``. Callers send larger
 or non-finite arguments to ``math.sin``/``math.cos`` instead;
 :func:`sincos2` does that choice for the two joint angles of one state.
 """
@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
@@ -26,6 +25,7 @@ from . import JIT_OPTIONS
 SINCOS_MAX = 1.0e5  # rad; beyond this (or for inf/nan) use libm
 
 _TWO_OVER_PI = 0.63661977236758134308
+_SHIFTER = 6755399441055744.0          # 1.5 * 2**52
 _P1 = 1.57079625129699707031          # pi/2 = _P1 + _P2 + _P3 (Cephes DP1..DP3, doubled)
 _P2 = 7.54978941586159635335e-08
 _P3 = 5.39030285815811905290e-15
@@ -60,6 +60,18 @@ def fma(typingctx, a, b, c):
 
 
 @intrinsic
+def float_bits(typingctx, x):
+    """The bits of the float64 ``x`` as an int64 (a bit cast, no conversion)."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
 def prefer_wide_vectors(typingctx):
     """Let LLVM vectorise the calling kernel's loops at the CPU's full width (512 bits with AVX-512).
 
@@ -82,14 +94,20 @@ def prefer_wide_vectors(typingctx):
 @nb.njit(inline="always", **JIT_OPTIONS)
 def sincos(x):
     """``(sin x, cos x)`` for ``|x| <= SINCOS_MAX``; vectorisable."""
-    n = math.floor(x * _TWO_OVER_PI + 0.5)
+    # n = x * 2/pi rounded to the nearest integer, by the shifter trick: adding 1.5 * 2**52 leaves no
+    # fraction bits, so the sum's low mantissa bits hold n mod 4 (also for negative n). Faster than a
+    # floor and an int conversion, which sit on the critical path of every RK4 stage.
+    t = fma(x, _TWO_OVER_PI, _SHIFTER)
+    n = t - _SHIFTER
+    k = float_bits(t)
     r = fma(-n, _P3, fma(-n, _P2, fma(-n, _P1, x)))
     z = r * r
-    ps = fma(fma(fma(fma(fma(_S0, z, _S1), z, _S2), z, _S3), z, _S4), z, _S5)
-    pc = fma(fma(fma(fma(fma(_C0, z, _C1), z, _C2), z, _C3), z, _C4), z, _C5)
+    # The polynomials in Estrin's form (three levels of FMAs instead of Horner's five), for latency.
+    z2 = z * z
+    ps = fma(fma(fma(_S0, z, _S1), z2, fma(_S2, z, _S3)), z2, fma(_S4, z, _S5))
+    pc = fma(fma(fma(_C0, z, _C1), z2, fma(_C2, z, _C3)), z2, fma(_C4, z, _C5))
     s = fma(r * z, ps, r)
-    c = fma(z * z, pc, fma(-0.5, z, 1.0))
-    k = np.int64(n)
+    c = fma(z2, pc, fma(-0.5, z, 1.0))
     if k & 1:
         s, c = c, -s
     if k & 2:

@@ -35,7 +35,7 @@ import numba as nb
 import numpy as np
 
 from . import with_fma
-from ._math import sincos
+from ._math import prefer_wide_vectors, sincos
 from .layout import (
     P_BX,
     P_BY,
@@ -197,6 +197,7 @@ def reach_reset(P, K, X, which, U, obs):
     ``[-K[RC_QD0], K[RC_QD0]]``, the target uniform over the area of the
     annulus ``K[RC_R_MIN] <= r <= K[RC_R_MAX]`` around the base.
     """
+    prefer_wide_vectors()
     rmin2 = K[RC_R_MIN] * K[RC_R_MIN]
     rmax2 = K[RC_R_MAX] * K[RC_R_MAX]
     qd0 = K[RC_QD0]
@@ -232,6 +233,7 @@ def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
     -------
     -1, or the index of the first action that is not finite (nothing is changed then).
     """
+    prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
     if bad >= 0:
@@ -359,6 +361,7 @@ def push_reset(P, K, X, WT, which, U, obs):
     caller picks the ranges so), and the segment is centred on its foot,
     ``2 K[PC_HALF]`` long. The set force is uniform in ``[K[PC_F_MIN], K[PC_F_MAX]]``.
     """
+    prefer_wide_vectors()
     for i in range(X.shape[1]):
         if not which[i]:
             continue
@@ -411,6 +414,7 @@ def push_step(P, K, X, WT, A, reset, U, sub, h, obs, rew, trunc, force, tau):
     and ``force`` (B,) out: the normal force (N) the arm applies to its wall,
     as in the observation.
     """
+    prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
     if bad >= 0:

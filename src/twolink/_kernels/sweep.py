@@ -25,7 +25,7 @@ import numba as nb
 import numpy as np
 
 from . import with_fma
-from ._math import in_range, sincos
+from ._math import in_range, prefer_wide_vectors, sincos
 from .laws import clip, spring
 from .layout import FINAL_ERROR, IMP_GC, IMP_K, MAX_ERROR, OVERSHOOT, PEAK_TORQUE, RK4, SETTLE, W_SIZE
 from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
@@ -58,6 +58,7 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     (status, arm, step) : status 0 done, 1 ``arm`` diverged before row ``step``, 2 an angle left
         the polynomial sincos' range at row ``step`` (``out`` and ``state`` are then not filled).
     """
+    prefer_wide_vectors()
     B = q0.shape[0]
     h = dt / substeps
     no_walls = np.empty((0, W_SIZE))
