@@ -187,29 +187,6 @@ def _worth_loading(name: str, work):
 
 
 # ------------------------------------------------------------------ loading
-def _use_full_vector_width() -> None:
-    """Let LLVM use 512-bit vectors on CPUs with AVX-512.
-
-    LLVM's tuning for recent Intel cores prefers 256-bit vectors, which
-    halves the throughput of the batch kernels (their loops are pure
-    arithmetic on the vectorised ``sincos``): on an AVX-512 machine the
-    forward-dynamics batch runs ~2.5x faster with full-width vectors, with
-    bit-identical results. numba reads the feature string once, at import,
-    so this must run before numba is imported; a user's own
-    ``NUMBA_CPU_FEATURES`` is left alone.
-    """
-    if "numba" in sys.modules or "NUMBA_CPU_FEATURES" in os.environ:
-        return
-    try:
-        import llvmlite.binding as llvm
-
-        features = llvm.get_host_cpu_features().flatten()
-    except Exception:  # no llvmlite, or a host it cannot describe: keep numba's defaults
-        return
-    if "+avx512f" in features.split(","):
-        os.environ["NUMBA_CPU_FEATURES"] = features + ",-prefer-256-bit"
-
-
 def load(name: str, work=None):
     """The kernel module ``twolink._kernels.<name>``, or ``None`` for the numpy path.
 
@@ -236,7 +213,6 @@ def load(name: str, work=None):
     with _lock:
         mod = _loaded.get(name)
         if mod is None:
-            _use_full_vector_width()
             mod = importlib.import_module(f"{__name__}.{name}")
             _loaded[name] = mod
     return mod

@@ -15,7 +15,7 @@ import numba as nb
 import numpy as np
 
 from . import with_fma
-from ._math import in_range, sincos, sincos2, sincos2_libm
+from ._math import in_range, prefer_wide_vectors, sincos, sincos2, sincos2_libm
 from .physics import ee, fd_core, fd_fext_core
 
 __all__ = ["forward_dynamics", "fd_flat", "fd_fext_flat", "fd_one", "ee_state", "ee_flat"]
@@ -29,6 +29,7 @@ def _each_state(at, P, q, args):
 
     A vectorised pass with the polynomial sincos, then libm for the states it cannot take.
     """
+    prefer_wide_vectors()
     n = q.shape[0] // 2
     ok = True
     for i in range(n):
