@@ -26,8 +26,15 @@ def same_state(fast, ref, where=""):
     A penetration is a difference of positions of about a metre, so its rounding is relative to the
     reach, not to the (small) depth: the contact force's scale is stiffness x reach.
     """
-    for name in ("q", "qd", "tau"):
+    for name in ("q", "qd"):
         close(getattr(fast, name), getattr(ref, name), f"{name} {where}")
+    # A commanded torque is a sum of terms (gain times error, M times acceleration, gravity) that can be
+    # far larger than their result, and a saturated command is as large as its limit; its rounding is
+    # relative to the limits where the run has them (in the computed-torque retarget test, states 1e-14
+    # apart after 1000 steps moved a 2 N m command, just out of saturation at 40 N m, by 2e-12).
+    lim = ref.torque_limits
+    tscale = 1.0 if lim is None else float(np.max(np.asarray(lim, dtype=float)))
+    close(fast.tau, ref.tau, f"tau {where}", tscale)
     walls = () if ref.env is None else ref.env.walls
     fscale = max([1.0] + [w.stiffness * ref.arm.reach[1] for w in walls])
     close(fast.f_contact, ref.f_contact, f"f_contact {where}", fscale)

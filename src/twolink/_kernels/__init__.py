@@ -45,7 +45,9 @@ __all__ = ["load", "wanted", "enabled", "available", "is_cached", "cache_dir", "
 # licence, not even contraction: LLVM fuses multiply-adds by the shape of the
 # code around them, so the single-arm loop and the SIMD batch loop (and the
 # lab's stepper) rounded the same law differently, 1 ulp apart; without it an
-# arm's run has the same bits in any loop and any batch.
+# arm's run has the same bits in any loop and any batch. The multiply-adds that
+# matter for speed are written out with ``_math.fma`` instead, which rounds
+# once in every loop.
 JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy")
 
 
