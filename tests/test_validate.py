@@ -104,3 +104,19 @@ def test_broadcast_vec2():
         broadcast_vec2(q=np.zeros((3, 2)), qd=np.zeros((4, 2)), tau=np.zeros(2))
     with pytest.raises(ValueError, match=r"^tau must have shape \(\.\.\., 2\), got shape \(3,\)$"):
         broadcast_vec2(q=np.zeros(2), tau=np.zeros(3))
+
+
+def test_check_array_plain_numbers_take_the_same_result_as_arrays():
+    # Plain floats and ints skip numpy's set-up: the same 0-d float64 array, and the same errors.
+    from twolink._validate import check_array
+
+    for v in (1.0, 3, 1e-300, 2 ** 1000):
+        got, ref = check_array("k", v, 0.0, lo_open=True), check_array("k", np.float64(v), 0.0, lo_open=True)
+        assert got.dtype == ref.dtype == np.float64 and got.shape == ref.shape == () and got == ref
+    for v, match in ((0.0, r"k must be in \(0, 4\], got 0"), (-1, r"got -1"), (float("nan"), "finite number"),
+                     (float("inf"), "finite number"), (True, "must be a number"), (5.0, r"got 5")):
+        with pytest.raises(ValueError, match=match):
+            check_array("k", v, 0.0, 4.0, lo_open=True)
+    # An int beyond float range is a ValueError naming the parameter (it was an OverflowError).
+    with pytest.raises(ValueError, match="k must be a number"):
+        check_array("k", 2 ** 1100, 0.0, lo_open=True)

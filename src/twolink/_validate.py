@@ -93,12 +93,18 @@ def check_array(name: str, value, lo: float = -math.inf, hi: float = math.inf,
     arr : ndarray
         ``np.asarray(value, dtype=float)``, any shape.
     """
+    if type(value) is float or (type(value) is int and -2 ** 1023 < value < 2 ** 1023):
+        # The common case, a plain number in range, without numpy's per-call overhead (the same result);
+        # anything else, and every error, takes the general path below.
+        x = float(value)
+        if lo <= x <= hi and not ((lo_open and x == lo) or (hi_open and x == hi)) and math.isfinite(x):
+            return np.array(x)
     try:
         raw = np.asarray(value)
         if raw.dtype.kind == "b":
             raise TypeError   # booleans are not numbers
         arr = raw.astype(float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # (an int beyond float range: 2**1100)
         raise ValueError(f"{name} must be a number or an array of numbers in "
                          f"{_interval(lo, hi, lo_open, hi_open)}, got {_fmt(value)}") from None
     with np.errstate(invalid="ignore"):
@@ -159,7 +165,7 @@ def check_point(name: str, value) -> tuple[float, float]:
         if raw.dtype.kind == "b" or (raw.dtype.kind == "O" and any(isinstance(v, bool) for v in raw.ravel())):
             raise TypeError   # (True, 1) is not a point
         arr = raw.astype(float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # (an int beyond float range: 2**1100)
         raise ValueError(f"{name} must be a point (x, y) of two finite numbers, got {_fmt(value)}") from None
     if arr.shape != (2,):
         raise ValueError(f"{name} must be a point (x, y) of two finite numbers, got shape {arr.shape}")
