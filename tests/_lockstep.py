@@ -48,11 +48,22 @@ def same_state(fast, ref, where=""):
 def same_run(fast, ref):
     """Two Results agree: every recorded array to RTOL of its own scale; saturation, time and substeps exactly."""
     for name in ("q", "qd", "tau", "f_contact", "ee", "ee_vel"):
-        a, b = getattr(fast, name), getattr(ref, name)
-        assert a.shape == b.shape, name
-        scale = max(1.0, float(np.max(np.abs(b))))
-        err = float(np.max(np.abs(a - b)))
-        assert err <= RTOL * scale, f"{name}: max |fast - reference| = {err:.3g} (scale {scale:.3g})"
+        close(getattr(fast, name), getattr(ref, name), name)
     np.testing.assert_array_equal(fast.saturated, ref.saturated)
     np.testing.assert_array_equal(fast.t, ref.t)
     assert fast.substeps == ref.substeps
+
+
+def drive(fast, ref, script, same):
+    """Run ``script`` on two simulators: ints are ``step(k)`` calls, callables edit both (called with each).
+
+    After every step call ``same(fast, ref, where)`` checks that they agree.
+    """
+    for i, item in enumerate(script):
+        if callable(item):
+            item(fast)
+            item(ref)
+        else:
+            fast.step(item)
+            ref.step(item)
+            same(fast, ref, f"after item {i} (t = {ref.t:.4f} s)")

@@ -19,6 +19,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+from _arms import random_arm  # noqa: E402
 from twolink import Arm, export  # noqa: E402
 from twolink.workspace import JointLimits  # noqa: E402
 
@@ -34,10 +35,7 @@ def make_arms():
         Arm(0.5, 1.3, 2.0, 0.4, lc1=-0.1, lc2=1.0, I1=0.02, I2=0.3, g=3.7, base=(-1.0, 2.0)),
     ]
     for _ in range(3):
-        l1, l2 = rng.uniform(0.2, 2.0, 2)
-        arms.append(Arm(l1, l2, *rng.uniform(0.2, 5.0, 2), lc1=rng.uniform(-0.2, 1.1) * l1,
-                        lc2=rng.uniform(-0.2, 1.1) * l2, I1=rng.uniform(0.005, 0.5), I2=rng.uniform(0.005, 0.5),
-                        g=rng.uniform(0.0, 20.0), base=tuple(rng.uniform(-2, 2, 2))))
+        arms.append(random_arm(rng))
     return arms
 
 

@@ -19,7 +19,7 @@ import pytest
 
 import twolink
 import twolink.control.user as user_module
-from _lockstep import close, same_state
+from _lockstep import close, drive, same_state
 from twolink import Arm
 from twolink.control import UserController
 from twolink.sim import Env, SimulationError, Simulator, Wall, simulate
@@ -110,15 +110,7 @@ def _same(fast, ref, where=""):
 
 
 def _drive(fast, ref, script):
-    """Run ``script``: ints are step(k) calls, callables edit both simulators (called with each)."""
-    for i, item in enumerate(script):
-        if callable(item):
-            item(fast)
-            item(ref)
-        else:
-            fast.step(item)
-            ref.step(item)
-            _same(fast, ref, f"after item {i} (t = {ref.t:.4f} s)")
+    drive(fast, ref, script, _same)
 
 
 def _goal(target=None, force=None):

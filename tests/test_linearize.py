@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _arms import NARROW, random_arm
 from twolink import Arm
 
 TOL = 1e-12
@@ -23,10 +24,7 @@ TOL = 1e-12
 def random_arms(rng, n):
     arms = [Arm(1.0, 0.7, 1.0, 1.0), Arm(0.8, 0.8, 1.5, 0.5, g=0.0)]
     for _ in range(n - 2):
-        l1, l2 = rng.uniform(0.2, 2.0, 2)
-        arms.append(Arm(l1, l2, *rng.uniform(0.2, 3.0, 2), lc1=rng.uniform(-0.3, 1.2) * l1,
-                        lc2=rng.uniform(-0.3, 1.2) * l2, I1=rng.uniform(0, 0.5), I2=rng.uniform(0, 0.5),
-                        g=rng.uniform(0, 15), base=tuple(rng.uniform(-1, 1, 2))))
+        arms.append(random_arm(rng, **NARROW))
     return arms
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import twolink
-from _lockstep import close, same_state
+from _lockstep import close, drive, same_state
 from twolink import Arm
 from twolink.control import ComputedTorque, Impedance, KinematicFollower, PDGravity, WallPush
 from twolink.sim import Env, SimulationError, Simulator, Wall
@@ -64,15 +64,7 @@ def _same(fast, ref, where=""):
 
 
 def _drive(fast, ref, script):
-    """Run ``script``: ints are step(k) calls, callables edit both simulators (called with each)."""
-    for i, item in enumerate(script):
-        if callable(item):
-            item(fast)
-            item(ref)
-        else:
-            fast.step(item)
-            ref.step(item)
-            _same(fast, ref, f"after item {i}")
+    drive(fast, ref, script, _same)
 
 
 CHUNKS = [1, 10, 7, 10, 3, 10, 10, 2, 10, 10]   # the lab's history sampling makes chunks of <= 10

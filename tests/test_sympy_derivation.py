@@ -17,6 +17,7 @@ import pytest
 
 sp = pytest.importorskip("sympy")
 
+from _arms import NARROW, random_arm  # noqa: E402
 from twolink import Arm, to_absolute, torque_to_relative  # noqa: E402
 
 PARAMS = sp.symbols("m1 m2 l1 l2 lc1 lc2 I1 I2 g", real=True)
@@ -93,10 +94,7 @@ def sym():
 def random_arms(rng, n):
     arms = [Arm(1.0, 0.7, 1.0, 1.0)]
     for _ in range(n - 1):
-        L1, L2 = rng.uniform(0.2, 2.0, 2)
-        arms.append(Arm(L1, L2, *rng.uniform(0.2, 3.0, 2), lc1=rng.uniform(-0.3, 1.2) * L1,
-                        lc2=rng.uniform(-0.3, 1.2) * L2, I1=rng.uniform(0, 0.5), I2=rng.uniform(0, 0.5),
-                        g=rng.uniform(0, 15), base=tuple(rng.uniform(-1, 1, 2))))
+        arms.append(random_arm(rng, **NARROW))
     return arms
 
 
