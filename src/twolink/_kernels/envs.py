@@ -163,6 +163,18 @@ def clipped(A, i, j, lim):
     return min(max(A[i, j], -lim), lim)
 
 
+@nb.njit(**_INLINE)
+def clipped_torques(A, lim1, lim2):
+    """The actions ``A`` (B, 2) clipped to the torque limits, as two arrays (N m)."""
+    B = A.shape[0]
+    t1 = np.empty(B)
+    t2 = np.empty(B)
+    for i in range(B):
+        t1[i] = clipped(A, i, 0, lim1)
+        t2[i] = clipped(A, i, 1, lim2)
+    return t1, t2
+
+
 # ------------------------------------------------------------------ reaching
 @nb.njit(**_INLINE)
 def reach_observe(P, X, i, obs):
@@ -238,13 +250,7 @@ def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
     bad = first_bad(A)
     if bad >= 0:
         return bad
-    lim1 = K[RC_LIM1]
-    lim2 = K[RC_LIM2]
-    t1 = np.empty(B)
-    t2 = np.empty(B)
-    for i in range(B):
-        t1[i] = clipped(A, i, 0, lim1)
-        t2[i] = clipped(A, i, 1, lim2)
+    t1, t2 = clipped_torques(A, K[RC_LIM1], K[RC_LIM2])
     q1 = X[RX_Q1].copy()
     q2 = X[RX_Q2].copy()
     w1 = X[RX_QD1].copy()
@@ -419,13 +425,7 @@ def push_step(P, K, X, WT, A, reset, U, sub, h, obs, rew, trunc, force, tau):
     bad = first_bad(A)
     if bad >= 0:
         return bad
-    lim1 = K[PC_LIM1]
-    lim2 = K[PC_LIM2]
-    t1 = np.empty(B)
-    t2 = np.empty(B)
-    for i in range(B):
-        t1[i] = clipped(A, i, 0, lim1)
-        t2[i] = clipped(A, i, 1, lim2)
+    t1, t2 = clipped_torques(A, K[PC_LIM1], K[PC_LIM2])
     for i in range(B):
         W = WT[i]
         q1 = X[PX_Q1, i]
