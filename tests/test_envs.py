@@ -104,6 +104,56 @@ def test_bad_actions_are_refused_and_change_nothing(cls):
         cls().step(np.zeros(2))
 
 
+class _Unconvertible:
+    def __array__(self, dtype=None, copy=None):
+        raise RuntimeError("no array here")
+
+
+@pytest.mark.parametrize("cls", [ReachEnv, PushEnv])
+def test_actions_that_are_not_real_numbers_are_refused_by_type(cls):
+    env = cls()
+    env.reset(seed=2)
+    q, qd = env.q, env.qd
+    cases = ((np.array([1.0 + 2.0j, 0.0]), r"real entries, got complex"), ([True, False], r"got boolean"),
+             (["0.1", "0.2"], r"got string"), (None, r"shape \(2,\), got None"), (0.5, r"got shape \(\)"),
+             (np.float64(0.5), r"got shape \(\)"), ([object(), 1.0], r"got object"),
+             (_Unconvertible(), r"_Unconvertible that numpy cannot convert \(no array here\)"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # no ComplexWarning on the way to the refusal
+        for bad, match in cases:
+            with pytest.raises(ValueError, match=match):
+                env.step(bad)
+    assert np.array_equal(env.q, q) and np.array_equal(env.qd, qd)
+    venv = VECTOR[env.env_id](num_envs=3)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(3, 2\).*complex"):
+        venv.step(np.zeros((3, 2), dtype=complex))
+    with pytest.raises(ValueError, match=r"shape \(3, 2\), got shape \(\)"):
+        venv.step(0.0)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("vector", [False, True])
+def test_environments_pickle_and_deepcopy_and_go_on_alike(env_id, vector):
+    import copy
+    import pickle
+
+    env = VECTOR[env_id](num_envs=4) if vector else SINGLE[env_id](render_mode=None)
+    shape = (4, 2) if vector else (2,)
+    rng = np.random.default_rng(5)
+    env.reset(seed=9)
+    for _ in range(7):
+        env.step(rng.uniform(-1.0, 1.0, shape))
+    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    actions = rng.uniform(-1.0, 1.0, (30,) + shape)
+    want = [env.step(a) for a in actions]
+    for other in copies:
+        assert (other._batch.kernels is None) == (env._batch.kernels is None)   # the kernels came back
+        got = [other.step(a) for a in actions]
+        for (o1, r1, *_), (o2, r2, *_) in zip(want, got):
+            assert np.array_equal(o1, o2) and np.array_equal(r1, r2)   # the same bits, the same next draws
+
+
 @pytest.mark.parametrize("cls", [ReachEnv, PushEnv])
 def test_out_of_range_actions_are_clipped_to_the_box(cls):
     a, b = cls(torque_limits=(1.0, 0.5)), cls(torque_limits=(1.0, 0.5))

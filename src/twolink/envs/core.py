@@ -25,13 +25,27 @@ POOL = 64   # episodes' worth of draws a vector environment takes from each gene
 
 
 def _action_array(action, shape) -> np.ndarray:
+    """``action`` as a C-contiguous float64 array of ``shape``, or a ValueError naming what was given.
+
+    Only real numbers are torques: complex values (numpy would drop the imaginary part), booleans,
+    strings, ``None`` and other objects are refused by their type, and so is a wrong shape (a scalar
+    is shape ``()``, not ``(1,)``).
+    """
+    what = f"action must be an array of torques (N m) of shape {shape}"
+    if action is None:
+        raise ValueError(f"{what}, got None")
     try:
-        a = np.ascontiguousarray(action, dtype=np.float64)   # one compiled signature for every caller
-    except (TypeError, ValueError):
-        raise ValueError(f"action must be an array of torques (N m) of shape {shape}, got {action!r}") from None
+        a = np.asarray(action)
+    except Exception as exc:   # an object whose __array__ or __len__ raises
+        raise ValueError(f"{what}, got a {type(action).__name__} that numpy cannot convert ({exc})") from None
+    if a.dtype.kind not in "iuf":
+        kinds = {"c": "complex", "b": "boolean", "U": "string", "S": "bytes", "O": "object", "M": "datetime",
+                 "m": "timedelta", "V": "structured"}
+        raise ValueError(f"{what} with real entries, got {kinds.get(a.dtype.kind, a.dtype.name)} values "
+                         f"({type(action).__name__} of dtype {a.dtype})")
     if a.shape != shape:
-        raise ValueError(f"action must have shape {shape} (torques in N m), got shape {a.shape}")
-    return a
+        raise ValueError(f"{what}, got shape {a.shape}")
+    return np.ascontiguousarray(a, dtype=np.float64)   # one compiled signature for every caller
 
 
 class TwolinkEnv(Env):
@@ -169,6 +183,12 @@ class TwolinkEnv(Env):
         """What a picture of the environment shows now, in world units (for the renderer)."""
         return dict(title=self.env_id, arm=self.arm, q=self.q, qd=self.qd, tau=self._tau,
                     t=self.steps * self.task.dt)
+
+    def __getstate__(self):
+        # A window or an off-screen surface does not travel: the copy opens its own at its first render().
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
     def close(self):
         if self._renderer is not None:

@@ -478,6 +478,19 @@ class Batch:
             raise ValueError("fast=True needs the compiled kernels (numba, and TWOLINK_JIT not 0)")
         self.kernels = k
 
+    # The kernels are a module: a pickle or a deep copy (vector-env wrappers, multiprocessing, a saved
+    # episode) carries whether they were in use and loads them again on the other side.
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["kernels"] = self.kernels is not None
+        return state
+
+    def __setstate__(self, state):
+        state = dict(state)
+        fast = state.pop("kernels")
+        self.__dict__.update(state)
+        self.kernels = _kernels.load("envs") if fast else None
+
     def reset(self, which, U) -> np.ndarray:
         """Reset the environments where ``which`` (n,) is True from their draws ``U`` (n, task.draws).
 
