@@ -78,7 +78,12 @@ def test_urdf_z_up_loads_in_pinocchio(capsys, tmp_path):
     (["export", "mjcf", "--l1", "-1", "--out", "a.xml"], "l1 must be in [0.001, 1000] m, got -1"),
     (["export", "stl", "--out", "a.stl"], "invalid choice: 'stl'"),
     (["export", "mjcf"], "--out"),
-    (["export", "mjcf", "--out", "no/such/dir/a.xml"], "No such file or directory"),
+    (["export", "mjcf", "--out", "no/such/dir/a.xml"], "cannot write --out no/such/dir/a.xml: No such file"),
+    (["export", "mjcf", "--q1", "0:0", "--out", "a.xml"], "--q1 0:0 is an empty range: MJCF needs MIN < MAX (deg)"),
+    (["export", "mjcf", "--q2", "10:10", "--angles", "absolute", "--out", "a.xml"], "--q2 10:10 is an empty range"),
+    (["export", "mjcf", "--q1=-1e9:1e9", "--out", "a.xml"],
+     "--q1 MIN must be in [-5.72958e+07, 5.72958e+07] deg, got -1e+09"),
+    (["export", "urdf", "--q2", "0:2e8", "--out", "a.urdf"], "--q2 MAX must be in [-5.72958e+07, 5.72958e+07] deg"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, tmp_path, monkeypatch, argv, words):
     monkeypatch.chdir(tmp_path)
@@ -97,3 +102,21 @@ def test_negative_range_from_a_real_shell(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert f'range="{math.radians(-30.0)!r} {math.radians(30.0)!r}"' in out.read_text()
+
+
+def test_an_empty_mjcf_range_is_refused_by_the_library_and_urdf_still_loads(capsys, tmp_path):
+    # MuJoCo refuses min = max ("range[0] should be smaller than range[1]"): the library says so first.
+    mujoco = pytest.importorskip("mujoco")
+    arm = Arm(1.0, 0.8, 1.0, 1.0)
+    for lim, what in ((JointLimits((0.0, 0.0), None), "q1 range"), (JointLimits(None, (0.3, 0.3)), "q2 range"),
+                      (JointLimits(None, (0.2, 0.2), "absolute"), r"q1 + q2")):
+        with pytest.raises(ValueError, match=r"joint_limits: the " + what.replace("+", r"\+") + r".* is empty"):
+            arm.to_mjcf(lim)
+    mujoco.MjModel.from_xml_string(arm.to_mjcf(JointLimits((0.0, 1e-9), None)))   # a narrow range still loads
+    # URDF accepts a joint held still (lower = upper): Pinocchio loads it
+    pin = pytest.importorskip("pinocchio")
+    out = tmp_path / "a.urdf"
+    code, _, err = run(capsys, "export", "urdf", "--q1", "20:20", "--out", str(out))
+    assert code == 0, err
+    model = pin.buildModelFromXML(out.read_text())
+    assert model.lowerPositionLimit[0] == model.upperPositionLimit[0] == math.radians(20.0)

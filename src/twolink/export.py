@@ -116,6 +116,10 @@ def mjcf(arm, joint_limits=None, *, timestep: float = 1e-3, name: str = "twolink
     timestep = check_number("timestep", timestep, 0.0, lo_open=True)
     name = _name(name)
     shoulder, elbow, link2 = _ranges(joint_limits)
+    for what, rng in (("q1", shoulder), ("q2", elbow), ("q1 + q2 (absolute q2)", link2)):
+        if rng is not None and not rng[0] < rng[1]:   # MuJoCo refuses to load a range with min = max
+            raise ValueError(f"joint_limits: the {what} range [{rng[0]:g}, {rng[1]:g}] rad is empty; MJCF needs "
+                             "min < max (leave a joint free, or give it a range)")
     radius = _radius(arm)    # drawing only: the geoms have no mass and no contact
 
     def joint(jname, rng):

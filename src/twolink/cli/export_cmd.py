@@ -5,6 +5,8 @@ Angles on the command line are in degrees; the files are in SI units and radians
 
 from __future__ import annotations
 
+import math
+
 from ._common import add_arm_args, arm_from_args, parse_span, rad
 
 # format -> file name endings it accepts
@@ -38,11 +40,28 @@ def register(subparsers) -> None:
     p.set_defaults(handler=run_export)
 
 
+def _span_rad(option: str, text: str | None, fmt: str):
+    """A ``MIN:MAX`` range in degrees, checked in the user's unit, as radians (None if not given)."""
+    if text is None:
+        return None
+    from ..workspace.limits import ANGLE_MAX
+
+    lo, hi = parse_span(option, text)
+    bound = math.degrees(ANGLE_MAX)
+    for which, v in (("MIN", lo), ("MAX", hi)):
+        if abs(v) > bound:
+            raise ValueError(f"{option} {which} must be in [{-bound:.6g}, {bound:.6g}] deg, got {v:g} in {text!r}")
+    if fmt == "mjcf" and lo == hi:
+        raise ValueError(f"{option} {text} is an empty range: MJCF needs MIN < MAX (deg); leave the option out "
+                         "for a free joint")
+    return tuple(float(v) for v in rad((lo, hi)))
+
+
 def _limits(args):
     from ..workspace import JointLimits
 
-    q1 = None if args.q1 is None else tuple(float(v) for v in rad(parse_span("--q1", args.q1)))
-    q2 = None if args.q2 is None else tuple(float(v) for v in rad(parse_span("--q2", args.q2)))
+    q1 = _span_rad("--q1", args.q1, args.format)
+    q2 = _span_rad("--q2", args.q2, args.format)
     if q1 is None and q2 is None:
         return None
     return JointLimits(q1, q2, args.angles)
@@ -68,7 +87,10 @@ def run_export(args) -> int:
         text = arm.to_mjcf(limits, timestep=1e-3 if args.timestep is None else args.timestep)
     else:
         text = arm.to_urdf(limits, effort=args.effort, velocity=args.velocity, z_up=args.z_up)
-    with open(args.out, "w", encoding="utf-8") as fh:
-        fh.write(text)
+    try:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise OSError(f"cannot write --out {args.out}: {exc.strerror or exc}") from None
     print(f"wrote {args.out} ({fmt}, {len(text.splitlines())} lines)")
     return 0
