@@ -30,9 +30,10 @@ extensions = [
     "sphinxarg.ext",
     "sphinx_copybutton",
     "twolink_api",
+    "twolink_cli",
 ]
 
-exclude_patterns = ["_build", "scripts", "**.ipynb_checkpoints", "_ext"]
+exclude_patterns = ["_build", "scripts", "**.ipynb_checkpoints", "_ext", "cli/_*"]
 root_doc = "index"
 smartquotes_action = "qe"   # curly quotes and ellipses, but "--json" stays two hyphens
 
