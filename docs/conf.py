@@ -70,6 +70,7 @@ _render_list = sphinxarg.ext.render_list
 
 
 def _plain_text(text):
+    text = re.sub(r"\b(tcp|tls|inproc)://", r"\1\\://", text)   # an address in a help string, not a link
     return re.sub(r"(\w)_(?=\W|$)", r"\1\\_", re.sub(r"([|*])", r"\\\1", text))
 
 
@@ -99,7 +100,11 @@ html_theme_options = {
     "navigation_with_keys": False,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
+    # One sidebar, on the left, with the section's pages and then this page's sections: a right-hand
+    # "On this page" column would leave the content too narrow for 100-character code lines at 1280 px.
+    "secondary_sidebar_items": [],
 }
+html_sidebars = {"**": ["sidebar-nav-bs", "page-toc"]}
 html_static_path = ["_static"]
 html_css_files = ["custom.css"]
 

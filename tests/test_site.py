@@ -4,16 +4,18 @@ Run by ``make docs-check`` after ``make docs``: it sets ``TWOLINK_SITE`` to the 
 (docs/_build/html). Without it, or without Chromium and its driver, the tests skip and say
 why; ``make test`` does not build the site, so there they always skip.
 
-The site is served on 127.0.0.1 by a thread of this process. For the index, the Task 3
-tutorial and one API page it checks, in the browser, that
+The site is served on 127.0.0.1 by a thread of this process. EVERY page of the site is
+opened at 1280 x 900 and checked, in the browser, for
 
-* every image loaded (``naturalWidth > 0``) and is not blank (pixel variance), including the
-  frames of the inline animation, whose player also advances when Play is pressed;
-* the maths was typeset by the site's own MathJax;
-* every internal link resolves (the page exists, and so does the ``#anchor``);
-* the page fetched nothing from anywhere but 127.0.0.1 and logged no JavaScript error;
+* images: every one loaded (``naturalWidth > 0``) and none blank (pixel variance);
+* maths: no MathJax error, and no raw TeX left in the text (maths that did not typeset);
+* links: every internal link resolves (the page exists, and so does the ``#anchor``);
+* width: no code cell, output or table scrolls sideways (the content column holds it);
+* the network and the console: nothing fetched from anywhere but 127.0.0.1, no script error.
 
-and saves a full-page screenshot of each in docs/_build/screenshots/.
+For the index, the Task 3 tutorial and one API page it also counts the figures and the
+typeset formulas, checks that the tutorial's animation plays, and saves a full-page
+screenshot of each in docs/_build/screenshots/.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import os
 import re
 import shutil
 import threading
+import urllib.error
 import urllib.parse
 import urllib.request
 from pathlib import Path
@@ -149,45 +152,100 @@ def _fetch(url):
         return r.status, r.read().decode("utf-8", "replace")
 
 
+def _site_pages() -> list[str]:
+    """Every HTML page of the built site, relative to its root (empty without a site)."""
+    if not SITE or not Path(SITE).is_dir():
+        return []
+    root = Path(SITE)
+    skip = ("_static", "_sources", "_images", "_downloads")
+    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*.html")
+                  if p.relative_to(root).parts[0] not in skip)
+
+
+# In the page: images that did not load or are blank, maths errors and raw TeX, and elements that
+# scroll sideways (code cells, outputs, tables) at the window's width.
+PAGE_JS = IMAGES_JS.replace("return out;", """
+const errors = document.querySelectorAll('mjx-merror').length;
+const clone = document.body.cloneNode(true);
+clone.querySelectorAll('pre, code, script, style, textarea, .highlight').forEach(e => e.remove());
+const text = clone.innerText || clone.textContent;
+const raw = ['\\\\frac', '\\\\(', '\\\\[', '$$', '\\\\begin{', '\\\\mathbf'].filter(t => text.includes(t));
+const wide = [];
+for (const e of document.querySelectorAll('.bd-article pre, .bd-article table, .bd-article .cell_output, '
+                                           + '.bd-article .highlight, .bd-article .table-wrapper')) {
+  if (e.scrollWidth > e.clientWidth + 2 && e.clientWidth > 0) {
+    wide.push({tag: e.tagName, cls: e.className.slice(0, 40), scroll: e.scrollWidth, client: e.clientWidth,
+               text: (e.innerText || '').slice(0, 60)});
+  }
+}
+return {images: out, mathErrors: errors, rawTex: raw, wide: wide,
+        typeset: document.querySelectorAll('mjx-container').length};""")
+
+ALL_PAGES = _site_pages()
+
+
+@pytest.mark.parametrize("page", ALL_PAGES or ["(no site)"])
+def test_every_page_loads_its_images_maths_links_and_fits(server, browser, page):
+    _open(browser, server + page)
+    assert "twolink" in browser.title, page
+    got = browser.execute_script(PAGE_JS)
+    broken = [i for i in got["images"] if not (i["complete"] and i["w"] > 0)]
+    assert not broken, f"{page}: images that did not load: {broken}"
+    blank = [i for i in got["images"] if i["w"] >= 64 and i["h"] >= 64 and (i["variance"] is None
+                                                                             or i["variance"] < 1.0)]
+    assert not blank, f"{page}: blank images: {blank}"
+    assert got["mathErrors"] == 0, f"{page}: {got['mathErrors']} formulas MathJax could not typeset"
+    assert not got["rawTex"], f"{page}: raw TeX in the text (maths not typeset): {got['rawTex']}"
+    assert not got["wide"], f"{page}: scrolls sideways at 1280 px: {got['wide']}"
+    _check_links(browser, server, page, least=1)
+    _check_network_and_console(browser, server, page)
+
+
 @pytest.mark.parametrize("name", sorted(PAGES))
 def test_page_renders_with_its_figures_maths_and_links(server, browser, name):
     url = server + PAGES[name]
     _open(browser, url)
     assert "twolink" in browser.title
-
-    # Figures: every image loaded and is not blank.
     images = browser.execute_script(IMAGES_JS)
-    broken = [i for i in images if not (i["complete"] and i["w"] > 0)]
-    assert not broken, f"images that did not load: {broken}"
     real = [i for i in images if i["w"] >= 64 and i["h"] >= 64]          # leave out icons
-    blank = [i for i in real if i["variance"] is None or i["variance"] < 1.0]
-    assert not blank, f"blank images: {blank}"
     assert len(real) >= MIN_IMAGES[name], f"{len(real)} figures on {name}, expected at least {MIN_IMAGES[name]}"
-
-    # Maths: typeset by MathJax where the page has any.
     if name == "task3":
         typeset = browser.execute_script("return document.querySelectorAll('mjx-container').length;")
-        raw = browser.execute_script("return document.body.innerText.includes('\\\\frac');")
-        assert typeset > 0 and not raw, f"maths not typeset on {name}: {typeset} formulas, raw TeX shown: {raw}"
+        assert typeset > 0, f"maths not typeset on {name}"
+    _check_links(browser, server, name)
+    _check_network_and_console(browser, server, name)
+    shot = _screenshot(browser, name)
+    assert shot.stat().st_size > 20_000, f"{shot} looks empty"
 
-    # Internal links: every page exists, and so does every #anchor.
-    pages = {}
+
+_FETCHED: dict = {}   # url -> (status, html), across the tests of a run
+
+
+def _check_links(browser, server, name, least=5):
+    """Every internal link of the open page resolves, #anchors included."""
+    pages = set()
     for href in _links(browser):
         parts = urllib.parse.urlsplit(href)
         if not href.startswith(server):
             assert parts.scheme in ("http", "https", "mailto"), href      # no file: or broken relative links
             continue
         page = urllib.parse.urlunsplit(parts._replace(fragment=""))
-        if page not in pages:
-            pages[page] = _fetch(page)
-        status, html = pages[page]
-        assert status == 200, href
+        pages.add(page)
+        if page not in _FETCHED:
+            try:
+                _FETCHED[page] = _fetch(page)
+            except urllib.error.HTTPError as exc:
+                _FETCHED[page] = (exc.code, "")
+        status, html = _FETCHED[page]
+        assert status == 200, f"{name}: broken link {href} ({status})"
         if parts.fragment:
             frag = urllib.parse.unquote(parts.fragment)
-            assert re.search(rf'id="{re.escape(frag)}"', html), f"{href}: no element with id {frag!r}"
-    assert len(pages) >= 5, f"only {len(pages)} internal pages linked from {name}"
+            assert re.search(rf'id="{re.escape(frag)}"', html), f"{name}: {href}: no element with id {frag!r}"
+    assert len(pages) >= least, f"only {len(pages)} internal pages linked from {name}"
 
-    # Nothing fetched from outside, no script errors.
+
+def _check_network_and_console(browser, server, name):
+    """Nothing fetched from outside the site, no script error."""
     resources = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name);")
     outside = [r for r in resources if not (r.startswith(server) or r.startswith("data:"))]
     assert not outside, f"{name} fetched from outside the site: {outside}"
@@ -195,10 +253,7 @@ def test_page_renders_with_its_figures_maths_and_links(server, browser, name):
     # the theme writes to the console (its first-visit "theme mode" notice) do not.
     errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE" and e.get("source") != "console-api"
               and "favicon.ico" not in e["message"]]
-    assert not errors, errors
-
-    shot = _screenshot(browser, name)
-    assert shot.stat().st_size > 20_000, f"{shot} looks empty"
+    assert not errors, f"{name}: {errors}"
 
 
 def test_the_tutorial_animation_plays(server, browser):

@@ -31,7 +31,9 @@ def _files():
 
 def _commands():
     blocks = re.findall(r"```console\n(.*?)```", PAGE.read_text(encoding="utf-8"), re.S)
-    return [line[2:].strip() for block in blocks for line in block.splitlines() if line.startswith("$ twolink ")]
+    # A command may go on over lines ending in a backslash, as a shell reads it.
+    lines = [line for block in blocks for line in re.sub(r"\\\n\s*", "", block).splitlines()]
+    return [line[2:].strip() for line in lines if line.startswith("$ twolink ")]
 
 
 def test_the_page_has_its_files_and_commands():

@@ -66,7 +66,8 @@ def generate(app) -> None:
             path.write_text(text, encoding="utf-8")
     # Included by cli.md, so its links and toctree entries are relative to cli.md.
     table = out / "_commands.md"
-    text = index_table(cmds) + "\n\n```{toctree}\n:hidden:\n\n" + "\n".join(f"{OUT}/{n}" for n, _, _ in cmds) + "\n```\n"
+    entries = "\n".join(f"{OUT}/{n}" for n, _, _ in cmds)
+    text = index_table(cmds) + "\n\n```{toctree}\n:hidden:\n\n" + entries + "\n```\n"
     if not table.exists() or table.read_text(encoding="utf-8") != text:
         table.write_text(text, encoding="utf-8")
 
