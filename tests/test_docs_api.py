@@ -87,3 +87,21 @@ def test_references_resolve_the_way_the_docstrings_write_them(api):
 def test_pipes_are_escaped_outside_literals(api):
     assert api.escape_pipes("the area |det J| of ``|x|`` and :math:`|y|`") == \
         "the area \\|det J\\| of ``|x|`` and :math:`|y|`"
+
+
+def test_every_code_block_of_the_docs_names_its_language():
+    # Maths belongs in $...$ or $$...$$, where MathJax typesets it; a bare fence is where ASCII maths
+    # used to hide. Output, usage lines and diagrams are fenced as ``text``.
+    import pathlib
+    import re
+
+    docs = pathlib.Path(__file__).resolve().parents[1] / "docs"
+    bare = []
+    for page in sorted([*docs.glob("*.md"), *docs.glob("tutorials/*.md")]):
+        inside = False
+        for n, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
+            if re.match(r"^\s*```", line):
+                if not inside and line.strip() == "```":
+                    bare.append(f"{page.relative_to(docs)}:{n}")
+                inside = not inside
+    assert not bare, f"code blocks without a language: {bare}"

@@ -182,6 +182,9 @@ return {images: out, mathErrors: errors, rawTex: raw, wide: wide,
         typeset: document.querySelectorAll('mjx-container').length};""")
 
 ALL_PAGES = _site_pages()
+# Pages whose equations must be typeset as maths (they were ASCII in code blocks once).
+MATH_PAGES = {"control.html", "simulation.html", "theory.html", "workspace.html", "api/twolink.arm.html",
+              "api/twolink.workspace.boundary.html", "tutorials/task0_maths.html", "tutorials/task3_spring.html"}
 
 
 @pytest.mark.parametrize("page", ALL_PAGES or ["(no site)"])
@@ -196,6 +199,8 @@ def test_every_page_loads_its_images_maths_links_and_fits(server, browser, page)
     assert not blank, f"{page}: blank images: {blank}"
     assert got["mathErrors"] == 0, f"{page}: {got['mathErrors']} formulas MathJax could not typeset"
     assert not got["rawTex"], f"{page}: raw TeX in the text (maths not typeset): {got['rawTex']}"
+    if page in MATH_PAGES:
+        assert got["typeset"] >= 3, f"{page}: only {got['typeset']} formulas typeset"
     assert not got["wide"], f"{page}: scrolls sideways at 1280 px: {got['wide']}"
     _check_links(browser, server, page, least=1)
     _check_network_and_console(browser, server, page)

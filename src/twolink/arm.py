@@ -1,4 +1,4 @@
-"""The planar two-link arm: parameters, kinematics, statics and dynamics.
+r"""The planar two-link arm: parameters, kinematics, statics and dynamics.
 
 Conventions (see the README):
 
@@ -11,17 +11,25 @@ Conventions (see the README):
   ``force`` in :meth:`Arm.static_torque` is the force the end effector applies
   *to* the environment, so the two differ in sign.
 
-The dynamics are written with the usual lumped parameters of the 2R arm::
+The dynamics are written with the usual lumped parameters of the 2R arm,
 
-    a = I1 + I2 + m1 lc1^2 + m2 (l1^2 + lc2^2)
-    b = m2 l1 lc2
-    d = I2 + m2 lc2^2
-    M = [[a + 2 b cos q2, d + b cos q2],
-         [d + b cos q2,   d           ]]
-    C(q, qd) qd = b sin q2 [-(2 qd1 qd2 + qd2^2), qd1^2]
-    G = [(m1 lc1 + m2 l1) g cos q1 + m2 lc2 g cos(q1 + q2), m2 lc2 g cos(q1 + q2)]
+.. math::
 
-and ``M qdd + C qd + G = tau + J^T f_ext``. The derivation is in docs/theory.md.
+    a = I_1 + I_2 + m_1 l_{c1}^2 + m_2 (l_1^2 + l_{c2}^2), \qquad b = m_2 l_1 l_{c2}, \qquad
+    d = I_2 + m_2 l_{c2}^2,
+
+.. math::
+
+    M(q) = \begin{bmatrix} a + 2 b \cos q_2 & d + b \cos q_2 \\ d + b \cos q_2 & d \end{bmatrix}, \qquad
+    C(q, \dot q)\, \dot q = b \sin q_2 \begin{bmatrix} -(2 \dot q_1 \dot q_2 + \dot q_2^2) \\ \dot q_1^2
+    \end{bmatrix},
+
+.. math::
+
+    G(q) = \begin{bmatrix} (m_1 l_{c1} + m_2 l_1)\, g \cos q_1 + m_2 l_{c2}\, g \cos(q_1 + q_2) \\
+    m_2 l_{c2}\, g \cos(q_1 + q_2) \end{bmatrix},
+
+and :math:`M \ddot q + C \dot q + G = \tau + J^\mathsf{T} f_\text{ext}`. The derivation is in docs/theory.md.
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ class Boundary:
 
 
 def boundary(arm, limits=None) -> Boundary:
-    """The exact boundary of the workspace, as circular arcs, and its area.
+    r"""The exact boundary of the workspace, as circular arcs, and its area.
 
     Candidate arcs (images of the box edges and of the singular lines in the
     box, see the module notes) are merged where they lie on the same circle,
@@ -118,9 +118,12 @@ def boundary(arm, limits=None) -> Boundary:
     points just either side of its midpoint differ in :func:`contains`. The
     kept pieces are oriented with the workspace on their left and chained
     into loops. The area follows from Green's theorem, which is closed form
-    on each arc::
+    on each arc of centre :math:`(c_x, c_y)` and radius :math:`R` from angle :math:`t_0` to :math:`t_1`:
 
-        A = 1/2 sum over arcs of  R^2 (t1 - t0) + R (cx (sin t1 - sin t0) - cy (cos t1 - cos t0))
+    .. math::
+
+        A = \frac{1}{2} \sum_\text{arcs} \Big[ R^2 (t_1 - t_0)
+            + R \big( c_x (\sin t_1 - \sin t_0) - c_y (\cos t_1 - \cos t_0) \big) \Big]
 
     It is the area of the covered set: where the arm reaches a point in two
     ways it is counted once.
