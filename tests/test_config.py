@@ -115,3 +115,38 @@ def test_bad_values_are_reported_by_the_arm(tmp_path, line, match):
     # Wrong TOML types are refused by load_config (naming the file and the key), bad numbers by the Arm.
     with pytest.raises(ValueError, match=match):
         arm_from_config(load_config(write(tmp_path, f"[arm]\n{line}\n")))
+
+
+def test_a_command_reads_its_config_file_once(tmp_path, capsys, monkeypatch):
+    # `simulate spring` takes the arm and the [sim] settings from the same file: one read, so a
+    # file that changes (or a pipe that can be read once) gives one consistent configuration.
+    import builtins
+    import json
+
+    import twolink.config
+    from twolink.cli import main
+
+    path = write(tmp_path, '[arm]\nl1 = 1.0\nl2 = 1.0\n[sim]\ndt = 0.002\nduration = 0.2\n', "once.toml")
+    opened = []
+
+    def counting_open(file, *args, **kwargs):
+        opened.append(str(file))
+        return builtins.open(file, *args, **kwargs)
+
+    monkeypatch.setattr(twolink.config, "open", counting_open, raising=False)
+    rc = main(["simulate", "spring", "--k", "100", "--b", "10", "--rest", "1.0", "0.5", "--start", "1.2", "0.3",
+               "--config", str(path), "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert opened == [str(path)]
+    report = json.loads(out)
+    assert report["dt"] == 0.002 and report["duration"] == pytest.approx(0.2)
+    # The [arm] table was used too: the effective masses at the rest pose are those of l1 = l2 = 1 m
+    # (Lambda = J^-T M J^-1, computed here with numpy), not of the default arm (l2 = 0.7 m).
+    import numpy as np
+
+    arm = Arm(1.0, 1.0, 1.0, 1.0)
+    q = arm.ik_near([1.0, 0.5], arm.ik([1.2, 0.3]))
+    j_inv = np.linalg.inv(arm.jacobian(q))
+    masses = np.linalg.eigvalsh(j_inv.T @ arm.mass_matrix(q) @ j_inv)
+    assert sorted(report["effective_mass"]) == pytest.approx(masses, rel=1e-9)

@@ -268,3 +268,13 @@ def test_docstring_examples_run():
     for mod in (twolink.sweep, twolink.parallel):
         result = doctest.testmod(mod)
         assert result.failed == 0 and result.attempted > 0, mod.__name__
+
+
+def test_the_spring_task_lives_in_spring_and_stays_importable_from_sweep():
+    # `simulate spring` and the sweep share one definition of the task (twolink.spring).
+    import twolink.spring
+    import twolink.sweep
+
+    for name in twolink.spring.__all__:
+        assert getattr(twolink.sweep, name) is getattr(twolink.spring, name), name
+        assert name in twolink.sweep.__all__, name

@@ -24,14 +24,23 @@ def add_arm_args(parser: argparse.ArgumentParser) -> None:
 
 
 def load_args_config(args) -> dict:
-    """The config file named by ``--config``, or an empty config."""
+    """The config file named by ``--config``, or an empty config.
+
+    The file is read once per command line: the first call keeps what it read in
+    ``args.config_table`` and later calls (the arm's options, the ``[sim]`` settings) reuse
+    it, so every part of one command sees the same file, even if it changes meanwhile.
+    """
     from ..config import load_config
 
     path = getattr(args, "config", None)
     if path is None:
         return {}
-    check_input_path("--config", path)
-    return load_config(path)
+    table = getattr(args, "config_table", None)
+    if table is None:
+        check_input_path("--config", path)
+        table = load_config(path)
+        args.config_table = table
+    return table
 
 
 def check_input_path(option: str, path) -> str:

@@ -304,7 +304,7 @@ def run_wall(args) -> int:
 def run_spring(args) -> int:
     import numpy as np
 
-    from ..sweep import spring_metrics, spring_setup  # the metrics `sweep spring` maps, defined once
+    from ..spring import spring_metrics, spring_setup  # the task `sweep spring` maps, defined once
 
     _plan(args)
     arm = arm_from_args(args)

@@ -70,7 +70,8 @@ def run_spring_sweep(args) -> int:
 
     from .._kernels import enabled as jit_enabled
     from ..parallel import default_chunk_size
-    from ..sweep import MAX_RUNS, check_sweep_size, release_mass, spring_sweep
+    from ..spring import release_mass
+    from ..sweep import MAX_RUNS, check_sweep_size, spring_sweep
 
     plan_outputs(args, [("--out", "figure"), ("--csv", "csv")])
     k_lo, k_hi, nk = parse_grid("--k", args.k)
