@@ -181,6 +181,7 @@ def test_sim_settings_checks_the_configs_integrator(tmp_path):
     with pytest.raises(ValueError, match=r"^integrator must be one of rk4, semi-implicit-euler, dop853, got 'euler'$"):
         _common.sim_settings(args, 1.0)
     cfg.write_text('[sim]\nintegrator = "dop853"\ndt = 0.002\n')
+    args = cli.build_parser().parse_args(["simulate", "follow", "--target", "1", "1", "--config", str(cfg)])
     assert _common.sim_settings(args, 1.5) == {"dt": 0.002, "integrator": "dop853", "control_dt": None,
                                                 "duration": 1.5, "steps": 750, "torque_limits": None}
 

@@ -1,7 +1,8 @@
-"""The errors twolink raises besides ``ValueError``.
+"""The errors twolink raises besides ``ValueError``, and how a front end words one.
 
 :class:`twolink.UnreachableError` (a ``ValueError``) lives with the arm in
-:mod:`twolink.arm`.
+:mod:`twolink.arm`. :func:`one_line` is the one way the CLI, the lab and the
+parallel runner put an error's message on a single line.
 """
 
 from __future__ import annotations
@@ -23,3 +24,11 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, t: float = math.nan):
         super().__init__(message)
         self.t = t
+
+
+def one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (runs of whitespace and newlines become one space).
+
+    An exception without a message gives its type's name, so the line is never empty.
+    """
+    return " ".join(str(exc).split()) or type(exc).__name__

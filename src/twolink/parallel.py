@@ -17,6 +17,7 @@ import math
 from typing import Any, Callable, Sequence
 
 from ._validate import check_int
+from .errors import one_line
 
 __all__ = ["chunk_slices", "default_chunk_size", "run_chunks"]
 
@@ -133,8 +134,7 @@ def _run_dask(func, chunks, dask, callback, timeout=10.0):
         try:
             client = Client(dask, timeout=f"{timeout:g}s")
         except (OSError, ValueError, TypeError) as exc:  # refused / timed out, or a malformed address
-            reason = " ".join(str(exc).split())
-            raise ValueError(f"cannot connect to the Dask scheduler at {dask!r}: {reason}") from None
+            raise ValueError(f"cannot connect to the Dask scheduler at {dask!r}: {one_line(exc)}") from None
     else:
         client = dask
     try:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import one_line as _one_line  # the one wording of an error on one line
 from ..output import atomic_write
 from .keys import KEY_BY_NAME, KEY_BY_TOGGLE
 from .loop import FixedStepLoop, RateMeter, RealClock, SimulatedClock, check_until, steps_from_time
@@ -814,10 +815,6 @@ class Lab:
         if self._window is not None:
             self.pygame.display.quit()
             self._window = None
-
-
-def _one_line(exc) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def finite(obj) -> bool:

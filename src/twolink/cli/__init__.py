@@ -18,6 +18,7 @@ import re
 import sys
 
 from .._version import __version__
+from ..errors import one_line
 
 # Subcommand modules, in the order they appear in --help.
 COMMANDS = (
@@ -112,7 +113,7 @@ def main(argv=None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except (ValueError, OSError) as exc:
-        print(f"twolink: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"twolink: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except RuntimeError as exc:
         from ..control.user import UserRuntimeError
@@ -126,14 +127,10 @@ def main(argv=None) -> int:
         if not isinstance(exc, SimulationError):
             raise
         # A diverged run says at which simulated time and what to change; exit 1, not 2: the input was valid.
-        print(f"twolink: error: simulation failed: {_one_line(exc)}", file=sys.stderr)
+        print(f"twolink: error: simulation failed: {one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130
-
-
-def _one_line(exc) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

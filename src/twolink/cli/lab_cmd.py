@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import sys
 
+from ..errors import one_line
 from ._common import (
     Progress,
     add_arm_args,
@@ -230,7 +231,7 @@ def run_lab(args) -> int:
         if bar is not None:
             bar.close()
     if shot_error is not None:
-        report["screenshot_error"] = _one_line(shot_error)
+        report["screenshot_error"] = one_line(shot_error)
     if "--report" in outputs:
         outputs.write("--report", lambda tmp: _write_report(tmp, report))
     outputs.commit()
@@ -283,7 +284,3 @@ def _demo(out, tasks, size, gif_fps, option) -> int:
     for p in paths:
         print(f"  {os.path.abspath(p)}")
     return 0
-
-
-def _one_line(exc) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
