@@ -23,6 +23,7 @@ from twolink import (
     torque_to_relative,
     wrap_angle,
 )
+from twolink.angles import jacobian_to_absolute, jacobian_to_relative, mass_to_absolute, mass_to_relative
 
 A = np.array([[1.0, 0.0], [1.0, 1.0]])  # q_abs = A q
 
@@ -164,3 +165,36 @@ def test_wrong_shapes_raise(name, bad, shown):
     fn, param = FUNCS[name]
     with pytest.raises(ValueError, match=rf"^{param} must .*\(\.\.\., 2\), got {shown}$"):
         fn(bad)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_jacobian_and_mass_matrix_in_absolute_angles(arm):
+    # The Jacobian by the absolute angles against central differences of the mini-project's FK
+    # (eq. 1) by those angles; the mass matrix by the kinetic energy, the same in both coordinates.
+    rng = np.random.default_rng(11)
+    q = rng.uniform(-np.pi, np.pi, (40, 2))
+    th = to_absolute(q)
+    h = 1e-6
+    fd = np.stack([(mini_fk(arm, th + h * e) - mini_fk(arm, th - h * e)) / (2 * h) for e in np.eye(2)], -1)
+    J_abs = jacobian_to_absolute(arm.jacobian(q))
+    np.testing.assert_allclose(J_abs, fd, atol=1e-8)
+    np.testing.assert_allclose(J_abs, mini_jacobian(arm, th), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(jacobian_to_relative(J_abs), arm.jacobian(q), rtol=1e-14, atol=1e-15)
+    qd = rng.normal(0.0, 2.0, (40, 2))
+    M = arm.mass_matrix(q)
+    M_abs = mass_to_absolute(M)
+    w = to_absolute(qd)
+    kinetic = np.einsum("ni,nij,nj->n", qd, M, qd)
+    np.testing.assert_allclose(np.einsum("ni,nij,nj->n", w, M_abs, w), kinetic, rtol=1e-13)
+    np.testing.assert_allclose(M_abs, np.linalg.inv(A).T @ M @ np.linalg.inv(A), rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(mass_to_relative(M_abs), M, rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("fn, param", [(jacobian_to_absolute, "J"), (mass_to_absolute, "M"),
+                                       (mass_to_relative, "M_abs")])
+def test_matrix_conversions_refuse_wrong_shapes(fn, param):
+    with pytest.raises(ValueError, match=rf"^{param} must have shape \(\.\.\., 2"):
+        fn(np.zeros((2, 3)))
+    if fn is not jacobian_to_absolute:
+        with pytest.raises(ValueError, match=rf"^{param} must have shape \(\.\.\., 2, 2\), got shape \(3, 2\)$"):
+            fn(np.zeros((3, 2)))

@@ -359,3 +359,67 @@ def test_mini_project_lines_symbolically(sym):
     assert is_zero(EQ6["printed"] - tau2
                    - (R(1, 2) - R(1, 12)) * m2 * l2 ** 2 * qdd2
                    - m2 / 2 * l1 * l2 * c21 * (qd1 - qdd1))
+
+
+# ------------------------------------------------------------------------
+# `twolink check` grades against the model and names the mini-project's slips from the model
+# plus each slip's change. Here the student's functions come straight from the SymPy
+# derivation (and the slipped lines above): the right ones must pass to rounding, each slip
+# must be named.
+
+def _euler_lagrange(L, p=None):
+    """``tau = d/dt p - dL/dq`` along (q, qd, qdd), with ``p = dL/dqd`` unless a (slipped) momentum is given."""
+    p = [L.diff(qd) for qd in QD] if p is None else p
+    tau = [sum(p_i.diff(QD[j]) * QDD[j] + p_i.diff(Q[j]) * QD[j] for j in range(2)) - L.diff(Q[i])
+           for i, p_i in enumerate(p)]
+    return p, tau
+
+
+def _student(L, p, tau):
+    """The Task 0 functions a student would write from these expressions (one state at a time)."""
+    fL, fp, ft = lam(L), [lam(e) for e in p], [lam(e) for e in tau]
+    fM = [[lam(sp.expand(t_i.diff(QDD[j]))) for j in range(2)] for t_i in tau]
+
+    def state(q, qd=(0.0, 0.0), qdd=(0.0, 0.0)):
+        return np.array([*q, *qd, *qdd], dtype=float)
+
+    return {"lagrangian": lambda q, qd, arm: float(fL(state(q, qd), arm)),
+            "momentum": lambda q, qd, arm: [float(f(state(q, qd), arm)) for f in fp],
+            "inverse_dynamics": lambda q, qd, qdd, arm: [float(f(state(q, qd, qdd), arm)) for f in ft],
+            "mass_matrix": lambda q, arm: [[float(f(state(q), arm)) for f in row] for row in fM]}
+
+
+def test_check_grades_against_the_symbolic_derivation_in_both_conventions(sym):
+    from twolink.check import check
+
+    for conv, angles in (("rel", "relative"), ("abs", "absolute")):
+        L = sym[conv]["L"]
+        p, tau = _euler_lagrange(L)
+        report = check(_student(L, p, tau), angles=angles, states=60, arms=3, seed=1)
+        assert report.passed, report.table()
+        for row in report.rows:
+            assert row.max_rel_error < 1e-12, (angles, row.name, row.max_rel_error)
+
+
+def test_check_names_each_slip_derived_symbolically(sym):
+    from twolink.check import check
+
+    L = sp.expand(sym["abs"]["L"].subs(UNIFORM))
+    p, tau = _euler_lagrange(L)
+    cases = {
+        "l1-qd1-squared": _student(MINI["L_printed"], *_euler_lagrange(MINI["L_printed"])),
+        "half-missing-dL-dqd2": _student(L, *_euler_lagrange(L, [p[0], MINI["dL_dqd2_printed"]])),
+        "eq6-coefficient-and-qd1": _student(L, p, [MINI["eq5"], EQ6["printed"]]),
+        "eq6-coefficient": _student(L, p, [MINI["eq5"], EQ6["qdd1_fixed_only"]]),
+        "eq6-qd1": _student(L, p, [MINI["eq5"], EQ6["coef_fixed_only"]]),
+    }
+    wrong = {"l1-qd1-squared": {"lagrangian", "momentum", "mass_matrix", "inverse_dynamics"},
+             "half-missing-dL-dqd2": {"momentum", "mass_matrix", "inverse_dynamics"}}
+    for slip, funcs in cases.items():
+        rows = {r.name: r for r in check(funcs, angles="absolute", states=60, arms=3, seed=2).rows}
+        expected = wrong.get(slip, {"mass_matrix", "inverse_dynamics"})
+        for name, row in rows.items():
+            if name in expected:
+                assert row.status == "fail" and row.slip_id == slip, (slip, name, row.status, row.slip_id)
+            else:
+                assert row.status == "pass", (slip, name, row.max_rel_error)

@@ -93,6 +93,94 @@ def torque_to_relative(tau_abs):
     return np.stack([tau_abs[..., 0] + tau_abs[..., 1], tau_abs[..., 1]], axis=-1)
 
 
+def jacobian_to_absolute(J):
+    """A Jacobian by the relative angles re-expressed by the absolute angles.
+
+    With ``q_abs = A q``, ``d x / d q_abs = (d x / d q) A^-1``: each row maps like a
+    torque, ``(J_i1 - J_i2, J_i2)``.
+
+    Parameters
+    ----------
+    J : array_like, shape (..., k, 2)
+        Derivatives by the relative joint angles (e.g. the end-effector Jacobian, m/rad).
+
+    Returns
+    -------
+    J_abs : ndarray, shape (..., k, 2)
+        The same derivatives by the absolute link angles.
+    """
+    return _covector_to_absolute(as_vec2("J", J))
+
+
+def jacobian_to_relative(J_abs):
+    """A Jacobian by the absolute angles re-expressed by the relative angles: ``J_abs A``, rows ``(J1 + J2, J2)``.
+
+    Parameters
+    ----------
+    J_abs : array_like, shape (..., k, 2)
+        Derivatives by the absolute link angles.
+
+    Returns
+    -------
+    J : ndarray, shape (..., k, 2)
+        The same derivatives by the relative joint angles.
+    """
+    return _covector_to_relative(as_vec2("J_abs", J_abs))
+
+
+def mass_to_absolute(M):
+    """The mass matrix of the relative angles as that of the absolute angles: ``A^-T M A^-1``.
+
+    The kinetic energy ``qd^T M qd / 2`` is the same in both coordinates.
+
+    Parameters
+    ----------
+    M : array_like, shape (..., 2, 2)
+        Mass matrix of the relative joint angles (kg m^2).
+
+    Returns
+    -------
+    M_abs : ndarray, shape (..., 2, 2)
+        Mass matrix of the absolute link angles (kg m^2).
+    """
+    half = _covector_to_absolute(_as_mat22("M", M))                    # M A^-1, row by row
+    return np.swapaxes(_covector_to_absolute(np.swapaxes(half, -1, -2)), -1, -2)
+
+
+def mass_to_relative(M_abs):
+    """The mass matrix of the absolute angles as that of the relative angles: ``A^T M_abs A``.
+
+    Parameters
+    ----------
+    M_abs : array_like, shape (..., 2, 2)
+        Mass matrix of the absolute link angles (kg m^2).
+
+    Returns
+    -------
+    M : ndarray, shape (..., 2, 2)
+        Mass matrix of the relative joint angles (kg m^2).
+    """
+    half = _covector_to_relative(_as_mat22("M_abs", M_abs))            # M_abs A, row by row
+    return np.swapaxes(_covector_to_relative(np.swapaxes(half, -1, -2)), -1, -2)
+
+
+def _covector_to_absolute(x):
+    """``A^-T x`` over the last axis: ``(x1 - x2, x2)``."""
+    return np.stack([x[..., 0] - x[..., 1], x[..., 1]], axis=-1)
+
+
+def _covector_to_relative(x):
+    """``A^T x`` over the last axis: ``(x1 + x2, x2)``."""
+    return np.stack([x[..., 0] + x[..., 1], x[..., 1]], axis=-1)
+
+
+def _as_mat22(name, value):
+    arr = as_vec2(name, value)
+    if arr.ndim < 2 or arr.shape[-2] != 2:
+        raise ValueError(f"{name} must have shape (..., 2, 2), got shape {arr.shape}")
+    return arr
+
+
 def wrap_angle(a):
     """Wrap angles to ``[-pi, pi)``.
 

@@ -37,7 +37,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .angles import to_absolute, to_relative, torque_to_absolute, wrap_angle
+from . import _model
+from .angles import (
+    jacobian_to_absolute,
+    jacobian_to_relative,
+    mass_to_absolute,
+    mass_to_relative,
+    to_absolute,
+    to_relative,
+    torque_to_absolute,
+    torque_to_relative,
+    wrap_angle,
+)
 from .arm import Arm
 from .usercode import UserCodeError, UserTimeout, call_limited, describe, load_file
 
@@ -59,8 +70,6 @@ FUNCTIONS = {
     "lagrangian": (("q", "qd"), ()),
     "momentum": (("q", "qd"), (2,)),
 }
-
-_A_INV = np.array([[1.0, 0.0], [-1.0, 1.0]])   # q = A^-1 phi for absolute angles phi = A q
 
 
 # ------------------------------------------------------------------ results
@@ -186,10 +195,10 @@ def _reference(name, arm, s):
 
 def _to_absolute(name, out):
     """A relative-convention answer re-expressed for absolute angles (``phi = A q``)."""
-    if name in ("jacobian",):
-        return out @ _A_INV                                 # J_phi = J_q A^-1
+    if name == "jacobian":
+        return jacobian_to_absolute(out)                     # J_phi = J_q A^-1
     if name == "mass_matrix":
-        return np.swapaxes(_A_INV, -1, -2) @ out @ _A_INV    # M_phi = A^-T M A^-1
+        return mass_to_absolute(out)                         # M_phi = A^-T M A^-1
     if name in ("static_torque", "gravity", "inverse_dynamics", "momentum"):
         return torque_to_absolute(out)                       # covectors: A^-T
     return out                                               # positions and energies
@@ -197,13 +206,12 @@ def _to_absolute(name, out):
 
 def _from_absolute(name, out):
     """An absolute-convention answer re-expressed for relative angles."""
-    A = np.array([[1.0, 0.0], [1.0, 1.0]])
     if name == "jacobian":
-        return out @ A
+        return jacobian_to_relative(out)
     if name == "mass_matrix":
-        return A.T @ out @ A
+        return mass_to_relative(out)
     if name in ("static_torque", "gravity", "inverse_dynamics", "momentum"):
-        return np.stack([out[..., 0] + out[..., 1], out[..., 1]], axis=-1)
+        return torque_to_relative(out)
     return out
 
 
@@ -211,76 +219,64 @@ def _student_inputs(s, angles):
     """The states as the student's functions take them in the chosen convention."""
     if angles == "relative":
         return s
-    A = np.array([[1.0, 0.0], [1.0, 1.0]])
     out = dict(s)
-    out["q"] = to_absolute(s["q"])
-    out["qd"] = s["qd"] @ A.T
-    out["qdd"] = s["qdd"] @ A.T
+    for key in ("q", "qd", "qdd"):        # the map is linear: rates and accelerations convert alike
+        out[key] = to_absolute(s[key])
     return out
 
 
 # ----------------------------------------------------- the mini-project's slips
-def _rods(arm):
-    """Uniform-rod parameters in absolute angles: p1, b, d, g1, g2 (docs/theory.md, section 8)."""
-    p1 = arm.m1 * arm.l1 ** 2 / 3.0 + arm.m2 * arm.l1 ** 2
-    b = 0.5 * arm.m2 * arm.l1 * arm.l2
-    d = arm.m2 * arm.l2 ** 2 / 3.0
-    g1 = (0.5 * arm.m1 + arm.m2) * arm.g * arm.l1
-    g2 = 0.5 * arm.m2 * arm.g * arm.l2
-    return p1, b, d, g1, g2
-
-
-def _abs_dynamics(arm, phi, w, a, p1=None, d21=None, d=None, c21=1.0, coupling_rate=False, extra_v2=0.0):
-    """Absolute-angle torques of uniform rods, with optional wrong coefficients (the slips)."""
-    P1, b, D, g1, g2 = _rods(arm)
-    p1 = P1 if p1 is None else p1
-    d22 = D if d is None else d
-    dlt = phi[..., 1] - phi[..., 0]
-    c, s = np.cos(dlt), np.sin(dlt)
-    t1 = p1 * a[..., 0] + b * c * a[..., 1] - b * s * w[..., 1] ** 2 + g1 * np.cos(phi[..., 0])
-    drive = w[..., 0] if coupling_rate else a[..., 0]
-    t2 = d22 * a[..., 1] + c21 * b * c * drive + b * s * w[..., 0] ** 2 + g2 * np.cos(phi[..., 1])
-    t2 = t2 + extra_v2 * b * s * w[..., 0] * (w[..., 0] - w[..., 1])
-    return np.stack([t1, t2], axis=-1)
-
-
-def _abs_mass(arm, phi, p1=None, m21=None, d=None):
-    P1, b, D, _, _ = _rods(arm)
-    c = np.cos(phi[..., 1] - phi[..., 0])
-    M = np.empty(phi.shape[:-1] + (2, 2))
-    M[..., 0, 0] = P1 if p1 is None else p1
-    M[..., 0, 1] = b * c
-    M[..., 1, 0] = b * c if m21 is None else m21 * c
-    M[..., 1, 1] = D if d is None else d
-    return M
-
-
 def _slips(arm):
-    """Known slips, each ``(id, words, {function: f(absolute states) -> absolute-convention answer})``."""
-    P1, b, D, g1, g2 = _rods(arm)
-    p1_slip = arm.m1 * arm.l1 ** 2 / 3.0 + arm.m2 * arm.l1      # m2 l1 qd1^2 where (l1 qd1)^2 belongs
-    d_slip = (0.5 + 0.25) * arm.m2 * arm.l2 ** 2                 # eq. (6): 1/2 where 1/12 belongs
+    """Known slips, each ``(id, words, {function: f(absolute states) -> absolute-convention answer})``.
 
-    def lag(s, p1=P1):
-        phi, w = s["q"], s["qd"]
-        c = np.cos(phi[..., 1] - phi[..., 0])
-        kin = 0.5 * p1 * w[..., 0] ** 2 + 0.5 * D * w[..., 1] ** 2 + b * c * w[..., 0] * w[..., 1]
-        return kin - g1 * np.sin(phi[..., 0]) - g2 * np.sin(phi[..., 1])
+    Each wrong answer is the model's answer (:func:`_reference_abs`) plus what the slip changes,
+    written with the model's lumped parameters (``arm.params``: ``b = m2 l1 lc2``, ``d = I2 + m2 lc2^2``).
+    """
+    p = arm.params
+    dp1 = arm.m2 * (arm.l1 - arm.l1 ** 2)    # m2 l1 qd1^2 where m2 (l1 qd1)^2 belongs: shoulder inertia
+    dd = 0.75 * arm.m2 * arm.l2 ** 2 - p.d    # eq. (6): (1/2 + 1/4) m2 l2^2 where (1/12 + 1/4) m2 l2^2 belongs
 
-    def mom(s, p1=P1, k21=1.0):
-        phi, w = s["q"], s["qd"]
-        c = np.cos(phi[..., 1] - phi[..., 0])
-        return np.stack([p1 * w[..., 0] + b * c * w[..., 1], D * w[..., 1] + k21 * b * c * w[..., 0]], axis=-1)
+    def coupling(s):
+        """``b cos(phi2 - phi1)`` and ``b sin(phi2 - phi1)``: the coupling inertia and its rate term."""
+        q2 = to_relative(s["q"])[..., 1]
+        return p.b * np.cos(q2), p.b * np.sin(q2)
+
+    def vec(s, v1, v2):
+        lead = s["q"].shape[:-1]
+        return np.stack([np.broadcast_to(v1, lead), np.broadcast_to(v2, lead)], axis=-1)
+
+    def mat(s, m11, m12, m21, m22):
+        return np.stack([vec(s, m11, m12), vec(s, m21, m22)], axis=-2)
+
+    def slip(changes):
+        """The slip's answers: the model's, plus each function's change (a function of absolute states)."""
+        return {name: (lambda s, name=name, change=change: _reference_abs(name, arm, s, "absolute") + change(s))
+                for name, change in changes.items()}
+
+    def w(s, i):
+        return s["qd"][..., i]
+
+    def a(s, i):
+        return s["qdd"][..., i]
+
+    def eq6(coefficient, rate):
+        """Slip 5: the qdd2 coefficient (``dd``), and/or the coupling on qd1 instead of qdd1."""
+        def torque(s):
+            bc = coupling(s)[0]
+            return vec(s, 0.0, coefficient * dd * a(s, 1) + rate * bc * (w(s, 0) - a(s, 0)))
+
+        def mass(s):
+            return mat(s, 0.0, 0.0, -rate * coupling(s)[0], coefficient * dd)
+        return slip({"inverse_dynamics": torque, "mass_matrix": mass})
 
     def ik_variant(use_atan, beta_sign):
         def f(s):
             x, y = s["p"][..., 0], s["p"][..., 1]
-            cth = np.clip((x * x + y * y - arm.l1 ** 2 - arm.l2 ** 2) / (2 * arm.l1 * arm.l2), -1.0, 1.0)
-            th = np.arccos(cth)
+            c2, s2, k1 = _model.ik_terms(arm.l1, arm.l2, np.hypot(x, y))   # the elbow terms of the model's IK
+            th = np.arctan2(s2, c2)
             with np.errstate(divide="ignore", invalid="ignore"):
                 alpha = np.arctan(y / x) if use_atan else np.arctan2(y, x)
-                beta = (np.arctan(arm.l2 * np.sin(th) / (arm.l1 + arm.l2 * np.cos(th))) if use_atan
-                        else np.arctan2(arm.l2 * np.sin(th), arm.l1 + arm.l2 * np.cos(th)))
+                beta = np.arctan(arm.l2 * s2 / k1) if use_atan else np.arctan2(arm.l2 * s2, k1)
             q1 = alpha + beta_sign * beta
             return np.stack([q1, q1 + th], axis=-1)
         return f
@@ -290,31 +286,31 @@ def _slips(arm):
          "the term m2 (l1 qd1)^2 is written m2 l1 qd1^2, as in the mini-project's printed Lagrangian "
          "(docs/theory.md, section 9, slip 2): the square belongs to l1 qd1, so the shoulder's inertia "
          "gets m2 l1^2, not m2 l1",
-         {"lagrangian": lambda s: lag(s, p1_slip), "momentum": lambda s: mom(s, p1_slip),
-          "mass_matrix": lambda s: _abs_mass(arm, s["q"], p1=p1_slip),
-          "inverse_dynamics": lambda s: _abs_dynamics(arm, s["q"], s["qd"], s["qdd"], p1=p1_slip)}),
+         slip({"lagrangian": lambda s: 0.5 * dp1 * w(s, 0) ** 2,
+               "momentum": lambda s: vec(s, dp1 * w(s, 0), 0.0),
+               "mass_matrix": lambda s: mat(s, dp1, 0.0, 0.0, 0.0),
+               "inverse_dynamics": lambda s: vec(s, dp1 * a(s, 0), 0.0)})),
         ("half-missing-dL-dqd2",
          "dL/dqd2 is missing a factor 1/2 on its coupling term, as in the mini-project (docs/theory.md, "
          "section 9, slip 3): differentiating (1/2) m2 l1 l2 cos(q2 - q1) qd1 qd2 by qd2 keeps the 1/2",
-         {"momentum": lambda s: mom(s, k21=2.0), "mass_matrix": lambda s: _abs_mass(arm, s["q"], m21=2.0 * b),
-          "inverse_dynamics": lambda s: _abs_dynamics(arm, s["q"], s["qd"], s["qdd"], c21=2.0, extra_v2=1.0)}),
+         # p2 gains b cos(phi2 - phi1) qd1; the elbow's torque gains its time derivative.
+         slip({"momentum": lambda s: vec(s, 0.0, coupling(s)[0] * w(s, 0)),
+               "mass_matrix": lambda s: mat(s, 0.0, 0.0, coupling(s)[0], 0.0),
+               "inverse_dynamics": lambda s: vec(s, 0.0, coupling(s)[0] * a(s, 0)
+                                                 + coupling(s)[1] * w(s, 0) * (w(s, 0) - w(s, 1)))})),
         ("eq6-coefficient-and-qd1",
          "both slips of the mini-project's equation (6) (docs/theory.md, section 9, slip 5): the qdd2 "
          "coefficient is (1/12 + 1/4) m2 l2^2 = m2 l2^2 / 3, not (1/2 + 1/4) m2 l2^2, and the cos(q2 - q1) "
          "coupling multiplies qdd1, not qd1",
-         {"inverse_dynamics": lambda s: _abs_dynamics(arm, s["q"], s["qd"], s["qdd"], d=d_slip,
-                                                      coupling_rate=True),
-          "mass_matrix": lambda s: _abs_mass(arm, s["q"], m21=0.0, d=d_slip)}),
+         eq6(True, True)),
         ("eq6-coefficient",
          "the qdd2 coefficient of the elbow equation is (1/12 + 1/4) m2 l2^2 = m2 l2^2 / 3; the "
          "mini-project's equation (6) prints (1/2 + 1/4) m2 l2^2 (docs/theory.md, section 9, slip 5)",
-         {"inverse_dynamics": lambda s: _abs_dynamics(arm, s["q"], s["qd"], s["qdd"], d=d_slip),
-          "mass_matrix": lambda s: _abs_mass(arm, s["q"], d=d_slip)}),
+         eq6(True, False)),
         ("eq6-qd1",
          "in the elbow equation the (1/2) m2 l1 l2 cos(q2 - q1) coupling multiplies the acceleration qdd1, "
          "not the rate qd1 as in the mini-project's equation (6) (docs/theory.md, section 9, slip 5)",
-         {"inverse_dynamics": lambda s: _abs_dynamics(arm, s["q"], s["qd"], s["qdd"], coupling_rate=True),
-          "mass_matrix": lambda s: _abs_mass(arm, s["q"], m21=0.0)}),
+         eq6(False, True)),
         ("tan-inverse",
          "tan^-1(y/x) only knows the half-plane x > 0: for targets with x < 0 it is off by pi and the arm "
          "points the wrong way; use atan2(y, x) (and atan2 for the elbow's angle too) (docs/theory.md, "
@@ -513,9 +509,8 @@ def _explain(row, name, answers, arms, states, angles, tol, bad_states):
 def _relative_states(s_abs):
     """Absolute-angle states back to relative angles (the reference works in those)."""
     out = dict(s_abs)
-    out["q"] = to_relative(s_abs["q"])
-    out["qd"] = s_abs["qd"] @ _A_INV.T
-    out["qdd"] = s_abs["qdd"] @ _A_INV.T
+    for key in ("q", "qd", "qdd"):
+        out[key] = to_relative(s_abs[key])
     return out
 
 
