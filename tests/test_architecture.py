@@ -314,3 +314,26 @@ def test_the_architecture_page_names_every_module_and_package():
                                                                                        "_version.py")}
     missing = sorted(t for t in tops if t not in named)
     assert not missing, f"docs/architecture.md's table of modules does not name {missing}"
+
+
+def _current_line(path: Path) -> str:
+    """The ALLOWED line that matches what a module imports today."""
+    me = _short(_dotted(path))
+    package = _short(_package(path))
+    entries = []
+    for t in _targets(path):
+        if package != "twolink" and t == package:
+            entries.append(".")
+        elif package != "twolink" and t.startswith(package + "."):
+            entries.append(t[len(package):])
+        else:
+            entries.append(t)
+    entries.sort(key=lambda e: (not e.startswith("."), e))
+    return f'    "{me}": "{" ".join(entries)}",'
+
+
+if __name__ == "__main__":
+    # `python tests/test_architecture.py` prints the lines of ALLOWED as the code stands, to review
+    # and paste after adding or moving a module (the test, not this printout, is the rule).
+    for p in MODULES:
+        print(_current_line(p))
