@@ -70,7 +70,7 @@ ALLOWED = {
     "cli": "_version control.user errors output sim warmup",
     "cli._common": "_validate angles config control.user output sim",
     "cli.check_cmd": "._common check",
-    "cli.export_cmd": "._common workspace",
+    "cli.export_cmd": "._common workspace workspace.limits",
     "cli.lab_cmd": "._common app app.app app.demo app.loop app.script app.settings control.user errors output",
     "cli.simulate_cmd": "._common _validate animation control plotting.sim sim spring workspace",
     "cli.sweep_cmd": "._common _kernels control parallel plotting plotting.sim spring sweep",
