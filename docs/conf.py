@@ -31,6 +31,7 @@ extensions = [
     "sphinx_copybutton",
     "twolink_api",
     "twolink_cli",
+    "twolink_repolinks",
 ]
 
 exclude_patterns = ["_build", "scripts", "**.ipynb_checkpoints", "_ext", "cli/_*"]

@@ -157,7 +157,7 @@ def _site_pages() -> list[str]:
     if not SITE or not Path(SITE).is_dir():
         return []
     root = Path(SITE)
-    skip = ("_static", "_sources", "_images", "_downloads")
+    skip = ("_static", "_sources", "_images", "_downloads", "_repo")   # (_repo: the sources, linked and fetched)
     return sorted(p.relative_to(root).as_posix() for p in root.rglob("*.html")
                   if p.relative_to(root).parts[0] not in skip)
 
@@ -204,6 +204,20 @@ def test_every_page_loads_its_images_maths_links_and_fits(server, browser, page)
     assert not got["wide"], f"{page}: scrolls sideways at 1280 px: {got['wide']}"
     _check_links(browser, server, page, least=1)
     _check_network_and_console(browser, server, page)
+
+
+def test_repository_paths_are_links_to_the_files(server, browser):
+    _open(browser, server + "your-code.html")
+    links = browser.execute_script("""return Array.from(document.querySelectorAll('a.repo-path')).map(
+        a => [a.innerText, a.href]);""")
+    named = {text: href for text, href in links}
+    assert "examples/controllers/computed_torque.py" in named, sorted(named)
+    status, html = _fetch(named["examples/controllers/computed_torque.py"])
+    source = (Path(__file__).resolve().parents[1] / "examples/controllers/computed_torque.py").read_text()
+    assert status == 200 and "def" in html and "torque" in html
+    import html as html_lib
+    text = html_lib.unescape(re.sub(r"<[^>]+>", "", html))
+    assert all(line.strip() in text for line in source.splitlines() if line.strip()), "the page is not the file"
 
 
 @pytest.mark.parametrize("name", sorted(PAGES))
