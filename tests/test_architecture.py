@@ -123,6 +123,7 @@ def _module_deps(prefix: str):
     ("twolink.result", ("twolink.sim", "twolink.control")),
     ("twolink.workspace", ("twolink.sim", "twolink.control", "twolink.app", "twolink.cli")),
     ("twolink.trajectory", ("twolink.sim", "twolink.control")),
+    ("twolink.realaigym", ("twolink.app", "twolink.cli")),
 ])
 def test_dependencies_point_down(layer, forbidden):
     bad = set()

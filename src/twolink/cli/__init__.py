@@ -28,6 +28,7 @@ COMMANDS = (
     "twolink.cli.export_cmd",
     "twolink.cli.check_cmd",
     "twolink.cli.warmup_cmd",
+    "twolink.cli.realaigym_cmd",
 )
 
 

@@ -1,0 +1,68 @@
+"""``twolink realaigym``: the RealAIGym benchmark's protocol.
+
+``twolink realaigym score FILE.csv`` scores a trajectory file (a published
+``sim_swingup.csv`` or a run written by :func:`twolink.realaigym.write_csv`)
+with the leaderboards' criteria and RealAI Score (v2).
+"""
+
+from __future__ import annotations
+
+import os
+
+from ._common import print_json
+
+# (key, label, unit, format) of each line of the text report, in the leaderboard tables' order.
+_ROWS = (
+    ("swingup_time", "swing-up time", "s", ".4g"),
+    ("energy", "energy", "J", ".4g"),
+    ("max_tau", "max torque", "N m", ".4g"),
+    ("integ_tau", "integrated torque", "N m s", ".4g"),
+    ("tau_cost", "torque cost", "N^2 m^2 s", ".4g"),
+    ("tau_smoothness", "torque smoothness", "N m", ".3g"),
+    ("velocity_cost", "velocity cost", "rad^2/s", ".5g"),
+    ("score", "RealAI score (v2)", "", ".3f"),
+)
+
+
+def register(subparsers) -> None:
+    """Add the ``realaigym`` command and its ``score`` subcommand."""
+    p = subparsers.add_parser(
+        "realaigym", help="the RealAIGym acrobot/pendubot benchmark: score a run",
+        description="The RealAIGym benchmark's protocol (DFKI's acrobot and pendubot leaderboards). "
+                    "Angles in its files are the benchmark's: q1 from the downward vertical.")
+    sub = p.add_subparsers(dest="realaigym_command", metavar="COMMAND", parser_class=type(p))
+    sub.required = True
+    s = sub.add_parser(
+        "score", help="the leaderboard criteria and RealAI Score of a trajectory CSV",
+        description="Score a trajectory CSV (time,pos_meas1,pos_meas2,vel_meas1,vel_meas2,tau_con1,tau_con2; "
+                    "other columns are ignored; .csv.gz and .csv.xz are read compressed) with the "
+                    "RealAIGym criteria and the RealAI Score as the v2 simulation leaderboards compute them.")
+    s.add_argument("csv", metavar="FILE.csv", help="the trajectory file")
+    s.add_argument("--l1", type=float, metavar="M", default=None,
+                   help="length of link 1 for the goal line (m, default 0.2, the benchmark arm's)")
+    s.add_argument("--l2", type=float, metavar="M", default=None,
+                   help="length of link 2 for the goal line (m, default 0.3)")
+    s.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
+    s.set_defaults(handler=run_score)
+
+
+def run_score(args) -> int:
+    from .. import realaigym
+
+    lengths = {k: v for k, v in (("l1", args.l1), ("l2", args.l2)) if v is not None}
+    for name, value in lengths.items():
+        if not (value > 0.0 and value < float("inf")):
+            raise ValueError(f"--{name} must be a length in (0, inf) m, got {value:g}")
+    T, X, U = realaigym.read_csv(args.csv)
+    try:
+        result = realaigym.score(T, X, U, **lengths)
+    except ValueError as exc:
+        raise ValueError(f"{args.csv}: {exc}") from None
+    if args.json:
+        print_json({"file": os.fspath(args.csv), **result})
+        return 0
+    print(f"{args.csv}: {len(T)} samples, t = {T[0]:g} .. {T[-1]:g} s")
+    print(f"  {'success':<19}{'yes' if result['success'] else 'no'}")
+    for key, label, unit, fmt in _ROWS:
+        print(f"  {label:<19}{format(result[key], fmt)}{' ' + unit if unit else ''}")
+    return 0
