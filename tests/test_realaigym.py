@@ -374,3 +374,48 @@ def test_cli_bad_file_is_exit_2_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "twolink", "realaigym", "score", str(f)], capture_output=True,
                           text=True, timeout=120)
     assert "run.csv: column 'vel_meas1', row 2 (line 3): 'nan' is not a finite number" in proc.stderr
+
+
+# ------------------------------------------------------------------------------------------------------ the docs
+DOC = Path(__file__).resolve().parents[1] / "docs" / "underactuated.md"
+
+
+def test_the_docs_worked_example_is_what_the_command_prints():
+    import re
+
+    text = DOC.read_text(encoding="utf-8")
+    block = re.search(r"```console\n\$ twolink (realaigym score \S+)\n(.*?)```", text, re.S)
+    assert block, "no worked example in docs/underactuated.md"
+    proc = subprocess.run([sys.executable, "-m", "twolink", *block.group(1).split()], capture_output=True, text=True,
+                          timeout=120, cwd=DOC.parents[1])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == block.group(2)
+
+
+def test_the_docs_table_holds_the_published_rows_of_the_checked_entries(runs):
+    import re
+
+    text = DOC.read_text(encoding="utf-8")
+    labels = {"acrobot_v2_ilqr_tvlqr": "TVLQR", "acrobot_v2_history_sac": "History SAC",
+              "acrobot_v2_ar_eapo": "AR-EAPO", "pendubot_v2_ilqr_riccati_lqr": "iLQR Riccati Gains",
+              "pendubot_v2_history_sac": "History SAC", "pendubot_v2_ar_eapo": "AR-EAPO"}
+    tables = dict(zip(("acrobot", "pendubot"), re.split(r"\*\*Pendubot\*\*", text.split("**Acrobot**")[1])))
+    for name, label in labels.items():
+        rows = re.findall(rf"^\| {re.escape(label)} ✓ \| published \| (.*) \|\n\| \| twolink \| (.*) \|$",
+                          tables[name.split("_")[0]], re.M)
+        assert len(rows) == 1, name
+        pub, mine = ([float(v) for v in r.split(" | ")] for r in rows[0])
+        assert tuple(pub) == LEADERBOARD_V2[name]
+        s = realaigym.score(*runs[name])
+        keys = ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost", "score")
+        assert mine == pytest.approx([s[k] for k in keys], rel=1e-3)
+
+
+def test_docstring_examples():
+    import doctest
+
+    from twolink.realaigym import convention, presets
+
+    for mod in (convention, criteria, presets):
+        result = doctest.testmod(mod, extraglobs={"np": np})
+        assert result.attempted > 0 and result.failed == 0, mod.__name__

@@ -74,7 +74,7 @@ def from_benchmark(X):
     --------
     >>> q, qd = from_benchmark([np.pi, 0.0, 0.0, 0.0])   # upright
     >>> q.round(12).tolist(), qd.tolist()
-    [[1.570796326795, 0.0], [0.0, 0.0]]
+    ([1.570796326795, 0.0], [0.0, 0.0])
     """
     try:
         X = np.asarray(X, dtype=float)
