@@ -52,6 +52,8 @@ _LAZY = {
     "load_config": "twolink.config",
     # your own code
     "check": "twolink.check",
+    # the RealAIGym benchmark
+    "realaigym": "twolink.realaigym",
 }
 
 __all__ = [
