@@ -419,3 +419,13 @@ def test_docstring_examples():
     for mod in (convention, criteria, presets):
         result = doctest.testmod(mod, extraglobs={"np": np})
         assert result.attempted > 0 and result.failed == 0, mod.__name__
+
+
+def test_write_csv_refuses_what_it_could_not_read_back(tmp_path):
+    T, X, U = _run([0, 1, 1])
+    with pytest.raises(ValueError, match=r"U must have shape \(N, 2\)"):
+        realaigym.write_csv(tmp_path / "a.csv", T, X, U[:, :1])
+    X[1, 2] = np.inf
+    with pytest.raises(ValueError, match=r"X must be finite, got \[.*inf.*\] in row 1"):
+        realaigym.write_csv(tmp_path / "a.csv", T, X, U)
+    assert not (tmp_path / "a.csv").exists()
