@@ -71,6 +71,7 @@ ALLOWED = {
     "cli._common": "_validate angles config control.user output sim",
     "cli.check_cmd": "._common check",
     "cli.export_cmd": "._common workspace workspace.limits",
+    "cli.realaigym_cmd": "._common realaigym",
     "cli.lab_cmd": "._common app app.app app.demo app.loop app.script app.settings control.user errors output",
     "cli.simulate_cmd": "._common _validate animation control plotting.sim sim spring workspace",
     "cli.sweep_cmd": "._common _kernels control parallel plotting plotting.sim spring sweep",
@@ -106,6 +107,12 @@ ALLOWED = {
     "result": "arm output plotting.animate plotting.sim",
     "sim": "_kernels _model _validate arm env errors guard integrators result",
     "spring": "arm control",
+    "realaigym": ".convention .criteria .csvfile .presets .protocol",
+    "realaigym.convention": "_validate",
+    "realaigym.criteria": ".csvfile .protocol _validate",
+    "realaigym.csvfile": "",
+    "realaigym.presets": "arm",
+    "realaigym.protocol": "",
     "sweep": "_kernels _kernels.layout _model _validate control guard parallel sim spring",
     "trajectory": "_kernels.layout _model _validate",
     "usercode": "",
@@ -138,6 +145,7 @@ LAYERS = {
     "spring": ("sim", "sweep", "cli", "app"),
     "check": ("sim", "control", "cli", "app"),
     "angles": ("arm", "_model", "sim", "control"),
+    "realaigym": ("app", "cli"),
 }
 
 

@@ -115,7 +115,8 @@ class Polynomial:
             pos = pos * s + c[..., k, :]
         Tb = T[..., None]
         vel = vel / Tb
-        acc = acc / (Tb * Tb)
+        with np.errstate(over="ignore"):   # a duration past 1e154 s: T^2 is inf and the acceleration 0, as it is
+            acc = acc / (Tb * Tb)
         after = (s_raw > 1.0)[..., None]
         if np.any(after):
             # Past the end: continue at the end velocity (zero for rest-to-rest plans).
