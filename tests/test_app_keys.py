@@ -15,6 +15,7 @@ import pytest
 
 from twolink.app import hud, keys, script
 from twolink.app.app import Lab
+from twolink.app.input import ToggleBox
 from twolink.app.script import parse_script
 from twolink.app.settings import Settings
 
@@ -62,8 +63,13 @@ def test_every_key_name_is_bound_once_and_spelled_as_pygame_spells_it():
 
 def test_every_key_has_a_handler_and_every_handler_a_key(lab):
     assert set(lab.key_handlers) == set(keys.KEY_NAMES)
-    handlers = {m for m in dir(Lab) if m.startswith("key_") and callable(getattr(Lab, m))}
-    assert handlers == {f"key_{key.action}" for key in keys.KEYS}
+    assert all(lab.key_handlers[name] is keys.KEY_BY_NAME[name].handler for name in keys.KEY_NAMES)
+    # The table holds the handlers themselves: every handler function of keys.py is in it, and the lab
+    # has no key_* methods besides (nothing is bound by name).
+    handlers = {v for n, v in vars(keys).items() if callable(v) and n.startswith("_") and not n.startswith("__")
+                and getattr(v, "__module__", None) == keys.__name__ and n != "_help_rows"}
+    assert handlers == {key.handler for key in keys.KEYS}
+    assert not [m for m in dir(Lab) if m.startswith("key_") and m != "key_handlers"]
 
 
 def test_scripts_accept_exactly_the_table_keys():
@@ -192,7 +198,7 @@ def test_panel_toggle_clicks_press_the_toggle_keys(lab):
     lab.load_controller(_hold)      # C needs a controller of yours to switch to
     lab.render()
     for attr, _, _ in hud.TOGGLES:
-        rect = next(r for r, action in lab.panel.regions if action == ("toggle", attr))
+        rect = next(r for r, action in lab.panel.regions if action == ToggleBox(attr))
         before = getattr(lab.settings, attr)
         assert lab.panel_click(rect.center)
         assert getattr(lab.settings, attr) is (not before)

@@ -13,8 +13,10 @@ import numpy as np
 import pygame
 
 from ..angles import deg_from_rad
+from .input import NudgeButton, SceneTab, SelectRow, ToggleBox
 from .keys import HELP_ROWS, TOGGLE_KEYS
-from .settings import PARAM_BY_NAME, SCENES, USER_PREFIX, USER_SCENES
+from .scenes import SCENE_CLASSES
+from .settings import COMMON_ROWS, PARAM_BY_NAME, SCENES, USER_PREFIX, USER_SCENES
 
 PANEL_W = 310
 READOUT_W = 330   # typical width of the readout box (px), kept clear by the view when possible
@@ -29,24 +31,14 @@ BUTTON = (58, 68, 90)
 BUTTON_HI = (82, 96, 128)
 BOX_BG = (14, 17, 24, 200)
 
-SCENE_ROWS = {
-    "follow": [("mode", None), ("steps", None), ("path", None), ("tf", None)],
-    "wall": [("tf", None), ("force", None)],
-    "spring": [("mode", None), ("k", None), ("b", None), ("rest", 0), ("rest", 1), ("tf", None)],
-    "workspace": [("dq1", None), ("dq2", None), ("q1", 0), ("q1", 1), ("q2", 0), ("q2", 1), ("angles", None)],
-}
-COMMON_ROWS = [("fps", None), ("l1", None), ("l2", None), ("base", 0), ("base", 1), ("gravity", None)]
+# Each scene's own panel rows (its class's panel_rows), above your controller's and the common ones.
+SCENE_ROWS = {name: list(cls.panel_rows) for name, cls in SCENE_CLASSES.items()}
 # (Settings attribute, key label, checkbox text) of the panel's "Show" list
 TOGGLES = [(key.toggle.attr, key.label, key.toggle.panel) for key in TOGGLE_KEYS]
 
 # What the mouse does in each scene, listed under the keys in the help overlay.
-SCENE_HINTS = [
-    ("follow", "move the mouse: the arm follows; out of reach it goes to the closest point"),
-    ("wall", "click 1 stops the arm, 2 and 3 place the wall, 4 picks the point, 5 starts over"),
-    ("spring", "location: click a target; drag: click to grab, click to release;"),
-    ("", "right-click sets the equilibrium"),
-    ("workspace", "swept points and exact boundary for the joint ranges; the arm follows the mouse"),
-]
+SCENE_HINTS = [(name if i == 0 else "", line) for name, cls in SCENE_CLASSES.items()
+               for i, line in enumerate(cls.hint)]
 HELP = [*HELP_ROWS, ("", ""), *SCENE_HINTS]
 
 
@@ -120,7 +112,7 @@ class Panel:
 
     def __init__(self):
         self.selected = 0
-        self.regions: list[tuple[pygame.Rect, tuple]] = []
+        self.regions: list = []   # (pygame.Rect, action) of each widget drawn
         self._key = None
         self._surface = None
 
@@ -133,7 +125,7 @@ class Panel:
 
     @classmethod
     def rows(cls, scene: str, settings=None) -> list[tuple[str, int | None]]:
-        return SCENE_ROWS[scene] + cls.user_rows(scene, settings) + COMMON_ROWS
+        return SCENE_ROWS[scene] + cls.user_rows(scene, settings) + list(COMMON_ROWS)
 
     def selected_row(self, scene: str, settings=None):
         rows = self.rows(scene, settings)
@@ -144,7 +136,7 @@ class Panel:
         self.selected = (self.selected + direction) % len(self.rows(scene, settings))
 
     def hit(self, pos):
-        """The action under a click: ("scene", name), ("nudge", name, index, dir), ("select", i), ("toggle", attr)."""
+        """The widget's action under a position (a callable of :mod:`twolink.app.input`), or None."""
         for rect, action in self.regions:
             if rect.collidepoint(pos):
                 return action
@@ -166,14 +158,14 @@ class Panel:
         pygame.draw.line(surface, (50, 58, 76), rect.topleft, rect.bottomleft)
         x0, y = rect.left + 12, rect.top + 10
         # Scene tabs
-        tab_w = (rect.width - 24) // 4
+        tab_w = (rect.width - 24) // len(SCENES)
         for i, name in enumerate(SCENES):
             r = pygame.Rect(x0 + i * tab_w, y, tab_w - 4, 26)
             active = name == scene
             pygame.draw.rect(surface, BUTTON_HI if active else BUTTON, r, border_radius=5)
             label = fonts.small.render(f"{i + 1} {name}", True, ACCENT if active else TEXT)
             surface.blit(label, label.get_rect(center=r.center))
-            self.regions.append((r, ("scene", name)))
+            self.regions.append((r, SceneTab(name)))
         y += 36
         title = fonts.title.render("Parameters", True, TEXT)
         surface.blit(title, (x0, y))
@@ -191,7 +183,7 @@ class Panel:
             r = pygame.Rect(rect.left + 6, y, rect.width - 12, row_h - 2)
             if i == self.selected:
                 pygame.draw.rect(surface, ROW_SEL, r, border_radius=4)
-            self.regions.append((pygame.Rect(r.left, r.top, r.width - 60, r.height), ("select", i)))
+            self.regions.append((pygame.Rect(r.left, r.top, r.width - 60, r.height), SelectRow(i)))
             enabled = _row_enabled(settings, scene, name)
             colour = TEXT if enabled else DIM
             surface.blit(fonts.normal.render(row_label(name, index), True, colour), (x0, y + 3))
@@ -203,7 +195,7 @@ class Panel:
                 pygame.draw.rect(surface, BUTTON, b, border_radius=4)
                 s = fonts.normal.render(sym, True, TEXT)
                 surface.blit(s, s.get_rect(center=b.center))
-                self.regions.append((b, ("nudge", name, index, direction)))
+                self.regions.append((b, NudgeButton(name, index, direction)))
             y += row_h
         y += 10
         surface.blit(fonts.title.render("Show", True, TEXT), (x0, y))
@@ -218,7 +210,7 @@ class Panel:
             surface.blit(fonts.normal.render(f"{label}", True, TEXT), (x0 + 24, y + 2))
             k = fonts.small.render(key, True, DIM)
             surface.blit(k, (r.right - k.get_width(), y + 4))
-            self.regions.append((r, ("toggle", attr)))
+            self.regions.append((r, ToggleBox(attr)))
             y += 23
         y += 8
         if y < rect.bottom - 40:
@@ -232,14 +224,7 @@ class Panel:
 def _row_enabled(settings, scene: str, name: str) -> bool:
     if name.startswith(USER_PREFIX):
         return bool(settings.user)
-    if scene == "follow":
-        if name == "steps":
-            return settings.follow_mode == "kinematic"
-        if name in ("tf", "path"):
-            return settings.follow_mode == "dynamic"
-    if scene == "spring" and name == "tf":
-        return settings.spring_mode == "location"
-    return True
+    return SCENE_CLASSES[scene].row_enabled(settings, name)
 
 
 def _vec(v, fmt="{:7.3f}") -> str:

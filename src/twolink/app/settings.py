@@ -23,11 +23,17 @@ import dataclasses
 import math
 
 from ..angles import deg_from_rad, rad_from_deg
+from .scenes import SCENE_CLASSES
 
-FOLLOW_MODES = ("kinematic", "dynamic")
+# The scene tables, all from the scene classes (the one registry, :mod:`.scenes.registry`).
+SCENES = tuple(SCENE_CLASSES)                                             # in key order
+USER_SCENES = tuple(n for n, c in SCENE_CLASSES.items() if c.user_capable)  # your controller can drive
+SCENE_MODES = {n: tuple(c.modes) for n, c in SCENE_CLASSES.items() if c.modes}
+MODE_SCENE = {m: n for n, modes in SCENE_MODES.items() for m in modes}     # each mode's scene
+DEFAULT_MODES = {n: SCENE_CLASSES[n].default_mode for n in SCENE_MODES}
+FOLLOW_MODES = SCENE_MODES["follow"]
+SPRING_MODES = SCENE_MODES["spring"]
 FOLLOW_PATHS = ("joint", "line")
-SPRING_MODES = ("location", "drag")
-SCENES = ("follow", "wall", "spring", "workspace")
 ANGLE_CONVENTIONS = ("absolute", "relative")
 FPS_CHOICES = (30, 60, 144, 0)  # 0 = uncapped
 G_ON = 9.81
@@ -47,23 +53,31 @@ class Param:
     log: bool = False         # multiplicative steps (k, b, N)
     choices: tuple = ()
     degrees: bool = False     # stored in radians, shown in degrees
-    scenes: tuple = SCENES    # scenes whose panel shows it
+
+    @property
+    def scenes(self) -> tuple:
+        """The scenes whose panel shows it (from the scenes' ``panel_rows``, :data:`COMMON_ROWS`)."""
+        if self.name.startswith(USER_PREFIX):
+            return USER_SCENES
+        if any(name == self.name for name, _ in COMMON_ROWS):
+            return SCENES
+        return tuple(n for n, c in SCENE_CLASSES.items() if any(name == self.name for name, _ in c.panel_rows))
 
 
 PARAMS = (
-    Param("mode", "mode", "", "choice", choices=FOLLOW_MODES + SPRING_MODES, scenes=("follow", "spring")),
-    Param("steps", "N (kinematic steps)", "", "int", 1, 2000, 10, log=True, scenes=("follow",)),
-    Param("path", "path (dynamic)", "", "choice", choices=FOLLOW_PATHS, scenes=("follow",)),
-    Param("tf", "tf (motion time)", "s", "float", 0.05, 30.0, 0.1, scenes=("follow", "wall", "spring")),
-    Param("force", "F (push force)", "N", "float", 0.5, 200.0, 1.0, scenes=("wall",)),
-    Param("k", "k (stiffness)", "N/m", "float", 0.0, 10000.0, 50.0, log=True, scenes=("spring",)),
-    Param("b", "b (damping)", "N s/m", "float", 0.0, 300.0, 1.0, log=True, scenes=("spring",)),
-    Param("rest", "equilibrium", "m", "vec2", -5.0, 5.0, 0.05, scenes=("spring",)),
-    Param("dq1", "dq1 (sweep step)", "deg", "float", 0.1, 45.0, 0.5, degrees=True, scenes=("workspace",)),
-    Param("dq2", "dq2 (sweep step)", "deg", "float", 0.1, 45.0, 0.5, degrees=True, scenes=("workspace",)),
-    Param("q1", "q1 range", "deg", "span", -360.0, 360.0, 5.0, degrees=True, scenes=("workspace",)),
-    Param("q2", "q2 range", "deg", "span", -360.0, 360.0, 5.0, degrees=True, scenes=("workspace",)),
-    Param("angles", "angle convention", "", "choice", choices=ANGLE_CONVENTIONS, scenes=("workspace",)),
+    Param("mode", "mode", "", "choice", choices=tuple(MODE_SCENE)),
+    Param("steps", "N (kinematic steps)", "", "int", 1, 2000, 10, log=True),
+    Param("path", "path (dynamic)", "", "choice", choices=FOLLOW_PATHS),
+    Param("tf", "tf (motion time)", "s", "float", 0.05, 30.0, 0.1),
+    Param("force", "F (push force)", "N", "float", 0.5, 200.0, 1.0),
+    Param("k", "k (stiffness)", "N/m", "float", 0.0, 10000.0, 50.0, log=True),
+    Param("b", "b (damping)", "N s/m", "float", 0.0, 300.0, 1.0, log=True),
+    Param("rest", "equilibrium", "m", "vec2", -5.0, 5.0, 0.05),
+    Param("dq1", "dq1 (sweep step)", "deg", "float", 0.1, 45.0, 0.5, degrees=True),
+    Param("dq2", "dq2 (sweep step)", "deg", "float", 0.1, 45.0, 0.5, degrees=True),
+    Param("q1", "q1 range", "deg", "span", -360.0, 360.0, 5.0, degrees=True),
+    Param("q2", "q2 range", "deg", "span", -360.0, 360.0, 5.0, degrees=True),
+    Param("angles", "angle convention", "", "choice", choices=ANGLE_CONVENTIONS),
     Param("fps", "fps cap", "1/s", "int", 0, 1000, 1, choices=FPS_CHOICES),
     Param("l1", "l1 (link 1)", "m", "float", 0.1, 3.0, 0.05),
     Param("l2", "l2 (link 2)", "m", "float", 0.1, 3.0, 0.05),
@@ -73,7 +87,8 @@ PARAMS = (
 PARAM_BY_NAME = {p.name: p for p in PARAMS}
 SET_NAMES = tuple(PARAM_BY_NAME)
 USER_PREFIX = "your."                        # panel rows and script names of a user controller's PARAMS
-USER_SCENES = ("follow", "wall", "spring")   # scenes the user's controller can drive
+#: The panel rows every scene shows, below its own (``Scene.panel_rows``) and your controller's.
+COMMON_ROWS = (("fps", None), ("l1", None), ("l2", None), ("base", 0), ("base", 1), ("gravity", None))
 
 
 def user_param(name: str, default: float, lo: float, hi: float) -> Param:
@@ -83,7 +98,7 @@ def user_param(name: str, default: float, lo: float, hi: float) -> Param:
         step = 10.0 ** math.floor(math.log10(span / 50.0))
     else:
         step = 10.0 ** math.floor(math.log10(abs(default))) / 10.0 if default else 0.1
-    return Param(USER_PREFIX + name, name, "", "float", lo, hi, step, scenes=USER_SCENES)
+    return Param(USER_PREFIX + name, name, "", "float", lo, hi, step)
 
 
 def is_user_name(name) -> bool:
@@ -98,9 +113,11 @@ def is_user_name(name) -> bool:
 class Settings:
     """Current values of every live parameter (SI units, radians)."""
 
-    scene: str = "follow"
-    follow_mode: str = "dynamic"
-    spring_mode: str = "location"
+    scene: str = SCENES[0]
+    # The mode of each scene with modes is the attribute "<scene>_mode" (its class's default_mode until
+    # set); these two are fields so that Settings(follow_mode=...) works.
+    follow_mode: str = DEFAULT_MODES["follow"]
+    spring_mode: str = DEFAULT_MODES["spring"]
     steps: int = 60
     path: str = "joint"       # dynamic follow: joint-space quintic or straight Cartesian line
     tf: float = 1.0
@@ -169,14 +186,16 @@ class Settings:
 
     def mode_of(self, scene: str) -> str:
         """The mode of ``scene`` ("" for scenes without modes)."""
-        return {"follow": self.follow_mode, "spring": self.spring_mode}.get(scene, "")
+        if scene not in SCENE_MODES:
+            return ""
+        return getattr(self, f"{scene}_mode", DEFAULT_MODES[scene])
 
     # ------------------------------------------------------------ display values
     def display(self, name: str):
         """The value of ``name`` in display units (degrees for angles)."""
         p = self.param(name)
         if name == "mode":
-            return self.mode_of(self.scene) or self.follow_mode
+            return self.mode_of(self.scene) or self.mode_of(next(iter(SCENE_MODES)))
         if name.startswith(USER_PREFIX):
             return dict(self.user_values)[name]
         v = getattr(self, name)
@@ -239,10 +258,7 @@ class Settings:
             return messages
         value = check_value(name, value)
         if name == "mode":
-            if value in FOLLOW_MODES:
-                self.follow_mode = value
-            else:
-                self.spring_mode = value
+            setattr(self, f"{MODE_SCENE[value]}_mode", value)   # the mode of the scene it belongs to
             return messages
         if p.kind == "choice":
             setattr(self, name, value)
@@ -296,8 +312,8 @@ class Settings:
         p = self.param(name)
         direction = 1 if direction > 0 else -1
         if name == "mode":
-            modes = SPRING_MODES if self.scene == "spring" else FOLLOW_MODES
-            cur = self.mode_of(self.scene) if self.scene in ("follow", "spring") else self.follow_mode
+            scene = self.scene if self.scene in SCENE_MODES else next(iter(SCENE_MODES))
+            modes, cur = SCENE_MODES[scene], self.mode_of(scene)
             return self.set("mode", modes[(modes.index(cur) + direction) % len(modes)])
         if p.kind == "choice":
             cur = getattr(self, name)
@@ -388,3 +404,9 @@ def check_value(name: str, value):
 
 def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def scene_list(names) -> str:
+    """``"follow, wall and spring"``: scene names for a message."""
+    names = tuple(names)
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"

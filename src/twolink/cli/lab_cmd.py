@@ -23,20 +23,57 @@ from ._common import (
     write_json,
 )
 
-SCENE_CHOICES = ("follow", "wall", "spring", "workspace")
 LAB_ARM_KEYS = ("l1", "l2", "m1", "m2", "base", "g")   # what the lab's arm takes from a config's [arm]
-SCENE_MODES = {"follow": ("kinematic", "dynamic"), "spring": ("location", "drag")}
+
+
+def _scene_tables():
+    """``(SCENE_CHOICES, SCENE_MODES)`` from the lab's scene registry (imported only when asked)."""
+    from ..app.settings import SCENE_MODES, SCENES
+
+    return SCENES, SCENE_MODES
+
+
+def __getattr__(name):
+    # SCENE_CHOICES (every scene) and SCENE_MODES ({scene: modes}) derive from the scene classes; they are
+    # looked up on use, so that building the parser (every command does) does not import the lab.
+    if name == "SCENE_CHOICES":
+        return _scene_tables()[0]
+    if name == "SCENE_MODES":
+        return _scene_tables()[1]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _Choices:
+    """An argparse ``choices`` container filled from the scene registry when first used."""
+
+    def __init__(self, values):
+        self._values = values   # callable() -> tuple
+
+    def __contains__(self, item) -> bool:
+        return item in self._values()
+
+    def __iter__(self):
+        return iter(self._values())
+
+    def __len__(self) -> int:
+        return len(self._values())
+
+
+_SCENE_CHOICES = _Choices(lambda: _scene_tables()[0])
+_MODE_CHOICES = _Choices(lambda: tuple(m for modes in _scene_tables()[1].values() for m in modes))
 
 
 def register(subparsers) -> None:
     """Add the ``lab`` and ``demo`` subcommands."""
     p = subparsers.add_parser(
         "lab", help="open the interactive lab (pygame-ce window), or run a script headless",
-        description="The mini-project's four tasks as live scenes. Keys: 1-4 scenes, Tab mode, Space pause, "
+        description="The mini-project's tasks as live scenes. Keys: 1, 2, ... scenes, Tab mode, Space pause, "
                     "R reset, H help, S screenshot, P figure, Esc cancel, Q quit, W gravity, C your controller, "
                     "G compare ghost. With --headless the lab runs off-screen on a simulated clock "
                     "(deterministic). --controller FILE.py puts your own law in the loop (docs/your-code.md).")
-    p.add_argument("--scene", choices=SCENE_CHOICES, help="starting scene (default: follow, or the script's)")
+    # (A metavar, so that argparse does not list the choices, importing the scenes, while it builds the parser.)
+    p.add_argument("--scene", choices=_SCENE_CHOICES, metavar="SCENE",
+                   help="starting scene: %(choices)s (default: follow, or the script's)")
     p.add_argument("--headless", action="store_true", help="no window: SDL dummy driver and a simulated clock")
     p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md)")
     p.add_argument("--until", type=float, metavar="SECONDS", help="stop at this simulated time (s); "
@@ -53,8 +90,8 @@ def register(subparsers) -> None:
         "Each option sets the starting value of a live parameter. A parameter of a scene or mode other than the "
         "starting one (--force with --scene follow, say) takes effect when the lab switches to it; out-of-range "
         "values are clamped with a message.")
-    g.add_argument("--mode", choices=("kinematic", "dynamic", "location", "drag"),
-                   help="mode of the starting scene: kinematic|dynamic for follow, location|drag for spring")
+    g.add_argument("--mode", choices=_MODE_CHOICES, metavar="MODE",
+                   help="mode of the starting scene: %(choices)s (each belongs to one scene; Tab in the lab)")
     g.add_argument("--steps", type=int, metavar="N", help="kinematic follow: number of joint steps")
     g.add_argument("--path", choices=("joint", "line"),
                    help="dynamic follow: joint-space quintic (joint) or straight end-effector line (line)")
@@ -79,8 +116,8 @@ def register(subparsers) -> None:
         description="Runs the four scenes headless from built-in scripts and saves an animated GIF and a "
                     "final PNG of each.")
     d.add_argument("--out", metavar="DIR", default="demo", help="output directory (default: demo)")
-    d.add_argument("--tasks", metavar="LIST", default=",".join(SCENE_CHOICES),
-                   help="comma-separated subset of follow,wall,spring,workspace")
+    d.add_argument("--tasks", metavar="LIST", default=None,
+                   help="comma-separated subset of the lab's scenes (those of twolink lab --scene; default: all)")
     d.add_argument("--size", type=int, nargs=2, metavar=("W", "H"), default=(960, 600),
                    help="frame size in pixels (default 960 600)")
     d.add_argument("--gif-fps", type=float, default=15.0, metavar="N", help="GIF frame rate (default 15)")
@@ -183,8 +220,9 @@ def run_lab(args) -> int:
         settings.scene = script.scene
     if args.scene:
         settings.scene = args.scene
-    if args.mode is not None and args.mode not in SCENE_MODES.get(settings.scene, ()):
-        modes = SCENE_MODES.get(settings.scene)
+    scene_modes = _scene_tables()[1]
+    if args.mode is not None and args.mode not in scene_modes.get(settings.scene, ()):
+        modes = scene_modes.get(settings.scene)
         raise ValueError(f"--mode {args.mode} does not apply to the {settings.scene} scene the lab starts in "
                          + (f"(its modes are {' and '.join(modes)})" if modes else "(it has no modes)"))
     if not headless and not display_available():
@@ -192,7 +230,7 @@ def run_lab(args) -> int:
             _reject_for_the_demo(args)
             print("twolink lab: no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
                   "rendering the demo instead.")
-            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0, "--fallback-demo")
+            return _demo(args.fallback_demo, list(_scene_tables()[0]), (960, 600), 15.0, "--fallback-demo")
         raise ValueError("no display available (DISPLAY/WAYLAND_DISPLAY unset or SDL_VIDEODRIVER=dummy); "
                          "use --headless --script FILE.toml, or `twolink demo --out DIR`")
     _import_pygame()
@@ -211,7 +249,7 @@ def run_lab(args) -> int:
         if args.fallback_demo:
             _reject_for_the_demo(args)
             print(f"twolink lab: cannot open a window ({exc}); rendering the demo instead.")
-            return _demo(args.fallback_demo, list(SCENE_CHOICES), (960, 600), 15.0, "--fallback-demo")
+            return _demo(args.fallback_demo, list(_scene_tables()[0]), (960, 600), 15.0, "--fallback-demo")
         raise ValueError(f"cannot open a window: {exc}; use --headless or `twolink demo`") from None
     outputs = args.outputs
     shot_error = None
@@ -258,10 +296,14 @@ def _write_report(path, report) -> None:
 
 def run_demo(args) -> int:
     """Handler of ``twolink demo``."""
-    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
-    bad = [t for t in tasks if t not in SCENE_CHOICES]
+    scenes = _scene_tables()[0]
+    if args.tasks is None:
+        tasks = list(scenes)
+    else:
+        tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    bad = [t for t in tasks if t not in scenes]
     if bad or not tasks:
-        raise ValueError(f"--tasks must be a comma-separated subset of {','.join(SCENE_CHOICES)}, got {args.tasks!r}")
+        raise ValueError(f"--tasks must be a comma-separated subset of {','.join(scenes)}, got {args.tasks!r}")
     if not (640 <= args.size[0] <= 4000 and 420 <= args.size[1] <= 4000):
         raise ValueError(f"--size must be W in 640..4000 and H in 420..4000 px, got {args.size[0]} {args.size[1]}")
     if not (1.0 <= args.gif_fps <= 50.0):

@@ -1,19 +1,18 @@
-"""One scene per task of the mini-project: state and input handling, no drawing."""
+"""One scene per task of the mini-project: state and input handling, no drawing.
+
+Each scene module registers its class (:func:`.registry.register`); the
+imports below give the order of the tabs and of the keys 1, 2, 3, ... A new
+scene is a new module here plus its import line.
+"""
 
 from __future__ import annotations
 
 from .base import Frame, LabContext, Scene
-from .follow import FollowScene
+from .follow import FollowScene  # noqa: I001  (the import order is the scenes' order)
+from .registry import SCENE_CLASSES, register
 from .spring import SpringScene
 from .wall import WallScene
 from .workspace import WorkspaceScene
 
-SCENE_CLASSES = {
-    "follow": FollowScene,
-    "wall": WallScene,
-    "spring": SpringScene,
-    "workspace": WorkspaceScene,
-}
-
-__all__ = ["Frame", "LabContext", "Scene", "SCENE_CLASSES",
+__all__ = ["Frame", "LabContext", "Scene", "SCENE_CLASSES", "register",
            "FollowScene", "WallScene", "SpringScene", "WorkspaceScene"]

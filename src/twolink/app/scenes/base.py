@@ -20,13 +20,12 @@ import math
 import numpy as np
 
 from ...arm import Arm
-from ..settings import Settings
+from .handoff import Handoff
 
 Q_START = (math.radians(30.0), math.radians(60.0))   # a comfortable first pose
 HISTORY_PERIOD = 0.01    # s between samples kept for the P figure and the trail
 HISTORY_SECONDS = 10.0
 TRAIL_SECONDS = 2.0
-SLOW_NOTE_SECONDS = 3.0  # s: how long the readout shows your last call over its budget
 
 
 class LabContext:
@@ -42,8 +41,12 @@ class LabContext:
         Physics step (s).
     """
 
-    def __init__(self, settings: Settings | None = None, masses=(1.0, 1.0), dt: float = 1e-3):
-        self.settings = settings or Settings()
+    def __init__(self, settings=None, masses=(1.0, 1.0), dt: float = 1e-3):
+        if settings is None:
+            from ..settings import Settings  # (the settings derive their scene tables from the scenes)
+
+            settings = Settings()
+        self.settings = settings
         self.masses = (float(masses[0]), float(masses[1]))
         self.dt = float(dt)
         self.messages: list[tuple[float, str]] = []  # (sim time, text)
@@ -133,27 +136,90 @@ def file_label(label: str) -> str:
     return label.replace("\\", "/").rsplit("/", 1)[-1]
 
 
-class Scene:
-    """Base class: time keeping, history, trail and the default input handlers."""
+#: The columns of a history sample, in order, with their widths: ``t`` (s) is a scalar, the rest
+#: (2,) vectors: q (rad), qd (rad/s), tau (N m), the tip's error from the target, the force shown
+#: (N) and the compare ghost's tip error (m; NaN without a ghost).
+HISTORY_COLUMNS = (("t", 1), ("q", 2), ("qd", 2), ("tau", 2), ("ee_error", 2), ("force", 2),
+                   ("ghost_ee_error", 2))
 
-    name = ""
-    modes: tuple = ()
+
+def _slices(columns) -> dict:
+    out, at = {}, 0
+    for name, width in columns:
+        out[name] = at if width == 1 else slice(at, at + width)
+        at += width
+    return out
+
+
+HISTORY_SLICES = _slices(HISTORY_COLUMNS)   # name -> column (t) or slice of columns in a row
+HISTORY_WIDTH = sum(width for _, width in HISTORY_COLUMNS)
+
+
+class History:
+    """The last :data:`HISTORY_SECONDS` of samples, one row of :data:`HISTORY_COLUMNS` each."""
+
+    def __init__(self, seconds: float = HISTORY_SECONDS, period: float = HISTORY_PERIOD):
+        self.rows = collections.deque(maxlen=int(round(seconds / period)) + 1)
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def clear(self) -> None:
+        self.rows.clear()
+
+    def record(self, **values) -> None:
+        """Append one sample; ``values`` has exactly the names of :data:`HISTORY_COLUMNS`."""
+        row = np.empty(HISTORY_WIDTH)
+        for name, _ in HISTORY_COLUMNS:
+            row[HISTORY_SLICES[name]] = values.pop(name)
+        if values:
+            raise ValueError(f"history has no column {next(iter(values))!r}")
+        self.rows.append(row)
+
+    def arrays(self) -> dict:
+        """Each column over the samples: ``t`` (N,), the others (N, 2)."""
+        h = np.array(self.rows, dtype=float).reshape(-1, HISTORY_WIDTH)
+        return {name: h[:, HISTORY_SLICES[name]] for name, _ in HISTORY_COLUMNS}
+
+
+class Scene:
+    """Base class: time keeping, history, trail and the default input handlers.
+
+    The class attributes make the scene registry (:mod:`.registry`): every
+    table of scenes in the lab derives from them.
+    """
+
+    name = ""                   #: the scene's name (tabs, scripts, ``--scene``, reports)
+    modes: tuple = ()           #: its modes, switched with Tab (each mode belongs to one scene)
+    default_mode = ""           #: the mode it starts in
+    hint: tuple = ()            #: help overlay lines: what the mouse does here
+    panel_rows: tuple = ()      #: its own panel rows ``(parameter, index or None)``, above the common ones
+    user_capable = False        #: your controller can drive its arm (:class:`.handoff.Handoff`)
+    force_label = "force"
+
+    @classmethod
+    def row_enabled(cls, settings, name: str) -> bool:
+        """Whether the panel row ``name`` matters in the scene's current mode (else it is dimmed)."""
+        return True
+
+    @staticmethod
+    def demo_script():
+        """``(Script, until)`` of ``twolink demo`` for this scene."""
+        raise NotImplementedError
 
     def __init__(self, ctx: LabContext):
         self.ctx = ctx
         self.cursor = None
-        self.history = collections.deque(maxlen=int(round(HISTORY_SECONDS / HISTORY_PERIOD)) + 1)
+        self.history = History()
         self.trail = collections.deque(maxlen=int(round(TRAIL_SECONDS / HISTORY_PERIOD)))
         self._k = 0
         self._next_sample = 0
-        self.ghost = None          # Simulator of the compare ghost, or None
-        self._user_on = False      # your controller drives this scene's arm now
-        self._user_goal_key = None
+        self.handoff = Handoff(self)
         self.reset()
 
     # ----------------------------------------------------------- lifecycle
     @property
-    def settings(self) -> Settings:
+    def settings(self):
         return self.ctx.settings
 
     @property
@@ -170,9 +236,7 @@ class Scene:
         self._next_sample = self._period()
         self.history.clear()
         self.trail.clear()
-        self.ghost = None
-        self._user_on = False
-        self._user_goal_key = None
+        self.handoff.reset()
 
     def _period(self) -> int:
         """Steps between history samples."""
@@ -195,7 +259,7 @@ class Scene:
         step), never the zero a simulator holds before its first tick.
         """
         period = self._period()
-        self.sync_user()
+        self.handoff.sync()
         while n > 0:
             k = max(1, min(n, self._next_sample - self._k, self._steps_to_event()))
             self._physics(k)
@@ -214,11 +278,15 @@ class Scene:
         """Run ``k`` physics steps (scenes with dynamics override this)."""
 
     # ----------------------------------------------------------- your controller and the ghost
-    # Scenes that your controller can drive (follow, wall, spring) keep a Simulator ``self.sim`` whose
-    # ``controller`` is always the scene's own; while yours drives, it takes the controller's place for
-    # the steps only (:meth:`_step_sim`), and the scene's own is replanned from the arm's state when it
-    # takes over again (:meth:`_resume_builtin`).
-    user_capable = False
+    # Scenes your controller can drive (follow, wall, spring) keep a Simulator ``self.sim`` and their own
+    # controller ``self.own``; :class:`Handoff` gives the arm to yours and back, and runs the ghost.
+    own = None
+
+    def install(self, ctrl) -> None:
+        """Make ``ctrl`` the scene's own controller; it drives the arm unless yours has it."""
+        self.own = ctrl
+        if not self.handoff.on:
+            self.sim.controller = ctrl
 
     def user_goal(self):
         """``(target, force)`` for your controller now (m, N), or None where the scene's own drives."""
@@ -234,110 +302,16 @@ class Scene:
     @property
     def user_driving(self) -> bool:
         """Whether your controller drives the arm now."""
-        return self._user_on and self.ctx.user is not None
+        return self.handoff.driving
+
+    @property
+    def ghost(self):
+        """The compare ghost's Simulator (twolink's own controller), or None."""
+        return self.handoff.ghost
 
     def driver(self):
         """The controller that drives the arm now (yours or the scene's own)."""
-        return self.ctx.user if self.user_driving else self.sim.controller
-
-    def sync_user(self) -> None:
-        """Hand the arm to your controller or back, and pass it the scene's goal (called before each advance)."""
-        if not self.user_capable:
-            return
-        user = self.ctx.user
-        goal = self.user_goal() if (user is not None and self.settings.user) else None
-        sim = self.sim
-        if goal is None:
-            if self._user_on:
-                self._user_on = False
-                self.ghost = None
-                self._resume_builtin()
-            return
-        target, force = (np.asarray(v, dtype=float) for v in goal)
-        key = (target.tobytes(), force.tobytes())
-        if not self._user_on or self.ctx.user_owner is not self:
-            # Take over from the arm's state: your reset() runs there, the ghost starts there.
-            self._user_on = True
-            self.ctx.user_owner = self
-            user.set_goal(target=target, force=force)
-            user.reset(sim.arm, sim.t, sim.q, sim.qd)
-            self._user_goal_key = key
-            self._start_ghost(target, force)
-        elif key != self._user_goal_key:
-            self._user_goal_key = key
-            user.set_goal(target=target, force=force, arm=sim.arm, t=sim.t, q=sim.q, qd=sim.qd)
-            if self.ghost is not None:
-                g = self.ghost
-                g.controller = self._reference(target, force)
-                g.controller.reset(g.arm, g.t, g.q, g.qd)
-        if self.settings.compare and self.ghost is None:
-            self._start_ghost(target, force)
-        elif not self.settings.compare:
-            self.ghost = None
-
-    def user_reloaded(self) -> None:
-        """Your file was reloaded: its reset() runs from the arm's current state."""
-        if self.user_driving and self.ctx.user_owner is self:
-            sim = self.sim
-            self.ctx.user.reset(sim.arm, sim.t, sim.q, sim.qd)
-
-    def _start_ghost(self, target, force) -> None:
-        """The compare ghost: twolink's own controller from the arm's state now, in the same physics."""
-        from ...sim import Simulator
-
-        if not self.settings.compare:
-            self.ghost = None
-            return
-        sim = self.sim
-        self.ghost = Simulator(sim.arm, self._reference(target, force), q0=sim.q, qd0=sim.qd, dt=sim.dt,
-                               env=sim.env, t0=sim.t)
-
-    def _step_sim(self, k: int) -> None:
-        """``k`` steps of the arm (driven by yours or the scene's own controller) and of the ghost."""
-        sim = self.sim
-        if self.user_driving:
-            own, sim.controller = sim.controller, self.ctx.user
-            try:
-                sim.step(k)
-            finally:
-                sim.controller = own
-        else:
-            sim.step(k)
-        g = self.ghost
-        if g is not None:
-            g.arm, g.env = sim.arm, sim.env
-            g.step(k)
-
-    def user_readouts(self, st) -> tuple[list, tuple]:
-        """Readout lines and the lasting alert about your controller and the ghost."""
-        user = self.ctx.user
-        if not self.user_capable or user is None:
-            return [], ()
-        lines, alert = [], ()
-        if not self.user_driving:
-            why = "C: yours" if not self.settings.user else "this stage"
-            lines.append(("controller:", f"twolink's  ({why})"))
-            return lines, alert
-        state = "HOLDING (safe hold)" if user.failed else "running"
-        lines.append(("controller:", f"yours, {file_label(user.label)}  {state}"))
-        if user.failed and user.error:
-            alert = ("Your controller failed; the arm is in the safe hold (gravity compensation + damping).",
-                     *user.error.splitlines(), "Save the file to reload it.")
-        elif user.error:
-            alert = ("Your last save did not load; the version before it still drives the arm.",
-                     *user.error.splitlines())
-        recent = user.slow_at is not None and abs(self.sim.t - user.slow_at) < SLOW_NOTE_SECONDS
-        if user.slow and recent and not user.failed:
-            lines.append(("slow:", user.slow))
-        target = st.get("target")
-        g = self.ghost
-        if g is not None:
-            ee, gee = self.sim.arm.fk(self.sim.q), g.arm.fk(g.q)
-            lines.append(("ghost:", f"tips {np.hypot(*(ee - gee)) * 1e3:.1f} mm apart"))
-            if target is not None:
-                lines.append(("tracking error", f"yours {np.hypot(*(ee - target)) * 1e3:.1f} mm, "
-                                                f"twolink's {np.hypot(*(gee - target)) * 1e3:.1f} mm"))
-        return lines, alert
+        return self.ctx.user if self.user_driving else self.own
 
     def _steps_to_event(self) -> int:
         """Most steps to run before the scene needs control back (e.g. a phase change)."""
@@ -351,11 +325,9 @@ class Scene:
         target = st["target"]
         err = np.asarray(st["ee"]) - np.asarray(target) if target is not None else np.full(2, np.nan)
         force = st.get("force")
-        force = np.zeros(2) if force is None else np.asarray(force, dtype=float)
-        g = self.ghost
-        gerr = (np.asarray(g.arm.fk(g.q)) - np.asarray(target)) if g is not None and target is not None \
-            else np.full(2, np.nan)
-        self.history.append((self.t, *st["q"], *st["qd"], *st["torques"], *err, *force, *gerr))
+        self.history.record(t=self.t, q=st["q"], qd=st["qd"], tau=st["torques"], ee_error=err,
+                            force=0.0 if force is None else force,
+                            ghost_ee_error=self.handoff.ghost_error(target))
         self.trail.append(np.asarray(st["ee"], dtype=float).copy())
 
     def history_arrays(self) -> dict:
@@ -363,12 +335,7 @@ class Scene:
 
         ``ghost_ee_error`` is the compare ghost's tip error (NaN where there was no ghost).
         """
-        h = np.array(self.history, dtype=float).reshape(-1, 13)
-        return {"t": h[:, 0], "q": h[:, 1:3], "qd": h[:, 3:5], "tau": h[:, 5:7],
-                "ee_error": h[:, 7:9], "force": h[:, 9:11], "ghost_ee_error": h[:, 11:13],
-                "force_label": self.force_label}
-
-    force_label = "force"
+        return {**self.history.arrays(), "force_label": self.force_label}
 
     # ----------------------------------------------------------- input (world coordinates)
     def on_move(self, p) -> None:
@@ -428,21 +395,6 @@ class Scene:
         st = self.state()
         vals = [st["q"], st["qd"], st["ee"], st["torques"]]
         return all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals)
-
-    def user_report(self) -> dict:
-        """Your controller's part of the report (empty without one)."""
-        user = self.ctx.user
-        if not self.user_capable or user is None:
-            return {}
-        out = {"controller": "yours" if self.user_driving else "twolink", "user_failed": bool(user.failed),
-               "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads}
-        g = self.ghost
-        if g is not None:
-            out["ghost_q"] = np.asarray(g.q, float).tolist()
-            out["ghost_qd"] = np.asarray(g.qd, float).tolist()
-            out["ghost_ee"] = np.asarray(g.arm.fk(g.q), float).tolist()
-            out["ghost_t"] = float(g.t)
-        return out
 
     def _trail_array(self):
         if not self.settings.trail or len(self.trail) < 2:

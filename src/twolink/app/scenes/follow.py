@@ -8,20 +8,56 @@ joins it to that point.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .base import Q_START, Frame, Scene
+from .registry import register
 
 RETARGET_TOL = 1e-5   # m; smaller cursor moves do not replan
 
 
+@register
 class FollowScene(Scene):
     """Follow the cursor. Modes: ``kinematic`` (KinematicFollower) and ``dynamic`` (ComputedTorque)."""
 
     name = "follow"
     modes = ("kinematic", "dynamic")
+    default_mode = "dynamic"
+    hint = ("move the mouse: the arm follows; out of reach it goes to the closest point",)
+    panel_rows = (("mode", None), ("steps", None), ("path", None), ("tf", None))
     force_label = "force"
     user_capable = True
+
+    @classmethod
+    def row_enabled(cls, settings, name: str) -> bool:
+        if name == "steps":
+            return settings.follow_mode == "kinematic"
+        if name in ("tf", "path"):
+            return settings.follow_mode == "dynamic"
+        return True
+
+    @staticmethod
+    def demo_script():
+        """A loop that leaves the workspace, first with dynamics, then kinematic."""
+        from ..demo import eased, make_script, move_along
+        from ..script import Event
+
+        def loop(s):
+            a = 2.0 * math.pi * s
+            return (0.2 + 1.5 * math.cos(a), 0.5 + 1.1 * math.sin(2.0 * a) * 0.9)
+
+        ev = [Event(0.0, "set", {"mode": "dynamic", "tf": 0.6})]
+        ev += move_along(0.2, 5.0, loop, 40)
+        ev += [Event(5.2, "key", "tab"), Event(5.2, "set", {"steps": 25})]
+        ev += move_along(5.4, 7.8, eased((0.2 + 1.5, 0.5), (-0.6, 1.3)), 30)
+        ev += move_along(8.0, 9.0, eased((-0.6, 1.3), (1.3, 1.55)), 30)  # out of reach: the dashed line
+        return make_script("follow", ev), 10.5
+
+    def __init__(self, ctx):
+        self._line_blocked = False   # the last plan wanted a straight line and moved along a joint path
+        super().__init__(ctx)
 
     def reset(self) -> None:
         from ...sim import Simulator
@@ -67,11 +103,11 @@ class FollowScene(Scene):
         sim = self.sim
         sim.arm = self.arm
         ctrl = self._make_controller()
-        sim.controller = ctrl
+        self.install(ctrl)
         self._plan(lambda: ctrl.reset(sim.arm, sim.t, sim.q, sim.qd))
 
     def _retarget(self) -> None:
-        sim, ctrl = self.sim, self.sim.controller
+        sim, ctrl = self.sim, self.own
         if self.mode == "kinematic":
             ctrl.set_target(sim.arm, self.aim, sim.t, sim.q, sim.qd)
             return
@@ -79,7 +115,7 @@ class FollowScene(Scene):
 
     def _plan(self, plan) -> None:
         """Run ``plan()``; where a straight line cannot get there, plan a joint path instead and say so."""
-        ctrl = self.sim.controller
+        ctrl = self.own
         try:
             plan()
             self._line_blocked = False
@@ -93,7 +129,7 @@ class FollowScene(Scene):
             plan()
         finally:
             ctrl.path = self.settings.path
-        if not getattr(self, "_line_blocked", False):
+        if not self._line_blocked:
             text = str(reason)
             why = ("the target is out of reach" if "out of reach" in text else
                    "the line would leave the workspace" if "leaves the workspace" in text else
@@ -119,14 +155,14 @@ class FollowScene(Scene):
         if names & {"mode", "path", "l1", "l2", "base", "gravity", "use_limits", "q1", "q2", "angles"}:
             self._install_controller()
         elif names & {"tf", "steps"}:
-            ctrl = self.sim.controller
+            ctrl = self.own
             if self.mode == "kinematic":
                 ctrl.steps = int(self.settings.steps)
             if self.aim is not None:
                 self._retarget()
 
     def _physics(self, k: int) -> None:
-        self._step_sim(k)
+        self.handoff.step(k)
 
     # ------------------------------------------------------------ output
     def _torques(self):
@@ -138,11 +174,20 @@ class FollowScene(Scene):
 
     def state(self) -> dict:
         sim = self.sim
-        reached = getattr(sim.controller, "reached", None)
+        reached = getattr(self.own, "reached", None)
         if self.user_driving:
             reached = self.ctx.user.goal.target
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": self._torques(),
                 "target": None if self.aim is None else reached, "force": None}
+
+    def _own_readout(self) -> tuple[str, str]:
+        """The readout line of the scene's own controller."""
+        if self.mode == "kinematic":
+            return ("kinematic:", f"N = {self.settings.steps} steps of 20 ms; tau = static G(q)")
+        path = "straight line" if self.settings.path == "line" else "joint-space quintic"
+        if self.settings.path == "line" and self._line_blocked:
+            path = "joint-space quintic (no straight line to this target)"
+        return ("dynamic:", f"{path}, tf = {self.settings.tf:g} s, computed torque")
 
     def snapshot(self) -> Frame:
         sim = self.sim
@@ -151,16 +196,9 @@ class FollowScene(Scene):
         if self.cursor is not None and st["target"] is not None:
             if np.hypot(*(np.asarray(st["target"]) - self.cursor)) > 1e-6:
                 reach_line = (self.cursor, np.asarray(st["target"]))
-        readouts, alert = self.user_readouts(st)
-        if self.user_driving:
-            pass
-        elif self.mode == "kinematic":
-            readouts.append(("kinematic:", f"N = {self.settings.steps} steps of 20 ms; tau = static G(q)"))
-        else:
-            path = "straight line" if self.settings.path == "line" else "joint-space quintic"
-            if self.settings.path == "line" and getattr(self, "_line_blocked", False):
-                path = "joint-space quintic (no straight line to this target)"
-            readouts.append(("dynamic:", f"{path}, tf = {self.settings.tf:g} s, computed torque"))
+        readouts, alert = self.handoff.readouts(st)
+        if not self.user_driving:   # (while yours drives, the hand-off's controller line says it)
+            readouts.append(self._own_readout())
         if reach_line is not None:
             readouts.append(("out of reach by", f"{np.hypot(*(reach_line[0] - reach_line[1])):.3f} m"))
         instruction = ("Move the mouse: the arm follows the small circle.  Tab: kinematic / dynamic.")
@@ -168,9 +206,9 @@ class FollowScene(Scene):
                      ee=st["ee"], torques=np.asarray(st["torques"]), energy=sim.arm.energy(sim.q, sim.qd),
                      target=st["target"], cursor=self.cursor, reach_line=reach_line,
                      trail=self._trail_array(), instruction=instruction, readouts=readouts, alert=alert,
-                     ghost_q=None if self.ghost is None else self.ghost.q.copy())
+                     ghost_q=self.handoff.ghost_q())
 
     def report(self) -> dict:
         rep = super().report()
-        rep.update(self.user_report())
+        rep.update(self.handoff.report())
         return rep

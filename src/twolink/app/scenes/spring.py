@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Frame, Scene
+from .registry import register
 
 INSTRUCTIONS = {
     ("location", "spring"): "Click a target: the arm goes there, then springs back.  Right-click: equilibrium.",
@@ -27,13 +28,36 @@ INSTRUCTIONS = {
 }
 
 
+@register
 class SpringScene(Scene):
     """Impedance control to an equilibrium point, in location or drag mode."""
 
     name = "spring"
     modes = ("location", "drag")
+    default_mode = "location"
+    hint = ("location: click a target; drag: click to grab, click to release;", "right-click sets the equilibrium")
+    panel_rows = (("mode", None), ("k", None), ("b", None), ("rest", 0), ("rest", 1), ("tf", None))
     force_label = "spring force"
     user_capable = True
+
+    @classmethod
+    def row_enabled(cls, settings, name: str) -> bool:
+        return name != "tf" or settings.spring_mode == "location"
+
+    @staticmethod
+    def demo_script():
+        """A location click and recoil, then drag and release, then a new equilibrium."""
+        from ..demo import eased, make_script, move_along
+        from ..script import Event
+
+        ev = [Event(0.0, "set", {"k": 400.0, "b": 12.0, "rest": [0.9, 0.5], "tf": 0.8, "mode": "location"})]
+        ev += [Event(0.5, "move", (0.3, 1.3)), Event(0.6, "click", (0.3, 1.3))]
+        ev += [Event(3.6, "key", "tab")]                                  # drag mode
+        ev += [Event(3.8, "move", (0.9, 0.5)), Event(3.9, "click", (0.9, 0.5))]
+        ev += move_along(4.0, 5.6, eased((0.9, 0.5), (1.45, -0.35)), 40)
+        ev += [Event(5.8, "click", (1.45, -0.35))]                        # let go
+        ev += [Event(8.0, "right_click", (0.5, 0.9))]                     # new equilibrium
+        return make_script("spring", ev), 10.5
 
     def reset(self) -> None:
         from ...sim import Simulator
@@ -67,7 +91,7 @@ class SpringScene(Scene):
 
     @property
     def phase(self) -> str:
-        return self.sim.controller.phase
+        return self.own.phase
 
     def _install(self) -> None:
         """A fresh Impedance controller in its spring phase, started from the current state."""
@@ -76,14 +100,14 @@ class SpringScene(Scene):
         s, sim = self.settings, self.sim
         sim.arm = self.arm
         ctrl = Impedance(k=s.k, b=s.b, rest=self.rest, tf=s.tf, joint_limits=self.ctx.limits())
-        sim.controller = ctrl
+        self.install(ctrl)
         ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
 
     # ------------------------------------------------------------ input
     def on_move(self, p) -> None:
         super().on_move(p)
         if self.phase == "drag" and not self.user_driving:
-            self.sim.controller.drag(self.cursor)
+            self.own.drag(self.cursor)
 
     def on_click(self, p) -> None:
         super().on_click(p)
@@ -91,7 +115,7 @@ class SpringScene(Scene):
             self.ctx.message("spring: your controller drives the arm to the equilibrium; right-click moves it "
                              "(C: twolink's own)")
             return
-        sim, ctrl = self.sim, self.sim.controller
+        sim, ctrl = self.sim, self.own
         if self.mode == "location":
             ctrl.move_to(sim.arm, self.cursor, sim.t, sim.q, sim.qd, tf=self.settings.tf)
         elif self.phase == "drag":
@@ -103,22 +127,22 @@ class SpringScene(Scene):
         super().on_right_click(p)
         for msg in self.settings.set("rest", list(self.cursor)):
             self.ctx.message(msg)
-        self.sim.controller.rest = self.rest.copy()
+        self.own.rest = self.rest.copy()
         self.ctx.message(f"spring: equilibrium at ({self.rest[0]:.3f}, {self.rest[1]:.3f}) m")
 
     def on_cancel(self) -> None:
         if self.phase in ("move", "drag"):
-            self.sim.controller.release()
+            self.own.release()
             self.ctx.message("spring: let go")
 
     def on_settings_changed(self, names: set) -> None:
-        ctrl = self.sim.controller
+        ctrl = self.own
         if names & {"l1", "l2", "base", "gravity", "mode", "use_limits", "q1", "q2", "angles"}:
             self._install()     # back to the spring phase with the new arm or mode
             return
         if names & {"k", "b"}:
             ctrl.set_gains(k=self.settings.k, b=self.settings.b)
-            if self.ghost is not None:
+            if self.ghost is not None:   # the ghost runs twolink's own for the same goal: the same gains
                 self.ghost.controller.set_gains(k=self.settings.k, b=self.settings.b)
         if "rest" in names:
             ctrl.rest = self.rest.copy()
@@ -126,12 +150,12 @@ class SpringScene(Scene):
             ctrl.tf = np.asarray(self.settings.tf, float)
 
     def _physics(self, k: int) -> None:
-        self._step_sim(k)
+        self.handoff.step(k)
 
     # ------------------------------------------------------------ output
     def spring_force(self) -> np.ndarray | None:
         """Force of the virtual spring (or, while dragging, of the drag coupling) on the end effector (N)."""
-        sim, ctrl = self.sim, self.sim.controller
+        sim, ctrl = self.sim, self.own
         if self.phase == "move":
             return None
         ee = sim.arm.fk(sim.q)
@@ -146,11 +170,11 @@ class SpringScene(Scene):
         """While dragging: the spring's pull ``K (rest - ee)`` that takes over on release (N); else None."""
         if self.phase != "drag":
             return None
-        ctrl = self.sim.controller
+        ctrl = self.own
         return np.asarray(ctrl.K @ (self.rest - self.sim.arm.fk(self.sim.q)), float).reshape(2)
 
     def state(self) -> dict:
-        sim, ctrl = self.sim, self.sim.controller
+        sim, ctrl = self.sim, self.own
         if self.phase == "move":
             target = getattr(ctrl, "reached", ctrl.location)
         elif self.phase == "drag":
@@ -169,12 +193,12 @@ class SpringScene(Scene):
         rep.update(rest=self.rest.tolist(), phase=self.phase, k=self.settings.k, b=self.settings.b,
                    spring_force=None if f is None else f.tolist(),
                    release_pull=None if pull is None else pull.tolist())
-        rep.update(self.user_report())
+        rep.update(self.handoff.report())
         return rep
 
     def _damping_ratio(self):
         """The controller's damping-ratio estimate, recomputed only when k, b, rest or the arm change."""
-        ctrl = self.sim.controller
+        ctrl = self.own
         key = (self.sim.arm, ctrl.k.tobytes(), ctrl.b.tobytes(), np.asarray(ctrl.rest, float).tobytes())
         if getattr(self, "_zeta_key", None) != key:
             try:
@@ -192,7 +216,7 @@ class SpringScene(Scene):
         zeta = self._damping_ratio()
         if zeta is not None:
             readouts.append(("damping ratio", f"{zeta:.2f} (at the equilibrium)"))
-        extra, alert = self.user_readouts(st)
+        extra, alert = self.handoff.readouts(st)
         readouts += extra
         pull = self.release_pull()
         if pull is not None:
@@ -207,4 +231,4 @@ class SpringScene(Scene):
                      grabbed=phase == "drag", trail=self._trail_array(), readouts=readouts, alert=alert,
                      instruction=("Your controller drives the arm to the equilibrium.  Right-click moves it."
                                   if self.user_driving else INSTRUCTIONS[key]),
-                     ghost_q=None if self.ghost is None else self.ghost.q.copy())
+                     ghost_q=self.handoff.ghost_q())

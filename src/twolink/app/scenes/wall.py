@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Q_START, Frame, Scene
+from .registry import register
 
 MIN_WALL = 0.02   # m; shorter walls are treated as "two clicks on one spot"
 
@@ -37,12 +38,32 @@ PUSH_INSTRUCTIONS = {
 }
 
 
+@register
 class WallScene(Scene):
     """Wall placement and force control."""
 
     name = "wall"
+    hint = ("click 1 stops the arm, 2 and 3 place the wall, 4 picks the point, 5 starts over",)
+    panel_rows = (("tf", None), ("force", None))
     force_label = "contact force"
     user_capable = True
+
+    @staticmethod
+    def demo_script():
+        """Stop the arm, place a slanted wall, pick a point, push; then raise F."""
+        from ..demo import eased, make_script, move_along
+        from ..script import Event
+
+        ev = move_along(0.0, 1.2, eased((0.9, 1.0), (1.1, 0.4)), 30)
+        ev += [Event(1.4, "click", (1.1, 0.4))]                         # click 1: stop
+        ev += move_along(1.5, 2.2, eased((1.1, 0.4), (1.45, -0.5)), 30)
+        ev += [Event(2.3, "click", (1.45, -0.5))]                       # click 2: first end
+        ev += move_along(2.4, 3.4, eased((1.45, -0.5), (0.85, 1.25)), 30)     # live preview
+        ev += [Event(3.5, "click", (0.85, 1.25))]                       # click 3: second end
+        ev += move_along(3.6, 4.3, eased((0.85, 1.25), (1.05, 0.55)), 30)     # projected point preview
+        ev += [Event(4.4, "click", (1.05, 0.55))]                       # click 4: push
+        ev += [Event(7.5, "set", {"force": 40.0})]
+        return make_script("wall", ev), 10.0
 
     def reset(self) -> None:
         from ...sim import Simulator
@@ -53,6 +74,7 @@ class WallScene(Scene):
         self.b = None
         self.point = None
         self.push = None
+        self._point_clicked = None   # click 4 before its projection onto the wall
         self.sim = Simulator(self.arm, None, q0=Q_START, dt=self.ctx.dt)
         self._hold()
 
@@ -95,7 +117,7 @@ class WallScene(Scene):
         sim = self.sim
         sim.arm = self.arm
         ctrl = ComputedTorque(target=target, tf=self.settings.tf, joint_limits=self.ctx.limits())
-        sim.controller = ctrl
+        self.install(ctrl)
         ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
 
     def _hold(self) -> None:
@@ -105,7 +127,7 @@ class WallScene(Scene):
         sim = self.sim
         sim.arm = self.arm
         ctrl = ComputedTorque(q_goal=sim.q.copy(), tf=0.2)
-        sim.controller = ctrl
+        self.install(ctrl)
         ctrl.reset(sim.arm, sim.t, sim.q, sim.qd)
 
     def _start_push(self) -> bool:
@@ -122,7 +144,7 @@ class WallScene(Scene):
             self.ctx.message(f"wall: {exc}")
             return False
         sim.env = env
-        sim.controller = ctrl
+        self.install(ctrl)
         self.push = ctrl
         return True
 
@@ -130,7 +152,7 @@ class WallScene(Scene):
     def on_move(self, p) -> None:
         super().on_move(p)
         if self.stage == 0:
-            ctrl = self.sim.controller
+            ctrl = self.own
             if getattr(ctrl, "q_goal_given", None) is not None:
                 self._follow_or_hold(self.cursor)
             else:
@@ -228,7 +250,7 @@ class WallScene(Scene):
         return abs(rel[0] * u[1] - rel[1] * u[0]) < 1e-6
 
     def _physics(self, k: int) -> None:
-        self._step_sim(k)
+        self.handoff.step(k)
 
     # ------------------------------------------------------------ output
     def state(self) -> dict:
@@ -237,7 +259,7 @@ class WallScene(Scene):
         if self.stage == 4:
             target = self.point
         elif self.stage == 0 and self.cursor is not None:
-            target = getattr(sim.controller, "reached", None)
+            target = getattr(self.own, "reached", None)
             if self.user_driving:
                 target = self.ctx.user.goal.target
         return {"q": sim.q, "qd": sim.qd, "ee": sim.arm.fk(sim.q), "torques": sim.tau, "target": target,
@@ -258,7 +280,7 @@ class WallScene(Scene):
             rep["normal_force"] = float(np.dot(sim.f_contact, n))
         rep["force_setpoint"] = self.settings.force
         rep["phase"] = getattr(self.driver(), "phase", "")
-        rep.update(self.user_report())
+        rep.update(self.handoff.report())
         return rep
 
     def snapshot(self) -> Frame:
@@ -271,9 +293,9 @@ class WallScene(Scene):
             projected = self._project(self.cursor)
         arrow = None
         f = np.asarray(sim.f_contact, float)
-        phase = getattr(sim.controller, "phase", "")
+        phase = getattr(self.own, "phase", "")
         readouts = [("clicks", f"{self.stage} of 4  (controller: {phase})")]
-        extra, alert = self.user_readouts(st)
+        extra, alert = self.handoff.readouts(st)
         if self.user_driving:
             phase = "yours"
             readouts = [("clicks", f"{self.stage} of 4")]
@@ -293,6 +315,6 @@ class WallScene(Scene):
                      wall_points=tuple(p for p in (self.a,) if p is not None and self.b is None),
                      projected=projected, contact_point=self.point if self.stage == 4 else None,
                      trail=self._trail_array(), readouts=readouts, alert=alert,
-                     ghost_q=None if self.ghost is None else self.ghost.q.copy(),
+                     ghost_q=self.handoff.ghost_q(),
                      instruction=PUSH_INSTRUCTIONS.get(phase, INSTRUCTIONS[4]) if self.stage == 4
                      else INSTRUCTIONS[self.stage])

@@ -13,15 +13,37 @@ import math
 import numpy as np
 
 from .base import Q_START, Frame, Scene
+from .registry import register
 
 MAX_POINTS = 250_000   # more would only slow the drawing; the sweep is thinned beyond this
 
 
+@register
 class WorkspaceScene(Scene):
     """Swept points and exact boundary for the current limits and angle convention."""
 
     name = "workspace"
+    hint = ("swept points and exact boundary for the joint ranges; the arm follows the mouse",)
+    panel_rows = (("dq1", None), ("dq2", None), ("q1", 0), ("q1", 1), ("q2", 0), ("q2", 1), ("angles", None))
     force_label = "force"
+
+    @staticmethod
+    def demo_script():
+        """The mini-project's limits, then edits of the ranges, steps and convention."""
+        from ..demo import eased, make_script, move_along
+        from ..script import Event
+
+        def circle(s):
+            a = 2.0 * math.pi * s
+            return (0.1 + 1.9 * math.cos(a), 0.6 + 1.2 * math.sin(a))
+
+        ev = [Event(0.0, "set", {"q1": [35, 145], "q2": [35, 145], "angles": "absolute", "dq1": 2, "dq2": 2})]
+        ev += move_along(0.1, 4.0, circle, 30)
+        ev += [Event(2.0, "set", {"dq1": 5, "dq2": 5})]
+        ev += [Event(3.0, "set", {"angles": "relative", "q2": [-150, 150], "q1": [0, 180]})]
+        ev += [Event(4.5, "set", {"l2": 0.9})]
+        ev += move_along(4.6, 6.5, eased((2.0, 0.6), (-1.2, 1.0)), 30)
+        return make_script("workspace", ev), 7.5
 
     def reset(self) -> None:
         super().reset()
