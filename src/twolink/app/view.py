@@ -134,16 +134,6 @@ class View:
         """Screen length (px) of a world length (m)."""
         return np.asarray(length, dtype=float) * self.scale
 
-    def m_from_px(self, length):
-        """World length (m) of a screen length (px)."""
-        return np.asarray(length, dtype=float) / self.scale
-
-    def contains_screen(self, p_screen) -> bool:
-        """Whether a pixel position lies inside the viewport."""
-        left, top, width, height = self.viewport
-        x, y = p_screen
-        return left <= x < left + width and top <= y < top + height
-
     def world_bounds(self):
         """World rectangle shown by the viewport: ``(xmin, ymin, xmax, ymax)`` (m)."""
         left, top, width, height = self.viewport

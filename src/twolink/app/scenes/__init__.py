@@ -8,11 +8,15 @@ scene is a new module here plus its import line.
 from __future__ import annotations
 
 from .base import Frame, LabContext, Scene
-from .follow import FollowScene  # noqa: I001  (the import order is the scenes' order)
 from .registry import SCENE_CLASSES, register
-from .spring import SpringScene
+
+# The order of these imports is the order of the tabs and of the keys 1, 2, 3, ...
+# isort: off
+from .follow import FollowScene
 from .wall import WallScene
+from .spring import SpringScene
 from .workspace import WorkspaceScene
+# isort: on
 
 __all__ = ["Frame", "LabContext", "Scene", "SCENE_CLASSES", "register",
            "FollowScene", "WallScene", "SpringScene", "WorkspaceScene"]
