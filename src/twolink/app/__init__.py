@@ -1,11 +1,12 @@
 """The interactive lab: the mini-project's four tasks as pygame-ce scenes.
 
 This is the only package of twolink that imports pygame, and even here only
-the modules that draw or open a window do (:mod:`.draw`, :mod:`.hud`,
-:mod:`.app`). The world/screen conversion (:mod:`.view`), the fixed-step
-loop (:mod:`.loop`), the scenes (:mod:`.scenes`), the settings
-(:mod:`.settings`), the key bindings (:mod:`.keys`) and the script format
-(:mod:`.script`) are plain Python, so they can be tested without a display.
+the modules that draw or open a window do (:mod:`.draw`, :mod:`.hud`, and
+:mod:`.app` with its window and renderer). The world/screen conversion
+(:mod:`.view`), the fixed-step loop (:mod:`.loop`), the scenes and their
+registry (:mod:`.scenes`), the settings (:mod:`.settings`), the key bindings
+(:mod:`.keys`) and the script format (:mod:`.script`) are plain Python, so
+they can be tested without a display.
 
 Physics and control come from :mod:`twolink.sim` and :mod:`twolink.control`;
 the scenes only read their state and forward the user's input to them.

@@ -1,4 +1,8 @@
-"""What every scene shares: the context, the frame handed to the drawer, history.
+"""What every scene shares: the context, the frame handed to the drawer, the history, the base class.
+
+The class attributes of :class:`Scene` (name, modes, hint, panel rows, demo
+script) are what the scene registry (:mod:`.registry`) holds; the hand-off
+to your controller is :class:`.handoff.Handoff`.
 
 A scene holds state and handles input in *world* coordinates; it never draws
 and never imports pygame. The app turns mouse and key events into calls of
