@@ -81,7 +81,8 @@ def test_goal_is_read_only_and_carries_params_and_the_sensed_force():
     ("def torque(t, q, qd, goal, arm):\n    return [1.0, 2.0, 3.0]\n", "shape (3,), expected (2,)"),
     ("def torque(t, q, qd, goal, arm):\n    return 'up'\n", "not two numbers"),
     ("def torque(t, q, qd, goal, arm):\n    while True:\n        pass\n", "did not return within 0.05 s"),
-    ("import time\ndef torque(t, q, qd, goal, arm):\n    time.sleep(60)\n", "did not return within 0.05 s"),
+    # a sleep: the wall-time limit (4 x the CPU-time one) ends the worker, however loaded the machine is
+    ("import time\ndef torque(t, q, qd, goal, arm):\n    time.sleep(60)\n", "did not return within 0.2 s"),
 ])
 def test_a_broken_law_falls_back_to_the_safe_hold_and_says_where(tmp_path, body, words):
     path = _write(tmp_path / "mine.py", body)
@@ -140,7 +141,7 @@ def test_hot_reload_takes_effect_with_the_state_continuous(tmp_path):
         """)
     import os
     os.utime(path, ns=(time.time_ns() + 10**9, time.time_ns() + 10**9))
-    assert ctrl.changed_on_disk() and ctrl.reload() and not ctrl.changed_on_disk()
+    assert ctrl.changed_on_disk() and ctrl.reload(wait=60) and not ctrl.changed_on_disk()
     assert ctrl.params == {"kp": 80.0, "kd": 40.0}           # the live value kept, the new one defaulted
     np.testing.assert_array_equal(sim.q, before[0])           # reloading does not touch the state
     tau = ctrl.torque(ARM, sim.t, sim.q, sim.qd, sim.f_contact, sim.dt)
@@ -149,7 +150,7 @@ def test_hot_reload_takes_effect_with_the_state_continuous(tmp_path):
     # A broken save keeps the last good law running and says why.
     _write(path, "def torque(t, q, qd, goal, arm)\n    return q\n")
     os.utime(path, ns=(time.time_ns() + 2 * 10**9, time.time_ns() + 2 * 10**9))
-    assert ctrl.reload() is False and "syntax error" in ctrl.error and not ctrl.failed
+    assert ctrl.reload(wait=60) is False and "syntax error" in ctrl.error and not ctrl.failed
     np.testing.assert_allclose(ctrl.torque(ARM, sim.t, sim.q, sim.qd, sim.f_contact, sim.dt), expected, rtol=1e-14)
 
 
@@ -161,7 +162,7 @@ def test_a_failed_law_resumes_after_a_good_reload(tmp_path):
     _write(path, "def torque(t, q, qd, goal, arm):\n    return arm.gravity(q) + 1.0\n")
     import os
     os.utime(path, ns=(time.time_ns() + 10**9,) * 2)
-    assert ctrl.reload() and not ctrl.failed and ctrl.error is None and "reloaded mine.py" in ctrl.messages[-1]
+    assert ctrl.reload(wait=60) and not ctrl.failed and ctrl.error is None and "reloaded mine.py" in ctrl.messages[-1]
     np.testing.assert_allclose(ctrl.torque(ARM, 0.0, np.zeros(2), np.zeros(2), np.zeros(2), 1e-3),
                                ARM.gravity(np.zeros(2)) + 1.0)
 
@@ -185,7 +186,6 @@ def test_class_form_and_selection_by_name(tmp_path):
             return np.zeros(2)
         """)
     ctrl = UserController(str(path))
-    assert ctrl._instance.gain == 3.0
     res = simulate(ARM, ctrl, q0=Q0, qd0=(0.5, 0.0), duration=2.0)
     assert ctrl.error is None
     k = 700   # the law ran as written: G(q) - gain qd, with gain from PARAMS

@@ -59,14 +59,13 @@ def _write(path: Path, body: str) -> Path:
 def calls(monkeypatch):
     """The times at which the user's ``torque`` of each file was called, by file name."""
     seen: dict = {}
-    real = user_module.call_limited
+    real = user_module.UserController._torque_worker    # a file's law runs in its worker process
 
-    def counting(fn, *args, **kwargs):
-        if fn.__name__ == "torque":
-            seen.setdefault(Path(fn.__code__.co_filename).name, []).append(float(args[0]))
-        return real(fn, *args, **kwargs)
+    def counting(self, arm, t, *args):
+        seen.setdefault(Path(self.path).name, []).append(float(t))
+        return real(self, arm, t, *args)
 
-    monkeypatch.setattr(user_module, "call_limited", counting)
+    monkeypatch.setattr(user_module.UserController, "_torque_worker", counting)
     return seen
 
 
@@ -216,7 +215,7 @@ def test_a_nan_torque_and_a_reload_that_fixes_it(tmp_path):
     def save(body):
         def edit(s):
             _write(tmp_path / f"{'fast' if s is fast else 'ref'}.py", body)
-            assert s.controller.reload() is True
+            assert s.controller.reload(wait=60) is True
         return edit
 
     _drive(fast, ref, [save(FORCE_LAW.replace("return (", "return float('nan') * ("))] + CHUNKS)

@@ -33,18 +33,30 @@ import traceback
 import types
 from pathlib import Path
 
-__all__ = ["UserCodeError", "UserTimeout", "UserFrame", "load_file", "user_frames", "describe", "call_limited",
-           "timer_available", "WALL_FACTOR"]
+__all__ = ["UserCodeError", "UserTimeout", "UserValueError", "UserFrame", "load_file", "user_frames", "describe",
+           "call_limited", "as_real", "resolve_path", "timer_available", "WALL_FACTOR"]
 
-WALL_FACTOR = 10.0   # a call may wait (sleep, block) this many times its CPU-time limit
+WALL_FACTOR = 4.0    # a call may wait (sleep, block) this many times its CPU-time limit
+REFIRE = 0.05        # s: after a time-out the timers fire again this often until the call returns
 
 
 class UserCodeError(ValueError):
     """A user's file cannot be used: missing, not Python, a syntax error, an error at import, nothing to run."""
 
 
-class UserTimeout(Exception):
-    """Raised inside a user's call that ran past its time limit."""
+class UserTimeout(BaseException):
+    """Raised inside a user's call that ran past its time limit.
+
+    A BaseException, like KeyboardInterrupt, so that ``except Exception:`` in the
+    user's code does not swallow it; the timer fires again every
+    :data:`REFIRE` seconds until the call returns, so a loop around a bare
+    ``except:`` is interrupted again and again (code from a file runs in a
+    worker process instead, which is simply ended: :mod:`twolink.worker`).
+    """
+
+
+class UserValueError(ValueError):
+    """A value the user's code returned is not what twolink asked for (the message names its type)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,7 +73,8 @@ class UserFrame:
         return f"{where}: {self.code}" if self.code else where
 
 
-def _resolve(path) -> Path:
+def resolve_path(path) -> Path:
+    """The user's ``.py`` file as an absolute path; UserCodeError if it is missing, a folder or not ``.py``."""
     p = Path(path).expanduser()
     if str(path) == "":
         raise UserCodeError("the file name is empty")
@@ -96,7 +109,7 @@ def load_file(path, *, module_name: str | None = None) -> types.ModuleType:
         ``FILE:LINE: syntax error: ...``), or raises while it is imported (the message
         names the error and the line of the user's file it came from).
     """
-    p = _resolve(path)
+    p = resolve_path(path)
     try:
         source = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -188,7 +201,9 @@ def call_limited(fn, *args, timeout: float | None = None, **kwargs):
     ``timeout`` seconds of computing (so ``while True: pass`` in the user's code ends
     however busy the machine is), and one of wall time, which fires after
     ``WALL_FACTOR`` times as long (so a call that sleeps or waits ends too). Their
-    handlers raise inside the call, the way pytest-timeout does it. Without timers
+    handlers raise :class:`UserTimeout` (a BaseException) inside the call, the way
+    pytest-timeout does it, and fire again every :data:`REFIRE` seconds until the
+    call returns; a call that swallowed one still counts as timed out. Without timers
     (Windows, or not on the main thread) the call simply runs to completion.
 
     Parameters
@@ -201,17 +216,121 @@ def call_limited(fn, *args, timeout: float | None = None, **kwargs):
         return fn(*args, **kwargs)
     limit = max(float(timeout), 1e-4)
 
+    fired = []
+
     def on_timer(signum, _frame):
         kind = "of computing" if signum == signal.SIGPROF else "of waiting"
+        fired.append(kind)
         raise UserTimeout(f"the call did not return within {timeout:g} s {kind}")
 
     previous = signal.signal(signal.SIGPROF, on_timer), signal.signal(signal.SIGALRM, on_timer)
-    signal.setitimer(signal.ITIMER_PROF, limit)
-    signal.setitimer(signal.ITIMER_REAL, WALL_FACTOR * limit)
+    signal.setitimer(signal.ITIMER_PROF, limit, REFIRE)
+    signal.setitimer(signal.ITIMER_REAL, WALL_FACTOR * limit, REFIRE)
     try:
-        return fn(*args, **kwargs)
+        out = fn(*args, **kwargs)
+        if fired:   # the user's code caught the time-out and returned anyway: it still timed out
+            raise UserTimeout(f"the call did not return within {timeout:g} s {fired[0]}")
+        return out
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0.0)
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGPROF, previous[0])
         signal.signal(signal.SIGALRM, previous[1])
+
+
+_REAL_SCALARS = (int, float)
+
+
+def _kind_of(value) -> str | None:
+    """Why ``value`` is not a real number or a (nested) sequence of them, in words, or None if it is."""
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
+        return "bool"
+    if isinstance(value, (_REAL_SCALARS + (np.integer, np.floating))):
+        return None
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "iuf":
+            return None
+        if value.dtype.kind == "O":
+            for item in value.flat:
+                bad = _kind_of(item)
+                if bad is not None:
+                    return f"array holding {bad}"
+            return None
+        return f"array of {value.dtype.name}"
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            bad = _kind_of(item)
+            if bad is not None:
+                return f"{type(value).__name__} holding {bad}"
+        return None
+    return type(value).__name__
+
+
+def as_real(value, shape: tuple, what: str, unit: str = ""):
+    """``value`` as a float array of ``shape``, refusing anything but real, finite numbers.
+
+    ``bool``, ``complex``, ``str``, ``None`` and other objects are refused by their type
+    (nothing is converted silently: ``[True, False]`` is not a torque, ``"14.7"`` is not a
+    number); an object with ``__array__`` (a tensor, say) is converted, and a conversion
+    that raises is reported as such. A shape of ``()`` also takes shape (1,) or (1, 1).
+
+    Parameters
+    ----------
+    value : object
+        What the user's code returned.
+    shape : tuple of int
+    what : str
+        Who returned it, for the message: ``"torque()"``.
+    unit : str
+        The unit named in the message, e.g. ``"N m"``.
+
+    Raises
+    ------
+    UserValueError
+        With a one-line message naming the value's type (and its value, shortened).
+    """
+    import numpy as np
+
+    want = f"{'two' if shape == (2,) else 'real'} numbers" + (f" ({unit})" if unit else "")
+    bad = _kind_of(value)
+    plain = isinstance(value, (np.generic, np.ndarray, list, tuple)) or type(value).__module__ == "builtins"
+    if bad is not None and plain:
+        raise UserValueError(f"{what} returned {_short(bad, value)}, not {want}")
+    if bad is not None:   # some other object: numpy's conversion (it may be a tensor), refused on any error
+        try:
+            arr = np.asarray(value)
+        except Exception as exc:  # the user's __array__ / __float__ / __len__ raised
+            raise UserValueError(f"{what} returned an object of type {bad} that cannot be read as numbers "
+                                 f"({type(exc).__name__}: {' '.join(str(exc).split())[:80]})") from None
+        if arr.dtype.kind not in "iuf":
+            raise UserValueError(f"{what} returned an object of type {bad} ({arr.dtype.name} when converted), "
+                                 f"not {want}")
+        value = arr
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:   # ragged lists, ints beyond float range
+        raise UserValueError(f"{what} returned {_short(type(value).__name__, value)}, not {want} "
+                             f"({' '.join(str(exc).split())[:80]})") from None
+    if arr.shape != shape:
+        if shape == () and arr.shape in ((1,), (1, 1)):
+            arr = arr.reshape(())
+        else:
+            expected = shape if shape else "a number"
+            raise UserValueError(f"{what} returned shape {arr.shape}, expected {expected}"
+                                 + (f": {want}" if shape == (2,) else ""))
+    if not np.all(np.isfinite(arr)):
+        raise UserValueError(f"{what} returned {arr.tolist()} (not finite)")
+    return arr
+
+
+def _short(kind: str, value) -> str:
+    try:
+        text = repr(value)
+    except Exception:  # the user's __repr__
+        text = "?"
+    text = " ".join(text.split())
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{kind} {text}"

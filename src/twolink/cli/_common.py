@@ -347,7 +347,25 @@ def parse_sets(items) -> dict:
 
 
 def load_user_controller(source, sets, strict: bool, period=None):
-    """Your controller from ``--controller`` with the ``--set`` values (errors are ValueErrors: exit 2)."""
+    """Your controller from ``--controller`` with the ``--set`` values (errors are ValueErrors: exit 2).
+
+    What your code prints goes to stderr, each line prefixed with your file's name, never into
+    twolink's own output (which may be JSON).
+    """
     from ..control.user import UserController
 
-    return UserController(source, params=parse_sets(sets), strict=strict, period=period)
+    return UserController(source, params=parse_sets(sets), strict=strict, period=period,
+                          on_output=echo_user_output(source))
+
+
+def echo_user_output(source):
+    """A callback that writes a line the user's code printed to stderr as ``FILE.py: line``."""
+    import os
+    import sys
+
+    name = os.path.basename(str(source).rsplit(":", 1)[0] if str(source).count(":") else str(source))
+
+    def echo(line):
+        print(f"{name}: {line}", file=sys.stderr, flush=True)
+
+    return echo

@@ -117,8 +117,8 @@ def register(subparsers) -> None:
     c.add_argument("--wall", type=float, nargs=4, metavar=("AX", "AY", "BX", "BY"),
                    help="a wall between A and B (m); goal.force is then F along its normal, into the wall")
     c.add_argument("--force", type=float, metavar="F", help="with --wall: the push F (N), > 0")
-    c.add_argument("--tf", type=float, default=1.0, metavar="S",
-                   help="--compare: motion time of twolink's own controller (s, default 1.0)")
+    c.add_argument("--tf", type=float, default=None, metavar="S",
+                   help="with --compare: motion time of twolink's own controller (s, default 1.0)")
     _add_start(c)
     add_sim_args(c)
     add_arm_args(c)
@@ -357,13 +357,30 @@ def _metrics(arm, res, target, wall_normal=None) -> dict:
     return out
 
 
-def run_custom(args) -> int:
+def _run_user(arm, user, q0, settings, env):
+    """The run under your controller; a divergence it caused is reported as yours, without numpy's warnings."""
+    import warnings
+
     import numpy as np
 
+    from ..control.user import UserRuntimeError
+    from ..errors import SimulationError
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            return _run(arm, user, q0, settings, env=env)
+        except SimulationError as exc:
+            peak, when = user.peak_torque
+            text = " ".join(str(exc).split())
+            if peak > 0.0:
+                raise UserRuntimeError(f"{user.label}: your controller's torque reached {peak:.3g} N m at t = "
+                                       f"{when:.4g} s, and the simulation diverged: {text}", t=when) from None
+            raise
+
+
+def run_custom(args) -> int:
     from .._validate import check_positive
-    from ..control import ComputedTorque, WallPush
-    from ..sim import Env, Wall
-    from ..workspace import closest_reachable
 
     _plan(args)
     if args.controller is None:
@@ -371,8 +388,30 @@ def run_custom(args) -> int:
     arm = arm_from_args(args)
     if (args.wall is None) != (args.force is None):
         raise ValueError("--wall AX AY BX BY and --force F go together (the push is F along the wall's normal)")
+    if args.tf is not None and not args.compare:
+        raise ValueError("--tf is the motion time of twolink's own controller: it needs --compare")
+    args.tf = 1.0 if args.tf is None else args.tf
     check_positive("tf", args.tf)
+    if not all(math.isfinite(v) for v in args.target):
+        raise ValueError(f"--target must be two finite numbers X Y (m), got {' '.join(f'{v:g}' for v in args.target)}")
+    if args.wall is not None and not all(math.isfinite(v) for v in args.wall):
+        raise ValueError(f"--wall must be four finite numbers AX AY BX BY (m), got "
+                         f"{' '.join(f'{v:g}' for v in args.wall)}")
     user = load_user_controller(args.controller, args.set, strict=True)
+    try:
+        return _run_custom(args, arm, user)
+    finally:
+        user.close()
+
+
+def _run_custom(args, arm, user) -> int:
+    import numpy as np
+
+    from .._validate import check_positive
+    from ..control import ComputedTorque, WallPush
+    from ..sim import Env, Wall
+    from ..workspace import closest_reachable
+
     wanted = np.array(args.target, dtype=float)
     env = wall = normal = None
     force = np.zeros(2)
@@ -386,7 +425,7 @@ def run_custom(args) -> int:
     user.set_goal(target=target, force=force)
     q0 = np.array([rad(args.start_deg[0]), rad(args.start_deg[1])])
     settings = sim_settings(args, 3.0)
-    res = _run(arm, user, q0, settings, env=env)
+    res = _run_user(arm, user, q0, settings, env)
     out = {"controller": user.label, "params": dict(user.params), "target": target,
            "target_clamped": bool(np.max(np.abs(target - wanted)) > 1e-12), "force": force,
            **_metrics(arm, res, target, normal),

@@ -36,6 +36,7 @@ file the user named (see :mod:`twolink.usercode`).
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import inspect
 import math
@@ -47,10 +48,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import _model
-from ..usercode import UserCodeError, UserTimeout, call_limited, describe, load_file
+from ..usercode import UserCodeError, UserTimeout, UserValueError, as_real, call_limited, describe, resolve_path
 from .base import Controller
 
-__all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_DAMPING_RATE"]
+__all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_DAMPING_RATE", "pick_law",
+           "check_law_signature", "merge_params", "build_instance"]
 
 HOLD_DAMPING_RATE = 6.0     # 1/s: joint damping of the safe hold, relative to each joint's inertia
 DEFAULT_TIMEOUT = 0.5       # s of CPU time: a call that computes longer is interrupted
@@ -126,14 +128,52 @@ def parse_params(params, where: str) -> dict:
         if not isinstance(name, str) or not name.isidentifier():
             raise UserCodeError(f"{where}: PARAMS names must be identifiers, got {name!r}")
         try:
+            if isinstance(spec, (str, bytes)) or any(isinstance(x, (bool, str, bytes, complex)) for x in spec):
+                raise TypeError
             default, lo, hi = (float(x) for x in spec)
+        except OverflowError:
+            raise UserCodeError(f"{where}: PARAMS[{name!r}] = {_short_repr(spec)}: a value is beyond the float "
+                                "range (about 1.8e308)") from None
         except (TypeError, ValueError):
-            raise UserCodeError(f"{where}: PARAMS[{name!r}] must be (default, low, high), got {spec!r}") from None
-        if not (math.isfinite(default) and lo <= default <= hi) or math.isnan(lo) or math.isnan(hi):
+            raise UserCodeError(f"{where}: PARAMS[{name!r}] must be (default, low, high), got "
+                                f"{_short_repr(spec)}") from None
+        if not all(math.isfinite(x) for x in (default, lo, hi)):
+            raise UserCodeError(f"{where}: PARAMS[{name!r}] = {_short_repr(spec)}: default, low and high must be "
+                                "finite numbers")
+        if not lo <= default <= hi:
             raise UserCodeError(f"{where}: PARAMS[{name!r}] = {spec!r} needs low <= default <= high with a "
                                 "finite default")
         out[name] = (default, lo, hi)
     return out
+
+
+def _short_repr(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def merge_params(specs: dict, old: dict) -> dict:
+    """The values of ``specs`` (``{name: (default, low, high)}``): ``old``'s where in range, else the defaults."""
+    out = {}
+    for k, (default, lo, hi) in specs.items():
+        v = old.get(k) if isinstance(old, dict) else None
+        out[k] = float(v) if isinstance(v, (int, float)) and lo <= v <= hi else default
+    return out
+
+
+def build_instance(law, params: dict, label: str, path=None):
+    """A class-form controller built with the PARAMS values as keyword arguments (UserCodeError if it fails)."""
+    try:
+        return law(**params) if params else law()
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # the user's constructor (SystemExit too)
+        text = describe(exc, path, one_line=True) if path else f"{type(exc).__name__}: {exc}"
+        hint = ""
+        if isinstance(exc, TypeError) and "argument" in str(exc) and params:
+            hint = (f" (twolink builds it as {law.__name__}({', '.join(f'{k}=...' for k in params)}): the "
+                    "PARAMS values are passed as keyword arguments, so __init__ must take them)")
+        raise UserCodeError(f"{label}: building {law.__name__} failed: {text}{hint}") from None
 
 
 def _split_source(source):
@@ -158,9 +198,12 @@ class UserController(Controller):
     strict : bool
         Raise :class:`UserRuntimeError` when the user's code fails, instead of falling
         back to the safe hold. The command line runs strict; the lab does not.
-    timeout : float
-        Seconds after which one call is interrupted (on the main thread, where timer
-        signals work).
+    timeout : float, optional
+        Seconds of computing after which one call is stopped (> 0); default 0.5, or
+        the environment's ``TWOLINK_USER_TIMEOUT``. Code from a file runs in a worker
+        process (:mod:`twolink.worker`) that is ended at this limit, or after 4 times
+        as long in all (a sleep), or at its import limits (10 and 20 times); a
+        Python object runs here, interrupted by timer signals on the main thread.
     budget : float
         Seconds above which a call is reported as slow (:attr:`slow`).
     model : Arm, optional
@@ -185,15 +228,25 @@ class UserController(Controller):
 
     phase = "run"
 
-    def __init__(self, source, params=None, strict: bool = False, timeout: float = DEFAULT_TIMEOUT,
-                 budget: float = DEFAULT_BUDGET, model=None, period: float | None = None):
+    def __init__(self, source, params=None, strict: bool = False, timeout: float | None = None,
+                 budget: float = DEFAULT_BUDGET, model=None, period: float | None = None, *, on_output=None):
         super().__init__(model)
+        from ..worker import OUTPUT_LINES, limits_from_env
+
+        self._worker = None           # the worker process running a file's law
+        self._pending = None          # a worker importing a newer save of the file
+        self._swapped = False         # a newer save took over on a call, not yet reported by reload()
+        self._worker_arm = None
+        self.reload_wait = 0.0        # s that reload() waits for the new worker (the lab's window: none)
+        self.on_output = on_output
+        self.output_lines = collections.deque(maxlen=OUTPUT_LINES)   # the last lines your code printed
+        self.peak_torque = (0.0, math.nan)   # (largest |torque| your law returned (N m), its time (s))
+        self.timeout = limits_from_env(DEFAULT_TIMEOUT) if timeout is None else timeout
         if period is not None and not (isinstance(period, (int, float)) and 0.0 < period < 1.0):
             raise ValueError(f"period must be None or a time in (0, 1) s, got {period!r}")
         self.period = None if period is None else float(period)
         self._held = None             # (time of the last call, its torque) under the zero-order hold
         self.strict = bool(strict)
-        self.timeout = float(timeout)
         self.budget = float(budget)
         self.source = source
         self.path = None
@@ -216,18 +269,52 @@ class UserController(Controller):
                 self.set_param(name, value)
 
     # ------------------------------------------------------------ loading
+    @property
+    def timeout(self) -> float:
+        """Seconds of computing one call may take (> 0)."""
+        return self._timeout
+
+    @timeout.setter
+    def timeout(self, value) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0.0:
+            raise ValueError(f"timeout must be a time > 0 s (inf for no limit), got {value!r}")
+        self._timeout = float(value)
+        for w in (self._worker, self._pending):
+            if w is not None:
+                w.limits = self._limits()
+
+    def _limits(self):
+        from ..worker import Limits
+
+        return Limits.from_timeout(min(self._timeout, 1e6))
+
+    def _on_line(self, line):
+        self.output_lines.append(line)
+        if self.on_output is not None:
+            self.on_output(line)
+
+    def _start_worker(self):
+        from ..worker import Worker
+
+        return Worker(str(self.path), "controller", self._limits(), name=self.name, params=self.params,
+                      label=self._label(), on_output=self._on_line)
+
     def _load(self):
         """Load ``self.source``; sets the law. Raises UserCodeError for a bad file."""
         src = self.source
         if isinstance(src, (str, os.PathLike)):
             path, name = _split_source(src)
-            module = load_file(path)
+            resolve_path(path)
             self.path, self.name = Path(path), name
             self._mtime = _mtime(path)
-            law, kind = _pick(module, name, path)
-            specs = parse_params(getattr(module, "PARAMS", None), str(path))
-            reset = getattr(module, "reset", None) if kind == "function" else None
-        elif isinstance(src, Controller):
+            worker = self._start_worker()
+            worker.wait()
+            if worker.info is None:
+                worker.close()
+                raise UserCodeError(worker.load_error or f"{path}: did not load")
+            self._adopt(worker)
+            return
+        if isinstance(src, Controller):
             law, kind, specs, reset = src, "instance", parse_params(getattr(src, "PARAMS", None), "controller"), None
         elif isinstance(src, type) and issubclass(src, Controller):
             law, kind, specs, reset = src, "class", parse_params(getattr(src, "PARAMS", None), src.__name__), None
@@ -238,42 +325,93 @@ class UserController(Controller):
             raise ValueError(f"controller must be a file FILE.py[:NAME], a function torque(t, q, qd, goal, arm) or "
                              f"a twolink.Controller, got {type(src).__name__}")
         if kind == "function":
-            _check_signature(law, ("t", "q", "qd", "goal", "arm"), self._where(law))
+            check_law_signature(law, self._where(law))
+        elif kind in ("class", "instance"):
+            _check_has_torque(law if kind == "class" else type(law), "controller")
         old = self.params
         self.specs = specs
-        self.params = {k: (old[k] if k in old and specs[k][1] <= old[k] <= specs[k][2] else v[0])
-                       for k, v in specs.items()}
+        self.params = merge_params(specs, old)
         self._kind = kind
         self._reset_fn = reset if callable(reset) else None
         self._law = law
         self._instance = None
         self._held = None
         if kind == "class":
-            try:
-                self._instance = law(**self.params) if self.params else law()
-            except KeyboardInterrupt:
-                raise
-            except BaseException as exc:  # the user's constructor (SystemExit too)
-                raise UserCodeError(f"{self._label()}: building {law.__name__} failed: "
-                                    f"{self._describe(exc, one_line=True)}") from None
+            self._instance = build_instance(law, self.params, self._label(), self._code_path())
         elif kind == "instance":
             self._instance = law
         self._goal = Goal.make(self._targets["target"], self._targets["force"], self._goal.f_contact, self.params)
 
+    def _adopt(self, worker):
+        """Make a worker that imported the file the law (its specs and params checked again here)."""
+        info = worker.info
+        try:
+            specs = parse_params(info.get("specs") or {}, str(self.path))
+            kind = info.get("kind")
+            if kind not in ("function", "class"):
+                raise UserCodeError(f"{self.path}: its worker sent garbage")
+        except (UserCodeError, AttributeError) as exc:
+            worker.close()
+            raise UserCodeError(str(exc)) from None
+        if self._worker is not None and self._worker is not worker:
+            self._worker.close()
+        self._worker = worker
+        self._worker_arm = None
+        self.specs = specs
+        self.params = merge_params(specs, self.params)
+        self._kind = "worker"
+        self._file_kind = kind
+        self._reset_fn = None
+        self._law = None
+        self._instance = None
+        self._held = None
+        self._goal = Goal.make(self._targets["target"], self._targets["force"], self._goal.f_contact, self.params)
+        if self.params != merge_params(specs, info.get("params") or {}):
+            self._worker_params(self.params)
+
+    def _worker_params(self, values):
+        from ..worker import WorkerGone, WorkerRefused
+
+        try:
+            self._worker.send_params(values)
+        except (WorkerGone, WorkerRefused) as exc:
+            self._worker_lost(exc)
+            self._fail(f"setting PARAMS failed: {exc}", None)
+
+    def _worker_lost(self, exc):
+        from ..worker import WorkerGone
+
+        if isinstance(exc, WorkerGone) and self._worker is not None:
+            self._worker.close()
+            self._worker = None
+
+    def close(self) -> None:
+        """End the worker processes of a file's law (they also end with this process)."""
+        for w in (self._worker, self._pending):
+            if w is not None:
+                w.close()
+        self._pending = None
+
+    def _code_path(self):
+        code = getattr(self._law, "__code__", None) if hasattr(self, "_law") else None
+        if code is None and hasattr(self, "_law"):
+            fn = getattr(self._law if isinstance(self._law, type) else type(self._law), "torque", None)
+            code = getattr(fn, "__code__", None)
+        return getattr(code, "co_filename", None)
+
     def _label(self) -> str:
         if self.path is not None:
             return f"{self.path}" + (f":{self.name}" if self.name else "")
-        return getattr(self._law, "__name__", type(self._law).__name__) if hasattr(self, "_law") else "controller"
+        law = getattr(self, "_law", None)
+        return getattr(law, "__name__", type(law).__name__) if law is not None else "controller"
 
     def _where(self, obj) -> str:
         return str(self.path) if self.path is not None else getattr(obj, "__name__", "torque")
 
     def _describe(self, exc, one_line=False) -> str:
-        path = self.path
-        if path is None:
-            code = getattr(self._law, "__code__", None) or getattr(type(getattr(self, "_instance", None)),
-                                                                   "torque", None)
-            path = getattr(code, "co_filename", None) if code is not None else None
+        path = self.path or self._code_path()
+        if isinstance(exc, SystemExit):
+            return f"torque() called sys.exit({exc.code!r})"
         return describe(exc, path, one_line=one_line) if path else f"{type(exc).__name__}: {exc}"
 
     @property
@@ -282,23 +420,61 @@ class UserController(Controller):
         return self._label()
 
     def changed_on_disk(self) -> bool:
-        """Whether the file was saved since it was last loaded (a cheap ``stat``; False without a file)."""
-        return self.path is not None and _mtime(self.path) != self._mtime
+        """Whether the file was saved since it was last loaded, or a newer save is ready or has taken over.
 
-    def reload(self) -> bool:
+        A cheap ``stat`` and a look at the pipe, never a wait; False without a file.
+        """
+        if self.path is None:
+            return False
+        if self._swapped or _mtime(self.path) != self._mtime:
+            return True
+        return self._pending is not None and self._pending.poll() != "loading"
+
+    def reload(self, wait: float | None = None) -> bool:
         """Load the file again, keeping the arm's state; True if the new version took over.
 
-        A file that no longer loads leaves the last good version running (or the safe hold, if
+        The new version is imported by a new worker process, within its limits, while the
+        old law keeps running: without ``wait`` (default :attr:`reload_wait`, 0 s) this
+        returns at once, False while the import is under way, and the new law takes over
+        at a later call of :meth:`torque` or :meth:`reload` once it has loaded (then
+        :meth:`changed_on_disk` is True until :meth:`reload` has reported it). A file
+        that no longer loads leaves the last good version running (or the safe hold, if
         that had failed) and records the error in :attr:`error`.
         """
         if self.path is None:
             return False
-        self._mtime = _mtime(self.path)
-        saved = (self.specs, self.params, self._kind, self._reset_fn, self._law, self._instance)
+        if self._swapped:
+            self._swapped = False
+            return True
+        stamp = _mtime(self.path)
+        if stamp != self._mtime or self._pending is None:
+            self._mtime = stamp
+            if self._pending is not None:
+                self._pending.close()
+            try:
+                resolve_path(self.path)
+            except UserCodeError as exc:
+                self._pending = None
+                self._fail(str(exc), None, reload=True)
+                return False
+            self._pending = self._start_worker()
+        return self._finish_reload(self.reload_wait if wait is None else wait)
+
+    def _finish_reload(self, wait=0.0) -> bool:
+        pending = self._pending
+        if wait and wait > 0.0:
+            pending.wait(wait)
+        state = pending.poll()
+        if state == "loading":
+            return False
+        self._pending = None
+        if state == "failed":
+            pending.close()
+            self._fail(pending.load_error or f"{self.path}: did not load", None, reload=True)
+            return False
         try:
-            self._load()
+            self._adopt(pending)
         except UserCodeError as exc:
-            self.specs, self.params, self._kind, self._reset_fn, self._law, self._instance = saved
             self._fail(str(exc), None, reload=True)
             return False
         self.reloads += 1
@@ -345,7 +521,10 @@ class UserController(Controller):
         self.params[name] = x
         self._held = None
         self._goal = Goal.make(self._targets["target"], self._targets["force"], self._goal.f_contact, self.params)
-        if self._kind == "class" and hasattr(self._instance, name):
+        if self._kind == "worker":
+            if self._worker is not None:
+                self._worker_params({name: x})
+        elif self._kind == "class" and hasattr(self._instance, name):
             setattr(self._instance, name, x)
         return x
 
@@ -358,6 +537,15 @@ class UserController(Controller):
 
     def _call_reset(self, arm, t, q, qd):
         if self.failed:
+            return
+        if self._kind == "worker":
+            from ..worker import WorkerGone, WorkerRefused
+
+            try:
+                self._worker_call(2, arm, t, q, qd, self._goal.f_contact, 0.0, "reset()")
+            except (WorkerGone, WorkerRefused) as exc:
+                self._worker_lost(exc)
+                self._fail(f"reset failed: {exc}" if isinstance(exc, WorkerRefused) else str(exc), t)
             return
         try:
             if self._kind == "function":
@@ -395,11 +583,15 @@ class UserController(Controller):
 
     def torque(self, arm, t, q, qd, f_contact, dt):
         f = self.sense(f_contact)
+        if self._pending is not None and self._pending.poll() != "loading":
+            self._swapped = self._finish_reload() or self._swapped   # a newer save is ready: it takes over here
         if self.failed:
             return self.hold(arm, q, qd)
         held = self.held_torque(t)
         if held is not None:
             return held
+        if self._kind == "worker":
+            return self._torque_worker(arm, t, q, qd, f, dt)
         start = time.perf_counter()
         try:
             if self._kind == "function":
@@ -408,31 +600,67 @@ class UserController(Controller):
                 self._instance.goal = self._goal
                 out = call_limited(self._instance.torque, arm, float(t), _ro(q), _ro(qd), _ro(f), float(dt),
                                    timeout=self.timeout)
+            elapsed = time.perf_counter() - start
+            tau = call_limited(as_real, out, (2,), "torque()", "N m", timeout=self.timeout)
         except UserTimeout:
             return self._fail(f"torque() did not return within {self.timeout:g} s (an endless loop?); "
                               "it was interrupted", t, arm, q, qd)
+        except UserValueError as exc:
+            return self._fail(str(exc), t, arm, q, qd)
         except KeyboardInterrupt:
             raise
         except BaseException as exc:  # the user's code (SystemExit too)
             return self._fail(self._describe(exc), t, arm, q, qd)
-        elapsed = time.perf_counter() - start
+        return self._took(tau, t, elapsed)
+
+    def _took(self, tau, t, elapsed):
         if elapsed > self.budget:
             self.slow_at = float(t)
             self.slow = (f"torque() took {elapsed * 1e3:.1f} ms at t = {float(t):.3f} s, more than the "
                          f"{self.budget * 1e3:.1f} ms budget")
-        try:
-            tau = np.asarray(out, dtype=float)
-        except (TypeError, ValueError):
-            return self._fail(f"torque() returned {type(out).__name__} {out!r:.60}, not two numbers (N m)",
-                              t, arm, q, qd)
-        if tau.shape != (2,):
-            return self._fail(f"torque() returned shape {tau.shape}, expected (2,): the two motor torques (N m)",
-                              t, arm, q, qd)
-        if not np.all(np.isfinite(tau)):
-            return self._fail(f"torque() returned {tau.tolist()} at t = {float(t):.4g} s (not finite)", t, arm, q, qd)
+        peak = float(np.max(np.abs(tau)))
+        if peak > self.peak_torque[0]:
+            self.peak_torque = (peak, float(t))
         if self.period is not None:
             self._held = (float(t), tau)
         return tau
+
+    def _worker_call(self, code, arm, t, q, qd, f, dt, what):
+        """One torque (code 1) or reset (code 2) call in the worker: the reply's payload."""
+        from ..worker import WorkerGone
+        from ..worker import protocol as P
+
+        w = self._worker
+        if w is None:
+            raise WorkerGone(f"{what}: your controller's worker process is gone (save the file to reload it)")
+        if arm is not self._worker_arm:
+            w.send_arm(arm)
+            self._worker_arm = arm
+        q = np.asarray(q, dtype=float)
+        qd = np.asarray(qd, dtype=float)
+        f = np.asarray(f, dtype=float)
+        g = self._goal
+        payload = P.TORQUE_IN.pack(float(t), q[0], q[1], qd[0], qd[1], f[0], f[1], float(dt),
+                                   g.target[0], g.target[1], g.force[0], g.force[1], min(self._timeout, 1e6))
+        return w.request(code, payload, what=what)
+
+    def _torque_worker(self, arm, t, q, qd, f, dt):
+        from ..worker import WorkerGone, WorkerRefused
+        from ..worker import protocol as P
+
+        try:
+            reply = self._worker_call(1, arm, t, q, qd, f, dt, "torque()")
+            t0, t1, elapsed = P.TORQUE_OUT.unpack(reply)
+        except (WorkerGone, WorkerRefused) as exc:
+            self._worker_lost(exc)
+            return self._fail(str(exc), t, arm, q, qd)
+        except Exception:  # a reply of the wrong size: the worker is not to be trusted any more
+            self._worker_lost(WorkerGone(""))
+            return self._fail("torque(): its worker sent garbage", t, arm, q, qd)
+        tau = np.array([t0, t1])
+        if not np.all(np.isfinite(tau)):
+            return self._fail(f"torque() returned {tau.tolist()} (not finite)", t, arm, q, qd)
+        return self._took(tau, t, elapsed)
 
     def hold(self, arm, q, qd):
         """The safe hold: gravity compensation and joint damping (``HOLD_DAMPING_RATE`` times each joint's inertia)."""
@@ -492,6 +720,17 @@ def _mtime(path):
         return None
 
 
+def check_law_signature(fn, where, names=("t", "q", "qd", "goal", "arm")):
+    """UserCodeError unless the function form's ``fn`` takes ``(t, q, qd, goal, arm)``."""
+    _check_signature(fn, names, where)
+
+
+def _check_has_torque(cls, where):
+    if getattr(cls, "torque", None) is Controller.torque:
+        raise UserCodeError(f"{where}: class {cls.__name__} has no torque(self, arm, t, q, qd, f_contact, dt) "
+                            "method: a twolink.Controller subclass must define it")
+
+
 def _check_signature(fn, names, where):
     try:
         sig = inspect.signature(fn)
@@ -505,8 +744,15 @@ def _check_signature(fn, names, where):
                             f"({', '.join(names)})") from None
 
 
+def pick_law(module, name, path):
+    """The law a file names: ``(object, "function" | "class")``; UserCodeError if there is none."""
+    law, kind = _pick(module, name, path)
+    if kind == "class":
+        _check_has_torque(law, str(path))
+    return law, kind
+
+
 def _pick(module, name, path):
-    """The law a file names: ``(object, "function" | "class")``."""
     defined = {k: v for k, v in vars(module).items() if not k.startswith("_")}
     classes = {k: v for k, v in defined.items()
                if isinstance(v, type) and issubclass(v, Controller) and v is not Controller
