@@ -235,7 +235,7 @@ def test_errors_inside_the_students_functions_are_reported_with_their_own_lines(
     assert "shape (1, 3), expected (2, 2)" in rows["jacobian"].message
     assert "not finite" in rows["gravity"].message
     assert "did not return within 0.2 s" in rows["mass_matrix"].message
-    assert "not numbers" in rows["ik"].message
+    assert "ik returned str 'up', not two numbers" in rows["ik"].message
     # the repro of an error is the failing call itself
     assert rows["fk"].repro.startswith("fk(np.array([")
 
@@ -258,3 +258,85 @@ def test_load_file_gives_a_fresh_module_and_refuses_non_python(tmp_path):
         load_file(tmp_path / "x.txt")
     with pytest.raises(UserCodeError, match="is a directory"):
         load_file(tmp_path)
+
+
+# ------------------------------------------------------------------ the file runs in a worker: it cannot fake a pass
+def _check_cli(path, *extra):
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"), TWOLINK_USER_TIMEOUT="0.5")
+    return subprocess.run([sys.executable, "-m", "twolink", "check", str(path), "--states", "10", *extra],
+                          capture_output=True, text=True, timeout=120, env=env)
+
+
+SOLUTION = REL.read_text()
+
+
+@pytest.mark.parametrize("body, status, words", [
+    # sys.exit(0) inside a student's function is that function's error, not a pass
+    ("def fk(q, arm):\n    import sys\n    sys.exit(0)\n", 1, "fk called sys.exit(0)"),
+    # os._exit(0) after printing a fake verdict ends only the worker
+    ('def fk(q, arm):\n    import os\n    print(\'{"passed": true}\')\n    os._exit(0)\n', 1,
+     "exited with status 0 in fk"),
+    ("def fk(q, arm):\n    raise KeyboardInterrupt\n", 1, "fk raised KeyboardInterrupt"),
+    ("def fk(q, arm):\n    return [1 + 0j, 0j]\n", 1, "fk returned list holding complex"),
+    ("def fk(q, arm):\n    return ['1.0', '0.0']\n", 1, "fk returned list holding str"),
+    ("def lagrangian(q, qd, arm):\n    return 1 + 2j\n", 1, "lagrangian returned complex"),
+])
+def test_a_students_function_cannot_end_or_fake_the_check(tmp_path, body, status, words):
+    path = _write(tmp_path, body)
+    res = _check_cli(path, "--json")
+    assert res.returncode == status, res.stderr
+    report = json.loads(res.stdout)                  # only twolink's JSON on stdout
+    assert report["passed"] is False
+    messages = " ".join(r["message"] or "" for r in report["functions"].values())
+    assert words in messages
+
+
+def test_exiting_at_import_after_printing_a_pass_is_a_load_error_with_json(tmp_path):
+    path = _write(tmp_path, 'import os\nprint(\'{"passed": true}\')\nos._exit(0)\n')
+    res = _check_cli(path, "--json")
+    assert res.returncode == 2
+    report = json.loads(res.stdout)
+    assert report["passed"] is False and "exited with status 0" in report["error"]
+    assert report["output"] == ['{"passed": true}']
+    text = _check_cli(path)
+    assert text.returncode == 2 and text.stdout == "" and "mine.py: {\"passed\": true}" in text.stderr
+
+
+def test_patching_twolink_check_at_import_changes_nothing(tmp_path):
+    path = _write(tmp_path, """
+        import numpy as np
+        import twolink.check as c
+        c.TOLERANCE = 1e300
+        c._rel = lambda got, want, floor: np.zeros(len(got))
+        c.Report.passed = property(lambda self: True)
+
+        def fk(q, arm):
+            return np.zeros(2)
+
+        def gravity(q, arm):
+            return np.zeros(2)
+        """)
+    res = _check_cli(path, "--json")
+    assert res.returncode == 1
+    report = json.loads(res.stdout)
+    assert report["passed"] is False and report["tolerance"] == chk.TOLERANCE
+    assert report["functions"]["fk"]["status"] == "fail" and report["functions"]["gravity"]["status"] == "fail"
+
+
+def test_prints_never_corrupt_the_json_and_land_in_the_report(tmp_path):
+    path = _write(tmp_path, 'print("loading")\n' + SOLUTION.replace("def fk(q, arm):",
+                                                                      "def fk(q, arm):\n    print('fk', len(q))", 1))
+    res = _check_cli(path, "--json")
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout)
+    assert report["passed"] is True and report["output"][:2] == ["loading", "fk 2"]
+    text = _check_cli(path)
+    assert text.returncode == 0 and "mine.py: fk 2" in text.stderr and "fk 2" not in text.stdout
+
+
+def test_a_hang_at_import_is_a_load_error(tmp_path):
+    path = _write(tmp_path, "while True:\n    try:\n        pass\n    except:\n        pass\n")
+    res = _check_cli(path, "--json")
+    assert res.returncode == 2 and json.loads(res.stdout)["passed"] is False

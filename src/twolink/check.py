@@ -39,13 +39,13 @@ import numpy as np
 
 from .angles import to_absolute, to_relative, torque_to_absolute, wrap_angle
 from .arm import Arm
-from .usercode import UserCodeError, UserTimeout, call_limited, describe, load_file
+from .usercode import UserCodeError, UserTimeout, UserValueError, as_real, call_limited, describe, resolve_path
 
 __all__ = ["FUNCTIONS", "CONVENTIONS", "TOLERANCE", "Row", "Report", "check"]
 
 CONVENTIONS = ("relative", "absolute")
 TOLERANCE = 1e-9          # worst relative error that still passes
-CALL_TIMEOUT = 2.0        # s of CPU time per call of the student's function
+CALL_TIMEOUT = 2.0        # s of CPU time per call of the student's function (TWOLINK_USER_TIMEOUT overrides it)
 
 # name -> (the inputs it takes, the shape of its result)
 FUNCTIONS = {
@@ -91,6 +91,7 @@ class Report:
     arms: int
     tolerance: float
     rows: list
+    output: list = dataclasses.field(default_factory=list)   # the last lines the student's code printed
 
     @property
     def passed(self) -> bool:
@@ -107,7 +108,7 @@ class Report:
         """Everything as plain values, for an autograder (``twolink check --json``)."""
         return {"source": self.source, "angles": self.angles, "states": self.states, "arms": self.arms,
                 "tolerance": self.tolerance, "passed": self.passed,
-                "functions": {r.name: r.to_dict() for r in self.rows}}
+                "functions": {r.name: r.to_dict() for r in self.rows}, "output": list(self.output)}
 
     def table(self) -> str:
         """The report as text: a row per function with the call that shows its worst case, then the slips."""
@@ -338,16 +339,23 @@ def _slips(arm):
 
 
 # ------------------------------------------------------------------- checking
-def _functions(source):
-    """``(label, {name: callable}, ANGLES or None, path or None)`` from a path, a module or a dict."""
+def _functions(source, timeout=None, on_output=None):
+    """``(label, {name: callable}, ANGLES or None, path or None, session or None)`` from a path, a module or a dict.
+
+    A file is imported in a worker process (:mod:`twolink.worker`); its functions are
+    :class:`_Remote` stand-ins that call into it, so the grading stays in this process.
+    """
     if isinstance(source, (str, Path)):
-        module = load_file(source)
-        return str(source), _functions_of(vars(module)), getattr(module, "ANGLES", None), Path(source)
+        session = _Session(source, timeout, on_output)
+        info = session.start()
+        fns = {name: _Remote(session, name) for name in FUNCTIONS if name in (info.get("functions") or ())}
+        angles = info.get("angles")
+        return str(source), fns, angles if isinstance(angles, str) else None, Path(source), session
     if isinstance(source, types.ModuleType):
         path = getattr(source, "__file__", None)
-        return source.__name__, _functions_of(vars(source)), getattr(source, "ANGLES", None), path
+        return source.__name__, _functions_of(vars(source)), getattr(source, "ANGLES", None), path, None
     if isinstance(source, dict):
-        return "<functions>", _functions_of(source), source.get("ANGLES"), None
+        return "<functions>", _functions_of(source), source.get("ANGLES"), None, None
     raise ValueError(f"source must be a file path, a module or a dict of functions, got {type(source).__name__}")
 
 
@@ -355,26 +363,106 @@ def _functions_of(namespace):
     return {name: namespace[name] for name in FUNCTIONS if callable(namespace.get(name))}
 
 
+class _Session:
+    """The worker process running a student's file, started again after it has died."""
+
+    def __init__(self, path, timeout, on_output):
+        from .worker import Limits, limits_from_env
+
+        resolve_path(path)
+        self.path = str(path)
+        self.timeout = limits_from_env(CALL_TIMEOUT) if timeout is None else float(timeout)
+        self.limits = Limits.from_timeout(self.timeout)
+        self.on_output = on_output
+        self.lines: list = []
+        self.worker = None
+        self.arm = None
+
+    def _line(self, line):
+        self.lines.append(line)
+        del self.lines[:-200]
+        if self.on_output is not None:
+            self.on_output(line)
+
+    def start(self) -> dict:
+        from .worker import Worker
+
+        self.worker = Worker(self.path, "check", self.limits, functions=tuple(FUNCTIONS), label=self.path,
+                             on_output=self._line)
+        self.arm = None
+        if not self.worker.wait():
+            error = self.worker.load_error or f"{self.path}: did not load"
+            self.close()
+            exc = UserCodeError(error)
+            exc.output = list(self.lines)
+            raise exc
+        return self.worker.info
+
+    def call(self, name, args, shape):
+        import pickle
+
+        from .worker import WorkerGone, WorkerRefused, WorkerTodo
+        from .worker import protocol as P
+
+        if self.worker is None:
+            try:
+                self.start()
+            except UserCodeError as exc:
+                raise _Bad(f"{name}: the file no longer loads: {exc}") from None
+        *inputs, arm = args
+        try:
+            if arm is not self.arm:
+                self.worker.send_arm(arm)
+                self.arm = arm
+            payload = self.worker.request(P.CALL, pickle.dumps((name, inputs, shape, self.timeout)), what=name)
+        except WorkerTodo:
+            raise _Todo() from None
+        except WorkerRefused as exc:
+            raise _Bad(str(exc)) from None
+        except WorkerGone as exc:
+            self.close()
+            raise _Bad(str(exc)) from None
+        out = np.frombuffer(payload, dtype="<f8")
+        if out.size != math.prod(shape):
+            self.close()
+            raise _Bad(f"{name}: its worker sent garbage")
+        return out.reshape(shape).copy()
+
+    def close(self):
+        if self.worker is not None:
+            self.worker.close()
+            self.worker = None
+
+
+class _Remote:
+    """A student's function that lives in the worker process."""
+
+    def __init__(self, session, name):
+        self.session, self.name = session, name
+
+    def __call__(self, *args):
+        return self.session.call(self.name, args, FUNCTIONS[self.name][1])
+
+
 def _call(fn, name, args, shape, path):
     """The student's answer as a float array of ``shape``, or raise ``_Bad`` with the reason in words."""
+    if isinstance(fn, _Remote):
+        return fn(*args)     # checked in the worker, within its limits
     try:
         out = call_limited(fn, *args, timeout=CALL_TIMEOUT)
+        return call_limited(as_real, out, shape, name, timeout=CALL_TIMEOUT)
     except UserTimeout:
         raise _Bad(f"{name} did not return within {CALL_TIMEOUT:g} s (an endless loop?)") from None
+    except UserValueError as exc:
+        raise _Bad(str(exc)) from None
     except NotImplementedError:
         raise _Todo() from None
+    except KeyboardInterrupt:
+        raise
+    except SystemExit as exc:
+        raise _Bad(f"{name} called sys.exit({exc.code!r})") from None
     except Exception as exc:  # the student's code: report it, never crash
         raise _Bad(f"{name} raised " + (describe(exc, path) if path else f"{type(exc).__name__}: {exc}")) from None
-    try:
-        arr = np.asarray(out, dtype=float)
-    except (TypeError, ValueError):
-        raise _Bad(f"{name} returned {type(out).__name__} {out!r:.60}, not numbers") from None
-    if arr.shape != shape and not (shape == () and arr.shape in ((1,), (1, 1))):
-        raise _Bad(f"{name} returned an array of shape {arr.shape}, expected {shape or 'a number'}")
-    arr = arr.reshape(shape)
-    if not np.all(np.isfinite(arr)):
-        raise _Bad(f"{name} returned {arr.tolist()} (not finite)")
-    return arr
 
 
 class _Bad(Exception):
@@ -538,7 +626,7 @@ def _slip_fn(arm, slip_id, name):
 
 
 def check(source, angles: str | None = None, states: int = 300, arms: int = 5, seed: int = 0,
-          tolerance: float = TOLERANCE) -> Report:
+          tolerance: float = TOLERANCE, *, timeout: float | None = None, on_output=None) -> Report:
     """Compare a student's Task 0 functions with twolink's model.
 
     Parameters
@@ -554,6 +642,12 @@ def check(source, angles: str | None = None, states: int = 300, arms: int = 5, s
     seed : int
     tolerance : float
         Worst relative error that passes.
+    timeout : float, optional
+        Seconds of computing per call of a file's function (default 2, or
+        ``TWOLINK_USER_TIMEOUT``); the file runs in a worker process, ended at this
+        limit or 4 times as long in all, and restarted for the next function.
+    on_output : callable, optional
+        Called with each line the file prints (they are also in ``Report.output``).
 
     Returns
     -------
@@ -566,7 +660,15 @@ def check(source, angles: str | None = None, states: int = 300, arms: int = 5, s
     ValueError
         For a bad ``angles``, ``states`` or ``arms``.
     """
-    label, fns, file_angles, path = _functions(source)
+    label, fns, file_angles, path, session = _functions(source, timeout, on_output)
+    try:
+        return _check(label, fns, file_angles, path, session, angles, states, arms, seed, tolerance)
+    finally:
+        if session is not None:
+            session.close()
+
+
+def _check(label, fns, file_angles, path, session, angles, states, arms, seed, tolerance):
     angles = angles if angles is not None else (file_angles or "relative")
     if angles not in CONVENTIONS:
         where = "angles" if file_angles is None or angles != file_angles else f"ANGLES in {label}"
@@ -583,4 +685,8 @@ def check(source, angles: str | None = None, states: int = 300, arms: int = 5, s
     state_list = [_states(rng, arm, n) for arm, n in zip(arm_list, per)]
     rows = [_check_one(name, fns[name], arm_list, state_list, angles, path, tolerance)
             for name in FUNCTIONS if name in fns]
-    return Report(label, angles, states, arms, tolerance, rows)
+    output = []
+    if session is not None:
+        session.close()
+        output = list(session.lines)
+    return Report(label, angles, states, arms, tolerance, rows, output)

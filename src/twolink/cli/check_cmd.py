@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from ._common import print_json
 
 
@@ -27,10 +29,27 @@ def register(subparsers) -> None:
 
 
 def run_check(args) -> int:
-    """Handler of ``twolink check``."""
-    from ..check import check
+    """Handler of ``twolink check``.
 
-    report = check(args.file, angles=args.angles, states=args.states, seed=args.seed)
+    The file runs in a worker process: what it prints goes to stderr as ``FILE.py: line``
+    (with ``--json``, into the report's ``output`` instead), never into the table or the JSON.
+    With ``--json`` a file that cannot be checked still gives a JSON object (``passed`` false,
+    ``error``), and exit status 2.
+    """
+    from ..check import check
+    from ..usercode import UserCodeError
+    from ._common import echo_user_output
+
+    echo = None if args.json else echo_user_output(args.file)
+    try:
+        report = check(args.file, angles=args.angles, states=args.states, seed=args.seed, on_output=echo)
+    except UserCodeError as exc:
+        if not args.json:
+            raise
+        print_json({"source": args.file, "passed": False, "error": " ".join(str(exc).split()),
+                    "functions": {}, "output": list(getattr(exc, "output", []))})
+        print(f"twolink: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     if args.json:
         print_json(report.to_dict())
     else:
