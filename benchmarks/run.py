@@ -327,6 +327,59 @@ def bench_closed_loop(table):
                   f"passive measured alongside)", r, unit="× passive", goal="≤ 2× passive", ok=r <= 2.0)
 
 
+def bench_worker(table, quick):
+    """A law from a file runs in a worker process: its round trip, and what it adds to `simulate custom`."""
+    import tempfile
+
+    from twolink.control import UserController
+    from twolink.usercode import load_file
+
+    arm = Arm(1.0, 0.7, 1.0, 1.0)
+    law = ("import numpy as np\n"
+           "def torque(t, q, qd, goal, arm):\n"
+           "    return 150.0 * (arm.ik_near(goal.target, q) - q) - 25.0 * np.asarray(qd) + arm.gravity(q)\n")
+    zero = "def torque(t, q, qd, goal, arm):\n    return [0.0, 0.0]\n"
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {}
+        for name, text in (("zero", zero), ("pd", law)):
+            paths[name] = os.path.join(tmp, f"{name}.py")
+            with open(paths[name], "w") as f:
+                f.write(text)
+        z = np.zeros(2)
+        n = 500 if quick else 3000
+        per = {}
+        for kind in ("worker", "in process"):
+            src = paths["zero"] if kind == "worker" else load_file(paths["zero"]).torque
+            ctrl = UserController(src)
+            ctrl.set_goal(target=(1.2, 0.5))
+            clock = [0.0]
+
+            def calls(ctrl=ctrl, clock=clock):
+                for _ in range(n):
+                    clock[0] += 1e-3
+                    ctrl.torque(arm, clock[0], z, z, z, 1e-3)
+
+            per[kind] = best(calls, repeat=3) / n
+            ctrl.close()
+        table.add("your law from a file: one call's round trip through the worker process (a law returning "
+                  "zeros)", per["worker"], numpy=per["in process"], unit="s", goal="≤ 1 ms (a 1 kHz law in real "
+                  "time)", ok=per["worker"] <= 1e-3,
+                  note="numpy column: the same function called in process (with its timer signals)")
+        runs = {}
+        duration = 1.0 if quick else 5.0
+        for kind in ("worker", "in process"):
+            src = paths["pd"] if kind == "worker" else load_file(paths["pd"]).torque
+            ctrl = UserController(src)
+            ctrl.set_goal(target=(1.2, 0.5))
+            runs[kind] = best(lambda ctrl=ctrl: twolink.simulate(arm, ctrl, q0=(0.0, 1.5), duration=duration,
+                                                                 dt=1e-3), repeat=3)
+            ctrl.close()
+        extra = runs["worker"] - runs["in process"]
+        table.add(f"simulate custom: a PD law from a file, {duration:g} s at 1 ms, time the worker adds to the "
+                  "same law run in process", extra, numpy=runs["in process"], unit="s", goal="≤ 1 s",
+                  ok=extra <= 1.0, note=f"worker run {runs['worker']:.3g} s; numpy column: in process")
+
+
 def bench_sweep(table, quick):
     from twolink.sweep import spring_sweep
 
@@ -841,6 +894,7 @@ def main(argv=None):
                      ("batched simulate", lambda: batch_notes.extend(bench_batch(table, best, args.quick))),
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
+                     ("your code in a worker", lambda: bench_worker(table, args.quick)),
                      ("start-up", lambda: bench_startup(table)),
                      ("whole commands, cold and warm", lambda: bench_end_to_end(table, args.quick)),
                      ("lab frame", lambda: bench_lab_frame(table)),
