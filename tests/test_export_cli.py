@@ -75,6 +75,10 @@ def test_urdf_z_up_loads_in_pinocchio(capsys, tmp_path):
     (["export", "urdf", "--effort", "-1", "--out", "a.urdf"], "effort must be in (0, inf), got -1"),
     (["export", "mjcf", "--q1", "30:-30", "--out", "a.xml"], "--q1 must have MIN <= MAX"),
     (["export", "mjcf", "--q1", "a:b", "--out", "a.xml"], "--q1: 'a' is not a number"),
+    # MuJoCo refuses a range of zero width: refused here, before a file is written
+    (["export", "mjcf", "--q1", "0:0", "--out", "a.xml"], "--q1 must have MIN < MAX (a joint range, deg), got the "
+                                                          "empty range '0:0'"),
+    (["export", "mjcf", "--q2", "10:10", "--angles", "absolute", "--out", "a.xml"], "--q2 must have MIN < MAX"),
     (["export", "mjcf", "--l1", "-1", "--out", "a.xml"], "l1 must be in [0.001, 1000] m, got -1"),
     (["export", "stl", "--out", "a.stl"], "invalid choice: 'stl'"),
     (["export", "mjcf"], "--out"),

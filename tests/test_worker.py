@@ -244,3 +244,27 @@ def test_the_worker_limits_memory_and_keeps_its_output_apart(tmp_path):
     assert w.wait(BOUND) and w.info["kind"] == "function"
     w.close()
     assert sorted(w.output(drain=1.0)) == ["err", "out"]
+
+
+def test_dropping_a_controller_ends_its_worker(tmp_path):
+    import gc
+
+    path = _write(tmp_path / "mine.py", _law('print("x")\nreturn [0.0, 0.0]'))
+    ctrl = UserController(path, on_output=lambda line: None)
+    ctrl.torque(ARM, 0.0, Z, Z, Z, 1e-3)
+    proc = ctrl._worker.proc
+    del ctrl
+    gc.collect()
+    assert proc.wait(timeout=BOUND) is not None      # the child ended: no process left behind
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--tf", "5"], "--tf is the motion time of twolink's own controller: it needs --compare"),
+    (["--target", "nan", "0.9"], "--target must be two finite numbers X Y (m), got nan 0.9"),
+    (["--wall", "1", "inf", "1", "1", "--force", "5"], "--wall must be four finite numbers"),
+])
+def test_simulate_custom_options_are_checked_by_name(tmp_path, extra, words):
+    path = _write(tmp_path / "mine.py", _law("return [0.0, 0.0]"))
+    res = _cli("simulate", "custom", "--controller", str(path), "--target", "0.8", "0.9", "--duration", "0.1",
+               *extra)
+    assert res.returncode == 2 and words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr

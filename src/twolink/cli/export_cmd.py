@@ -38,11 +38,18 @@ def register(subparsers) -> None:
     p.set_defaults(handler=run_export)
 
 
+def _span(name, text):
+    lo, hi = parse_span(name, text)
+    if lo == hi:   # MuJoCo refuses a joint range of zero width, and a joint that cannot move is no joint
+        raise ValueError(f"{name} must have MIN < MAX (a joint range, deg), got the empty range {text!r}")
+    return lo, hi
+
+
 def _limits(args):
     from ..workspace import JointLimits
 
-    q1 = None if args.q1 is None else tuple(float(v) for v in rad(parse_span("--q1", args.q1)))
-    q2 = None if args.q2 is None else tuple(float(v) for v in rad(parse_span("--q2", args.q2)))
+    q1 = None if args.q1 is None else tuple(float(v) for v in rad(_span("--q1", args.q1)))
+    q2 = None if args.q2 is None else tuple(float(v) for v in rad(_span("--q2", args.q2)))
     if q1 is None and q2 is None:
         return None
     return JointLimits(q1, q2, args.angles)

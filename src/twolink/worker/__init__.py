@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import inspect
 import json
 import os
 import pickle
@@ -36,6 +37,7 @@ import subprocess
 import sys
 import threading
 import time
+import weakref
 from pathlib import Path
 
 from . import protocol as P
@@ -113,6 +115,46 @@ _SIGNALS = {
 }
 
 
+class _Sink:
+    """Where the reader thread puts the child's lines: a deque, and the callback (weakly, if a bound method)."""
+
+    def __init__(self, lines, callback):
+        self.lines = lines
+        self.callback = weakref.WeakMethod(callback) if inspect.ismethod(callback) else (lambda: callback)
+
+    def line(self, raw):
+        text = raw.decode("utf-8", "replace").rstrip("\r")
+        self.lines.append(text)
+        fn = self.callback()
+        if fn is not None:
+            try:
+                fn(text)
+            except Exception:  # a closed stderr must not end the reader
+                pass
+
+
+def _read_output(fd, sink):
+    pending = b""
+    try:
+        while True:
+            chunk = os.read(fd, 1 << 16)
+            if not chunk:
+                break
+            pending += chunk
+            *done, pending = pending.split(b"\n")
+            for raw in done:
+                sink.line(raw)
+            if len(pending) > 1 << 16:     # a print without a newline that never ends
+                sink.line(pending)
+                pending = b""
+    except OSError:
+        pass
+    finally:
+        if pending:
+            sink.line(pending)
+        os.close(fd)
+
+
 def _source_root() -> str:
     return str(Path(__file__).resolve().parents[2])
 
@@ -173,40 +215,14 @@ class Worker:
             os.close(rep_w)
             os.close(out_w)
         self._spawned_at = time.monotonic()
-        self._reader = threading.Thread(target=self._read_output, args=(out_r,), daemon=True,
+        # The reader holds no reference to this Worker (nor, through a bound method, to its owner), so that
+        # dropping them ends the child (__del__) and with it the reader.
+        sink = _Sink(self.lines, on_output)
+        self._reader = threading.Thread(target=_read_output, args=(out_r, sink), daemon=True,
                                         name=f"twolink-output-{Path(self.path).name}")
         self._reader.start()
 
     # ------------------------------------------------------------ output
-    def _read_output(self, fd):
-        pending = b""
-        try:
-            while True:
-                chunk = os.read(fd, 1 << 16)
-                if not chunk:
-                    break
-                pending += chunk
-                *done, pending = pending.split(b"\n")
-                for raw in done:
-                    self._line(raw)
-                if len(pending) > 1 << 16:     # a print without a newline that never ends
-                    self._line(pending)
-                    pending = b""
-        except OSError:
-            pass
-        finally:
-            if pending:
-                self._line(pending)
-            os.close(fd)
-
-    def _line(self, raw):
-        text = raw.decode("utf-8", "replace").rstrip("\r")
-        self.lines.append(text)
-        if self.on_output is not None:
-            try:
-                self.on_output(text)
-            except Exception:  # a closed stderr must not end the reader
-                pass
 
     def output(self, drain: float = 0.0) -> list:
         """The last lines the user's code printed (after waiting up to ``drain`` s for the pipe to empty)."""
