@@ -12,11 +12,16 @@ module is the one place that executes such a file:
   the user's own file, which is all a student needs to see.
 * :func:`call_limited` calls a user function with a time limit; an endless
   loop is interrupted by a timer signal that raises :class:`UserTimeout`
-  inside the call (the way pytest-timeout does it), where the platform allows.
-  The limit counts CPU time, so a busy machine does not trip it.
+  inside the call (the way pytest-timeout does it), again and again until it
+  returns, where the platform allows. The limit counts CPU time, so a busy
+  machine does not trip it.
+* :func:`as_real` checks what the user's code returned: real, finite numbers of
+  the right shape, refused by type otherwise.
 
-The code runs with the user's own rights, in this process; nothing is ever
-executed except the file the user named.
+A *file* runs in a worker process (:mod:`twolink.worker`, whose child uses
+:func:`load_file` and :func:`as_real` under its own limits); :func:`call_limited`
+is for Python objects handed over from the user's own program, which run in
+this process. Nothing is ever executed except the code the user named.
 """
 
 from __future__ import annotations

@@ -30,8 +30,11 @@ error, with the user's own file and line; a successful :meth:`~UserController.re
 resumes the user's law. With ``strict=True`` (the command line) such an error
 raises :class:`UserRuntimeError` instead.
 
-The code runs with the user's own rights, in this process, and only from the
-file the user named (see :mod:`twolink.usercode`).
+A file's law runs with the user's own rights in a worker process
+(:mod:`twolink.worker`): an exit, a crash, a hang behind any ``except`` or a
+print cannot reach twolink; a reload starts a new worker and swaps it in once it
+has imported the file. A Python object runs in this process, under re-armed
+timer signals (:func:`twolink.usercode.call_limited`).
 """
 
 from __future__ import annotations
