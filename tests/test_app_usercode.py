@@ -176,7 +176,7 @@ def test_hot_reload_keeps_the_state_and_the_new_law_takes_over(tmp_path):
 
 def test_a_save_that_hangs_at_import_never_stops_a_frame_and_the_old_law_runs_on(tmp_path):
     lab, path = lab_with(tmp_path, PD, wait=0.0)
-    lab.user.timeout = 0.05                  # import limits 0.5 s of computing, 1 s in all
+    lab.user.timeout = 0.05                  # import limits 0.5 s of computing, 2.5 s in all
     lab.move((0.7, 1.0))
     write(path, "import time\ntime.sleep(600)\n" + PD)
     deadline = time.monotonic() + 60.0
@@ -184,7 +184,7 @@ def test_a_save_that_hangs_at_import_never_stops_a_frame_and_the_old_law_runs_on
         assert lab.frame() >= 16                                 # the old law keeps the arm, frame after frame
         time.sleep(0.01)
     text = [m for _, m in lab.ctx.messages if "not reloaded" in m]
-    assert text and "did not finish importing within 1 s" in text[0]
+    assert text and "did not finish importing within 2.5 s" in text[0]
     assert not lab.user.failed and lab.user.reloads == 0
     frames_for(lab, 1.0)
     assert np.hypot(*(tip(lab) - [0.7, 1.0])) < 2e-3             # still the first law's goal

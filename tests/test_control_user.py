@@ -81,8 +81,8 @@ def test_goal_is_read_only_and_carries_params_and_the_sensed_force():
     ("def torque(t, q, qd, goal, arm):\n    return [1.0, 2.0, 3.0]\n", "shape (3,), expected (2,)"),
     ("def torque(t, q, qd, goal, arm):\n    return 'up'\n", "not two numbers"),
     ("def torque(t, q, qd, goal, arm):\n    while True:\n        pass\n", "did not return within 0.05 s"),
-    # a sleep: the wall-time limit (4 x the CPU-time one) ends the worker, however loaded the machine is
-    ("import time\ndef torque(t, q, qd, goal, arm):\n    time.sleep(60)\n", "did not return within 0.2 s"),
+    # a sleep: the wall-time limit (the CPU-time one + 1 s) ends the worker, however loaded the machine is
+    ("import time\ndef torque(t, q, qd, goal, arm):\n    time.sleep(60)\n", "did not return within 1.05 s"),
 ])
 def test_a_broken_law_falls_back_to_the_safe_hold_and_says_where(tmp_path, body, words):
     path = _write(tmp_path / "mine.py", body)

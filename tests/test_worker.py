@@ -61,7 +61,7 @@ def _custom(path, *extra):
     ("while True:\n    try:\n        sum(range(1000))\n    except:\n        pass",
      "did not return within 0.1 s of computing"),
     ("import time\nwhile True:\n    try:\n        time.sleep(10)\n    except BaseException:\n        pass",
-     "did not return within 0.4 s"),
+     "did not return within 1.1 s"),
     ("import ctypes\nctypes.string_at(0)", "crashed (segmentation fault)"),
     ("x = bytearray(64 << 30)\nreturn [0.0, 0.0]", "MemoryError"),
     ("import signal, os\nos.kill(os.getpid(), signal.SIGTERM)", "terminated (SIGTERM)"),
@@ -79,9 +79,9 @@ def test_a_file_that_ends_crashes_or_hangs_is_reported_in_its_own_terms(tmp_path
 
 
 @pytest.mark.parametrize("body, words", [
-    ("import time\ntime.sleep(600)\n", "did not finish importing within 2 s"),
-    # 1 s of computing, or 2 s in all on a loaded machine: whichever comes first
-    ("while True:\n    try:\n        pass\n    except:\n        pass\n", "within 1 s of computing|within 2 s"),
+    ("import time\ntime.sleep(600)\n", "did not finish importing within 3 s"),
+    # 1 s of computing, or 3 s in all on a loaded machine: whichever comes first
+    ("while True:\n    try:\n        pass\n    except:\n        pass\n", "within 1 s of computing|within 3 s"),
     ("import os\nos._exit(0)\n", "exited with status 0"),
 ])
 def test_a_file_that_hangs_or_ends_at_import_is_a_load_error(tmp_path, body, words):
@@ -141,7 +141,7 @@ def test_params_beyond_float_range_are_refused_at_load(tmp_path):
 # ------------------------------------------------------------------ UserController: reload, output, limits
 def test_reload_returns_at_once_and_the_old_law_runs_until_the_new_one_has_loaded(tmp_path):
     path = _write(tmp_path / "mine.py", _law("return [1.0, 2.0]"))
-    ctrl = UserController(path, timeout=0.05)          # import limits: 0.5 s of computing, 1 s in all
+    ctrl = UserController(path, timeout=0.05)          # import limits: 0.5 s of computing, 2.5 s in all
     _write(path, "import time\ntime.sleep(600)\n" + _law("return [3.0, 4.0]"))
     os.utime(path, ns=(time.time_ns() + 10**9,) * 2)
     assert ctrl.reload() is False                       # under way, not waited for
@@ -150,7 +150,7 @@ def test_reload_returns_at_once_and_the_old_law_runs_until_the_new_one_has_loade
     while ctrl.error is None and time.monotonic() < deadline:
         np.testing.assert_array_equal(ctrl.torque(ARM, 0.0, Z, Z, Z, 1e-3), [1.0, 2.0])
         time.sleep(0.01)
-    assert "not reloaded" in ctrl.messages[-1] and "did not finish importing within 1 s" in ctrl.error
+    assert "not reloaded" in ctrl.messages[-1] and "did not finish importing within 2.5 s" in ctrl.error
     assert not ctrl.failed and ctrl.reloads == 0
     # A good save takes over at a call once its worker has imported it; reload() then reports it.
     _write(path, _law("return [5.0, 6.0]"))

@@ -70,9 +70,15 @@ class Limits:
 
     @classmethod
     def from_timeout(cls, timeout: float, memory: int = 2 << 30) -> "Limits":
-        """Limits scaled from the CPU time of one call: wall 4x, import 10x and 20x."""
+        """Limits scaled from the CPU time ``timeout`` of one call.
+
+        A call may take 4x as long in all (at least 1 s more than its CPU time, so that a
+        short limit is not tripped by a loaded machine's scheduling); the import 10x of
+        computing (at least 0.5 s) and 20x in all (at least 2 s more than that).
+        """
         t = float(timeout)
-        return cls(t, 4.0 * t, max(10.0 * t, 0.5), max(20.0 * t, 1.0), memory)
+        import_cpu = max(10.0 * t, 0.5)
+        return cls(t, max(4.0 * t, t + 1.0), import_cpu, max(20.0 * t, import_cpu + 2.0), memory)
 
 
 DEFAULT_LIMITS = Limits()
