@@ -29,6 +29,7 @@ import collections
 import dataclasses
 import inspect
 import json
+import math
 import os
 import pickle
 import select
@@ -201,17 +202,22 @@ class Worker:
         self.gone = None          # why the process ended, once it has
         self._started_at = None   # when the child began importing the file (monotonic s)
         self._buf = b""
+        self._poller = None
         req_r, self._req_w = os.pipe()
         self._rep_r, rep_w = os.pipe()
         out_r, out_w = os.pipe()
         cfg = {"path": self.path, "mode": mode, "name": name, "params": params or {}, "functions": list(functions),
                "label": self.label, "limits": dataclasses.asdict(limits), "rfd": req_r, "wfd": rep_w}
         env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join([_source_root()] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
         env["PYTHONUNBUFFERED"] = "1"
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")   # a 2x2 law needs no thread pools, and their buffers cost address space
-        boot = "import sys; del sys.path[0]; from twolink.worker.child import main; main(sys.argv)"
+        # The same twolink as this process's: its folder goes on the path if it is not there already (an
+        # installed package's is); the current folder that `-c` puts first does not.
+        boot = ("import sys\n"
+                "if sys.path and sys.path[0] == '':\n    del sys.path[0]\n"
+                f"if {_source_root()!r} not in sys.path:\n    sys.path.insert(0, {_source_root()!r})\n"
+                "from twolink.worker.child import main\nmain(sys.argv)\n")
         try:
             self.proc = subprocess.Popen([sys.executable, "-c", boot, json.dumps(cfg)], pass_fds=(req_r, rep_w),
                                          stdin=subprocess.DEVNULL, stdout=out_w, stderr=out_w, env=env,
@@ -352,7 +358,10 @@ class Worker:
                     self._buf = self._buf[P.HEADER.size + n:]
                     return code, payload
                 wait = max(block_deadline - time.monotonic(), 0.0)   # a message begun is waited for
-            ready, _, _ = select.select([self._rep_r], [], [], max(wait, 0.0))
+            if self._poller is None:   # poll, not select: a process with 1024 open files can still wait
+                self._poller = select.poll()
+                self._poller.register(self._rep_r, select.POLLIN)
+            ready = self._poller.poll(math.ceil(max(wait, 0.0) * 1000.0))
             if not ready:
                 return None
             chunk = os.read(self._rep_r, 1 << 16)
