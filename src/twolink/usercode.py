@@ -222,8 +222,11 @@ def call_limited(fn, *args, timeout: float | None = None, **kwargs):
     limit = max(float(timeout), 1e-4)
 
     fired = []
+    active = [True]
 
     def on_timer(signum, _frame):
+        if not active[0]:   # the call has returned: a late signal must not raise inside twolink
+            return
         kind = "of computing" if signum == signal.SIGPROF else "of waiting"
         fired.append(kind)
         raise UserTimeout(f"the call did not return within {timeout:g} s {kind}")
@@ -233,10 +236,12 @@ def call_limited(fn, *args, timeout: float | None = None, **kwargs):
     signal.setitimer(signal.ITIMER_REAL, WALL_FACTOR * limit, REFIRE)
     try:
         out = fn(*args, **kwargs)
+        active[0] = False
         if fired:   # the user's code caught the time-out and returned anyway: it still timed out
             raise UserTimeout(f"the call did not return within {timeout:g} s {fired[0]}")
         return out
     finally:
+        active[0] = False
         signal.setitimer(signal.ITIMER_PROF, 0.0)
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGPROF, previous[0])
