@@ -268,3 +268,21 @@ def test_simulate_custom_options_are_checked_by_name(tmp_path, extra, words):
     res = _cli("simulate", "custom", "--controller", str(path), "--target", "0.8", "0.9", "--duration", "0.1",
                *extra)
     assert res.returncode == 2 and words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+def test_without_workers_a_file_runs_in_process_as_before(tmp_path, monkeypatch):
+    import twolink.worker
+
+    monkeypatch.setattr(twolink.worker, "available", lambda: False)     # as on a platform without them
+    path = _write(tmp_path / "mine.py", 'PARAMS = {"k": (2.0, 0.0, 5.0)}\n' + _law("return [goal.params['k'], t]"))
+    ctrl = UserController(path)
+    assert ctrl._worker is None
+    np.testing.assert_array_equal(ctrl.torque(ARM, 0.5, Z, Z, Z, 1e-3), [2.0, 0.5])
+    _write(path, _law("return [3.0, 4.0]"))
+    os.utime(path, ns=(time.time_ns() + 10**9,) * 2)
+    assert ctrl.changed_on_disk() and ctrl.reload() and ctrl.reloads == 1 and ctrl.params == {}
+    np.testing.assert_array_equal(ctrl.torque(ARM, 0.5, Z, Z, Z, 1e-3), [3.0, 4.0])
+    from twolink.check import check
+
+    report = check(ROOT / "examples" / "exercises" / "solutions" / "task0_relative.py", states=10)
+    assert report.passed

@@ -346,6 +346,13 @@ def _functions(source, timeout=None, on_output=None):
     :class:`_Remote` stand-ins that call into it, so the grading stays in this process.
     """
     if isinstance(source, (str, Path)):
+        from .worker import available
+
+        if not available():   # no worker processes on this platform: the file is imported here
+            from .usercode import load_file
+
+            module = load_file(source)
+            return str(source), _functions_of(vars(module)), getattr(module, "ANGLES", None), Path(source), None
         session = _Session(source, timeout, on_output)
         info = session.start()
         fns = {name: _Remote(session, name) for name in FUNCTIONS if name in (info.get("functions") or ())}

@@ -306,10 +306,20 @@ class UserController(Controller):
         """Load ``self.source``; sets the law. Raises UserCodeError for a bad file."""
         src = self.source
         if isinstance(src, (str, os.PathLike)):
+            from ..worker import available
+
             path, name = _split_source(src)
             resolve_path(path)
             self.path, self.name = Path(path), name
             self._mtime = _mtime(path)
+            if not available():   # no worker processes on this platform: the file runs here, as a Python object
+                from ..usercode import load_file
+
+                module = load_file(path)
+                law, kind = pick_law(module, name, path)
+                specs = parse_params(getattr(module, "PARAMS", None), str(path))
+                reset = getattr(module, "reset", None) if kind == "function" else None
+                return self._use(law, kind, specs, reset)
             worker = self._start_worker()
             worker.wait()
             if worker.info is None:
@@ -327,6 +337,10 @@ class UserController(Controller):
         else:
             raise ValueError(f"controller must be a file FILE.py[:NAME], a function torque(t, q, qd, goal, arm) or "
                              f"a twolink.Controller, got {type(src).__name__}")
+        self._use(law, kind, specs, reset)
+
+    def _use(self, law, kind, specs, reset):
+        """Make an in-process law (a Python object, or a file where there are no workers) the law."""
         if kind == "function":
             check_law_signature(law, self._where(law))
         elif kind in ("class", "instance"):
@@ -449,6 +463,8 @@ class UserController(Controller):
         if self._swapped:
             self._swapped = False
             return True
+        if self._kind != "worker" and self._pending is None:
+            return self._reload_here()
         stamp = _mtime(self.path)
         if stamp != self._mtime or self._pending is None:
             self._mtime = stamp
@@ -462,6 +478,28 @@ class UserController(Controller):
                 return False
             self._pending = self._start_worker()
         return self._finish_reload(self.reload_wait if wait is None else wait)
+
+    def _reload_here(self) -> bool:
+        """Reload a file that runs in this process (no workers on this platform)."""
+        self._mtime = _mtime(self.path)
+        saved = (self.specs, self.params, self._kind, self._reset_fn, self._law, self._instance)
+        try:
+            self._load()
+        except UserCodeError as exc:
+            self.specs, self.params, self._kind, self._reset_fn, self._law, self._instance = saved
+            self._fail(str(exc), None, reload=True)
+            return False
+        return self._reloaded()
+
+    def _reloaded(self) -> bool:
+        self.reloads += 1
+        self.failed = False
+        self.error = None
+        self._note(f"reloaded {self.path.name}")
+        if self._started is not None:
+            arm, t, q, qd = self._started
+            self._call_reset(arm, t, q, qd)
+        return True
 
     def _finish_reload(self, wait=0.0) -> bool:
         pending = self._pending
@@ -480,14 +518,7 @@ class UserController(Controller):
         except UserCodeError as exc:
             self._fail(str(exc), None, reload=True)
             return False
-        self.reloads += 1
-        self.failed = False
-        self.error = None
-        self._note(f"reloaded {self.path.name}")
-        if self._started is not None:
-            arm, t, q, qd = self._started
-            self._call_reset(arm, t, q, qd)
-        return True
+        return self._reloaded()
 
     # ------------------------------------------------------------ goal and parameters
     @property

@@ -43,7 +43,8 @@ from pathlib import Path
 
 from . import protocol as P
 
-__all__ = ["Limits", "Worker", "WorkerGone", "WorkerRefused", "DEFAULT_LIMITS", "limits_from_env", "OUTPUT_LINES"]
+__all__ = ["Limits", "Worker", "WorkerGone", "WorkerRefused", "DEFAULT_LIMITS", "limits_from_env", "OUTPUT_LINES",
+           "available"]
 
 OUTPUT_LINES = 50            # lines of the child's output kept for the lab's HUD and the reports
 START_ALLOWANCE = 60.0       # s: twolink's own imports in the child, on a loaded machine, before the file's
@@ -97,6 +98,11 @@ def limits_from_env(default: float) -> float:
     if not (value > 0.0 and value < 1e6):
         raise ValueError(f"TWOLINK_USER_TIMEOUT must be a number of seconds in (0, 1e6), got {text!r}")
     return value
+
+
+def available() -> bool:
+    """Whether files can run in a worker here (POSIX: pipes, poll, resource limits); elsewhere they run in process."""
+    return os.name == "posix" and hasattr(select, "poll")
 
 
 class WorkerRefused(Exception):
