@@ -437,7 +437,7 @@ class _Session:
 
     def close(self):
         if self.worker is not None:
-            self.worker.close()
+            self.worker.close(drain=1.0)     # every line it printed, for the report
             self.worker = None
 
 

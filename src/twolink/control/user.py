@@ -406,7 +406,7 @@ class UserController(Controller):
         """End the worker processes of a file's law (they also end with this process)."""
         for w in (self._worker, self._pending):
             if w is not None:
-                w.close()
+                w.close(drain=0.5)   # the last lines it printed still reach on_output
         self._pending = None
 
     def _code_path(self):

@@ -302,7 +302,7 @@ class Worker:
             self.info = info
         elif code == P.ERROR:
             self.load_error = payload.decode("utf-8", "replace")
-            self.close()
+            self.close(drain=1.0)
         else:
             self._kill()
             self.load_error = f"{self.label}: error while importing it: its worker sent garbage"
@@ -408,14 +408,12 @@ class Worker:
         if self.gone is None:
             self.gone = "stopped"
 
-    def close(self) -> None:
-        """End the process (politely, then for sure) and free its pipes."""
-        if self.proc.poll() is None:
-            try:
-                self._send(P.frame(P.QUIT))
-                self.proc.wait(timeout=0.2)
-            except (OSError, subprocess.TimeoutExpired):
-                pass
+    def close(self, drain: float = 0.05) -> None:
+        """End the process and free its pipes, at once (a lab frame may be waiting).
+
+        The child holds nothing worth a polite ending: it is killed, with any processes it
+        started. What it printed before is still read; ``drain`` s are given to that.
+        """
         self._kill()
         for fd in (self._req_w, self._rep_r):
             try:
@@ -423,7 +421,7 @@ class Worker:
             except OSError:
                 pass
         self._req_w = self._rep_r = -1
-        self._reader.join(0.5)
+        self._reader.join(drain)
 
     def __del__(self):
         try:
