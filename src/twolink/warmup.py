@@ -4,8 +4,10 @@ numba compiles a kernel the first time it is called with a new type
 signature, and keeps the machine code on disk. :func:`warm` makes those first
 calls ahead of time: it runs, for each kernel module, a few tiny workloads
 through the same public paths the CLI and the lab use (``simulate``,
-``Simulator.step``, ``spring_sweep``, ``Arm.forward_dynamics``), so that
-every signature they need is compiled and cached. ``twolink warmup`` calls it
+``Simulator.step``, ``spring_sweep``, ``Arm.forward_dynamics``, the Gymnasium
+environments' reset and step), so that every signature they need is compiled
+and cached. Each kernel module's workload is named in its record
+(:mod:`twolink._kernels.registry`). ``twolink warmup`` calls it
 with a progress bar; the lab calls it in a subprocess (to compile) and then
 in a thread (to load the cache) while it runs on the numpy reference:
 :class:`Background`.
@@ -30,7 +32,7 @@ from . import _kernels
 __all__ = ["KERNELS", "warm", "cached", "cache_dir", "compile_estimate", "by_cost", "background_policy",
            "Background", "available", "load_for", "warmed"]
 
-KERNELS = _kernels.MODULES
+KERNELS = _kernels.MODULES   # from the one record per module (twolink._kernels.registry)
 
 
 def available() -> bool:
@@ -85,7 +87,7 @@ def _arm():
     return Arm(l1=1.0, l2=0.8, m1=1.0, m2=0.8)
 
 
-def _warm_arm():
+def warm_arm():
     """fd_one, the batched forward dynamics with and without a force, and the end-effector track."""
     import numpy as np
 
@@ -100,7 +102,7 @@ def _warm_arm():
         kern.ee_state(arm.packed, Q, Q)
 
 
-def _warm_sim():
+def warm_sim():
     """simulate() with each controller the whole-run loop covers, as the CLI's tasks run them."""
     import numpy as np
 
@@ -126,7 +128,7 @@ def _warm_sim():
     simulate(arm, None, q0, duration=d, integrator="semi-implicit-euler")
 
 
-def _warm_step():
+def warm_step():
     """Simulator.step with each controller and phase the lab's scenes use."""
     import numpy as np
 
@@ -165,7 +167,7 @@ def _warm_step():
     sim.step(5)
 
 
-def _warm_sweep():
+def warm_sweep():
     """A 2 x 2 spring sweep, in blocks, as ``twolink sweep spring`` runs it."""
     import numpy as np
 
@@ -175,7 +177,28 @@ def _warm_sweep():
                  duration=0.01)
 
 
-WORKLOADS = {"arm": _warm_arm, "sim": _warm_sim, "step": _warm_step, "sweep": _warm_sweep}
+def warm_envs():
+    """Reset and step of every registered Gymnasium environment, single and vector (nothing without Gymnasium)."""
+    import importlib.util
+
+    if importlib.util.find_spec("gymnasium") is None:
+        return
+    import numpy as np
+
+    from .envs import PushEnv, PushVectorEnv, ReachEnv, ReachVectorEnv
+
+    for single, vector in ((ReachEnv, ReachVectorEnv), (PushEnv, PushVectorEnv)):
+        env = single()
+        env.reset(seed=0)
+        env.step(np.zeros(2))
+        env.close()
+        vec = vector(num_envs=2)
+        vec.reset(seed=0)
+        vec.step(np.zeros((2, 2)))
+        vec.close()
+
+
+WORKLOADS = {k.name: globals()[k.workload] for k in _kernels.KERNELS}
 
 
 def warm(names=KERNELS, progress=None) -> dict:
@@ -256,7 +279,6 @@ class Background:
         if self.state != "idle":
             return
         self._t0 = time.perf_counter()
-        _kernels.prepare_cache()   # a fallback folder goes into the environment the subprocess inherits
         if warmed(self.names) or _kernels.cache_dir() is None:
             self._load()   # uncached, the subprocess's work could not be shared: compile in the thread
             return
@@ -265,9 +287,13 @@ class Background:
 
         self._log = tempfile.TemporaryFile()
         cmd = [sys.executable, "-m", "twolink", "warmup", "--quiet", *self.names]
+        env = dict(os.environ)
+        where = _kernels.prepare_cache()
+        if where.numba is None:   # a folder numba does not know (the temp fallback): the compiler writes there too
+            env["NUMBA_CACHE_DIR"] = os.path.dirname(where.write)
         try:
             self._proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                          stderr=self._log, env=dict(os.environ))
+                                          stderr=self._log, env=env)
         except OSError as exc:
             self._fail(f"cannot start the compiler process: {exc}")
             return

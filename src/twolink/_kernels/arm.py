@@ -73,10 +73,14 @@ def fd_fext_flat(P, q, qd, tau, f, out):
     _each_state(_fd_fext_at, P, q, (qd, tau, f, out))
 
 
-# One state on 1-D arrays. The explicit signature means the dispatcher never
-# compiles anything else: a list, an int array or a 2-D array raises
-# TypeError, and the caller falls back to the general path.
-@nb.njit("boolean(float64[::1], float64[:], float64[:], float64[:], float64[::1])", **_OPT)
+# Kernels with one explicit signature: the loader compiles it once their cache is placed (a signature in the
+# decorator would compile at import, before that) and then no other, so a list, an int array or a 2-D array
+# raises TypeError, and the caller falls back to the general path.
+SIGNATURES = {"fd_one": "boolean(float64[::1], float64[:], float64[:], float64[:], float64[::1])"}
+
+
+# One state on 1-D arrays.
+@nb.njit(**_OPT)
 def fd_one(P, q, qd, tau, out):
     """qdd of one state into ``out``; False (nothing written) unless all are shape (2,)."""
     if q.shape[0] != 2 or qd.shape[0] != 2 or tau.shape[0] != 2:
