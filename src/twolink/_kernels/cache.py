@@ -221,7 +221,8 @@ def kernel_cache():
                                                          getattr(sys, "abiflags", ""))
 
     class KernelCache(caching.FunctionCache):
-        def __init__(self, py_func, where: Placement):
+        def __init__(self, py_func, where: Placement, on_miss=None):
+            self._on_miss = on_miss
             self._name = repr(py_func)
             self._py_func = py_func
             self._layers = []
@@ -243,6 +244,8 @@ def kernel_cache():
                 data = file.load(key)
                 if data is not None:
                     return impl.rebuild(target_context, data)
+            if self._on_miss is not None:
+                self._on_miss()   # numba compiles it now
             return None
 
         def _save_overload(self, sig, data):
@@ -252,11 +255,12 @@ def kernel_cache():
     return KernelCache
 
 
-def place(modules) -> None:
+def place(modules, on_miss=None) -> None:
     """Give the kernels of these freshly imported modules the cache of :func:`placement`.
 
     Nothing to do in the ordinary case, where numba's own cache objects point at
-    the same folder. A kernel already placed keeps its cache.
+    the same folder. A kernel already placed keeps its cache. ``on_miss()`` is
+    called when a kernel is not found in the cache, just before numba compiles it.
     """
     where = placement()
     if where.numbas_own:
@@ -268,7 +272,7 @@ def place(modules) -> None:
         for value in list(vars(mod).values()):
             if (isinstance(value, Dispatcher) and getattr(value.py_func, "__module__", None) == mod.__name__
                     and not isinstance(value._cache, cls)):
-                value._cache = cls(value.py_func, where)
+                value._cache = cls(value.py_func, where, on_miss)
 
 
 # ------------------------------------------------------------------ is it cached?

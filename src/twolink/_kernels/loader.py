@@ -136,7 +136,8 @@ class Loader:
 
     def _import(self, name: str):
         mod = importlib.import_module(f"{PACKAGE}.{name}")
-        cache.place([m for n, m in list(sys.modules.items()) if n.startswith(PACKAGE + ".") and m is not None])
+        cache.place([m for n, m in list(sys.modules.items()) if n.startswith(PACKAGE + ".") and m is not None],
+                    on_miss=self._compiling)
         # Kernels typed at definition: compiled once their cache is in place, and nothing else (a wrong type
         # raises TypeError instead of compiling another version).
         for fname, sig in getattr(mod, "SIGNATURES", {}).items():
@@ -168,16 +169,21 @@ class Loader:
         verdict = self._worth_loading(name, work) if mode == "auto" else True
         if verdict is False:
             return False
-        note = cache.placement().note
-        if verdict is True and note is not None and not cache.is_cached(name):
-            verdict = "compiling fast kernels, first run only"   # the eager policy: only the cache's note
         if isinstance(verdict, str):
-            with self._lock:
-                if not self._announced:
-                    self._announced = True   # one line per command, however many modules compile
-                    if mode == "auto" or note is not None:
-                        self._say(verdict if note is None else f"{verdict}; {note}")
+            self._announce(verdict)
         return True
+
+    def _announce(self, line: str) -> None:
+        """Say ``line`` (and where the cache goes, if that is not the ordinary place), once per command."""
+        note = cache.placement().note
+        with self._lock:
+            if not self._announced:
+                self._announced = True   # one line per command, however many modules compile
+                self._say(line if note is None else f"{line}; {note}")
+
+    def _compiling(self) -> None:
+        # A kernel missing from a cache placed by us (a read-only install, the temp folder): numba compiles it.
+        self._announce("compiling fast kernels, first run only")
 
     def _worth_loading(self, name: str, work):
         """The "auto" policy: compile or load ``name`` for ``work`` units, or run them on numpy?
@@ -209,7 +215,7 @@ class Loader:
         else:
             import warnings
 
-            warnings.warn(line, UserWarning, stacklevel=5)
+            warnings.warn(line, UserWarning, stacklevel=2)
 
 
 LOADER = Loader()

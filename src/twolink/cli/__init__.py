@@ -1,8 +1,9 @@
 """The ``twolink`` command line.
 
 Each subcommand lives in its own module exposing ``register(subparsers)``;
-the module's heavy imports happen inside its handler, so ``twolink --help``
-stays fast. This is the only place that turns errors into exit codes: a
+only the module of the command being run is imported (:data:`TABLE` lists the
+commands and their help), and its heavy imports happen inside its handler, so
+``twolink --help`` and a short run start fast. This is the only place that turns errors into exit codes: a
 ``ValueError`` (bad input) or ``OSError`` (a file) becomes one line on stderr
 and exit status 2; a :class:`twolink.sim.SimulationError` (a run diverged)
 one line saying so and exit status 1, as does a
@@ -19,16 +20,22 @@ import sys
 
 from .._version import __version__
 
-# Subcommand modules, in the order they appear in --help.
-COMMANDS = (
-    "twolink.cli.simulate_cmd",
-    "twolink.cli.sweep_cmd",
-    "twolink.cli.workspace_cmd",
-    "twolink.cli.lab_cmd",
-    "twolink.cli.export_cmd",
-    "twolink.cli.check_cmd",
-    "twolink.cli.warmup_cmd",
+# The commands, in the order they appear in --help: (name, the module that adds it, its one-line help).
+# Only the module of the command being run is imported (`twolink --help` imports none).
+TABLE = (
+    ("simulate", "twolink.cli.simulate_cmd", "simulate a task (follow, wall, spring) headless"),
+    ("sweep", "twolink.cli.sweep_cmd", "parameter sweeps (gain maps)"),
+    ("workspace", "twolink.cli.workspace_cmd", "sample the workspace, its exact boundary and area; plot it"),
+    ("reach", "twolink.cli.workspace_cmd", "closest reachable point to a target under joint limits"),
+    ("lab", "twolink.cli.lab_cmd", "open the interactive lab (pygame-ce window), or run a script headless"),
+    ("demo", "twolink.cli.lab_cmd", "render a scripted run of each task to DIR/<task>.gif and DIR/<task>.png"),
+    ("export", "twolink.cli.export_cmd", "write the arm as an MJCF (MuJoCo) or URDF model file"),
+    ("check", "twolink.cli.check_cmd",
+     "check your own Task 0 maths (fk, jacobian, ik, dynamics, ...) against the model"),
+    ("warmup", "twolink.cli.warmup_cmd", "compile and cache the fast kernels now (first run only)"),
 )
+# Subcommand modules, each with a ``register(subparsers)`` function.
+COMMANDS = tuple(dict.fromkeys(module for _name, module, _help in TABLE))
 
 
 class CliError(Exception):
@@ -49,7 +56,30 @@ class _Parser(argparse.ArgumentParser):
         raise CliError(f"{self.prog}: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _Subcommands:
+    """The subparsers as a command module sees them: its commands get their help from :data:`TABLE`."""
+
+    def __init__(self, sub):
+        self._sub = sub
+        self.added = set()
+
+    def add_parser(self, name, **kwargs):
+        kwargs.setdefault("help", _HELP.get(name))
+        self.added.add(name)
+        return self._sub.add_parser(name, **kwargs)
+
+
+_HELP = {name: text for name, _module, text in TABLE}
+_HELP_MODULES = {module for _name, module, _text in TABLE}
+
+
+def build_parser(command=None) -> argparse.ArgumentParser:
+    """The ``twolink`` parser: every command (``command=None``), or ``command`` alone in full.
+
+    With a ``command`` named in :data:`TABLE` only its module is imported; the
+    other commands are listed by name and help. ``""`` lists every command and
+    imports none (``twolink --help``).
+    """
     parser = _Parser(
         prog="twolink",
         description="Toolkit and interactive lab for the planar two-link (2R) arm. "
@@ -57,9 +87,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"twolink {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMANDS:
-        importlib.import_module(name).register(sub)
+    modules = {module: None for name, module, _help in TABLE if name == command and module in COMMANDS}
+    if command is None or (command and not modules):
+        modules = dict.fromkeys(COMMANDS)   # everything (also a command the table does not name: a test's)
+    commands = _Subcommands(sub)
+    for name in [m for m in modules if m not in _HELP_MODULES]:   # none but a test's
+        importlib.import_module(name).register(commands)
+    for name, module, text in TABLE:   # in the order of --help; the rest listed by name and help
+        if module in modules and modules[module] is None:
+            modules[module] = importlib.import_module(module).register(commands) or True
+        if name not in commands.added:
+            sub.add_parser(name, help=text, add_help=False)
     return parser
+
+
+def _command(argv) -> str:
+    """The command named in ``argv`` (its first word that is not an option), or "" if none."""
+    for tok in argv:
+        if tok == "--":
+            break
+        if not tok.startswith("-"):
+            return tok
+    return ""
 
 
 # Options that take a MIN:MAX range in degrees. argparse reads a value such as
@@ -87,8 +136,8 @@ def _attach_negative_ranges(argv: list[str]) -> list[str]:
 
 def main(argv=None) -> int:
     """Entry point of the ``twolink`` console script; returns the exit status."""
-    parser = build_parser()
     argv = _attach_negative_ranges(list(sys.argv[1:] if argv is None else argv))
+    parser = build_parser(_command(argv))
     try:
         args = parser.parse_args(argv)
         if not getattr(args, "handler", None):

@@ -8,7 +8,7 @@ from ._common import print_json
 def register(subparsers) -> None:
     """Add the ``check`` subcommand."""
     p = subparsers.add_parser(
-        "check", help="check your own Task 0 maths (fk, jacobian, ik, dynamics, ...) against the model",
+        "check",
         description="Find the functions fk, jacobian, ik, static_torque, mass_matrix, gravity, "
                     "inverse_dynamics, lagrangian and momentum in FILE.py and compare each with twolink's "
                     "verified model on seeded random states of uniform-rod arms. Prints one row per "

@@ -14,7 +14,7 @@ EXTENSIONS = {"mjcf": (".xml",), "urdf": (".urdf", ".xml")}
 def register(subparsers) -> None:
     """Add the ``export`` subcommand."""
     p = subparsers.add_parser(
-        "export", help="write the arm as an MJCF (MuJoCo) or URDF model file",
+        "export",
         description="Write the arm as an MJCF model (MuJoCo: gravity along -y, RK4) or a URDF robot "
                     "(gravity is the consumer's: set (0, -g, 0), or use --z-up for (0, 0, -g)). "
                     "Joint ranges in degrees as MIN:MAX, e.g. --q1 -30:30.")

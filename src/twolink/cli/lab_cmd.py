@@ -31,7 +31,7 @@ SCENE_MODES = {"follow": ("kinematic", "dynamic"), "spring": ("location", "drag"
 def register(subparsers) -> None:
     """Add the ``lab`` and ``demo`` subcommands."""
     p = subparsers.add_parser(
-        "lab", help="open the interactive lab (pygame-ce window), or run a script headless",
+        "lab",
         description="The mini-project's four tasks as live scenes. Keys: 1-4 scenes, Tab mode, Space pause, "
                     "R reset, H help, S screenshot, P figure, Esc cancel, Q quit, W gravity, C your controller, "
                     "G compare ghost. With --headless the lab runs off-screen on a simulated clock "
@@ -75,7 +75,7 @@ def register(subparsers) -> None:
     p.set_defaults(handler=run_lab)
 
     d = subparsers.add_parser(
-        "demo", help="render a scripted run of each task to DIR/<task>.gif and DIR/<task>.png",
+        "demo",
         description="Runs the four scenes headless from built-in scripts and saves an animated GIF and a "
                     "final PNG of each.")
     d.add_argument("--out", metavar="DIR", default="demo", help="output directory (default: demo)")

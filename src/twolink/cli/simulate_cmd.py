@@ -41,7 +41,7 @@ FOLLOW_DEFAULTS = {"steps": 50, "step_time": 0.02, "tf": 1.0, "kp": 400.0, "ki":
 def register(subparsers) -> None:
     """Add ``simulate`` and its three scenarios."""
     p = subparsers.add_parser(
-        "simulate", help="simulate a task (follow, wall, spring) headless",
+        "simulate",
         description="Simulate one of the mini-project's tasks without a window and report the result. "
                     "Angles on the command line are in degrees, everything else in SI units; "
                     "--json prints SI units with angles in radians.")

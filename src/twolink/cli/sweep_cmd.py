@@ -31,7 +31,7 @@ MAX_WORKERS = 256   # local processes; each one imports twolink and numba before
 
 def register(subparsers) -> None:
     """Add ``sweep`` and its ``spring`` scenario."""
-    p = subparsers.add_parser("sweep", help="parameter sweeps (gain maps)",
+    p = subparsers.add_parser("sweep",
                               description="Run many simulations at once and map the results.")
     sub = p.add_subparsers(dest="scenario", metavar="SCENARIO", parser_class=type(p))
     sub.required = True

@@ -17,7 +17,7 @@ def register(subparsers) -> None:
     from ..warmup import KERNELS
 
     p = subparsers.add_parser(
-        "warmup", help="compile and cache the fast kernels now (first run only)",
+        "warmup",
         description="Compile every fast (numba) kernel and keep its machine code on disk, so that no later "
                     "command or lab session waits for the compiler. Kernels already cached load in about a "
                     "second. Nothing to do when TWOLINK_JIT=0 or numba is missing.")

@@ -17,7 +17,7 @@ _DEFAULT_STEP_DEG = 1.0
 def register(subparsers) -> None:
     """Add the ``workspace`` and ``reach`` subcommands."""
     p = subparsers.add_parser(
-        "workspace", help="sample the workspace, its exact boundary and area; plot it",
+        "workspace",
         description="Sample the end-effector workspace over a joint-limit box (the mini-project's Task 4), "
                     "and compute its exact boundary and area. Angles in degrees; ranges as MIN:MAX, "
                     "e.g. --q1 -30:30.")
@@ -34,7 +34,7 @@ def register(subparsers) -> None:
     p.set_defaults(handler=run_workspace)
 
     r = subparsers.add_parser(
-        "reach", help="closest reachable point to a target under joint limits",
+        "reach",
         description="Say whether the target (X, Y) in metres is reachable and give the exact closest "
                     "reachable point and its joint angles. Angles in degrees; ranges as MIN:MAX, "
                     "e.g. --q1 -30:30.")
