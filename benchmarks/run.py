@@ -362,6 +362,21 @@ def bench_workspace(table):
               note="numpy column: Arm.fk on the same 1e6 grid points")
 
 
+# numba's own start-up as a cached kernel sees it: the import, then the first call of a cached function (numba
+# sets up its typing and lowering registries then, and imports scipy.linalg to look for BLAS).
+_NUMBA_FLOOR = """
+import os, sys, tempfile
+folder = os.path.join(tempfile.gettempdir(), f"twolink-bench-numba-floor-{os.getuid()}")
+os.makedirs(folder, exist_ok=True)
+if not os.path.exists(os.path.join(folder, "floor_kernel.py")):
+    with open(os.path.join(folder, "floor_kernel.py"), "w") as f:
+        f.write("import numba\\n@numba.njit(cache=True)\\ndef f(x):\\n    return x + 1.0\\n")
+sys.path.insert(0, folder)
+import floor_kernel
+floor_kernel.f(1.0)
+"""
+
+
 def bench_startup(table):
     exe = Path(sys.executable).with_name("twolink")
     cmd = [str(exe), "--help"] if exe.exists() else [sys.executable, "-m", "twolink", "--help"]
@@ -373,6 +388,17 @@ def bench_startup(table):
     table.add("start-up: twolink --help", t, goal="< 0.5 s", ok=t < 0.5)
     t_imp = best(lambda: subprocess.run([sys.executable, "-c", "import twolink"], check=True), repeat=5)
     table.add("start-up: python -c 'import twolink'", t_imp, note="includes the interpreter (~20 ms)")
+    # A short warm run: the command's own modules and its one cached kernel module, beside its anchors (numpy's
+    # import, and numba's import plus the registry set-up its first cached load does, which no kernel avoids).
+    for label, args in (("python -c 'import numpy'", ["-c", "import numpy"]),
+                        ("python -c 'import numba' + numba's first cached load", ["-c", _NUMBA_FLOOR])):
+        t_anchor = best(lambda: subprocess.run([sys.executable, *args], check=True, capture_output=True), repeat=5)
+        table.add(f"start-up: {label}", t_anchor, note="anchor")
+    spring = [*cmd[:-1], *E2E_COMMANDS[0][1]]
+    subprocess.run([*cmd[:-1], "warmup", "--quiet", "sim"], check=True, capture_output=True)
+    t_spring = best(lambda: subprocess.run(spring, check=True, capture_output=True), repeat=5)
+    table.add("start-up: twolink simulate spring ... --json, warm (best of 5)", t_spring, goal="≤ 0.6 s",
+              ok=t_spring <= 0.6)
     lab = [str(exe), "lab", "--headless", "--until", "0"]
     try:
         subprocess.run(lab, check=True, capture_output=True, timeout=60)

@@ -178,7 +178,7 @@ def test_warmup_compiles_what_is_missing_and_covers_every_command(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "compiled arm)" in r.stdout and str(folder) in r.stdout
     progress = [ln for ln in r.stderr.splitlines() if ln.startswith("fast kernels")]
-    assert [re.search(r"\d/4 (\w+)", ln).group(1) for ln in progress] == ["arm", "sim", "step", "sweep"]
+    assert [re.search(r"\d/\d (\w+)", ln).group(1) for ln in progress] == list(_kernels.MODULES)
     assert "compiling" in progress[0] and all("cached" in ln for ln in progress[1:])
     assert {p.name.split("-")[2] for p in folder.glob("twolink-warm-*")} == set(_kernels.MODULES)
     again = _run(["-m", "twolink", "warmup"], NUMBA_CACHE_DIR=root)
@@ -220,7 +220,7 @@ def test_warmup_says_so_when_the_kernels_are_off(monkeypatch, capsys):
 def test_warmup_refuses_an_unknown_kernel(capsys):
     assert main(["warmup", "fastest"]) == 2
     err = capsys.readouterr().err
-    assert "KERNEL must be one of arm, sim, step, sweep" in err and err.count("\n") == 1
+    assert f"KERNEL must be one of {', '.join(_kernels.MODULES)}" in err and err.count("\n") == 1
 
 
 # ------------------------------------------------------------------ no writable cache folder
@@ -289,15 +289,17 @@ def test_unwritable_everywhere_runs_uncached(tmp_path):
 
 
 def test_unwritable_cache_cli_says_it_on_one_line(tmp_path):
-    """The CLI, on a system install: the small run on numpy, the big one says where its cache goes, first."""
+    """The CLI, on a system install: the small run on numpy, the big one says on one line, first, that it
+    compiles and where its cache goes."""
     env = _system_install(tmp_path)
     small = subprocess.run([sys.executable, "-m", "twolink", *SPRING], capture_output=True, text=True, env=env,
                            timeout=900, cwd=str(tmp_path))
     assert small.returncode == 0 and _quiet(small.stderr), small.stderr
     assert json.loads(small.stdout)["final_error"] < 1e-3
-    where, compiling = _first_stderr_lines(["-m", "twolink", *SPRING[:-1], "--duration", "60"], env, 2)
-    assert where.startswith("twolink: cannot write the fast kernels' cache to ") and "caching them in" in where
-    assert compiling.startswith("twolink: compiling fast kernels, first run only")
+    (line,) = _first_stderr_lines(["-m", "twolink", *SPRING[:-1], "--duration", "60"], env)
+    assert line.startswith("twolink: compiling fast kernels, first run only (~"), line
+    assert "cannot write the package folder or the user's cache folder: caching them in " in line, line
+    assert env["TMPDIR"] in line
 
 
 def test_a_foreign_temp_cache_folder_is_not_used(tmp_path, monkeypatch):
