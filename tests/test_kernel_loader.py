@@ -272,6 +272,11 @@ for argv in {commands!r}:
     with contextlib.redirect_stdout(io.StringIO()):
         code = main(argv)
     assert code == 0, (argv, code)
+import twolink
+a = twolink.Arm(1.0, 0.8, 1.0, 0.8)
+a.forward_dynamics(np.array([0.1, 0.2]), np.zeros(2), np.zeros(2))
+a.forward_dynamics(np.ones((5, 2)), np.ones((5, 2)), np.ones((5, 2)))
+a.forward_dynamics(np.ones((5, 2)), np.ones((5, 2)), np.ones((5, 2)), f_ext=np.ones((5, 2)))
 import gymnasium as gym
 import twolink.envs
 for env_id in twolink.envs.ENV_IDS:
