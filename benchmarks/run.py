@@ -392,7 +392,7 @@ def bench_startup(table):
     # import, and numba's import plus the registry set-up its first cached load does, which no kernel avoids).
     for label, args in (("python -c 'import numpy'", ["-c", "import numpy"]),
                         ("python -c 'import numba' + numba's first cached load", ["-c", _NUMBA_FLOOR])):
-        t_anchor = best(lambda: subprocess.run([sys.executable, *args], check=True, capture_output=True), repeat=5)
+        t_anchor = best(lambda a=args: subprocess.run([sys.executable, *a], check=True, capture_output=True), repeat=5)
         table.add(f"start-up: {label}", t_anchor, note="anchor")
     spring = [*cmd[:-1], *E2E_COMMANDS[0][1]]
     subprocess.run([*cmd[:-1], "warmup", "--quiet", "sim"], check=True, capture_output=True)

@@ -14,7 +14,7 @@ import os
 import sys
 import threading
 
-from . import cache
+from . import cache, markers
 from .registry import COMPILE_SECONDS, NUMPY_SECONDS
 
 __all__ = ["Loader", "LOADER", "POLICIES", "LOAD_SECONDS", "NUMPY_BUDGET", "enabled", "available",
@@ -43,9 +43,14 @@ def available() -> bool:
     return _found["numba"]
 
 
+def cached(name: str) -> bool:
+    """Whether ``name``'s machine code is on disk: its warm-up marker (a cheap look), else numba's index files."""
+    return markers.warmed([name]) or cache.is_cached(name)
+
+
 def compile_estimate(names) -> float:
     """Rough seconds to compile the listed modules that are not cached yet."""
-    return sum(COMPILE_SECONDS[n] for n in names if not cache.is_cached(n))
+    return sum(COMPILE_SECONDS[n] for n in names if not cached(n))
 
 
 class Loader:
@@ -199,13 +204,13 @@ class Loader:
             numpy_s = float(work) * NUMPY_SECONDS.get(name, 0.0)
             if numpy_s < min(LOAD_SECONDS, NUMPY_BUDGET):
                 return False   # not worth even a look at the cache (one step of a numpy loop)
-        cached = cache.is_cached(name)
+        is_cached = cached(name)
         if work is not None:
-            if cached:
+            if is_cached:
                 return numpy_s >= LOAD_SECONDS
             if numpy_s <= NUMPY_BUDGET:
                 return False
-        elif cached:
+        elif is_cached:
             return True
         return f"compiling fast kernels, first run only (~{COMPILE_SECONDS.get(name, 10.0):.0f} s)"
 

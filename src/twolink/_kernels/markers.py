@@ -22,19 +22,32 @@ LOADER_FILES = ("__init__.py", "cache.py", "loader.py", "markers.py", "registry.
 
 def _name(module: str):
     """The marker's file name for ``module`` on the current sources, or None if they cannot be read."""
+    digest = _digest()
+    return None if digest is None else f"twolink-warm-{module}-{digest}"
+
+
+_seen: dict = {}
+
+
+def _digest():
+    """A hash of the kernel sources, numba's version and Python's (found again only when a source changed)."""
     import hashlib
 
-    h = hashlib.sha256()
     try:
-        for f in sorted(os.listdir(cache.HERE)):
-            if f.endswith(".py") and f not in LOADER_FILES:
-                h.update(f.encode())
-                with open(os.path.join(cache.HERE, f), "rb") as fh:
-                    h.update(fh.read())
+        files = sorted(f for f in os.listdir(cache.HERE) if f.endswith(".py") and f not in LOADER_FILES)
+        stamp = tuple((f, os.stat(os.path.join(cache.HERE, f)).st_mtime_ns) for f in files)
+        if _seen.get("stamp") == stamp:
+            return _seen["digest"]
+        h = hashlib.sha256()
+        for f in files:
+            h.update(f.encode())
+            with open(os.path.join(cache.HERE, f), "rb") as fh:
+                h.update(fh.read())
     except OSError:
         return None
     h.update(f"{cache.numba_version()} {sys.version}".encode())
-    return f"twolink-warm-{module}-{h.hexdigest()[:16]}"
+    _seen.update(stamp=stamp, digest=h.hexdigest()[:16])
+    return _seen["digest"]
 
 
 def warmed(names) -> bool:
