@@ -140,7 +140,15 @@ class Loader:
         return mod
 
     def _import(self, name: str):
-        mod = importlib.import_module(f"{PACKAGE}.{name}")
+        with _no_cyclic_gc():
+            mod = importlib.import_module(f"{PACKAGE}.{name}")
+            if "numba" in sys.modules:
+                # What numba's first cached load does (its typing and lowering registries), done here with the
+                # import: both only build objects, and the collector's passes over them were ~10% of a warm
+                # command's start-up.
+                from numba.core.registry import cpu_target
+
+                cpu_target.target_context.refresh()
         cache.place([m for n, m in list(sys.modules.items()) if n.startswith(PACKAGE + ".") and m is not None],
                     on_miss=self._compiling)
         # Kernels typed at definition: compiled once their cache is in place, and nothing else (a wrong type
@@ -221,6 +229,20 @@ class Loader:
             import warnings
 
             warnings.warn(line, UserWarning, stacklevel=2)
+
+
+@contextlib.contextmanager
+def _no_cyclic_gc():
+    """The cyclic garbage collector paused for the block (it makes no garbage), then as it was."""
+    import gc
+
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 LOADER = Loader()
