@@ -23,7 +23,8 @@ class Kernel(NamedTuple):
         A cold compile of the module alone on the 2-core development VM (s), for
         the "auto" policy and the "compiling ... (~N s)" line (docs/performance.md).
     numpy_seconds : float
-        The numpy reference's time per unit of ``work`` (s), for the "auto" policy.
+        The numpy reference's time per unit of ``work`` (s), for the "auto" policy (the Gymnasium
+        environments load without a work estimate: theirs is for reference).
     unit : str
         What one unit of ``work`` is, as the callers of :func:`~twolink._kernels.load` count it.
     workload : str
@@ -43,7 +44,7 @@ KERNELS = (
     Kernel("sim", 20.0, 5e-4, "arm-step", "warm_sim"),
     Kernel("step", 15.0, 5e-4, "arm-step", "warm_step"),
     Kernel("sweep", 12.0, 2e-5, "arm-step", "warm_sweep"),
-    Kernel("envs", 12.0, 5e-5, "env-step", "warm_envs"),
+    Kernel("envs", 10.0, 1e-5, "env-step", "warm_envs"),
 )
 
 MODULES = tuple(k.name for k in KERNELS)
