@@ -273,6 +273,11 @@ def test_unwritable_package_and_home_cache_in_the_temp_folder(tmp_path):
     private = Path(env["TMPDIR"]) / f"twolink-numba-cache-{os.getuid()}"
     assert oct(private.stat().st_mode & 0o777) == "0o700"
     assert any(p.name.startswith("arm.fd_one") for p in private.rglob("*.nbi"))
+    # The next run loads them from there and says nothing (issue 21: it used to print both lines every time).
+    again = subprocess.run([sys.executable, "-c", _arm_script()], capture_output=True, text=True, env=env,
+                           timeout=900, cwd=str(tmp_path))
+    assert again.returncode == 0 and again.stderr == "", again.stderr
+    assert again.stdout.splitlines()[2] == "True"
 
 
 def test_unwritable_everywhere_runs_uncached(tmp_path):
