@@ -178,23 +178,24 @@ def warm_sweep():
 
 
 def warm_envs():
-    """Reset and step of every registered Gymnasium environment, single and vector (nothing without Gymnasium)."""
+    """A reset and a step of every registered Gymnasium environment, single and vector (nothing without Gymnasium)."""
     import importlib.util
 
     if importlib.util.find_spec("gymnasium") is None:
         return
+    import gymnasium
     import numpy as np
 
-    from .envs import PushEnv, PushVectorEnv, ReachEnv, ReachVectorEnv
+    from . import envs
 
-    for single, vector in ((ReachEnv, ReachVectorEnv), (PushEnv, PushVectorEnv)):
-        env = single()
+    for env_id in envs.ENV_IDS:
+        env = gymnasium.make(env_id)
         env.reset(seed=0)
-        env.step(np.zeros(2))
+        env.step(np.zeros(env.action_space.shape))
         env.close()
-        vec = vector(num_envs=2)
+        vec = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
         vec.reset(seed=0)
-        vec.step(np.zeros((2, 2)))
+        vec.step(np.zeros(vec.action_space.shape))
         vec.close()
 
 
