@@ -65,6 +65,11 @@ def test_every_table_derives_from_the_records():
         assert k.compile_seconds > 0 and k.numpy_seconds > 0, k
 
 
+def test_only_a_registered_module_loads():
+    with pytest.raises(ValueError, match=r"kernel must be one of arm, sim, step, sweep, envs, got 'cache'"):
+        _kernels.load("cache")
+
+
 def test_the_jit_options_are_a_new_dict_each_time():
     a, b = _kernels.JIT_OPTIONS, _kernels.JIT_OPTIONS
     assert a == b and a is not b

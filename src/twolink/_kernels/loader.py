@@ -15,7 +15,7 @@ import sys
 import threading
 
 from . import cache, markers
-from .registry import COMPILE_SECONDS, NUMPY_SECONDS
+from .registry import COMPILE_SECONDS, NUMPY_SECONDS, record
 
 __all__ = ["Loader", "LOADER", "POLICIES", "LOAD_SECONDS", "NUMPY_BUDGET", "enabled", "available",
            "compile_estimate"]
@@ -176,6 +176,7 @@ class Loader:
 
     def _decide(self, name: str, work, mode: str) -> bool:
         """Load ``name`` (not loaded yet) under ``mode``? Says what needs saying, once per command."""
+        record(name)   # a kernel module of the registry, not one of the loader's own
         if not available():
             self._loaded[name] = False
             return False
