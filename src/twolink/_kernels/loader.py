@@ -17,11 +17,12 @@ import threading
 from . import cache, markers
 from .registry import COMPILE_SECONDS, NUMPY_SECONDS, record
 
-__all__ = ["Loader", "LOADER", "POLICIES", "LOAD_SECONDS", "NUMPY_BUDGET", "enabled", "available",
-           "compile_estimate"]
+__all__ = ["Loader", "LOADER", "POLICIES", "LOAD_SECONDS", "NUMBA_START_SECONDS", "NUMPY_BUDGET", "enabled",
+           "available", "cached", "compile_estimate"]
 
 POLICIES = ("eager", "auto", "background")
 LOAD_SECONDS = 0.1   # s: loading one cached module once numba is in
+NUMBA_START_SECONDS = 0.35   # s: numba's import and registry set-up, paid by a process's first kernel module
 NUMPY_BUDGET = 2.0   # s: small work on a cold cache runs on numpy up to this estimate
 PACKAGE = __name__.rpartition(".")[0]
 
@@ -204,19 +205,21 @@ class Loader:
 
         Returns False (numpy), True (load), or the line announcing a compile.
 
-        Cached kernels load unless the work is tinier than the load itself (the
-        end-effector track of a short run); unknown work (None) loads. Cold
+        Cached kernels load unless the work costs numpy less than the load itself
+        (the end-effector track of a short run; the first module in a process
+        also pays numba's start-up); unknown work (None) loads. Cold
         kernels compile only when numpy would take longer than
         ``NUMPY_BUDGET``: the compile is paid once, and every later run gains.
         """
         if work is not None:
             numpy_s = float(work) * NUMPY_SECONDS.get(name, 0.0)
-            if numpy_s < min(LOAD_SECONDS, NUMPY_BUDGET):
-                return False   # not worth even a look at the cache (one step of a numpy loop)
+            load_s = LOAD_SECONDS + (0.0 if "numba" in sys.modules else NUMBA_START_SECONDS)
+            if numpy_s < min(load_s, NUMPY_BUDGET):
+                return False   # not worth even a look at the cache (a short numpy loop)
         is_cached = cached(name)
         if work is not None:
             if is_cached:
-                return numpy_s >= LOAD_SECONDS
+                return numpy_s >= load_s
             if numpy_s <= NUMPY_BUDGET:
                 return False
         elif is_cached:
