@@ -301,20 +301,33 @@ print(sorted(m for m in sys.modules if m.startswith("twolink._kernels.")))
 def test_after_warmup_no_command_scene_or_environment_compiles(tmp_path):
     """``twolink warmup``, then every command, a lab script in every scene, and a reset and step of every
     registered environment (single, native vector, and Gymnasium's sync vector of singles): the cache
-    folder's files do not change."""
+    folder's files do not change.
+
+    The cache is a folder of its own (``NUMBA_CACHE_DIR``), seeded with this checkout's machine code, so
+    that tests running beside this one cannot touch it."""
     pytest.importorskip("gymnasium")
     pytest.importorskip("pygame")
-    r = subprocess.run([sys.executable, "-m", "twolink", "warmup"], capture_output=True, text=True, env=_env(),
-                       timeout=1800, cwd=str(ROOT))
+    warmup.warm()   # the checkout's own cache is complete (cheap when `make install` ran `twolink warmup`)
+    root = tmp_path / "cache"
+    where = _python("from twolink import warmup; print(warmup.cache_dir())", NUMBA_CACHE_DIR=root)
+    folder = Path(where.stdout.strip())
+    assert folder.is_relative_to(root), where.stdout + where.stderr
+    for f in Path(_kernels.cache_dir()).iterdir():
+        if f.suffix in (".nbi", ".nbc"):
+            shutil.copy2(f, folder / f.name)
+    r = subprocess.run([sys.executable, "-m", "twolink", "warmup"], capture_output=True, text=True,
+                       env=_env(NUMBA_CACHE_DIR=root), timeout=1800, cwd=str(ROOT))
     assert r.returncode == 0, r.stderr
-    folder = _kernels.cache_dir()
     before = _files(folder)
     assert any(Path(p).name.startswith("envs.") for p in before)    # the Gymnasium kernels were compiled
+    assert {Path(p).name.split("-")[2] for p in before if Path(p).name.startswith("twolink-warm-")} == set(
+        _kernels.MODULES)
     # A command at a time in its own interpreter would be slow; commands in one interpreter could hide a compile
-    # behind one another's: the scenes and environments run in the first, each lab script also alone.
-    runs = [_python(EVERYTHING.format(commands=_commands(tmp_path)), cwd=tmp_path)]
-    runs += [subprocess.run([sys.executable, "-m", "twolink", *argv], capture_output=True, text=True, env=_env(),
-                            timeout=600, cwd=str(tmp_path)) for argv in _commands(tmp_path)[-4:]]
+    # behind one another's: everything runs in the first, and each lab script also alone.
+    runs = [_python(EVERYTHING.format(commands=_commands(tmp_path)), cwd=tmp_path, NUMBA_CACHE_DIR=root)]
+    runs += [subprocess.run([sys.executable, "-m", "twolink", *argv], capture_output=True, text=True,
+                            env=_env(NUMBA_CACHE_DIR=root), timeout=600, cwd=str(tmp_path))
+             for argv in _commands(tmp_path)[-4:]]
     for run in runs:
         assert run.returncode == 0, run.stderr
         assert "compiling" not in run.stderr, run.stderr
