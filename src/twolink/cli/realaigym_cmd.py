@@ -27,7 +27,7 @@ _ROWS = (
 def register(subparsers) -> None:
     """Add the ``realaigym`` command and its ``score`` subcommand."""
     p = subparsers.add_parser(
-        "realaigym", help="the RealAIGym acrobot/pendubot benchmark: score a run",
+        "realaigym",
         description="The RealAIGym benchmark's protocol (DFKI's acrobot and pendubot leaderboards). "
                     "Angles in its files are the benchmark's: q1 from the downward vertical.")
     sub = p.add_subparsers(dest="realaigym_command", metavar="COMMAND", parser_class=type(p))
