@@ -30,6 +30,7 @@ COMMANDS = (
     "twolink.cli.check_cmd",
     "twolink.cli.warmup_cmd",
     "twolink.cli.realaigym_cmd",
+    "twolink.cli.course_cmd",
 )
 
 

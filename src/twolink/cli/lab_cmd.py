@@ -64,6 +64,15 @@ _SCENE_CHOICES = _Choices(lambda: _scene_tables()[0])
 _MODE_CHOICES = _Choices(lambda: tuple(m for modes in _scene_tables()[1].values() for m in modes))
 
 
+def _shipped_names() -> str:
+    from ..course import shipped_scripts
+
+    try:
+        return ", ".join(shipped_scripts())
+    except FileNotFoundError:
+        return "none in this install"
+
+
 def register(subparsers) -> None:
     """Add the ``lab`` and ``demo`` subcommands."""
     p = subparsers.add_parser(
@@ -76,7 +85,8 @@ def register(subparsers) -> None:
     p.add_argument("--scene", choices=_SCENE_CHOICES, metavar="SCENE",
                    help="starting scene: %(choices)s (default: follow, or the script's)")
     p.add_argument("--headless", action="store_true", help="no window: SDL dummy driver and a simulated clock")
-    p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md)")
+    p.add_argument("--script", metavar="FILE.toml", help="timed events to play (see docs/lab.md): a file, or the "
+                   f"name of a shipped script ({_shipped_names()})")
     p.add_argument("--until", type=float, metavar="SECONDS", help="stop at this simulated time (s); "
                    "headless default: 1 s after the last scripted event")
     add_file_output(p, "--report", "json", "write the final state as JSON (SI units, radians); written even "
@@ -202,8 +212,9 @@ def run_lab(args) -> int:
     script = None
     if args.script is not None:
         from ..app.script import load_script
+        from ..course import script_path
 
-        script = load_script(check_input_path("--script", args.script),
+        script = load_script(script_path(check_input_path("--script", args.script)),
                              user_names=() if user is None else tuple(user.specs))
         if user is None and script.controller is not None:
             user = load_user_controller(script.controller, args.set, strict=False, period=LAB_PERIOD)
