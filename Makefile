@@ -5,7 +5,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: run test bench install clean docs docs-check
+.PHONY: run test bench install clean docs docs-check notebooks
 
 # The install step ends with `twolink warmup`: numba compiles every kernel
 # once, here (a few minutes on a cold 2-core machine), so that no command
@@ -46,10 +46,21 @@ docs-check: $(DOCS_STAMP)
 	test -f docs/_build/html/index.html || $(MAKE) docs
 	TWOLINK_SITE=$(CURDIR)/docs/_build/html $(PY) -m pytest -q -p no:cacheprovider tests/test_site.py
 
+# The tutorials in JupyterLab (the notebooks extra: JupyterLab and jupytext). A tutorial's .md opens
+# as text on a double click; right-click it and choose Open With > Notebook (docs/tutorials/index.md).
+NB_STAMP := $(VENV)/.notebooks-installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+$(NB_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,dask,notebooks]'
+	rm -f $(VENV)/.notebooks-installed-*
+	touch $@
+
+notebooks: $(NB_STAMP)
+	$(VENV)/bin/jupyter lab --notebook-dir=docs/tutorials
+
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,dask,bench]'
 	OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
 		$(PY) benchmarks/run.py
 
 clean:
-	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .hypothesis docs/_build docs/api
+	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .hypothesis docs/_build docs/api docs/_notebooks

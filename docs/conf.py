@@ -32,9 +32,10 @@ extensions = [
     "twolink_api",
     "twolink_cli",
     "twolink_repolinks",
+    "twolink_notebooks",
 ]
 
-exclude_patterns = ["_build", "scripts", "**.ipynb_checkpoints", "_ext", "cli/_*"]
+exclude_patterns = ["_build", "scripts", "**.ipynb_checkpoints", "_ext", "cli/_*", "_notebooks"]
 root_doc = "index"
 smartquotes_action = "qe"   # curly quotes and ellipses, but "--json" stays two hyphens
 

@@ -185,7 +185,7 @@ repository, so every path in twolink's documentation works from here.
 Start (in the environment where twolink is installed, with the notebooks extra):
 
     pip install 'twolink[notebooks]'
-    jupyter lab docs/tutorials/task0_maths.ipynb
+    jupyter lab --notebook-dir=docs/tutorials
 
 Run the notebooks from `docs/tutorials/`, as Jupyter does when you open them there. Check the
 Task 0 maths from this folder with
