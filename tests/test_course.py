@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -214,3 +215,82 @@ def test_a_wheel_carries_the_material_and_works_installed(tmp_path):
                          cwd=work, env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     assert json.loads((work / "r.json").read_text())["scene"] == "follow"
+
+
+# ------------------------------------------------------------------ the site's downloads and set-up commands
+
+def _notebooks_ext():
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    try:
+        import twolink_notebooks
+    finally:
+        sys.path.pop(0)
+    return twolink_notebooks
+
+
+def test_the_site_generator_writes_valid_notebooks_and_a_link_on_each_page(tmp_path):
+    ext = _notebooks_ext()
+
+    class App:
+        srcdir = str(tmp_path)
+
+    paths = ext.generate(App())
+    assert sorted(p.stem for p in paths) == TUTORIALS
+    for path in paths:
+        nb = nbformat.read(path, as_version=4)
+        nbformat.validate(nb)
+        source = jupytext.read(ROOT / "docs" / "tutorials" / f"{path.stem}.md")
+        assert [c.source for c in nb.cells] == [c.source for c in source.cells]
+    mtime = paths[0].stat().st_mtime_ns
+    ext.generate(App())
+    assert paths[0].stat().st_mtime_ns == mtime                 # an unchanged notebook is not rewritten
+
+    # The download line goes under the title of a tutorial's page, and nowhere else.
+    text = (ROOT / "docs" / "tutorials" / "task3_spring.md").read_text(encoding="utf-8")
+    source = [text]
+    ext.add_link(App(), "tutorials/task3_spring", source)
+    lines = source[0].split("\n")
+    title = next(i for i, line in enumerate(lines) if line.startswith("# "))
+    assert lines[title + 2] == ext.line("task3_spring") and "../_notebooks/task3_spring.ipynb" in lines[title + 2]
+    assert jupytext.reads(source[0], fmt="md:myst").cells[0].source.count("{download}") == 1
+    other = [text]
+    ext.add_link(App(), "tour", other)
+    assert other == [text]
+    index = (ROOT / "docs" / "tutorials" / "index.md").read_text(encoding="utf-8")
+    for name in TUTORIALS:
+        assert f"<../_notebooks/{name}.ipynb>" in index, name
+
+
+def test_the_built_site_offers_each_notebook():
+    site = Path(os.environ.get("TWOLINK_SITE", ROOT / "docs" / "_build" / "html"))
+    if not (site / "tutorials" / "index.html").is_file():
+        pytest.skip("no built site (make docs)")
+    pages = ["index"] + TUTORIALS
+    for page in pages:
+        html = (site / "tutorials" / f"{page}.html").read_text(encoding="utf-8")
+        names = TUTORIALS if page == "index" else [page]
+        for name in names:
+            hrefs = re.findall(rf'href="([^"]*/{name}\.ipynb)"', html)
+            assert hrefs, (page, name)
+            for href in hrefs:
+                nbformat.validate(nbformat.read(site / "tutorials" / href, as_version=4))
+
+
+def test_the_tutorials_set_up_commands_exist(tmp_path, capsys, monkeypatch):
+    index = (ROOT / "docs" / "tutorials" / "index.md").read_text(encoding="utf-8")
+    assert "pip install 'twolink[notebooks]'" in index and "make notebooks" in index
+    try:
+        import tomllib
+    except ImportError:   # Python 3.10
+        import tomli as tomllib
+
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    assert {"jupyterlab", "jupytext"} <= {re.split(r"[<>=\[ ]", r)[0] for r in extras["notebooks"]}
+    assert re.search(r"^notebooks: .*\n\t.*jupyter lab --notebook-dir=docs/tutorials$",
+                     (ROOT / "Makefile").read_text(), re.M)
+    monkeypatch.chdir(tmp_path)
+    cmds = [line[2:] for line in index.splitlines() if line.startswith("$ twolink ")]
+    assert cmds
+    for command in cmds:
+        assert main(command.split()[1:]) == 0, capsys.readouterr().err
+    assert (tmp_path / "my-course" / "docs" / "tutorials" / "your_controller.ipynb").is_file()

@@ -161,6 +161,9 @@ def notebook_from_markdown(path):
     jupytext = _jupytext()
     nb = jupytext.read(Path(path))
     nb.metadata.pop("jupytext", None)   # an .ipynb of its own, not one half of a jupytext pair
+    for i, cell in enumerate(nb.cells):
+        if "id" in cell:
+            cell.id = f"cell-{i}"       # the same release from the same source (jupytext draws random ids)
     return nb
 
 
