@@ -79,7 +79,7 @@ ALLOWED = {
     "cli": "_version control.user errors output sim warmup",
     "cli._common": "_validate angles config control.user output sim",
     "cli.check_cmd": "._common check",
-    "cli.course_cmd": "course",
+    "cli.course_cmd": "course output",
     "cli.export_cmd": "._common workspace workspace.limits",
     "cli.realaigym_cmd": "._common realaigym",
     "cli.lab_cmd": "._common app app.app app.demo app.loop app.script app.settings control.user course errors "

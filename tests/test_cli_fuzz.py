@@ -263,7 +263,7 @@ def test_the_fuzzer_builds_its_cases_from_the_parser():
     # Every leaf command, and each one's own options, are found in the parser itself.
     assert set(COMMANDS) == {("simulate", "follow"), ("simulate", "wall"), ("simulate", "spring"),
                              ("sweep", "spring"), ("workspace",), ("reach",), ("lab",), ("demo",),
-                             ("export",), ("check",), ("warmup",),
+                             ("export",), ("check",), ("warmup",), ("course", "export"),
                              ("simulate", "custom"), ("realaigym", "score")}
     options = {o for a in LEAVES[("simulate", "wall")]._actions for o in a.option_strings}
     assert {"--wall", "--mu", "--csv", "--gif", "--torque-limit", "--config"} <= options

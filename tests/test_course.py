@@ -106,7 +106,9 @@ def test_bad_folders_and_a_missing_jupytext_give_one_line(tmp_path, capsys, monk
     afile = tmp_path / "a.txt"
     afile.write_text("x")
     rc, out, err = _export(capsys, afile)
-    assert rc == 2 and err.count("\n") == 1 and "is a file" in err
+    assert rc == 2 and err.count("\n") == 1 and "not a folder" in err
+    rc, out, err = _export(capsys, tmp_path / "no" / "such" / "parent")
+    assert rc == 2 and err.count("\n") == 1 and "parent" in err and not (tmp_path / "no").exists()
     rc, out, err = _export(capsys, "")
     assert rc == 2 and err.count("\n") == 1
     rc, out, err = _export(capsys, tmp_path / "x", "--bogus")

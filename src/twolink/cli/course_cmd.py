@@ -31,9 +31,9 @@ def run_export(args) -> int:
     import os
 
     from ..course import export
+    from ..output import check_dir
 
-    if not str(args.dir).strip():
-        raise ValueError("DIR: the path is empty")
+    check_dir("DIR", args.dir)   # an existing folder, or one whose parent exists; before any work
     written = export(args.dir, with_solutions=args.with_solutions, force=args.force)
     n_nb = sum(1 for p in written if p.suffix == ".ipynb")
     n_sol = sum(1 for p in written if p.parts[:3] == ("examples", "exercises", "solutions"))
