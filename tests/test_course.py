@@ -76,6 +76,12 @@ def test_a_student_release_has_notebooks_templates_scripts_and_no_solutions(tmp_
     readme = (dest / "README.md").read_text()
     assert "solutions" not in readme and "docs/tutorials/" in readme
     assert not any(p.name.startswith(".handout-") for p in tmp_path.iterdir())   # no temporary folder left
+    # The same source gives the same release, byte for byte.
+    assert _export(capsys, tmp_path / "again")[0] == 0
+    files = sorted(p.relative_to(dest) for p in dest.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(tmp_path / "again") for p in (tmp_path / "again").rglob("*") if p.is_file())
+    for rel in files:
+        assert (dest / rel).read_bytes() == (tmp_path / "again" / rel).read_bytes(), rel
 
 
 def test_the_teachers_copy_has_the_solutions_and_force_takes_them_out_again(tmp_path, capsys):
