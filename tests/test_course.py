@@ -165,6 +165,10 @@ def test_lab_script_takes_a_shipped_name_or_a_path(tmp_path, capsys, monkeypatch
         assert main(["lab", "--headless", "--script", bad]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and repr(bad) in err and "follow, spring, wall, workspace" in err, err
+    # docs/lab.md shows the message as the lab prints it.
+    assert main(["lab", "--headless", "--script", "wal"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() in (ROOT / "docs" / "lab.md").read_text(encoding="utf-8").splitlines()
 
 
 # ------------------------------------------------------------------ from a wheel, in a fresh environment

@@ -129,8 +129,9 @@ def script_path(value: str, option: str = "--script") -> Path:
     if value in shipped:
         return shipped[value]
     names = ", ".join(shipped) or "none in this install"
-    what = "file" if (os.sep in value or "/" in value or value.endswith(".toml")) else "file nor a shipped script"
-    raise ValueError(f"{option} {value!r}: no such {what} (the shipped scripts are {names}; or give FILE.toml)")
+    if os.sep in value or "/" in value or value.endswith(".toml"):
+        raise ValueError(f"{option} {value!r}: no such file (or name a shipped script: {names})")
+    raise ValueError(f"{option} {value!r}: no such file nor a shipped script ({names})")
 
 
 def _jupytext():
