@@ -161,10 +161,14 @@ def test_lab_script_takes_a_shipped_name_or_a_path(tmp_path, capsys, monkeypatch
     assert by_name.read_bytes() == by_path.read_bytes()
     assert json.loads(by_name.read_text())["scene"] == "wall"
     capsys.readouterr()
-    for bad in ("folow", "scripts/follow.toml"):
+    for bad in ("folow", "Follow", "follow.tom"):
         assert main(["lab", "--headless", "--script", bad]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and repr(bad) in err and "follow, spring, wall, workspace" in err, err
+    # A path is a path: a missing one is reported by the script reader, as before.
+    assert main(["lab", "--headless", "--script", "scripts/follow.toml"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot be read" in err, err
     # docs/lab.md shows the message as the lab prints it.
     assert main(["lab", "--headless", "--script", "wal"]) == 2
     err = capsys.readouterr().err

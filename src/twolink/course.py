@@ -106,7 +106,8 @@ def script_path(value: str, option: str = "--script") -> Path:
     Parameters
     ----------
     value : str
-        ``FILE.toml`` (an existing file) or a shipped script's name (``follow``, ``wall``, ...).
+        A path (an existing file, or anything with a folder or a ``.toml`` suffix: reading it reports
+        what is wrong with it) or a shipped script's name (``follow``, ``wall``, ...).
     option : str
         The option's name, for the error message.
 
@@ -117,11 +118,12 @@ def script_path(value: str, option: str = "--script") -> Path:
     Raises
     ------
     ValueError
-        If ``value`` is neither an existing file nor a shipped script's name (the message lists the names).
+        If ``value`` is a name that is neither an existing file nor a shipped script (the message lists
+        the shipped names).
     """
     path = Path(value)
-    if path.is_file():
-        return path
+    if path.is_file() or os.sep in value or "/" in value or value.endswith(".toml"):
+        return path   # a path: reading it reports what is wrong with it
     try:
         shipped = shipped_scripts()
     except FileNotFoundError:
@@ -129,8 +131,6 @@ def script_path(value: str, option: str = "--script") -> Path:
     if value in shipped:
         return shipped[value]
     names = ", ".join(shipped) or "none in this install"
-    if os.sep in value or "/" in value or value.endswith(".toml"):
-        raise ValueError(f"{option} {value!r}: no such file (or name a shipped script: {names})")
     raise ValueError(f"{option} {value!r}: no such file nor a shipped script ({names})")
 
 
