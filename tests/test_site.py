@@ -292,3 +292,19 @@ def test_the_tutorial_animation_plays(server, browser):
     frame = browser.execute_script(f"return Number(document.getElementById('_anim_slider{first['id']}').value);")
     after = browser.execute_script(f"return document.getElementById('_anim_img{first['id']}').src;")
     assert frame > 0 and after != before, f"the animation did not advance (frame {frame})"
+
+
+TUTORIALS = ["task0_maths", "task1_following", "task2_wall", "task3_spring", "task4_workspace", "your_controller"]
+
+
+def test_the_site_offers_each_tutorial_as_a_notebook():
+    import nbformat
+
+    site = Path(SITE)
+    for page in ["index"] + TUTORIALS:
+        html = (site / "tutorials" / f"{page}.html").read_text(encoding="utf-8")
+        for name in TUTORIALS if page == "index" else [page]:
+            hrefs = re.findall(rf'href="([^"]*/{name}\.ipynb)"', html)
+            assert hrefs, f"tutorials/{page}.html offers no {name}.ipynb"
+            for href in hrefs:
+                nbformat.validate(nbformat.read(site / "tutorials" / href, as_version=4))

@@ -35,6 +35,8 @@ TABLE = (
      "check your own Task 0 maths (fk, jacobian, ik, dynamics, ...) against the model"),
     ("warmup", "twolink.cli.warmup_cmd", "compile and cache the fast kernels now (first run only)"),
     ("realaigym", "twolink.cli.realaigym_cmd", "the RealAIGym acrobot/pendubot benchmark: score a run"),
+    ("course", "twolink.cli.course_cmd",
+     "the course material: write a student release (notebooks, templates, scripts)"),
 )
 # Subcommand modules, each with a ``register(subparsers)`` function.
 COMMANDS = tuple(dict.fromkeys(module for _name, module, _help in TABLE))
