@@ -451,7 +451,7 @@ class UserController(Controller):
         """Load the file again, keeping the arm's state; True if the new version took over.
 
         The new version is imported by a new worker process, within its limits, while the
-        old law keeps running: without ``wait`` (default :attr:`reload_wait`, 0 s) this
+        old law keeps running: without ``wait`` (default ``reload_wait``, 0 s) this
         returns at once, False while the import is under way, and the new law takes over
         at a later call of :meth:`torque` or :meth:`reload` once it has loaded (then
         :meth:`changed_on_disk` is True until :meth:`reload` has reported it). A file

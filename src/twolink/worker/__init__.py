@@ -13,7 +13,7 @@ keeps its own process, its output and its verdicts:
   a wall-time limit (enforced here: a reply that does not come in time ends the
   child), in an address space capped with ``RLIMIT_AS``;
 * **output**: the child's stdout and stderr are a pipe read by a thread here,
-  kept as :attr:`Worker.lines` and handed to ``on_output`` line by line, never
+  kept as ``Worker.lines`` and handed to ``on_output`` line by line, never
   written to twolink's own stdout;
 * **endings**: a child that exits, crashes, is killed or overruns a limit is
   reported as :class:`WorkerGone`, in the user's terms ("exited with status 0",
@@ -250,7 +250,7 @@ class Worker:
 
     # ------------------------------------------------------------ the import
     def poll(self) -> str:
-        """``"loading"``, ``"ready"`` or ``"failed"`` (then :attr:`load_error` says why), without waiting."""
+        """``"loading"``, ``"ready"`` or ``"failed"`` (then ``load_error`` says why), without waiting."""
         if self.info is not None:
             return "ready"
         if self.load_error is not None:
