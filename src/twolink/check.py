@@ -31,7 +31,9 @@ names it in plain words.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import struct
 import types
 from pathlib import Path
 
@@ -52,7 +54,10 @@ from .angles import (
 from .arm import Arm
 from .usercode import UserCodeError, UserTimeout, UserValueError, as_real, call_limited, describe, resolve_path
 
-__all__ = ["FUNCTIONS", "CONVENTIONS", "TOLERANCE", "Row", "Report", "check"]
+__all__ = ["FUNCTIONS", "CONVENTIONS", "TOLERANCE", "SCHEMA", "STATUSES", "Row", "Report", "Rubric", "check"]
+
+SCHEMA = 2                # version of the JSON report (1: before score, points, status and required)
+STATUSES = ("pass", "fail", "todo", "error", "timeout", "forbidden")
 
 CONVENTIONS = ("relative", "absolute")
 TOLERANCE = 1e-9          # worst relative error that still passes
@@ -78,66 +83,151 @@ class Row:
     """The verdict on one function."""
 
     name: str
-    status: str                      # "pass", "fail", "error", or "todo" (still raises NotImplementedError)
+    status: str                      # one of STATUSES
     max_rel_error: float | None = None
-    worst: dict | None = None        # the inputs of the worst state, plain lists
-    repro: str | None = None         # a call that reproduces the worst state
+    worst: dict | None = None        # the inputs of the worst state, plain lists (failures only)
+    repro: str | None = None         # a call that reproduces the worst state (failures only)
     slip: str | None = None          # the known slip or convention mix-up it matches
     slip_id: str | None = None
     message: str | None = None       # what went wrong, in words (an error, a wrong shape, ...)
+    points: float = 1.0              # what it is worth (the rubric's, default 1)
+    score: float = 0.0               # points earned: all of them on a pass, none otherwise
+    required: bool = True            # whether the report passes only if this row passes
+    entry: str | None = None         # the worst wrong entry, "M[0,0]"
+    expected: object = None          # the model's answer at the worst case (the file's convention)
+    got: object = None               # the file's answer there
+    forbidden: list | None = None    # the twolink functions it called that the rubric does not allow
+    expected_entry: float | None = None   # the value of `entry` in `expected` and in `got`
+    got_entry: float | None = None
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
+    @property
+    def feedback(self) -> str:
+        """What a student reads about this row: the wrong entry, the slip, the message."""
+        parts = []
+        if self.status == "fail" and self.entry is not None:
+            parts.append(f"{self.entry}: expected {_num(self.expected_entry)}, got {_num(self.got_entry)}")
+        if self.status in ("fail", "error", "timeout", "forbidden"):
+            parts += [x for x in (self.slip, self.message) if x]
+        elif self.status == "pass" and self.message:
+            parts.append(self.message)
+        return "\n".join(parts)
+
+
+def _num(x) -> str:
+    return "-" if x is None else f"{x:.6g}" if abs(x) < 1e-3 or abs(x) >= 1e5 else f"{x:.4f}"
+
 
 @dataclasses.dataclass
 class Report:
-    """The result of :func:`check`; ``print(report.table())`` shows what ``twolink check`` prints."""
+    """The result of :func:`check`; ``print(report.table())`` shows what ``twolink check`` prints.
+
+    ``passed`` is true only when every required row passes; ``score`` is the points of the
+    rows that pass, out of ``max_score``. ``to_dict()`` is the JSON report (:data:`SCHEMA`),
+    ``to_gradescope()`` Gradescope's ``results.json``.
+    """
 
     source: str
-    angles: str
+    angles: str | None
     states: int
     arms: int
     tolerance: float
     rows: list
     output: list = dataclasses.field(default_factory=list)   # the last lines the student's code printed
+    task: str = "maths"
+    rubric: str | None = None          # the rubric file, if one was given
+    criteria: str | None = None        # the task's pass criteria, in words
+
+    @property
+    def required(self) -> list:
+        return [r.name for r in self.rows if r.required]
+
+    @property
+    def score(self) -> float:
+        return float(sum(r.score for r in self.rows))
+
+    @property
+    def max_score(self) -> float:
+        return float(sum(r.points for r in self.rows))
 
     @property
     def passed(self) -> bool:
-        """Whether every function written agrees with the model (and at least one is written)."""
-        written = [r for r in self.rows if r.status != "todo"]
-        return bool(written) and all(r.status == "pass" for r in written)
+        """Whether every required row passes (and at least one row is required)."""
+        req = [r for r in self.rows if r.required]
+        return bool(req) and all(r.status == "pass" for r in req)
 
     @property
     def exit_code(self) -> int:
-        """0 when every function agrees, 1 when one does not."""
+        """0 when every required row passes, 1 otherwise."""
         return 0 if self.passed else 1
 
     def to_dict(self) -> dict:
         """Everything as plain values, for an autograder (``twolink check --json``)."""
-        return {"source": self.source, "angles": self.angles, "states": self.states, "arms": self.arms,
-                "tolerance": self.tolerance, "passed": self.passed,
-                "functions": {r.name: r.to_dict() for r in self.rows}, "output": list(self.output)}
+        rows = {}
+        for r in self.rows:
+            d = r.to_dict()
+            d["feedback"] = r.feedback or None
+            rows[r.name] = d
+        return {"schema": SCHEMA, "task": self.task, "source": self.source, "angles": self.angles,
+                "states": self.states, "arms": self.arms, "tolerance": self.tolerance, "passed": self.passed,
+                "score": self.score, "max_score": self.max_score, "required": self.required,
+                "rubric": self.rubric, "criteria": self.criteria,
+                "functions": rows, "output": list(self.output)}
+
+    def to_gradescope(self) -> dict:
+        """Gradescope's ``results.json``: a test per row, the score, the printed lines hidden from students."""
+        tests = []
+        for r in self.rows:
+            text = f"{r.status.upper() if r.status != 'pass' else 'pass'}" + ("" if r.required else " (optional)")
+            if r.feedback:
+                text += "\n" + r.feedback
+            if r.repro and r.status != "pass":
+                text += "\nreproduce it with: " + r.repro
+            tests.append({"name": r.name, "score": float(r.score), "max_score": float(r.points),
+                          "status": "passed" if r.status == "pass" else "failed",
+                          "output": text, "visibility": "visible"})
+        verdict = "passed" if self.passed else "not passed"
+        summary = (f"twolink check ({self.task}): {verdict}, {self.score:g} of {self.max_score:g} points; "
+                   f"required: {', '.join(self.required) or 'none'}")
+        return {"score": self.score, "output": summary, "visibility": "visible", "stdout_visibility": "hidden",
+                "tests": tests, "extra_data": {"twolink_schema": SCHEMA, "passed": self.passed,
+                                               "output": list(self.output)[-20:]}}
 
     def table(self) -> str:
-        """The report as text: a row per function with the call that shows its worst case, then the slips."""
-        head = (f"twolink check {self.source}: {self.angles} angles, {self.states} random states on "
-                f"{self.arms} uniform-rod arms, tolerance {self.tolerance:g}")
-        lines = [head, "worst cases are calls you can paste after `import numpy as np; from twolink import Arm`", "",
-                 f"{'function':18s} {'status':7s} {'worst rel. error':>16s}"]
+        """The report as text: a row per function; for a failure the call that shows its worst case and why."""
+        what = "functions" if self.task == "maths" else "checks"
+        if self.task == "maths":
+            head = (f"twolink check {self.source}: {self.angles} angles, {self.states} random states on "
+                    f"{self.arms} uniform-rod arms, tolerance {self.tolerance:g}")
+            lines = [head, "worst cases are calls you can paste after `import numpy as np; from twolink import Arm`"]
+        else:
+            lines = [f"twolink check --task {self.task} {self.source}"]
+            if self.criteria:
+                lines += _wrap(self.criteria)
+        lines += ["", f"{'function' if self.task == 'maths' else 'check':18s} {'status':9s} {'points':>8s} "
+                      f"{'worst rel. error' if self.task == 'maths' else 'measured':>16s}"]
         for r in self.rows:
             err = "-" if r.max_rel_error is None else f"{r.max_rel_error:.2e}"
             status = "pass" if r.status == "pass" else r.status.upper()
-            lines.append(f"{r.name:18s} {status:7s} {err:>16s}")
-            if r.repro:
+            pts = f"{r.score:g}/{r.points:g}" + ("" if r.required else "*")
+            lines.append(f"{r.name:18s} {status:9s} {pts:>8s} {err:>16s}")
+            if r.repro and r.status != "pass":
                 lines.append(f"    {r.repro}")
-            for text in ([r.slip] if r.slip else []) + ([r.message] if r.message else []):
-                if r.status in ("fail", "error"):
-                    lines.extend("    " + part for part in _wrap(text))
+            if r.feedback:
+                for para in r.feedback.splitlines():
+                    lines.extend("    " + part for part in _wrap(para))
         passed = sum(r.status == "pass" for r in self.rows)
         todo = sum(r.status == "todo" for r in self.rows)
-        tail = f"{passed} of {len(self.rows)} functions agree with twolink's model"
-        lines += ["", tail + (f"; {todo} not written yet (they raise NotImplementedError)." if todo else ".")]
+        if self.task == "maths":
+            tail = f"{passed} of {len(self.rows)} functions agree with twolink's model"
+            tail += f"; {todo} not written yet (they raise NotImplementedError)." if todo else "."
+        else:
+            tail = f"{passed} of {len(self.rows)} {what} pass."
+        optional = any(not r.required for r in self.rows)
+        lines += ["", tail, f"score {self.score:g} of {self.max_score:g}"
+                  + (" (* optional)" if optional else "") + (": PASSED" if self.passed else ": NOT PASSED")]
         return "\n".join(lines)
 
 
@@ -334,6 +424,88 @@ def _slips(arm):
     ]
 
 
+# --------------------------------------------- slips of a student's own derivation
+def _coriolis_cross(arm, s):
+    """The ``qd1 qd2`` part of ``C(q, qd) qd`` (the Coriolis term proper), from the model."""
+    q, qd = s["q"], s["qd"]
+    z = np.zeros_like(qd)
+    one = np.stack([qd[..., 0], z[..., 1]], axis=-1)
+    two = np.stack([z[..., 0], qd[..., 1]], axis=-1)
+    return arm.coriolis(q, qd) - arm.coriolis(q, one) - arm.coriolis(q, two)
+
+
+def _changed(fn_names, change):
+    """Answers of the model of a changed arm (``change(arm) -> Arm.replace keywords``)."""
+    return {n: (lambda arm, s, n=n: _reference(n, arm.replace(**change(arm)), s)) for n in fn_names}
+
+
+def _at(fn_names, scale):
+    """Answers of the model at the angles ``scale * q`` (a degrees/radians mix-up)."""
+    return {n: (lambda arm, s, n=n: _reference(n, arm, dict(s, q=s["q"] * scale))) for n in fn_names}
+
+
+_DYN = ("mass_matrix", "inverse_dynamics", "lagrangian", "momentum")
+_LINKS = (((1,), "link 1"), ((2,), "link 2"), ((1, 2), "both links"))
+
+
+def _model_slips():
+    """Slips of one's own derivation, ``(id, words, {function: f(arm, relative states) -> relative answer})``.
+
+    Each is the model's answer for a changed arm, at changed angles, or with one term changed.
+    """
+    out = []
+    for links, label in _LINKS:
+        tag = "".join(map(str, links))
+        out.append((f"rod-inertia-1/12-{tag}",
+                    f"the rod inertia of {label} about its centre is m l^2 / 12; the answer uses m l^2 (the 1/12 "
+                    "is missing)",
+                    _changed(_DYN, lambda arm, links=links: {f"I{i}": getattr(arm, f"m{i}") * getattr(arm, f"l{i}") ** 2
+                                                             for i in links})))
+        out.append((f"rod-inertia-1/3-{tag}",
+                    f"the rod inertia of {label} about its joint is m l^2 / 3; the answer uses m l^2 (the 1/3 is "
+                    "missing)",
+                    _changed(_DYN, lambda arm, links=links: {
+                        f"I{i}": 0.75 * getattr(arm, f"m{i}") * getattr(arm, f"l{i}") ** 2 for i in links})))
+        out.append((f"centre-at-l-{tag}",
+                    f"the centre of mass of {label} is at l/2 along the rod; the answer puts it at l (the end)",
+                    _changed(_DYN + ("gravity",), lambda arm, links=links: {
+                        f"lc{i}": getattr(arm, f"l{i}") for i in links})))
+    for i in range(2):
+        for j in range(2):
+            sign = np.ones((2, 2))
+            sign[i, j] = -1.0
+            out.append((f"jacobian-sign-{i}{j}", f"J[{i},{j}] has the wrong sign (check the derivative of "
+                        f"{'x' if i == 0 else 'y'} by q{j + 1}: d cos = -sin, d sin = +cos)",
+                        {"jacobian": lambda arm, s, sign=sign: arm.jacobian(s["q"]) * sign}))
+    out.append(("no-coriolis", "the Coriolis and centrifugal torques C(q, qd) qd are missing: the answer is "
+                "M qdd + G only", {"inverse_dynamics": lambda arm, s: _reference("inverse_dynamics", arm, s)
+                                   - arm.coriolis(s["q"], s["qd"])}))
+    out.append(("no-coriolis-cross", "the Coriolis term in qd1 qd2 is missing (the centrifugal qd1^2 and qd2^2 "
+                "terms are there): d/dt of dL/dqd gives it twice", {
+                    "inverse_dynamics": lambda arm, s: _reference("inverse_dynamics", arm, s) - _coriolis_cross(arm, s)}))
+    q_fns = ("fk", "jacobian", "static_torque", "mass_matrix", "gravity", "inverse_dynamics", "lagrangian",
+             "momentum")
+    out.append(("degrees-for-radians", "the angles are converted to radians again: they already are radians "
+                "(math.radians / np.deg2rad of q); twolink's angles are radians throughout", _at(q_fns, math.pi / 180)))
+    out.append(("radians-as-degrees", "the angles are converted to degrees before cos/sin, which take radians",
+                _at(q_fns, 180 / math.pi)))
+    return out
+
+
+_MODEL_SLIPS = _model_slips()
+
+ENTRY_NAMES = {"fk": "p", "jacobian": "J", "static_torque": "tau", "mass_matrix": "M", "gravity": "G",
+               "inverse_dynamics": "tau", "lagrangian": "L", "momentum": "p", "ik": "fk(q)"}
+
+
+def _entry(name, index) -> str:
+    if name == "lagrangian":
+        return "L"
+    if name == "fk":
+        return "xy"[index[0]]
+    return f"{ENTRY_NAMES[name]}[{','.join(str(i) for i in index)}]"
+
+
 # ------------------------------------------------------------------- checking
 def _functions(source, timeout=None, on_output=None):
     """``(label, {name: callable}, ANGLES or None, path or None, session or None)`` from a path, a module or a dict.
@@ -369,7 +541,7 @@ def _functions_of(namespace):
 class _Session:
     """The worker process running a student's file, started again after it has died."""
 
-    def __init__(self, path, timeout, on_output):
+    def __init__(self, path, timeout, on_output, functions=tuple(FUNCTIONS)):
         from .worker import Limits, limits_from_env
 
         resolve_path(path)
@@ -380,6 +552,7 @@ class _Session:
         self.lines: list = []
         self.worker = None
         self.arm = None
+        self.functions = tuple(functions)
 
     def _line(self, line):
         self.lines.append(line)
@@ -390,7 +563,7 @@ class _Session:
     def start(self) -> dict:
         from .worker import Worker
 
-        self.worker = Worker(self.path, "check", self.limits, functions=tuple(FUNCTIONS), label=self.path,
+        self.worker = Worker(self.path, "check", self.limits, functions=self.functions, label=self.path,
                              on_output=self._line)
         self.arm = None
         if not self.worker.wait():
@@ -412,24 +585,32 @@ class _Session:
                 self.start()
             except UserCodeError as exc:
                 raise _Bad(f"{name}: the file no longer loads: {exc}") from None
-        *inputs, arm = args
+        at = next(i for i, a in enumerate(args) if isinstance(a, Arm))
+        arm = args[at]
+        inputs = list(args[:at]) + list(args[at + 1:])
         try:
             if arm is not self.arm:
                 self.worker.send_arm(arm)
                 self.arm = arm
-            payload = self.worker.request(P.CALL, pickle.dumps((name, inputs, shape, self.timeout)), what=name)
+            payload = self.worker.request(P.CALL, pickle.dumps((name, inputs, shape, self.timeout, at)),
+                                           what=name)
         except WorkerTodo:
             raise _Todo() from None
         except WorkerRefused as exc:
             raise _Bad(str(exc)) from None
         except WorkerGone as exc:
             self.close()
-            raise _Bad(str(exc)) from None
-        out = np.frombuffer(payload, dtype="<f8")
-        if out.size != math.prod(shape):
+            raise (_Timeout if "did not return within" in str(exc) else _Bad)(str(exc)) from None
+        try:
+            (n,) = P.CALL_OUT.unpack_from(payload)
+            out = np.frombuffer(payload[P.CALL_OUT.size:P.CALL_OUT.size + n], dtype="<f8")
+            calls = json.loads(payload[P.CALL_OUT.size + n:].decode())
+            if out.size != math.prod(shape) or not all(isinstance(c, str) for c in calls):
+                raise ValueError
+        except (ValueError, struct.error):
             self.close()
-            raise _Bad(f"{name}: its worker sent garbage")
-        return out.reshape(shape).copy()
+            raise _Bad(f"{name}: its worker sent garbage") from None
+        return out.reshape(shape).copy(), calls
 
     def close(self):
         if self.worker is not None:
@@ -440,22 +621,29 @@ class _Session:
 class _Remote:
     """A student's function that lives in the worker process."""
 
-    def __init__(self, session, name):
+    def __init__(self, session, name, shape=None):
         self.session, self.name = session, name
+        self.shape = FUNCTIONS[name][1] if shape is None else shape
 
     def __call__(self, *args):
-        return self.session.call(self.name, args, FUNCTIONS[self.name][1])
+        return self.session.call(self.name, args, self.shape)
 
 
 def _call(fn, name, args, shape, path):
     """The student's answer as a float array of ``shape``, or raise ``_Bad`` with the reason in words."""
     if isinstance(fn, _Remote):
-        return fn(*args)     # checked in the worker, within its limits
+        return fn(*args)     # checked in the worker, within its limits, with the twolink calls it made
+    from .worker.record import shared
+
+    recorder = shared()
+    recorder.start()
     try:
         out = call_limited(fn, *args, timeout=CALL_TIMEOUT)
-        return call_limited(as_real, out, shape, name, timeout=CALL_TIMEOUT)
+        if name == "reachable" and isinstance(out, (bool, np.bool_)):
+            out = float(out)          # Task 4's answer is a truth value
+        return call_limited(as_real, out, shape, name, timeout=CALL_TIMEOUT), recorder.stop()
     except UserTimeout:
-        raise _Bad(f"{name} did not return within {CALL_TIMEOUT:g} s (an endless loop?)") from None
+        raise _Timeout(f"{name} did not return within {CALL_TIMEOUT:g} s (an endless loop?)") from None
     except UserValueError as exc:
         raise _Bad(str(exc)) from None
     except NotImplementedError:
@@ -466,10 +654,17 @@ def _call(fn, name, args, shape, path):
         raise _Bad(f"{name} called sys.exit({exc.code!r})") from None
     except Exception as exc:  # the student's code: report it, never crash
         raise _Bad(f"{name} raised " + (describe(exc, path) if path else f"{type(exc).__name__}: {exc}")) from None
+    finally:
+        if recorder.active:
+            recorder.stop()
 
 
 class _Bad(Exception):
     pass
+
+
+class _Timeout(_Bad):
+    """The function overran its time limit."""
 
 
 class _Todo(Exception):
@@ -504,7 +699,7 @@ def _floor(name, arm, want):
     return max(1e-6 * typical, 1e-12 * (arm.l1 + arm.l2), 1e-300)
 
 
-def _check_one(name, fn, arms, states, angles, path, tol):
+def _check_one(name, fn, arms, states, angles, path, tol, allowed=lambda call: False):
     shape = FUNCTIONS[name][1]
     worst = (-1.0, None, None)
     bad_states = []   # (arm index, state index) where it fails
@@ -516,19 +711,22 @@ def _check_one(name, fn, arms, states, angles, path, tol):
         for i in range(n):
             args = [np.array(inp[k][i]) for k in FUNCTIONS[name][0]] + [arm]
             try:
-                got[i] = _call(fn, name, args, shape, path)
+                got[i], calls = _call(fn, name, args, shape, path)
             except _Todo:
                 return Row(name, "todo", message="not written yet (it raises NotImplementedError)")
             except _Bad as exc:
                 state = {k: np.asarray(inp[k][i]).tolist() for k in FUNCTIONS[name][0]}
-                return Row(name, "error", None, state, _repro(name, {k: inp[k][i] for k in inp}, arm),
-                           message=str(exc))
+                return Row(name, "timeout" if isinstance(exc, _Timeout) else "error", None, state,
+                           _repro(name, {k: inp[k][i] for k in inp}, arm), message=str(exc))
+            banned = [c for c in calls if not allowed(c)]
+            if banned:
+                return Row(name, "forbidden", forbidden=banned, message=(
+                    f"{name} computes its answer with twolink's own {', '.join(banned)}: write the maths "
+                    "yourself (only the arm's parameters, arm.l1, arm.m2, arm.lc1, arm.I2, arm.g, ..., may be read)"))
         answers.append(got)
-        if name == "ik":
+        if name == "ik":   # any angles that reach the target pass, whole turns included: the same pose
             q_rel = to_relative(got) if angles == "absolute" else got
             rel = np.linalg.norm(arm.fk(q_rel) - s["p"], axis=-1) / (arm.l1 + arm.l2)
-            beyond = np.max(np.abs(got), axis=-1) > 2.0 * math.pi + 1e-9
-            rel = np.where(beyond, np.maximum(rel, 1.0), rel)
         else:
             want = _reference(name, arm, s)
             if angles == "absolute":
@@ -542,12 +740,44 @@ def _check_one(name, fn, arms, states, angles, path, tol):
         bad_states += [(ai, int(i)) for i in np.flatnonzero(rel > tol)]
     err, ai, k = worst
     inp = _student_inputs(states[ai], angles)
-    row = Row(name, "pass" if err <= tol else "fail", err,
-              {key: np.asarray(inp[key][k]).tolist() for key in FUNCTIONS[name][0]},
+    if err <= tol:
+        row = Row(name, "pass", err)
+        if name == "ik":
+            turns = [(a, i) for a, got in enumerate(answers) for i in np.flatnonzero(np.max(np.abs(got), -1)
+                                                                                   > 2 * math.pi + 1e-9)]
+            if turns:   # beyond what atan2 - atan2 gives: say why it still passes
+                a, i = turns[0]
+                q = answers[a][i]
+                row.message = (f"{len(turns)} answers are off by whole turns, e.g. q = {np.round(q, 4).tolist()} "
+                               f"is the same pose as {np.round(wrap_angle(q), 4).tolist()}: accepted")
+        return row
+    row = Row(name, "fail", err, {key: np.asarray(inp[key][k]).tolist() for key in FUNCTIONS[name][0]},
               _repro(name, {key: inp[key][k] for key in inp}, arms[ai]))
-    if row.status == "fail":
-        _explain(row, name, answers, arms, states, angles, tol, bad_states)
+    _worst_entry(row, name, answers[ai], arms[ai], states[ai], k, angles)
+    _explain(row, name, answers, arms, states, angles, tol, bad_states)
     return row
+
+
+def _worst_entry(row, name, answers, arm, s, k, angles):
+    """The entry of the worst case that is furthest off, with the expected and the returned value."""
+    got = answers[k]
+    if name == "ik":
+        q_rel = to_relative(got) if angles == "absolute" else got
+        got_v, want = arm.fk(q_rel), s["p"][k]
+    else:
+        want_all = _reference(name, arm, s)
+        if angles == "absolute":
+            want_all = _to_absolute(name, want_all)
+        want, got_v = want_all[k], got
+        if name == "lagrangian":    # up to the constant fitted over all the states
+            got_v = got - np.mean(answers - want_all)
+    diff = np.abs(np.asarray(got_v) - np.asarray(want))
+    index = np.unravel_index(int(np.argmax(diff)), diff.shape) if diff.ndim else ()
+    row.entry = _entry(name, index) if name != "ik" else f"tip {'xy'[index[0]]} of fk(your q)"
+    row.expected = np.asarray(want).tolist()
+    row.got = np.asarray(got_v).tolist() if name != "ik" else np.asarray(got).tolist()
+    row.expected_entry = float(np.asarray(want)[index])
+    row.got_entry = float(np.asarray(got_v)[index])
 
 
 def _explain(row, name, answers, arms, states, angles, tol, bad_states):
@@ -575,6 +805,28 @@ def _explain(row, name, answers, arms, states, angles, tol, bad_states):
         if name in table and matches(lambda arm, s, sid=slip_id: in_student_convention(
                 _slip_fn(arm, sid, name)(_student_inputs(s, "absolute")))):
             row.slip, row.slip_id = words, slip_id
+            return
+    # Slips of one's own derivation, written for relative angles (mapped over for an absolute-angle file).
+    def from_relative(x):
+        if angles == "relative":
+            return x
+        return to_absolute(x) if name == "ik" else _to_absolute(name, x)
+
+    for slip_id, words, table in _MODEL_SLIPS:
+        if name in table and matches(lambda arm, s, f=table[name]: from_relative(f(arm, s))):
+            row.slip, row.slip_id = words, slip_id
+            return
+    if name == "ik":
+        def reaches(scale):
+            for got, arm, s in zip(answers, arms, states):
+                q = got * scale
+                q_rel = to_relative(q) if angles == "absolute" else q
+                if not np.max(np.linalg.norm(arm.fk(q_rel) - s["p"], axis=-1)) <= 1e-6 * (arm.l1 + arm.l2):
+                    return False
+            return True
+        if reaches(math.pi / 180):
+            row.slip_id = "ik-degrees"
+            row.slip = "the angles are right in degrees: return radians (math.radians, or skip math.degrees)"
             return
     # A file written for the other convention.
     other = "absolute" if angles == "relative" else "relative"
@@ -627,8 +879,120 @@ def _slip_fn(arm, slip_id, name):
     raise KeyError(slip_id)
 
 
+# ------------------------------------------------------------------- the rubric
+@dataclasses.dataclass(frozen=True)
+class Rubric:
+    """Which rows are required, what each is worth, and which twolink calls each may make.
+
+    A TOML file (``twolink check --rubric FILE.toml``)::
+
+        task = "maths"                  # optional: the task it is written for (maths, follow, ...)
+        allow = ["arm.reach"]           # optional: twolink functions every row may call ("*": any)
+
+        [functions.fk]                  # a row: a Task 0 function, or a task's check
+        points = 2                      # >= 0, default 1
+        required = true                 # default true
+        allow = ["twolink.angles.wrap_angle"]
+
+    With a ``[functions]`` table, the rows it does not list are still checked and
+    reported, worth 0 points and not required.
+    """
+
+    points: dict
+    required: frozenset
+    allow: dict                 # row -> tuple of allowed call names or patterns ending in "*"
+    path: str | None = None
+
+    @classmethod
+    def default(cls, names, required=None) -> "Rubric":
+        names = list(names)
+        return cls({n: 1.0 for n in names}, frozenset(names if required is None else required),
+                   {n: () for n in names})
+
+    @classmethod
+    def load(cls, path, names, task: str = "maths") -> "Rubric":
+        """Read and check a rubric file; ValueError naming the problem, with the file."""
+        import tomllib
+
+        names = list(names)
+        where = f"rubric {path}"
+        try:
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        except FileNotFoundError:
+            raise ValueError(f"{where}: no such file") from None
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ValueError(f"{where}: {' '.join(str(exc).split())}") from None
+        unknown = set(data) - {"task", "allow", "functions"}
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; the keys are task, allow, "
+                             "functions")
+        if "task" in data and data["task"] != task:
+            raise ValueError(f"{where}: written for task {data['task']!r}, but the check is for task {task!r}")
+        common = _allow_list(data.get("allow", []), f"{where}: allow")
+        table = data.get("functions")
+        if table is None:
+            base = cls.default(names)
+            return cls(base.points, base.required, {n: common for n in names}, str(path))
+        if not isinstance(table, dict):
+            raise ValueError(f"{where}: functions must be a table of [functions.NAME] entries")
+        bad = [k for k in table if k not in names]
+        if bad:
+            raise ValueError(f"{where}: unknown function(s) {', '.join(bad)}; task {task} has "
+                             f"{', '.join(names)}")
+        points, required, allow = {}, set(), {}
+        for n in names:
+            entry = table.get(n)
+            if entry is None:
+                points[n], allow[n] = 0.0, common
+                continue
+            if not isinstance(entry, dict):
+                raise ValueError(f"{where}: functions.{n} must be a table (points, required, allow)")
+            extra = set(entry) - {"points", "required", "allow"}
+            if extra:
+                raise ValueError(f"{where}: functions.{n}: unknown key(s) {', '.join(sorted(extra))}; the keys are "
+                                 "points, required, allow")
+            pts = entry.get("points", 1.0)
+            if isinstance(pts, bool) or not isinstance(pts, (int, float)) or not math.isfinite(pts) or pts < 0:
+                raise ValueError(f"{where}: functions.{n}.points must be a number >= 0, got {pts!r}")
+            req = entry.get("required", True)
+            if not isinstance(req, bool):
+                raise ValueError(f"{where}: functions.{n}.required must be true or false, got {req!r}")
+            points[n] = float(pts)
+            if req:
+                required.add(n)
+            allow[n] = common + _allow_list(entry.get("allow", []), f"{where}: functions.{n}.allow")
+        return cls(points, frozenset(required), allow, str(path))
+
+    def allows(self, name):
+        """A predicate: whether row ``name`` may call the twolink function named ``call``."""
+        patterns = self.allow.get(name, ())
+
+        def allowed(call):
+            from .worker.record import ALWAYS_ALLOWED
+
+            if call in ALWAYS_ALLOWED:
+                return True
+            return any(p == "*" or p == call or (p.endswith("*") and call.startswith(p[:-1])) for p in patterns)
+        return allowed
+
+    def apply(self, rows) -> None:
+        for r in rows:
+            r.points = self.points.get(r.name, 0.0)
+            r.required = r.name in self.required
+            r.score = r.points if r.status == "pass" else 0.0
+
+
+def _allow_list(value, where):
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        raise ValueError(f"{where} must be a list of twolink function names (e.g. \"arm.fk\", "
+                         f"\"twolink.angles.*\"), got {value!r}")
+    return tuple(value)
+
+
 def check(source, angles: str | None = None, states: int = 300, arms: int = 5, seed: int = 0,
-          tolerance: float = TOLERANCE, *, timeout: float | None = None, on_output=None) -> Report:
+          tolerance: float = TOLERANCE, *, timeout: float | None = None, on_output=None,
+          rubric=None) -> Report:
     """Compare a student's Task 0 functions with twolink's model.
 
     Parameters
@@ -650,6 +1014,11 @@ def check(source, angles: str | None = None, states: int = 300, arms: int = 5, s
         limit or 4 times as long in all, and restarted for the next function.
     on_output : callable, optional
         Called with each line the file prints (they are also in ``Report.output``).
+    rubric : Rubric or path, optional
+        Points, required rows and allowed twolink calls. Default: one point a function,
+        every function required (for a file, all of :data:`FUNCTIONS`, those it lacks
+        counted as ``todo``; for a dict or module, those it has), no twolink calls
+        allowed but the arm's parameters.
 
     Returns
     -------
@@ -662,15 +1031,19 @@ def check(source, angles: str | None = None, states: int = 300, arms: int = 5, s
     ValueError
         For a bad ``angles``, ``states`` or ``arms``.
     """
+    if rubric is not None and not isinstance(rubric, Rubric):
+        rubric = Rubric.load(rubric, FUNCTIONS)
     label, fns, file_angles, path, session = _functions(source, timeout, on_output)
     try:
-        return _check(label, fns, file_angles, path, session, angles, states, arms, seed, tolerance)
+        if rubric is None:
+            rubric = Rubric.default(FUNCTIONS if isinstance(source, (str, Path)) else fns)
+        return _check(label, fns, file_angles, path, session, angles, states, arms, seed, tolerance, rubric)
     finally:
         if session is not None:
             session.close()
 
 
-def _check(label, fns, file_angles, path, session, angles, states, arms, seed, tolerance):
+def _check(label, fns, file_angles, path, session, angles, states, arms, seed, tolerance, rubric):
     angles = angles if angles is not None else (file_angles or "relative")
     if angles not in CONVENTIONS:
         where = "angles" if file_angles is None or angles != file_angles else f"ANGLES in {label}"
@@ -685,10 +1058,16 @@ def _check(label, fns, file_angles, path, session, angles, states, arms, seed, t
     arm_list = _arms(rng, arms)
     per = [states // arms + (1 if i < states % arms else 0) for i in range(arms)]
     state_list = [_states(rng, arm, n) for arm, n in zip(arm_list, per)]
-    rows = [_check_one(name, fns[name], arm_list, state_list, angles, path, tolerance)
-            for name in FUNCTIONS if name in fns]
+    rows = []
+    for name in FUNCTIONS:
+        if name in fns:
+            rows.append(_check_one(name, fns[name], arm_list, state_list, angles, path, tolerance,
+                                   rubric.allows(name)))
+        elif name in rubric.points:
+            rows.append(Row(name, "todo", message=f"not written yet ({label} has no function {name})"))
+    rubric.apply(rows)
     output = []
     if session is not None:
         session.close()
         output = list(session.lines)
-    return Report(label, angles, states, arms, tolerance, rows, output)
+    return Report(label, angles, states, arms, tolerance, rows, output, rubric=rubric.path)

@@ -134,12 +134,21 @@ def main(argv) -> None:
         from ..control.user import Goal, build_instance, check_law_signature, merge_params, parse_params, pick_law
     _limit_memory(limits["memory"])
     path = cfg["path"]
+    recorder = None
+    if mode == "check":   # before the import: a kernel imported at load time counts too
+        from .record import shared
+
+        recorder = shared(path)
     ch.send(P.STARTED)
 
     # ---------------------------------------------------------------- the import
     try:
         with _Limits(limits["import_cpu"]):
+            if recorder is not None:
+                recorder.loading = True
             module = load_file(path)
+            if recorder is not None:
+                recorder.loading = False
             if mode == "controller":
                 law, kind = pick_law(module, cfg["name"], path)
                 specs = parse_params(getattr(module, "PARAMS", None), path)
@@ -235,11 +244,19 @@ def main(argv) -> None:
                                 setattr(instance, k, v)
                 ch.send(P.OK)
             elif code == P.CALL:
-                name, args, shape, cpu = pickle.loads(payload)
+                name, args, shape, cpu, *where = pickle.loads(payload)
+                at = where[0] if where else len(args)      # where the arm goes among the arguments
+                calls = []
                 try:
                     with _Limits(cpu):
-                        out = functions[name](*args, arm)
-                        arr = as_real(out, tuple(shape), name)
+                        recorder.start()
+                        try:
+                            out = functions[name](*args[:at], arm, *args[at:])
+                            if name == "reachable" and isinstance(out, (bool, np.bool_)):
+                                out = float(out)          # Task 4's answer is a truth value
+                            arr = as_real(out, tuple(shape), name)
+                        finally:
+                            calls = recorder.stop()
                 except NotImplementedError:
                     ch.send(P.TODO)
                     continue
@@ -249,7 +266,8 @@ def main(argv) -> None:
                 except BaseException as exc:  # the student's code
                     ch.send(P.ERROR, _explain(exc, path, name).encode("utf-8", "replace"))
                     continue
-                ch.send(P.OK, np.ascontiguousarray(arr, dtype="<f8").tobytes())
+                data = np.ascontiguousarray(arr, dtype="<f8").tobytes()
+                ch.send(P.OK, P.CALL_OUT.pack(len(data)) + data + json.dumps(calls).encode())
             else:
                 ch.send(P.ERROR, f"unknown request {code}".encode())
         except BaseException as exc:  # setattr of a PARAMS value, an arm that does not unpickle, ...

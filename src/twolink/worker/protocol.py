@@ -24,6 +24,9 @@ TORQUE_IN = struct.Struct("<13d")
 # the torque (2) and the seconds the user's call took, measured in the child
 TORQUE_OUT = struct.Struct("<3d")
 ELAPSED = struct.Struct("<d")
+# a checked function's reply: the length in bytes of its answer's floats, the floats, then JSON (the
+# twolink functions it called, see twolink.worker.record)
+CALL_OUT = struct.Struct("<I")
 
 
 def frame(code: int, payload: bytes = b"") -> bytes:
