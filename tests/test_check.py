@@ -53,15 +53,21 @@ def test_correct_solutions_pass_in_their_convention(path, angles):
 def test_the_cli_passes_a_correct_file_and_its_table_reproduces_the_worst_case(capsys):
     code, out, err = _run(capsys, "check", str(REL))
     assert code == 0 and err == ""
-    assert "9 of 9 functions agree" in out
-    # The printed worst case is a call that runs and gives the model's answer.
+    assert "9 of 9 functions agree" in out and "score 9 of 9: PASSED" in out
+    assert "mass_matrix(" not in out            # no worst case on a passing row
+    # The printed worst case of a failing row is a call that runs and gives the file's answer.
+    code, out, err = _run(capsys, "check", str(AS_WRITTEN))
     line = next(ln.strip() for ln in out.splitlines() if ln.strip().startswith("mass_matrix("))
     from twolink import Arm  # noqa: F401  (used by the pasted line)
 
-    ns = {"np": np, "Arm": Arm, "mass_matrix": load_file(REL).mass_matrix}
+    ns = {"np": np, "Arm": Arm, "mass_matrix": load_file(AS_WRITTEN).mass_matrix}
     got = np.asarray(eval(line, ns))
     args = eval(line.replace("mass_matrix(", "(", 1), ns)
-    np.testing.assert_allclose(got, args[1].mass_matrix(args[0]), rtol=1e-14)
+    from twolink.angles import mass_to_absolute, to_relative
+
+    want = mass_to_absolute(args[1].mass_matrix(to_relative(args[0])))
+    i, j = np.unravel_index(np.argmax(np.abs(got - want)), (2, 2))
+    assert f"M[{i},{j}]: expected {want[i, j]:.4f}, got {got[i, j]:.4f}" in out
 
 
 def test_the_mini_project_as_printed_has_each_of_its_slips_named():
@@ -172,7 +178,9 @@ def test_lagrangian_is_checked_up_to_a_constant_and_templates_are_not_failures()
     report = chk.check(TEMPLATE)
     assert all(r.status == "todo" for r in report.rows) and report.exit_code == 1
     half = chk.check({"fk": rel["fk"], "jacobian": load_file(TEMPLATE).jacobian})
-    assert _rows(half)["fk"].status == "pass" and _rows(half)["jacobian"].status == "todo" and half.passed
+    # a stub counts against the student: it is required, and not passed
+    assert _rows(half)["fk"].status == "pass" and _rows(half)["jacobian"].status == "todo" and not half.passed
+    assert half.score == 1.0 and half.max_score == 2.0
 
 
 def test_json_for_autograders(capsys):

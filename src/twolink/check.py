@@ -482,7 +482,8 @@ def _model_slips():
                                    - arm.coriolis(s["q"], s["qd"])}))
     out.append(("no-coriolis-cross", "the Coriolis term in qd1 qd2 is missing (the centrifugal qd1^2 and qd2^2 "
                 "terms are there): d/dt of dL/dqd gives it twice", {
-                    "inverse_dynamics": lambda arm, s: _reference("inverse_dynamics", arm, s) - _coriolis_cross(arm, s)}))
+                    "inverse_dynamics": lambda arm, s: (_reference("inverse_dynamics", arm, s)
+                                                        - _coriolis_cross(arm, s))}))
     q_fns = ("fk", "jacobian", "static_torque", "mass_matrix", "gravity", "inverse_dynamics", "lagrangian",
              "momentum")
     out.append(("degrees-for-radians", "the angles are converted to radians again: they already are radians "
@@ -1071,3 +1072,8 @@ def _check(label, fns, file_angles, path, session, angles, states, arms, seed, t
         session.close()
         output = list(session.lines)
     return Report(label, angles, states, arms, tolerance, rows, output, rubric=rubric.path)
+
+
+# The pieces the task checkers (taskcheck.py) share with the Task 0 check.
+Session, Remote, call_function = _Session, _Remote, _call
+CallFailed, CallTimeout, NotWritten = _Bad, _Timeout, _Todo

@@ -38,7 +38,11 @@ from pathlib import Path
 import numpy as np
 
 from .arm import Arm
-from .check import Report, Row, Rubric, _Bad, _Session, _Timeout, _Todo
+from .check import CallFailed as _Bad
+from .check import CallTimeout as _Timeout
+from .check import NotWritten as _Todo
+from .check import Report, Row, Rubric
+from .check import Session as _Session
 from .env import Env, Wall
 from .usercode import UserCodeError
 
@@ -79,7 +83,11 @@ def _row(name, ok, measured, feedback):
 def _controller(source, params=None, on_output=None):
     from .control.user import UserController
 
-    return UserController(source, params=params, on_output=on_output)
+    ctrl = UserController(source, on_output=on_output)
+    for key, value in (params or {}).items():   # the task's values for the sliders the law declares
+        if key in ctrl.specs:
+            ctrl.set_param(key, value)
+    return ctrl
 
 
 def _failed(ctrl, name):
@@ -189,7 +197,8 @@ def _spring(source, on_output):
 # ------------------------------------------------------------------ workspace
 def _workspace(source, rubric, on_output):
     from . import workspace
-    from .check import _call, _Remote
+    from .check import Remote as _Remote
+    from .check import call_function as _call
 
     arm = Arm(**ARM)
     session = None

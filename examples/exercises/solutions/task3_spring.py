@@ -19,3 +19,4 @@ def spring_torque(t, q, qd, goal, arm):
 
 
 spring_torque.PARAMS = {"k": (400.0, 0.0, 3000.0), "b": (15.0, 0.0, 300.0)}
+PARAMS = spring_torque.PARAMS    # a file's sliders (twolink check --task spring FILE.py:spring_torque)
