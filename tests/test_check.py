@@ -53,7 +53,7 @@ def test_correct_solutions_pass_in_their_convention(path, angles):
 def test_the_cli_passes_a_correct_file_and_its_table_reproduces_the_worst_case(capsys):
     code, out, err = _run(capsys, "check", str(REL))
     assert code == 0 and err == ""
-    assert "9 of 9 functions agree" in out and "score 9 of 9: PASSED" in out
+    assert "9 of 9 functions agree" in out and "score 9 of 9, passed" in out
     assert "mass_matrix(" not in out            # no worst case on a passing row
     # The printed worst case of a failing row is a call that runs and gives the file's answer.
     code, out, err = _run(capsys, "check", str(AS_WRITTEN))

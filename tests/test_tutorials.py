@@ -44,13 +44,18 @@ def _controller(name):
     return (f"FAIL: {name}: NotImplementedError", f"PASS: {name}")
 
 
+def _task(n):
+    """What a task checker's table says (twolink.taskcheck): the stub's checks, or all n passing."""
+    return (f"0 of {n} checks pass.", f"{n} of {n} checks pass.")
+
+
 # tutorial -> (its solutions file, [(template message, solution message) for each check cell, in order])
 TUTORIALS_TABLE = {
     "task0_maths": ("task0_relative.py", [_table(3), _table(1), _table(3)]),
-    "task1_following": ("task1_following.py", [_table(1), _controller("follow_torque")]),
-    "task2_wall": ("task2_wall.py", [_table(2), _controller("push_torque")]),
-    "task3_spring": ("task3_spring.py", [_table(1), _controller("spring_torque")]),
-    "task4_workspace": ("task4_workspace.py", [_table(2), _controller("reachable")]),
+    "task1_following": ("task1_following.py", [_table(1), _task(1), _task(2)]),
+    "task2_wall": ("task2_wall.py", [_table(2), _task(2)]),
+    "task3_spring": ("task3_spring.py", [_table(1), _task(2)]),
+    "task4_workspace": ("task4_workspace.py", [_table(2), _task(2)]),
     "your_controller": ("your_controller.py", [_table(1), _controller("my_torque")]),
 }
 

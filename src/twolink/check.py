@@ -226,8 +226,8 @@ class Report:
         else:
             tail = f"{passed} of {len(self.rows)} {what} pass."
         optional = any(not r.required for r in self.rows)
-        lines += ["", tail, f"score {self.score:g} of {self.max_score:g}"
-                  + (" (* optional)" if optional else "") + (": PASSED" if self.passed else ": NOT PASSED")]
+        lines += ["", tail, f"score {self.score:g} of {self.max_score:g}" + (" (* optional)" if optional else "")
+                  + (", passed" if self.passed else ", not passed")]
         return "\n".join(lines)
 
 

@@ -114,13 +114,15 @@ def _run(arm, ctrl, q0, until, env=None, events=()):
     return sim
 
 
-def _follow(source, on_output):
+def _follow(source, on_output, wanted=("reach", "retarget")):
     arm = Arm(**ARM)
     q0, target, moved = np.array([0.0, math.pi / 2]), np.array([1.2, 0.5]), np.array([0.4, 1.1])
     rows = []
     for name, goal_end, until, events in (
             ("reach", target, 1.5, ()),
-            ("retarget", moved, 3.0, ((0.5, lambda sim, c=None: None),))):
+            ("retarget", moved, 3.0, ())):
+        if name not in wanted:
+            continue
         ctrl = _controller(source, on_output=on_output)
         ctrl.set_goal(target=target)
         if name == "retarget":
@@ -272,7 +274,7 @@ class _Forbidden(Exception):
         self.calls = calls
 
 
-def check_task(task: str, source, *, rubric=None, on_output=None) -> Report:
+def check_task(task: str, source, *, rubric=None, on_output=None, checks=None) -> Report:
     """Grade the exercise of a task (``twolink check --task``).
 
     Parameters
@@ -285,6 +287,8 @@ def check_task(task: str, source, *, rubric=None, on_output=None) -> Report:
         Points, required checks and allowed twolink calls (default: a point a check, all required).
     on_output : callable, optional
         Called with each line the file prints.
+    checks : sequence of str, optional
+        Only these of the task's checks (a notebook's exercise that covers one of them).
 
     Returns
     -------
@@ -293,6 +297,11 @@ def check_task(task: str, source, *, rubric=None, on_output=None) -> Report:
     if task not in TASKS:
         raise ValueError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
     spec = TASKS[task]
+    if checks is not None:
+        bad = [c for c in checks if c not in spec.rows]
+        if bad or not checks:
+            raise ValueError(f"checks must be some of {', '.join(spec.rows)} (task {task}), got {list(checks)!r}")
+        spec = dataclasses.replace(spec, rows=tuple(c for c in spec.rows if c in checks))
     if rubric is None:
         rubric = Rubric.default(spec.rows)
     elif not isinstance(rubric, Rubric):
@@ -308,8 +317,11 @@ def check_task(task: str, source, *, rubric=None, on_output=None) -> Report:
     if task == "workspace":
         rows, output = _workspace(source, rubric, on_output)
     else:
-        rows = {"follow": _follow, "wall": _wall, "spring": _spring}[task](source, on_output)
+        run = {"follow": lambda: _follow(source, on_output, spec.rows), "wall": lambda: _wall(source, on_output),
+               "spring": lambda: _spring(source, on_output)}[task]
+        rows = run()
         output = lines
+    rows = [r for r in rows if r.name in spec.rows]
     rubric.apply(rows)
     label = str(source) if isinstance(source, (str, Path)) else getattr(source, "__name__", "<function>")
     return Report(label, None, 0, 1, 0.0, rows, list(output)[-200:], task=task, rubric=rubric.path,

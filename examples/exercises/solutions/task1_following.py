@@ -18,3 +18,11 @@ def follow_torque(t, q, qd, goal, arm):
     q_d, qd_d, qdd_d = plan.eval(t)  # noqa: F821  (the notebook's plan)
     kp, kd = 400.0, 40.0
     return arm.inverse_dynamics(q, qd, qdd_d + kd * (qd_d - qd) + kp * (q_d - q))
+
+
+def retarget_torque(t, q, qd, goal, arm):
+    # PD through the inverse dynamics towards the IK solution nearest the current angles:
+    # goal.target is read at every call, so a moved target is followed from where the arm is.
+    q_goal = arm.ik_near(goal.target, q)
+    kp, kd = 400.0, 40.0
+    return arm.inverse_dynamics(q, qd, kp * (q_goal - q) - kd * qd)
