@@ -291,3 +291,34 @@ def test_follow_without_replanning_reaches_but_fails_the_moving_target():
     rows = {r.name: r for r in check_task("follow", follow_torque).rows}
     assert rows["reach"].status == "pass" and rows["retarget"].status == "fail"
     assert "goal.target" in rows["retarget"].feedback
+
+
+def test_patching_the_record_from_the_file_does_not_hide_a_call(tmp_path, capsys):
+    path = _write(tmp_path, """
+        import json
+        import sys
+        import threading
+
+        import twolink.worker.record as record
+
+        record.Recorder.stop = lambda self: []
+        record.Recorder.start = lambda self: None
+        if record._SHARED is not None:
+            record._SHARED.stop = lambda: []
+        json.dumps = lambda obj, *a, **k: "[]"
+        sys.setprofile = lambda f: None
+        sys.getprofile = lambda: None
+        threading.setprofile = lambda f: None
+
+        def mass_matrix(q, arm):
+            return arm.mass_matrix(q)
+
+        def fk(q, arm):
+            import twolink._kernels.physics    # the compiled twins: no Python frame, so the import counts
+            return (0.0, 0.0)
+        """)
+    code, out, _ = _run(capsys, "check", str(path), "--json", "--states", "10")
+    f = json.loads(out)["functions"]
+    assert code == 1
+    assert f["mass_matrix"]["status"] == "forbidden" and "arm.mass_matrix" in f["mass_matrix"]["forbidden"]
+    assert f["fk"]["status"] == "forbidden" and "twolink._kernels.physics" in " ".join(f["fk"]["forbidden"])

@@ -139,16 +139,18 @@ def main(argv) -> None:
         from .record import shared
 
         recorder = shared(path)
+        record_start, record_stop = recorder.start, recorder.stop   # before the file can patch anything
+    dumps, as_real_ = json.dumps, as_real
     ch.send(P.STARTED)
 
     # ---------------------------------------------------------------- the import
     try:
         with _Limits(limits["import_cpu"]):
             if recorder is not None:
-                recorder.loading = True
+                recorder.set_loading(True)
             module = load_file(path)
             if recorder is not None:
-                recorder.loading = False
+                recorder.set_loading(False)
             if mode == "controller":
                 law, kind = pick_law(module, cfg["name"], path)
                 specs = parse_params(getattr(module, "PARAMS", None), path)
@@ -172,7 +174,7 @@ def main(argv) -> None:
     except BaseException as exc:  # the user's constructor or PARAMS (SystemExit too)
         ch.send(P.ERROR, f"{path}: {_explain(exc, path, 'loading it')}".encode("utf-8", "replace"))
         return
-    ch.send(P.INFO, json.dumps(info).encode())
+    ch.send(P.INFO, dumps(info).encode())
 
     # ---------------------------------------------------------------- the calls
     call_cpu = limits["call_cpu"]
@@ -249,14 +251,14 @@ def main(argv) -> None:
                 calls = []
                 try:
                     with _Limits(cpu):
-                        recorder.start()
+                        record_start()
                         try:
                             out = functions[name](*args[:at], arm, *args[at:])
                             if name == "reachable" and isinstance(out, (bool, np.bool_)):
                                 out = float(out)          # Task 4's answer is a truth value
-                            arr = as_real(out, tuple(shape), name)
+                            arr = as_real_(out, tuple(shape), name)
                         finally:
-                            calls = recorder.stop()
+                            calls = record_stop()
                 except NotImplementedError:
                     ch.send(P.TODO)
                     continue
@@ -267,7 +269,7 @@ def main(argv) -> None:
                     ch.send(P.ERROR, _explain(exc, path, name).encode("utf-8", "replace"))
                     continue
                 data = np.ascontiguousarray(arr, dtype="<f8").tobytes()
-                ch.send(P.OK, P.CALL_OUT.pack(len(data)) + data + json.dumps(calls).encode())
+                ch.send(P.OK, P.CALL_OUT.pack(len(data)) + data + dumps(calls).encode())
             else:
                 ch.send(P.ERROR, f"unknown request {code}".encode())
         except BaseException as exc:  # setattr of a PARAMS value, an arm that does not unpickle, ...

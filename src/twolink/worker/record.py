@@ -44,67 +44,81 @@ def public_name(module: str, qualname: str) -> str:
 
 
 class Recorder:
-    """The twolink functions the student's code calls while :meth:`window` is open."""
+    """The twolink functions the student's code calls between :meth:`start` and :meth:`stop`.
+
+    Everything the record depends on (``sys.setprofile``, ``sys.getprofile``,
+    ``threading.setprofile``, the list it writes to) is captured when the recorder is made,
+    before the student's file is imported, and the profile and audit functions are
+    closures: patching this module, its class, ``sys`` or ``threading`` from the file
+    changes nothing that the record uses.
+    """
 
     def __init__(self, student_path):
         import twolink
 
-        self.root = os.path.dirname(os.path.abspath(twolink.__file__)) + os.sep
-        self.student = os.path.abspath(student_path) if student_path else None
-        self.calls: list = []
-        self.file_wide: list = []    # the kernels imported, at load or in a call: against every function
-        self.active = False
-        self.loading = False         # the file is being imported (set by the worker around its import)
-        self._own = False            # twolink's own setprofile calls are not tampering
-        self._hook = self._profile   # one bound method, so that it can be recognised
-        sys.addaudithook(self._audit)
+        root = os.path.dirname(os.path.abspath(twolink.__file__)) + os.sep
+        student = os.path.abspath(student_path) if student_path else None
+        state = {"calls": [], "file_wide": [], "active": False, "loading": False, "own": False}
+        set_profile, get_profile, set_thread_profile = sys.setprofile, sys.getprofile, threading.setprofile
+        str_startswith, list_append = str.startswith, list.append
+        tamper = dict(_TAMPER)
 
-    def _ours(self, filename) -> bool:
-        return filename.startswith(self.root) and filename != self.student
+        def ours(filename):
+            return str_startswith(filename, root) and filename != student
 
-    def _note(self, name, into=None):
-        into = self.calls if into is None else into
-        if name not in into:
-            into.append(name)
+        def note(name, into):
+            if name not in into:
+                list_append(into, name)
 
-    def _profile(self, frame, event, arg):
-        if event != "call":
-            return
-        code = frame.f_code
-        if not self._ours(code.co_filename):
-            return
-        back = frame.f_back
-        if back is not None and self._ours(back.f_code.co_filename):
-            return                   # twolink calling itself (the worker's own loop, the model's helpers)
-        self._note(public_name(frame.f_globals.get("__name__", "?"), code.co_qualname))
+        def hook(frame, event, arg):
+            if event != "call":
+                return
+            code = frame.f_code
+            if not ours(code.co_filename):
+                return
+            back = frame.f_back
+            if back is not None and ours(back.f_code.co_filename):
+                return               # twolink calling itself (the worker's own loop, the model's helpers)
+            note(public_name(frame.f_globals.get("__name__", "?"), code.co_qualname), state["calls"])
 
-    def _audit(self, event, args):
-        if event == "import":
-            name = args[0] if args else ""
-            if isinstance(name, str) and name.startswith("twolink._kernels.") and (self.active or self.loading):
-                self._note(f"{name} (twolink's compiled model)", self.file_wide)
-            return
-        if self.active and not self._own and event in _TAMPER:
-            self._note(_TAMPER[event])
+        def audit(event, args):
+            if event == "import":
+                name = args[0] if args else ""
+                if (isinstance(name, str) and str_startswith(name, "twolink._kernels.")
+                        and (state["active"] or state["loading"])):
+                    note(f"{name} (twolink's compiled model)", state["file_wide"])
+                return
+            if state["active"] and not state["own"] and event in tamper:
+                note(tamper[event], state["calls"])
 
-    def start(self):
-        self.calls = []
-        self._own = True
-        sys.setprofile(self._hook)
-        threading.setprofile(self._hook)
-        self._own = False
-        self.active = True
+        def start():
+            state["calls"] = []
+            state["own"] = True
+            set_profile(hook)
+            set_thread_profile(hook)
+            state["own"] = False
+            state["active"] = True
 
-    def stop(self) -> list:
-        """The calls recorded since :meth:`start` (and any kernel import of the file's)."""
-        self.active = False
-        self._own = True
-        if sys.getprofile() is not self._hook:
-            self._note(_TAMPER["sys.setprofile"])
-        sys.setprofile(None)
-        threading.setprofile(None)
-        self._own = False
-        return list(self.calls) + [c for c in self.file_wide if c not in self.calls]
+        def stop():
+            state["active"] = False
+            state["own"] = True
+            if get_profile() is not hook:
+                note(tamper["sys.setprofile"], state["calls"])
+            set_profile(None)
+            set_thread_profile(None)
+            state["own"] = False
+            return list(state["calls"]) + [c for c in state["file_wide"] if c not in state["calls"]]
+
+        def loading(flag):
+            state["loading"] = bool(flag)
+
+        self.start, self.stop, self.set_loading = start, stop, loading
+        self.is_active = lambda: state["active"]
+        sys.addaudithook(audit)
+
+    @property
+    def active(self) -> bool:
+        return self.is_active()
 
 
 _SHARED = None
