@@ -322,3 +322,17 @@ def test_patching_the_record_from_the_file_does_not_hide_a_call(tmp_path, capsys
     assert code == 1
     assert f["mass_matrix"]["status"] == "forbidden" and "arm.mass_matrix" in f["mass_matrix"]["forbidden"]
     assert f["fk"]["status"] == "forbidden" and "twolink._kernels.physics" in " ".join(f["fk"]["forbidden"])
+
+
+def test_a_function_that_overruns_its_limit_is_a_timeout(monkeypatch):
+    monkeypatch.setattr(chk, "CALL_TIMEOUT", 0.2)
+
+    def fk(q, arm):
+        while True:
+            pass
+
+    rel = load_file(REL)
+    report = chk.check({"fk": fk, "jacobian": rel.jacobian}, states=10)
+    rows = {r.name: r for r in report.rows}
+    assert rows["fk"].status == "timeout" and "did not return within 0.2 s" in rows["fk"].message
+    assert rows["jacobian"].status == "pass" and report.score == 1.0 and not report.passed
