@@ -73,13 +73,15 @@ def test_each_command_runs_in_order(tmp_path, monkeypatch, capsys):
     # The keys the page names are the report's.
     text = PAGE.read_text(encoding="utf-8")
     assert seen_json is not None and seen_json["passed"] is True
-    top = "source angles states arms tolerance passed functions".split()
-    per = "status max_rel_error worst repro slip slip_id message".split()
-    assert set(top) <= set(seen_json)
+    top = "score max_score required".split()
+    per = "status points".split()
+    assert set(top) <= set(seen_json) and seen_json["score"] == seen_json["max_score"] > 0
     for name, row in seen_json["functions"].items():
         assert set(per) <= set(row), name
     for key in top + per:
         assert f"`{key}`" in text, key
+    statuses = {"pass", "fail", "todo", "error", "timeout", "forbidden"}
+    assert all(f'`"{s}"`' in text for s in statuses)
 
 
 def test_the_report_table_block_runs(tmp_path, monkeypatch, capsys):
