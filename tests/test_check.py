@@ -216,6 +216,18 @@ def test_bad_files_exit_2_with_one_line(tmp_path, capsys, body, pattern):
     assert len(err.strip().splitlines()) == 1 and re.search(pattern, err.strip()), err
 
 
+@pytest.mark.parametrize("extra, line", [
+    (["--seed", "-1"], "twolink: error: --seed must be an integer >= 0, got -1"),
+    (["--states", "3"], "twolink: error: --states must be an integer in [5, 100000] (the states are spread over 5 "
+                        "random arms), got 3"),
+    (["--states", "200000"], "twolink: error: --states must be an integer in [5, 100000]"),
+])
+def test_bad_options_name_the_option(capsys, extra, line):
+    code, out, err = _run(capsys, "check", str(ROOT / "examples/exercises/solutions/task0_relative.py"), *extra)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and err.strip().startswith(line), err
+
+
 def test_errors_inside_the_students_functions_are_reported_with_their_own_lines(tmp_path, monkeypatch):
     monkeypatch.setattr(chk, "CALL_TIMEOUT", 0.2)
     path = _write(tmp_path, """

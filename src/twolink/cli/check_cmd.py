@@ -52,6 +52,12 @@ def run_check(args) -> int:
     from ..usercode import UserCodeError
     from ._common import echo_user_output
 
+    # The options in the user's words: check()'s own message speaks of its parameters (states, arms).
+    if args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
+    if not 5 <= args.states <= 100_000:
+        raise ValueError(f"--states must be an integer in [5, 100000] (the states are spread over 5 random arms), "
+                         f"got {args.states}")
     fmt = args.format or ("json" if args.json else "table")
     if args.json and args.format not in (None, "json"):
         raise ValueError(f"--json and --format {args.format} disagree: give one of them")
