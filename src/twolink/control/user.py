@@ -60,7 +60,7 @@ __all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_D
 HOLD_DAMPING_RATE = 6.0     # 1/s: joint damping of the safe hold, relative to each joint's inertia
 DEFAULT_TIMEOUT = 0.5       # s of CPU time: a call that computes longer is interrupted
 DEFAULT_BUDGET = 1.0 / 60.0  # s: a call slower than this (a frame at 60 fps) is reported
-LAB_PERIOD = 0.004          # s: the lab calls your law at 250 Hz and holds its torque in between
+LAB_PERIOD = 0.001          # s: the lab calls your law at every 1 ms physics step (1 kHz) unless it is too slow
 
 
 class UserRuntimeError(RuntimeError):
