@@ -39,6 +39,7 @@ __all__ = ["HeldLoop", "law_gains", "held_transition", "held_loop", "DAMPING_LIM
 
 DAMPING_LIMIT = 2.0     # kd T lambda(M^-1) of a held damper beyond which it is unstable
 FD_STEP = 1e-6          # rad, rad/s: the central-difference step of law_gains
+RADIUS_TOL = 1e-9       # a spectral radius within this of 1 is marginal (a pure damper leaves positions at 1)
 
 
 def law_gains(torque, q, qd, step: float = FD_STEP):
@@ -128,7 +129,7 @@ class HeldLoop:
     @property
     def unstable(self) -> bool:
         """Whether the held loop diverges at this pose (spectral radius > 1)."""
-        return not self.radius <= 1.0
+        return not self.radius <= 1.0 + RADIUS_TOL
 
     def note(self) -> str | None:
         """One line for the HUD and the command line when :attr:`unstable`, else None."""

@@ -379,6 +379,34 @@ def _run_user(arm, user, q0, settings, env):
             raise
 
 
+def _held_loop_check(arm, user, q0, target, settings) -> dict | None:
+    """Your law's held loop at the start and at the target's pose (the less stable one); a warning on stderr.
+
+    The torque is held for the controller period (``--control-dt``, default ``dt``); the check is
+    :func:`twolink.stability.held_loop` with your law's Jacobian by finite differences
+    (:meth:`twolink.control.UserController.stability`). None where your law cannot be probed (a class).
+    """
+    import sys
+
+    import numpy as np
+
+    period = user.hold_period(settings["control_dt"] or settings["dt"])
+    zero = np.zeros(2)
+    user.reset(arm, 0.0, q0, zero)
+    worst = None
+    for where, q in (("start", q0), ("target", arm.ik_near(target, q0))):
+        loop = user.stability(arm, 0.0, q, zero, period)
+        if loop is not None and (worst is None or loop.radius > worst[1].radius):
+            worst = (where, loop)
+    if worst is None:
+        return None
+    where, loop = worst
+    if loop.unstable:
+        print(f"twolink: warning: your controller's loop is unstable at the {where} pose: {loop.note()}",
+              file=sys.stderr, flush=True)
+    return {"at": where, **loop.describe()}
+
+
 def run_custom(args) -> int:
     from .._validate import check_positive
 
@@ -425,12 +453,13 @@ def _run_custom(args, arm, user) -> int:
     user.set_goal(target=target, force=force)
     q0 = np.array([rad(args.start_deg[0]), rad(args.start_deg[1])])
     settings = sim_settings(args, 3.0)
+    loop = _held_loop_check(arm, user, q0, target, settings)
     res = _run_user(arm, user, q0, settings, env)
     out = {"controller": user.label, "params": dict(user.params), "target": target,
            "target_clamped": bool(np.max(np.abs(target - wanted)) > 1e-12), "force": force,
            **_metrics(arm, res, target, normal),
            "duration": float(res.t[-1] - res.t[0]), "dt": res.dt, "integrator": res.integrator,
-           "substeps": res.substeps}
+           "substeps": res.substeps, "loop": loop}
     lines = [
         f"your controller {user.label}: target {_vec(target)} m"
         + (f" (clamped from {_vec(wanted)})" if out["target_clamped"] else "")

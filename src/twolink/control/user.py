@@ -696,6 +696,51 @@ class UserController(Controller):
             return self._fail(f"torque() returned {tau.tolist()} (not finite)", t, arm, q, qd)
         return self._took(tau, t, elapsed)
 
+    def hold_period(self, control_dt: float) -> float:
+        """Seconds your law's torque is held for under a simulator ticking every ``control_dt`` (s)."""
+        return max(float(control_dt), self.period or 0.0)
+
+    def stability(self, arm, t, q, qd, period: float):
+        """The discrete closed loop of your law held for ``period`` (s) at the pose ``q``, or None.
+
+        Your law's Jacobian is estimated by central differences of 8 extra calls at ``(t, q, qd)``
+        with the current goal (:func:`twolink.stability.law_gains`), which change nothing here: no
+        held torque, no peak, no failure (a call that fails gives None). Only the function form is
+        probed (a class may keep state between calls); None for a class, or in the safe hold.
+
+        Returns
+        -------
+        twolink.stability.HeldLoop or None
+        """
+        from ..stability import held_loop, law_gains
+
+        kind = self._file_kind if self._kind == "worker" else self._kind
+        if self.failed or kind != "function":
+            return None
+        f = self._goal.f_contact
+
+        def law(qq, qqd):
+            if self._kind == "worker":
+                from ..worker import protocol as P
+
+                out = P.TORQUE_OUT.unpack(self._worker_call(1, arm, t, qq, qqd, f, period, "torque()"))[:2]
+            else:
+                out = call_limited(self._law, float(t), _ro(qq), _ro(qqd), self._goal, arm, timeout=self.timeout)
+            tau = np.asarray(as_real(out, (2,), "torque()", "N m"), dtype=float)
+            if not np.all(np.isfinite(tau)):
+                raise UserValueError("not finite")
+            return tau
+
+        try:
+            K = law_gains(law, q, qd)
+        except KeyboardInterrupt:
+            raise
+        except BaseException:  # the user's code, or a worker that went away: no verdict
+            return None
+        if not np.all(np.isfinite(K)):
+            return None
+        return held_loop(arm, K, q, period)
+
     def hold(self, arm, q, qd):
         """The safe hold: gravity compensation and joint damping (``HOLD_DAMPING_RATE`` times each joint's inertia)."""
         p = self._model(arm).params

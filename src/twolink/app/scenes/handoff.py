@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 SLOW_NOTE_SECONDS = 3.0  # s: how long the readout shows your last call over its budget
+STABILITY_EVERY = 0.1    # s of simulated time between checks of your held loop at the arm's pose
 
 
 def file_label(label: str) -> str:
@@ -46,12 +47,18 @@ class Handoff:
         self.on = False          # your controller is the scene simulator's controller now
         self.ghost = None        # Simulator of the compare ghost, or None
         self._goal_key = None
+        self.loop = None         # twolink.stability.HeldLoop of your law at the last check, or None
+        self._loop_t = None      # its simulated time (s)
+        self.worst_loop = None   # (HeldLoop with the largest spectral radius since the reset, its time (s))
 
     def reset(self) -> None:
         """The scene was reset: it starts with its own controller, without a ghost."""
         self.on = False
         self.ghost = None
         self._goal_key = None
+        self.loop = None
+        self._loop_t = None
+        self.worst_loop = None
 
     @property
     def driving(self) -> bool:
@@ -124,6 +131,25 @@ class Handoff:
         if g is not None:
             g.arm, g.env = sim.arm, sim.env   # the same physics: a changed arm or wall applies to both
             g.step(k)
+        self.check_loop()
+
+    def check_loop(self, force: bool = False):
+        """Every :data:`STABILITY_EVERY` s: is your law's held loop stable at the arm's pose? (:attr:`loop`)
+
+        The discrete closed loop of the linearised arm with your law's torque held for its period
+        (:meth:`twolink.control.UserController.stability`); its note goes to the HUD's alert.
+        """
+        user = self.scene.ctx.user
+        if not self.driving or user.failed:
+            self.loop = None
+            return None
+        sim = self.scene.sim
+        if force or self._loop_t is None or not 0.0 <= sim.t - self._loop_t < STABILITY_EVERY - 1e-9:
+            self._loop_t = sim.t
+            self.loop = loop = user.stability(sim.arm, sim.t, sim.q, sim.qd, user.hold_period(sim.control_dt))
+            if loop is not None and (self.worst_loop is None or loop.radius > self.worst_loop[0].radius):
+                self.worst_loop = (loop, float(sim.t))
+        return self.loop
 
     # ------------------------------------------------------------ output
     def ghost_q(self):
@@ -157,6 +183,9 @@ class Handoff:
         elif user.error:
             alert = ("Your last save did not load; the version before it still drives the arm.",
                      *user.error.splitlines())
+        elif self.loop is not None and self.loop.unstable:
+            alert = ("Your controller's loop is unstable here with its torque held between calls:",
+                     self.loop.note())
         recent = user.slow_at is not None and abs(sim.t - user.slow_at) < SLOW_NOTE_SECONDS
         if user.slow and recent and not user.failed:
             lines.append(("slow:", user.slow))
@@ -178,6 +207,11 @@ class Handoff:
             return {}
         out = {"controller": "yours" if self.driving else "twolink", "user_failed": bool(user.failed),
                "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads}
+        loop = self.check_loop(force=True) if self.driving else None
+        if loop is not None:
+            out["user_loop"] = loop.describe()
+        if self.worst_loop is not None:
+            out["user_loop_worst"] = {**self.worst_loop[0].describe(), "t": self.worst_loop[1]}
         g = self.ghost
         if g is not None:
             out["ghost_q"] = np.asarray(g.q, float).tolist()
