@@ -14,7 +14,8 @@ d x`` (2 x 4). Over one period the held input gives exactly
     = \\exp\\left(\\begin{pmatrix} A & B \\\\ 0 & 0 \\end{pmatrix} T\\right),
 
 so the loop is :math:`x_{k+1} = (A_d + B_d K) x_k`: it is unstable at the pose
-exactly when the spectral radius of :math:`\\Phi = A_d + B_d K` exceeds 1.
+exactly when the spectral radius of :math:`\\Phi = A_d + B_d K` exceeds 1 (here: by more than a
+growth of :data:`GROWTH_TOL` per second, which no one would see).
 
 For a joint-space PD law (:math:`K = [-K_p + \\partial g/\\partial q, -K_d]`)
 the damping alone sets a limit: a mass ``m`` under a damper ``d`` with the
@@ -35,11 +36,13 @@ import numpy as np
 
 from .arm import Arm
 
-__all__ = ["HeldLoop", "law_gains", "held_transition", "held_loop", "DAMPING_LIMIT"]
+__all__ = ["HeldLoop", "law_gains", "held_transition", "held_loop", "DAMPING_LIMIT", "GROWTH_TOL"]
 
 DAMPING_LIMIT = 2.0     # kd T lambda(M^-1) of a held damper beyond which it is unstable
 FD_STEP = 1e-6          # rad, rad/s: the central-difference step of law_gains
-RADIUS_TOL = 1e-9       # a spectral radius within this of 1 is marginal (a pure damper leaves positions at 1)
+# Growth slower than this (1/s, an e-folding time over 20 s) is marginal, not a note: a law with no stiffness
+# leaves a double root at 1 whose computed radius the differences' rounding moves by ~1e-5 either way.
+GROWTH_TOL = 0.05
 
 
 def law_gains(torque, q, qd, step: float = FD_STEP):
@@ -128,8 +131,8 @@ class HeldLoop:
 
     @property
     def unstable(self) -> bool:
-        """Whether the held loop diverges at this pose (spectral radius > 1)."""
-        return not self.radius <= 1.0 + RADIUS_TOL
+        """Whether the held loop diverges at this pose: spectral radius > 1, growing faster than 1/(20 s)."""
+        return not math.log(self.radius) <= GROWTH_TOL * self.period if self.radius > 0.0 else False
 
     def note(self) -> str | None:
         """One line for the HUD and the command line when :attr:`unstable`, else None."""
