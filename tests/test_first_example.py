@@ -1,0 +1,86 @@
+"""docs/your-code.md's first example (the PD law, kp 150, kd 25) works at its defaults, and the held loop is told.
+
+* In the lab, which calls the law at every 1 ms physics step, the page's ``my_pd.py`` reaches the target
+  in each scene it drives (the shipped scripts, the follow script's last target out of reach, so the
+  arm ends stretched, where its inverse inertia is largest), and its held loop is never flagged.
+* A kd that is too much for 1 ms near the stretched arm (kd T lambda > 2) is flagged in the lab's report,
+  and the run whirls, so the note is no false alarm.
+* ``simulate custom`` warns on stderr, and puts the check in --json, at a 4 ms hold (the issue's
+  8248 N m run), and is silent and on target at its default period.
+"""
+
+import json
+import pathlib
+import re
+
+import numpy as np
+import pytest
+
+import twolink.lab
+from twolink.cli import main
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PAGE = ROOT / "docs" / "your-code.md"
+UNTIL = {"follow": 5.0, "wall": 5.0, "spring": 3.0}
+
+
+@pytest.fixture(scope="module")
+def my_pd(tmp_path_factory):
+    block = next(b for b in re.findall(r"```python\n(.*?)```", PAGE.read_text(encoding="utf-8"), re.S)
+                 if b.startswith("# my_pd.py"))
+    assert '"kp": (150.0' in block and '"kd": (25.0' in block
+    path = tmp_path_factory.mktemp("first") / "my_pd.py"
+    path.write_text(block)
+    return path
+
+
+def _lab(path, scene, **params):
+    return twolink.lab.run(str(path), headless=True, script=str(ROOT / "docs" / "scripts" / f"{scene}.toml"),
+                           until=UNTIL[scene], params=params or None)
+
+
+@pytest.mark.parametrize("scene", sorted(UNTIL))
+def test_the_pd_example_reaches_the_target_in_every_scene(my_pd, scene):
+    rep = _lab(my_pd, scene)
+    assert rep["controller"] == "yours" and not rep["user_failed"]
+    assert np.hypot(*np.subtract(rep["ee"], rep["target"])) < 1e-3
+    assert max(abs(x) for x in rep["torques"]) < 100.0
+    worst = rep["user_loop_worst"]
+    assert worst["period"] == pytest.approx(1e-3) and not worst["unstable"] and worst["note"] is None
+    assert worst["kd_T_lambda"] < 1.0
+
+
+def test_a_kd_too_high_for_the_period_is_flagged_and_is_unstable(my_pd):
+    rep = _lab(my_pd, "follow", kd=120.0)
+    worst = rep["user_loop_worst"]
+    assert worst["unstable"] and worst["kd_T_lambda"] > 2.0
+    assert "> 2 at the 1 ms hold: lower kd or shorten the period" in worst["note"]
+    assert np.hypot(*np.subtract(rep["ee"], rep["target"])) > 0.1   # it does not get there
+
+
+def test_simulate_custom_warns_at_a_4ms_hold(my_pd, capsys):
+    argv = ["simulate", "custom", "--controller", str(my_pd), "--target", "1.2", "1.2", "--json"]
+    assert main(argv + ["--control-dt", "0.004"]) == 0
+    out, err = capsys.readouterr()
+    data = json.loads(out)
+    assert "kd T \u03bb = 2.4 > 2 at the 4 ms hold: lower kd or shorten the period" in err
+    assert data["loop"]["unstable"] and data["loop"]["at"] == "target"
+    assert data["peak_torque"] > 1000.0                               # and it is: the arm whirls
+    assert main(argv) == 0
+    out, err = capsys.readouterr()
+    data = json.loads(out)
+    assert "warning" not in err and not data["loop"]["unstable"] and data["loop"]["period"] == 1e-3
+    assert data["final_error"] < 1e-3 and data["peak_torque"] < 300.0
+
+
+def test_the_class_form_is_not_probed(tmp_path, capsys):
+    """A class may keep state between calls, so no extra calls probe it: no verdict (None)."""
+    (tmp_path / "cls.py").write_text(
+        "import twolink\n\n"
+        "class Pd(twolink.Controller):\n"
+        "    def torque(self, arm, t, q, qd, f_contact, dt):\n"
+        "        return 150 * (arm.ik_near(self.goal.target, q) - q) - 25 * qd + arm.gravity(q)\n")
+    assert main(["simulate", "custom", "--controller", str(tmp_path / "cls.py"), "--target", "0.8", "0.9",
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["loop"] is None and data["final_error"] < 1e-3
