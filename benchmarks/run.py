@@ -380,6 +380,39 @@ def bench_worker(table, quick):
                   ok=extra <= 1.0, note=f"worker run {runs['worker']:.3g} s; numpy column: in process")
 
 
+def bench_lab_law(table, quick):
+    """The lab's rate for your law: a PD law's cost per call, and a 60 fps frame's physics at a 1 ms and 4 ms hold."""
+    import tempfile
+
+    from twolink.control import UserController
+    from twolink.sim import Simulator
+    from twolink.usercode import load_file
+
+    arm = Arm(1.0, 0.7, 1.0, 1.0)
+    law = ("import numpy as np\n"
+           "def torque(t, q, qd, goal, arm):\n"
+           "    return 150.0 * (arm.ik_near(goal.target, q) - q) - 25.0 * np.asarray(qd) + arm.gravity(q)\n")
+    steps = 200 if quick else 2000
+    frame = 1.0 / 60.0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "pd.py")
+        with open(path, "w") as f:
+            f.write(law)
+        for kind in ("worker", "in process"):
+            src = path if kind == "worker" else load_file(path).torque
+            per = {}
+            for period in (1e-3, 4e-3):
+                ctrl = UserController(src, period=period)
+                ctrl.set_goal(target=(1.2, 0.5))
+                sim = Simulator(arm, ctrl, q0=(0.5, 1.0), dt=1e-3)
+                sim.step(20)
+                per[period] = best(lambda sim=sim: sim.step(steps), repeat=3) / steps * frame / 1e-3
+                ctrl.close()
+            table.add(f"lab: a 60 fps frame's physics (16.7 steps of 1 ms) under a PD law ({kind}), called every "
+                      "step (1 kHz)", per[1e-3], numpy=per[4e-3], unit="s", goal="≤ 4 ms (a quarter of the frame)",
+                      ok=per[1e-3] <= frame / 4, note="numpy column: the same law held for 4 ms (250 Hz)")
+
+
 def bench_sweep(table, quick):
     from twolink.sweep import spring_sweep
 
@@ -895,6 +928,7 @@ def main(argv=None):
                      ("batched sweep", lambda: bench_sweep(table, args.quick)),
                      ("workspace", lambda: bench_workspace(table)),
                      ("your code in a worker", lambda: bench_worker(table, args.quick)),
+                     ("the lab's rate for your law", lambda: bench_lab_law(table, args.quick)),
                      ("start-up", lambda: bench_startup(table)),
                      ("whole commands, cold and warm", lambda: bench_end_to_end(table, args.quick)),
                      ("lab frame", lambda: bench_lab_frame(table)),

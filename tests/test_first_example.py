@@ -84,3 +84,39 @@ def test_the_class_form_is_not_probed(tmp_path, capsys):
                  "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["loop"] is None and data["final_error"] < 1e-3
+
+
+def test_choose_period_keeps_the_calls_within_a_quarter_of_real_time():
+    from twolink.control.user import choose_period
+
+    assert choose_period(84e-6) == pytest.approx(1e-3)        # the PD law through the worker: every step
+    assert choose_period(250e-6) == pytest.approx(1e-3)
+    assert choose_period(251e-6) == pytest.approx(2e-3)
+    assert choose_period(1e-3) == pytest.approx(4e-3)
+    for cost in (3e-5, 7e-4, 2.2e-3, 0.013):
+        period = choose_period(cost)
+        assert cost / period <= 0.25 + 1e-12                  # within its share...
+        assert period == pytest.approx(1e-3) or cost / (period - 1e-3) > 0.25   # ...and no step longer
+    with pytest.raises(ValueError, match="cost must be a time >= 0 s, got -1"):
+        choose_period(-1.0)
+
+
+def test_a_window_lengthens_the_hold_of_a_slow_law_and_checks_the_loop_there(my_pd):
+    """The window's pacing (headless keeps 1 kHz): the cost is set by hand, no clock is read here."""
+    from twolink.app.app import Lab
+
+    lab = Lab(headless=True, controller=str(my_pd))
+    try:
+        user = lab.ctx.user
+        assert user.period == pytest.approx(1e-3)
+        lab.watcher.adapt = True
+        user.cost = 1.2e-3
+        assert lab.watcher.pace() == pytest.approx(5e-3)
+        assert any("calls it every 5 ms" in text for _, text in lab.ctx.messages)
+        user.cost = 1.0e-3                                   # a little faster: no flicker back to 4 ms
+        assert lab.watcher.pace() == pytest.approx(5e-3)
+        user.cost = 80e-6
+        assert lab.watcher.pace() == pytest.approx(1e-3)
+        assert user.hold_period(1e-3) == pytest.approx(1e-3)
+    finally:
+        lab.close()

@@ -97,7 +97,7 @@ class Lab:
         self.input = InputRouter(self)
         self.runner = FrameRunner(self, clock or (SimulatedClock() if headless else RealClock()),
                                   self.ctx.dt, max_frame)
-        self.watcher = UserCodeWatcher(self.ctx, lambda: self.scenes.values())
+        self.watcher = UserCodeWatcher(self.ctx, lambda: self.scenes.values(), adapt=not headless)
         self.renderer = Renderer(self, save_dir)
         if controller is not None:
             self.load_controller(controller, params)

@@ -7,6 +7,13 @@ A saved file is reloaded; its new ``PARAMS`` become the panel's rows, and
 each scene's hand-off restarts your controller from the arm's state. The
 controller's own messages (load errors, slow calls) go to the lab's message
 area.
+
+Your law is called at every physics step (:data:`~twolink.control.user.LAB_PERIOD`,
+1 kHz) and its torque held in between. In a window (``adapt``) a law too slow
+for that gets a longer hold, chosen at each poll from its measured cost
+(:func:`~twolink.control.user.choose_period`: its calls take at most a quarter
+of real time), and back once it is fast again; a headless run keeps 1 kHz, so
+that it stays deterministic.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 from .settings import USER_SCENES, scene_list
 
 RELOAD_POLL = 0.25  # s of the lab's clock between checks of your controller's file (reloaded within 0.5 s)
+MAX_HOLD = 0.1      # s: the longest hold a slow law is given in a window
 
 
 class UserCodeWatcher:
@@ -25,11 +33,15 @@ class UserCodeWatcher:
         Holds the loaded controller (``ctx.user``), the settings and the messages.
     scenes : callable() -> iterable of Scene
         The scenes created so far (each learns of a reload).
+    adapt : bool
+        Choose the hold from your law's measured cost (a window); else it stays
+        :data:`~twolink.control.user.LAB_PERIOD`.
     """
 
-    def __init__(self, ctx, scenes):
+    def __init__(self, ctx, scenes, adapt: bool = False):
         self.ctx = ctx
         self.scenes = scenes
+        self.adapt = bool(adapt)
         self._since_poll = 0.0
 
     @property
@@ -91,4 +103,25 @@ class UserCodeWatcher:
         if self._since_poll >= RELOAD_POLL:
             self._since_poll = 0.0
             self.poll()
+            if self.adapt:
+                self.pace()
         self.drain()
+
+    def pace(self) -> float | None:
+        """Set your law's hold from its measured cost (a window); returns the period (s), or None."""
+        from ..control.user import LAB_PERIOD, choose_period
+
+        user = self.ctx.user
+        if user is None or user.cost is None or user.period is None:
+            return None
+        dt = max(self.ctx.dt, LAB_PERIOD)
+        want = min(choose_period(user.cost, dt), MAX_HOLD)
+        now = user.period
+        # Longer at once; shorter only at half or less, so that a cost near a step does not flicker.
+        if want > now + 1e-12 or want <= now / 2.0 + 1e-12:
+            user.period = want
+            if abs(want - now) > 1e-12:
+                rate = "every physics step" if want <= dt + 1e-12 else f"every {want * 1e3:.3g} ms"
+                self.ctx.message(f"your law takes {user.cost * 1e3:.2g} ms a call: the lab calls it {rate} "
+                                 "and holds its torque in between")
+        return user.period

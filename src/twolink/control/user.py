@@ -55,12 +55,39 @@ from ..usercode import UserCodeError, UserTimeout, UserValueError, as_real, call
 from .base import Controller
 
 __all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_DAMPING_RATE", "pick_law",
-           "check_law_signature", "merge_params", "build_instance"]
+           "check_law_signature", "merge_params", "build_instance", "choose_period", "LAB_PERIOD"]
 
 HOLD_DAMPING_RATE = 6.0     # 1/s: joint damping of the safe hold, relative to each joint's inertia
 DEFAULT_TIMEOUT = 0.5       # s of CPU time: a call that computes longer is interrupted
 DEFAULT_BUDGET = 1.0 / 60.0  # s: a call slower than this (a frame at 60 fps) is reported
 LAB_PERIOD = 0.001          # s: the lab calls your law at every 1 ms physics step (1 kHz) unless it is too slow
+LAB_LAW_SHARE = 0.25        # of a frame's time: the most a window lets your law's calls take (else a longer hold)
+COST_SMOOTHING = 0.05       # weight of the newest call in UserController.cost
+
+
+def choose_period(cost: float, dt: float = LAB_PERIOD, share: float = LAB_LAW_SHARE) -> float:
+    """The hold a window gives a law costing ``cost`` s per call: the shortest whole ``dt`` within its share.
+
+    Called every ``m dt``, the law takes ``cost / (m dt)`` of real time; the smallest ``m`` that keeps
+    this within ``share`` is ``ceil(cost / (share dt))`` (at least 1: every physics step).
+
+    Parameters
+    ----------
+    cost : float
+        Seconds per call (the parent's wall time, a worker's round trip included).
+    dt : float
+        The physics step (s).
+    share : float
+        The fraction of real time the calls may take, in (0, 1].
+
+    Returns
+    -------
+    float
+        The period (s), a whole multiple of ``dt``.
+    """
+    if not (math.isfinite(cost) and cost >= 0.0):
+        raise ValueError(f"cost must be a time >= 0 s, got {cost!r}")
+    return max(1, math.ceil(cost / (share * dt) - 1e-9)) * dt
 
 
 class UserRuntimeError(RuntimeError):
@@ -244,6 +271,7 @@ class UserController(Controller):
         self.on_output = on_output
         self.output_lines = collections.deque(maxlen=OUTPUT_LINES)   # the last lines your code printed
         self.peak_torque = (0.0, math.nan)   # (largest |torque| your law returned (N m), its time (s))
+        self.cost = None              # s per call of your law, smoothed (the wall time here, a worker's trip too)
         self.timeout = limits_from_env(DEFAULT_TIMEOUT) if timeout is None else timeout
         if period is not None and not (isinstance(period, (int, float)) and 0.0 < period < 1.0):
             raise ValueError(f"period must be None or a time in (0, 1) s, got {period!r}")
@@ -624,9 +652,16 @@ class UserController(Controller):
         held = self.held_torque(t)
         if held is not None:
             return held
+        start = time.perf_counter()
+        tau = self._call(arm, t, q, qd, f, dt, start)
+        if not self.failed:
+            took = time.perf_counter() - start
+            self.cost = took if self.cost is None else self.cost + COST_SMOOTHING * (took - self.cost)
+        return tau
+
+    def _call(self, arm, t, q, qd, f, dt, start):
         if self._kind == "worker":
             return self._torque_worker(arm, t, q, qd, f, dt)
-        start = time.perf_counter()
         try:
             if self._kind == "function":
                 out = call_limited(self._law, float(t), _ro(q), _ro(qd), self._goal, arm, timeout=self.timeout)
