@@ -120,3 +120,28 @@ def test_a_window_lengthens_the_hold_of_a_slow_law_and_checks_the_loop_there(my_
         assert user.hold_period(1e-3) == pytest.approx(1e-3)
     finally:
         lab.close()
+
+
+def test_the_pages_advice_on_kd_is_true():
+    """The page's numbers on kd, beside the ghost (computed torque on a 1 s quintic), for 0.8 0.9 from 0 90."""
+    from twolink import Arm, simulate
+    from twolink.control import ComputedTorque, UserController
+
+    arm, q0, target = Arm(1.0, 0.7, 1.0, 1.0), np.array([0.0, np.pi / 2]), np.array([0.8, 0.9])
+    ghost = simulate(arm, ComputedTorque(target=target, tf=1.0), q0, duration=1.5, dt=1e-3)
+    apart, at1 = {}, {}
+    for kd in (5.0, 25.0, 60.0):
+        def torque(t, q, qd, goal, arm, kd=kd):
+            return 150.0 * (arm.ik_near(goal.target, q) - q) - kd * np.asarray(qd) + arm.gravity(q)
+        user = UserController(torque, period=1e-3)
+        user.set_goal(target=target)
+        res = simulate(arm, user, q0, duration=1.5, dt=1e-3)
+        d = np.hypot(*(res.ee - ghost.ee).T)
+        apart[kd] = d.max()
+        i = int(round(1.0 / 1e-3))
+        at1[kd] = np.hypot(*(res.ee[i] - target))
+        ahead = np.hypot(*(res.ee[:500] - target).T) < np.hypot(*(ghost.ee[:500] - target).T)
+        assert ahead[50:].all()                         # ahead of the ghost over 0.05-0.5 s
+    assert [round(apart[k], 2) for k in (5.0, 25.0, 60.0)] == [0.40, 0.20, 0.10]
+    assert at1[25.0] < 2e-3 and 0.015 < at1[60.0] < 0.03
+    assert np.hypot(*(ghost.ee[1000] - target)) < 1e-3
