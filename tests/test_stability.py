@@ -118,3 +118,12 @@ def test_a_held_damper_is_unstable_exactly_past_kd_T_lambda_2(kd, steps, q2):
 def test_period_is_checked():
     with pytest.raises(ValueError, match="period must be a time > 0 s, got 0.0"):
         held_loop(ARM, np.zeros((2, 4)), [0.0, 1.0], 0.0)
+
+
+def test_a_law_that_does_not_hold_the_arm_is_not_the_holds_fault():
+    """Zero torque at (0, 90 deg): the arm falls whatever the period, so no note (the note is about the hold)."""
+    q = np.array([0.0, np.pi / 2])
+    loop = held_loop(ARM, law_gains(lambda q, qd: np.zeros(2), q, np.zeros(2)), q, 0.004)
+    A, _ = ARM.linearize(q)
+    assert np.max(np.linalg.eigvals(A).real) > 1.0 and not loop.continuous_stable
+    assert loop.radius > 1.0 and not loop.unstable and loop.note() is None

@@ -15,7 +15,8 @@ d x`` (2 x 4). Over one period the held input gives exactly
 
 so the loop is :math:`x_{k+1} = (A_d + B_d K) x_k`: it is unstable at the pose
 exactly when the spectral radius of :math:`\\Phi = A_d + B_d K` exceeds 1 (here: by more than a
-growth of :data:`GROWTH_TOL` per second, which no one would see).
+growth of :data:`GROWTH_TOL` per second, which no one would see). :attr:`HeldLoop.unstable` is
+that, for a law that is stable when applied continuously: the hold's own doing.
 
 For a joint-space PD law (:math:`K = [-K_p + \\partial g/\\partial q, -K_d]`)
 the damping alone sets a limit: a mass ``m`` under a damper ``d`` with the
@@ -131,8 +132,15 @@ class HeldLoop:
 
     @property
     def unstable(self) -> bool:
-        """Whether the held loop diverges at this pose: spectral radius > 1, growing faster than 1/(20 s)."""
-        return not math.log(self.radius) <= GROWTH_TOL * self.period if self.radius > 0.0 else False
+        """Whether the hold makes the loop diverge at this pose.
+
+        The held loop's spectral radius is above 1 (growing faster than :data:`GROWTH_TOL`) while the
+        same law applied continuously is stable. A law that does not hold the arm at all (no
+        gravity compensation, a sign slip) is unstable without any hold: that is not this note's to tell.
+        """
+        if not self.continuous_stable or not self.radius > 0.0:
+            return False
+        return not math.log(self.radius) <= GROWTH_TOL * self.period
 
     def note(self) -> str | None:
         """One line for the HUD and the command line when :attr:`unstable`, else None."""
@@ -143,9 +151,6 @@ class HeldLoop:
         if kd > DAMPING_LIMIT:
             return (f"kd T \u03bb = {kd:.2g} > 2 at the {ms} hold: lower kd or shorten the period "
                     f"(the held loop grows {self.radius:.3g}x per period)")
-        if not self.continuous_stable:
-            return (f"your law is unstable at this pose even without the hold (kd T \u03bb = {kd:.2g}, "
-                    f"spectral radius {self.radius:.3g} at the {ms} hold): check its signs and gains")
         return (f"kd T \u03bb = {kd:.2g}, kp T\u00b2 \u03bb = {self.stiffness_number:.2g} at the {ms} hold: the "
                 f"held loop grows {self.radius:.3g}x per period: lower kp, change kd or shorten the period")
 
@@ -188,6 +193,6 @@ def held_loop(arm: Arm, K, q, period: float) -> HeldLoop:
     lam_d = np.linalg.eigvals(-acl[:, 2:])
     lam_s = np.linalg.eigvals(-acl[:, :2])
     return HeldLoop(period=period, radius=radius if math.isfinite(radius) else math.inf,
-                    continuous_stable=bool(np.all(cont.real < 1e-9)),
+                    continuous_stable=bool(np.all(cont.real <= GROWTH_TOL)),
                     damping_number=float(period * np.max(lam_d.real)),
                     stiffness_number=float(period ** 2 * np.max(lam_s.real)))

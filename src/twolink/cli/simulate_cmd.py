@@ -396,7 +396,7 @@ def _held_loop_check(arm, user, q0, target, settings) -> dict | None:
     worst = None
     for where, q in (("start", q0), ("target", arm.ik_near(target, q0))):
         loop = user.stability(arm, 0.0, q, zero, period)
-        if loop is not None and (worst is None or loop.radius > worst[1].radius):
+        if loop is not None and (worst is None or (loop.unstable, loop.radius) > (worst[1].unstable, worst[1].radius)):
             worst = (where, loop)
     if worst is None:
         return None

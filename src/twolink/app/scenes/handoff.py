@@ -49,7 +49,7 @@ class Handoff:
         self._goal_key = None
         self.loop = None         # twolink.stability.HeldLoop of your law at the last check, or None
         self._loop_t = None      # its simulated time (s)
-        self.worst_loop = None   # (HeldLoop with the largest spectral radius since the reset, its time (s))
+        self.worst_loop = None   # (the least stable HeldLoop since the reset, flagged ones first; its time (s))
 
     def reset(self) -> None:
         """The scene was reset: it starts with its own controller, without a ghost."""
@@ -147,7 +147,8 @@ class Handoff:
         if force or self._loop_t is None or not 0.0 <= sim.t - self._loop_t < STABILITY_EVERY - 1e-9:
             self._loop_t = sim.t
             self.loop = loop = user.stability(sim.arm, sim.t, sim.q, sim.qd, user.hold_period(sim.control_dt))
-            if loop is not None and (self.worst_loop is None or loop.radius > self.worst_loop[0].radius):
+            if loop is not None and (self.worst_loop is None or (loop.unstable, loop.radius) >
+                                     (self.worst_loop[0].unstable, self.worst_loop[0].radius)):
                 self.worst_loop = (loop, float(sim.t))
         return self.loop
 
