@@ -142,23 +142,30 @@ class HeldLoop:
             return False
         return not math.log(self.radius) <= GROWTH_TOL * self.period
 
-    def note(self) -> str | None:
-        """One line for the HUD and the command line when :attr:`unstable`, else None."""
+    def note(self, shorter: str | None = "shorten the period") -> str | None:
+        """One line for the HUD and the command line when :attr:`unstable`, else None.
+
+        Parameters
+        ----------
+        shorter : str or None
+            How the reader can shorten the period (None where it cannot be: the lab's physics step).
+        """
         if not self.unstable:
             return None
         ms = f"{self.period * 1e3:.3g} ms"
         kd = self.damping_number
+        grows = f"the held loop grows {self.radius:.3g}x per period"
         if kd > DAMPING_LIMIT:
-            return (f"kd T \u03bb = {kd:.2g} > 2 at the {ms} hold: lower kd or shorten the period "
-                    f"(the held loop grows {self.radius:.3g}x per period)")
-        return (f"kd T \u03bb = {kd:.2g}, kp T\u00b2 \u03bb = {self.stiffness_number:.2g} at the {ms} hold: the "
-                f"held loop grows {self.radius:.3g}x per period: lower kp, change kd or shorten the period")
+            return f"kd T \u03bb = {kd:.2g} > 2 at the {ms} hold: lower kd" + (f" or {shorter}" if shorter else "") \
+                + f" ({grows})"
+        return (f"kd T \u03bb = {kd:.2g}, kp T\u00b2 \u03bb = {self.stiffness_number:.2g} at the {ms} hold: {grows}: "
+                "lower kp or change kd" + (f", or {shorter}" if shorter else ""))
 
-    def describe(self) -> dict:
-        """JSON-ready fields (SI)."""
+    def describe(self, shorter: str | None = "shorten the period") -> dict:
+        """JSON-ready fields (SI); ``shorter`` as for :meth:`note`."""
         return {"period": self.period, "spectral_radius": self.radius, "unstable": self.unstable,
                 "continuous_stable": self.continuous_stable, "kd_T_lambda": self.damping_number,
-                "kp_T2_lambda": self.stiffness_number, "note": self.note()}
+                "kp_T2_lambda": self.stiffness_number, "note": self.note(shorter)}
 
 
 def held_loop(arm: Arm, K, q, period: float) -> HeldLoop:

@@ -23,6 +23,7 @@ import numpy as np
 
 SLOW_NOTE_SECONDS = 3.0  # s: how long the readout shows your last call over its budget
 STABILITY_EVERY = 0.1    # s of simulated time between checks of your held loop at the arm's pose
+UNSTABLE_NOTE_SECONDS = 3.0  # s: how long the alert stays after the last check that found it unstable
 
 
 def file_label(label: str) -> str:
@@ -50,6 +51,7 @@ class Handoff:
         self.loop = None         # twolink.stability.HeldLoop of your law at the last check, or None
         self._loop_t = None      # its simulated time (s)
         self.worst_loop = None   # (the least stable HeldLoop since the reset, flagged ones first; its time (s))
+        self.last_unstable = None  # (the last HeldLoop found unstable, its time (s))
 
     def reset(self) -> None:
         """The scene was reset: it starts with its own controller, without a ghost."""
@@ -59,6 +61,7 @@ class Handoff:
         self.loop = None
         self._loop_t = None
         self.worst_loop = None
+        self.last_unstable = None
 
     @property
     def driving(self) -> bool:
@@ -150,6 +153,8 @@ class Handoff:
             if loop is not None and (self.worst_loop is None or (loop.unstable, loop.radius) >
                                      (self.worst_loop[0].unstable, self.worst_loop[0].radius)):
                 self.worst_loop = (loop, float(sim.t))
+            if loop is not None and loop.unstable:
+                self.last_unstable = (loop, float(sim.t))
         return self.loop
 
     # ------------------------------------------------------------ output
@@ -184,9 +189,11 @@ class Handoff:
         elif user.error:
             alert = ("Your last save did not load; the version before it still drives the arm.",
                      *user.error.splitlines())
-        elif self.loop is not None and self.loop.unstable:
-            alert = ("Your controller's loop is unstable here with its torque held between calls:",
-                     self.loop.note())
+        elif self.last_unstable is not None and 0.0 <= sim.t - self.last_unstable[1] < UNSTABLE_NOTE_SECONDS:
+            # (it stays a while: a whirling arm passes in and out of the poses where the loop is unstable)
+            loop = self.last_unstable[0]
+            alert = ("Your controller's loop is unstable with its torque held between calls:",
+                     loop.note(self._shorter(loop)))
         recent = user.slow_at is not None and abs(sim.t - user.slow_at) < SLOW_NOTE_SECONDS
         if user.slow and recent and not user.failed:
             lines.append(("slow:", user.slow))
@@ -200,6 +207,10 @@ class Handoff:
                                                 f"twolink's {np.hypot(*(gee - target)) * 1e3:.1f} mm"))
         return lines, alert
 
+    def _shorter(self, loop):
+        """How to shorten the hold in the lab: at the physics step it cannot be; a longer hold is a slow law's."""
+        return "make your law faster (a shorter hold)" if loop.period > self.scene.sim.dt * (1 + 1e-9) else None
+
     def report(self) -> dict:
         """Your controller's part of the report (empty without one)."""
         scene = self.scene
@@ -210,9 +221,10 @@ class Handoff:
                "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads}
         loop = self.check_loop(force=True) if self.driving else None
         if loop is not None:
-            out["user_loop"] = loop.describe()
+            out["user_loop"] = loop.describe(self._shorter(loop))
         if self.worst_loop is not None:
-            out["user_loop_worst"] = {**self.worst_loop[0].describe(), "t": self.worst_loop[1]}
+            worst, when = self.worst_loop
+            out["user_loop_worst"] = {**worst.describe(self._shorter(worst)), "t": when}
         g = self.ghost
         if g is not None:
             out["ghost_q"] = np.asarray(g.q, float).tolist()
