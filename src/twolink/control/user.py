@@ -241,8 +241,9 @@ class UserController(Controller):
     period : float, optional
         Seconds between calls of your law; in between its last torque is held (a
         zero-order hold, as a robot's control loop does). None calls it at every
-        controller tick. The lab uses :data:`LAB_PERIOD` so that a law written in
-        plain Python keeps up with real time.
+        controller tick. The lab uses :data:`LAB_PERIOD`, every 1 ms physics step; a
+        window lengthens it for a law too slow for that (:func:`choose_period`). A
+        hold too long for the law's gains makes the loop unstable: see :meth:`stability`.
 
     Attributes
     ----------
@@ -252,6 +253,9 @@ class UserController(Controller):
         True while the safe hold is driving the arm.
     slow : str or None
         A note about the last call slower than ``budget``.
+    cost : float or None
+        Seconds per call of your law (smoothed wall time in this process, a worker's
+        round trip included); None before the first call.
     params : dict
         Current parameter values.
     """
