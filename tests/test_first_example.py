@@ -54,7 +54,7 @@ def test_a_kd_too_high_for_the_period_is_flagged_and_is_unstable(my_pd):
     rep = _lab(my_pd, "follow", kd=120.0)
     worst = rep["user_loop_worst"]
     assert worst["unstable"] and worst["kd_T_lambda"] > 2.0
-    assert "> 2 at the 1 ms hold: lower kd (the held loop grows" in worst["note"]   # 1 ms: no shorter hold here
+    assert "> 2 at the 1 ms hold: lower kd; the held loop grows" in worst["note"]   # 1 ms: no shorter hold here
     assert np.hypot(*np.subtract(rep["ee"], rep["target"])) > 0.1   # it does not get there
 
 
@@ -158,7 +158,7 @@ def test_the_hud_shows_the_note_while_the_arm_whirls(my_pd):
         lab.run(until=2.2, script=load_script(ROOT / "docs" / "scripts" / "follow.toml", ("kp", "kd")))
         alert = lab.scene.snapshot().alert
         assert alert[0].startswith("Your controller's loop is unstable")
-        assert "> 2 at the 1 ms hold: lower kd (" in alert[1]
+        assert "> 2 at the 1 ms hold: lower kd; the held loop grows" in alert[1]
     finally:
         lab.close()
     lab = Lab(headless=True, controller=str(my_pd))

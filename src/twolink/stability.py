@@ -157,7 +157,7 @@ class HeldLoop:
         grows = f"the held loop grows {self.radius:.3g}x per period"
         if kd > DAMPING_LIMIT:
             return f"kd T \u03bb = {kd:.2g} > 2 at the {ms} hold: lower kd" + (f" or {shorter}" if shorter else "") \
-                + f" ({grows})"
+                + f"; {grows}"
         return (f"kd T \u03bb = {kd:.2g}, kp T\u00b2 \u03bb = {self.stiffness_number:.2g} at the {ms} hold: {grows}: "
                 "lower kp or change kd" + (f", or {shorter}" if shorter else ""))
 

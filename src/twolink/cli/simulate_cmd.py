@@ -401,10 +401,14 @@ def _held_loop_check(arm, user, q0, target, settings) -> dict | None:
     if worst is None:
         return None
     where, loop = worst
+    # The hold is --control-dt, a whole number of --dt steps: at one step only a smaller --dt shortens it.
+    given = settings["control_dt"] is not None
+    how = "--control-dt" if period > settings["dt"] * (1 + 1e-9) else "--dt" + (" and --control-dt" if given else "")
+    shorter = f"shorten the period ({how})"
     if loop.unstable:
-        print(f"twolink: warning: your controller's loop is unstable at the {where} pose: {loop.note()}",
+        print(f"twolink: warning: your controller's loop is unstable at the {where} pose: {loop.note(shorter)}",
               file=sys.stderr, flush=True)
-    return {"at": where, **loop.describe()}
+    return {"at": where, **loop.describe(shorter)}
 
 
 def run_custom(args) -> int:
