@@ -55,12 +55,39 @@ from ..usercode import UserCodeError, UserTimeout, UserValueError, as_real, call
 from .base import Controller
 
 __all__ = ["Goal", "UserController", "UserRuntimeError", "parse_params", "HOLD_DAMPING_RATE", "pick_law",
-           "check_law_signature", "merge_params", "build_instance"]
+           "check_law_signature", "merge_params", "build_instance", "choose_period", "LAB_PERIOD"]
 
 HOLD_DAMPING_RATE = 6.0     # 1/s: joint damping of the safe hold, relative to each joint's inertia
 DEFAULT_TIMEOUT = 0.5       # s of CPU time: a call that computes longer is interrupted
 DEFAULT_BUDGET = 1.0 / 60.0  # s: a call slower than this (a frame at 60 fps) is reported
-LAB_PERIOD = 0.004          # s: the lab calls your law at 250 Hz and holds its torque in between
+LAB_PERIOD = 0.001          # s: the lab calls your law at every 1 ms physics step (1 kHz) unless it is too slow
+LAB_LAW_SHARE = 0.25        # of a frame's time: the most a window lets your law's calls take (else a longer hold)
+COST_SMOOTHING = 0.05       # weight of the newest call in UserController.cost
+
+
+def choose_period(cost: float, dt: float = LAB_PERIOD, share: float = LAB_LAW_SHARE) -> float:
+    """The hold a window gives a law costing ``cost`` s per call: the shortest whole ``dt`` within its share.
+
+    Called every ``m dt``, the law takes ``cost / (m dt)`` of real time; the smallest ``m`` that keeps
+    this within ``share`` is ``ceil(cost / (share dt))`` (at least 1: every physics step).
+
+    Parameters
+    ----------
+    cost : float
+        Seconds per call (the parent's wall time, a worker's round trip included).
+    dt : float
+        The physics step (s).
+    share : float
+        The fraction of real time the calls may take, in (0, 1].
+
+    Returns
+    -------
+    float
+        The period (s), a whole multiple of ``dt``.
+    """
+    if not (math.isfinite(cost) and cost >= 0.0):
+        raise ValueError(f"cost must be a time >= 0 s, got {cost!r}")
+    return max(1, math.ceil(cost / (share * dt) - 1e-9)) * dt
 
 
 class UserRuntimeError(RuntimeError):
@@ -214,8 +241,9 @@ class UserController(Controller):
     period : float, optional
         Seconds between calls of your law; in between its last torque is held (a
         zero-order hold, as a robot's control loop does). None calls it at every
-        controller tick. The lab uses :data:`LAB_PERIOD` so that a law written in
-        plain Python keeps up with real time.
+        controller tick. The lab uses :data:`LAB_PERIOD`, every 1 ms physics step; a
+        window lengthens it for a law too slow for that (:func:`choose_period`). A
+        hold too long for the law's gains makes the loop unstable: see :meth:`stability`.
 
     Attributes
     ----------
@@ -225,6 +253,9 @@ class UserController(Controller):
         True while the safe hold is driving the arm.
     slow : str or None
         A note about the last call slower than ``budget``.
+    cost : float or None
+        Seconds per call of your law (smoothed wall time in this process, a worker's
+        round trip included); None before the first call.
     params : dict
         Current parameter values.
     """
@@ -244,6 +275,7 @@ class UserController(Controller):
         self.on_output = on_output
         self.output_lines = collections.deque(maxlen=OUTPUT_LINES)   # the last lines your code printed
         self.peak_torque = (0.0, math.nan)   # (largest |torque| your law returned (N m), its time (s))
+        self.cost = None              # s per call of your law, smoothed (the wall time here, a worker's trip too)
         self.timeout = limits_from_env(DEFAULT_TIMEOUT) if timeout is None else timeout
         if period is not None and not (isinstance(period, (int, float)) and 0.0 < period < 1.0):
             raise ValueError(f"period must be None or a time in (0, 1) s, got {period!r}")
@@ -624,9 +656,16 @@ class UserController(Controller):
         held = self.held_torque(t)
         if held is not None:
             return held
+        start = time.perf_counter()
+        tau = self._call(arm, t, q, qd, f, dt, start)
+        if not self.failed:
+            took = time.perf_counter() - start
+            self.cost = took if self.cost is None else self.cost + COST_SMOOTHING * (took - self.cost)
+        return tau
+
+    def _call(self, arm, t, q, qd, f, dt, start):
         if self._kind == "worker":
             return self._torque_worker(arm, t, q, qd, f, dt)
-        start = time.perf_counter()
         try:
             if self._kind == "function":
                 out = call_limited(self._law, float(t), _ro(q), _ro(qd), self._goal, arm, timeout=self.timeout)
@@ -695,6 +734,51 @@ class UserController(Controller):
         if not np.all(np.isfinite(tau)):
             return self._fail(f"torque() returned {tau.tolist()} (not finite)", t, arm, q, qd)
         return self._took(tau, t, elapsed)
+
+    def hold_period(self, control_dt: float) -> float:
+        """Seconds your law's torque is held for under a simulator ticking every ``control_dt`` (s)."""
+        return max(float(control_dt), self.period or 0.0)
+
+    def stability(self, arm, t, q, qd, period: float):
+        """The discrete closed loop of your law held for ``period`` (s) at the pose ``q``, or None.
+
+        Your law's Jacobian is estimated by central differences of 8 extra calls at ``(t, q, qd)``
+        with the current goal (:func:`twolink.stability.law_gains`), which change nothing here: no
+        held torque, no peak, no failure (a call that fails gives None). Only the function form is
+        probed (a class may keep state between calls); None for a class, or in the safe hold.
+
+        Returns
+        -------
+        twolink.stability.HeldLoop or None
+        """
+        from ..stability import held_loop, law_gains
+
+        kind = self._file_kind if self._kind == "worker" else self._kind
+        if self.failed or kind != "function":
+            return None
+        f = self._goal.f_contact
+
+        def law(qq, qqd):
+            if self._kind == "worker":
+                from ..worker import protocol as P
+
+                out = P.TORQUE_OUT.unpack(self._worker_call(1, arm, t, qq, qqd, f, period, "torque()"))[:2]
+            else:
+                out = call_limited(self._law, float(t), _ro(qq), _ro(qqd), self._goal, arm, timeout=self.timeout)
+            tau = np.asarray(as_real(out, (2,), "torque()", "N m"), dtype=float)
+            if not np.all(np.isfinite(tau)):
+                raise UserValueError("not finite")
+            return tau
+
+        try:
+            K = law_gains(law, q, qd)
+        except KeyboardInterrupt:
+            raise
+        except BaseException:  # the user's code, or a worker that went away: no verdict
+            return None
+        if not np.all(np.isfinite(K)):
+            return None
+        return held_loop(arm, K, q, period)
 
     def hold(self, arm, q, qd):
         """The safe hold: gravity compensation and joint damping (``HOLD_DAMPING_RATE`` times each joint's inertia)."""

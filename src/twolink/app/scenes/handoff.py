@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 
 SLOW_NOTE_SECONDS = 3.0  # s: how long the readout shows your last call over its budget
+STABILITY_EVERY = 0.1    # s of simulated time between checks of your held loop at the arm's pose
+UNSTABLE_NOTE_SECONDS = 3.0  # s: how long the alert stays after the last check that found it unstable
 
 
 def file_label(label: str) -> str:
@@ -46,12 +48,20 @@ class Handoff:
         self.on = False          # your controller is the scene simulator's controller now
         self.ghost = None        # Simulator of the compare ghost, or None
         self._goal_key = None
+        self.loop = None         # twolink.stability.HeldLoop of your law at the last check, or None
+        self._loop_t = None      # its simulated time (s)
+        self.worst_loop = None   # (the least stable HeldLoop since the reset, flagged ones first; its time (s))
+        self.last_unstable = None  # (the last HeldLoop found unstable, its time (s))
 
     def reset(self) -> None:
         """The scene was reset: it starts with its own controller, without a ghost."""
         self.on = False
         self.ghost = None
         self._goal_key = None
+        self.loop = None
+        self._loop_t = None
+        self.worst_loop = None
+        self.last_unstable = None
 
     @property
     def driving(self) -> bool:
@@ -124,6 +134,28 @@ class Handoff:
         if g is not None:
             g.arm, g.env = sim.arm, sim.env   # the same physics: a changed arm or wall applies to both
             g.step(k)
+        self.check_loop()
+
+    def check_loop(self, force: bool = False):
+        """Every :data:`STABILITY_EVERY` s: is your law's held loop stable at the arm's pose? (:attr:`loop`)
+
+        The discrete closed loop of the linearised arm with your law's torque held for its period
+        (:meth:`twolink.control.UserController.stability`); its note goes to the HUD's alert.
+        """
+        user = self.scene.ctx.user
+        if not self.driving or user.failed:
+            self.loop = None
+            return None
+        sim = self.scene.sim
+        if force or self._loop_t is None or not 0.0 <= sim.t - self._loop_t < STABILITY_EVERY - 1e-9:
+            self._loop_t = sim.t
+            self.loop = loop = user.stability(sim.arm, sim.t, sim.q, sim.qd, user.hold_period(sim.control_dt))
+            if loop is not None and (self.worst_loop is None or (loop.unstable, loop.radius) >
+                                     (self.worst_loop[0].unstable, self.worst_loop[0].radius)):
+                self.worst_loop = (loop, float(sim.t))
+            if loop is not None and loop.unstable:
+                self.last_unstable = (loop, float(sim.t))
+        return self.loop
 
     # ------------------------------------------------------------ output
     def ghost_q(self):
@@ -157,6 +189,11 @@ class Handoff:
         elif user.error:
             alert = ("Your last save did not load; the version before it still drives the arm.",
                      *user.error.splitlines())
+        elif self.last_unstable is not None and 0.0 <= sim.t - self.last_unstable[1] < UNSTABLE_NOTE_SECONDS:
+            # (it stays a while: a whirling arm passes in and out of the poses where the loop is unstable)
+            loop = self.last_unstable[0]
+            alert = ("Your controller's loop is unstable with its torque held between calls:",
+                     loop.note(self._shorter(loop)))
         recent = user.slow_at is not None and abs(sim.t - user.slow_at) < SLOW_NOTE_SECONDS
         if user.slow and recent and not user.failed:
             lines.append(("slow:", user.slow))
@@ -170,6 +207,10 @@ class Handoff:
                                                 f"twolink's {np.hypot(*(gee - target)) * 1e3:.1f} mm"))
         return lines, alert
 
+    def _shorter(self, loop):
+        """How to shorten the hold in the lab: at the physics step it cannot be; a longer hold is a slow law's."""
+        return "make your law faster (a shorter hold)" if loop.period > self.scene.sim.dt * (1 + 1e-9) else None
+
     def report(self) -> dict:
         """Your controller's part of the report (empty without one)."""
         scene = self.scene
@@ -178,6 +219,12 @@ class Handoff:
             return {}
         out = {"controller": "yours" if self.driving else "twolink", "user_failed": bool(user.failed),
                "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads}
+        loop = self.check_loop(force=True) if self.driving else None
+        if loop is not None:
+            out["user_loop"] = loop.describe(self._shorter(loop))
+        if self.worst_loop is not None:
+            worst, when = self.worst_loop
+            out["user_loop_worst"] = {**worst.describe(self._shorter(worst)), "t": when}
         g = self.ghost
         if g is not None:
             out["ghost_q"] = np.asarray(g.q, float).tolist()
