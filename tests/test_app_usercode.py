@@ -232,6 +232,21 @@ def test_a_slow_call_is_reported_with_its_time(tmp_path):
     assert float(text.split("took ")[1].split(" ms")[0]) > 0.0 and f"at t = {lab.user.slow_at:.3f} s" in text
 
 
+def test_what_your_code_prints_is_in_the_hud_and_the_report_not_on_stdout(tmp_path, capfd):
+    talk = PD.replace("    q_goal =", "    print(f'tick {t:.3f} ' + 'x' * 80)\n    q_goal =")
+    lab, _ = lab_with(tmp_path, talk)
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and len(lab.user.output_lines) < 5:   # (the child's lines arrive by a pipe)
+        lab.frame()
+        time.sleep(0.01)
+    lab.frame()
+    last = dict(lab.scene.snapshot().readouts).get("printed:")
+    assert last is not None and last.startswith("tick ") and last.endswith("…") and len(last) == 60
+    report = lab.report()
+    assert 1 <= len(report["user_output"]) <= 10 and all(x.startswith("tick ") for x in report["user_output"])
+    assert "tick " not in capfd.readouterr().out      # never mixed into twolink's own output
+
+
 # ------------------------------------------------------------------ scripts
 def test_script_loads_the_controller_and_sets_its_params(tmp_path):
     write(tmp_path / "mine.py", PD)

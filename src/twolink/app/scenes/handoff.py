@@ -23,6 +23,7 @@ import numpy as np
 
 SLOW_NOTE_SECONDS = 3.0  # s: how long the readout shows your last call over its budget
 STABILITY_EVERY = 0.1    # s of simulated time between checks of your held loop at the arm's pose
+PRINTED_WIDTH = 60            # characters of the last line your code printed, in the HUD
 UNSTABLE_NOTE_SECONDS = 3.0  # s: how long the alert stays after the last check that found it unstable
 
 
@@ -197,6 +198,10 @@ class Handoff:
         recent = user.slow_at is not None and abs(sim.t - user.slow_at) < SLOW_NOTE_SECONDS
         if user.slow and recent and not user.failed:
             lines.append(("slow:", user.slow))
+        printed = list(user.output_lines)   # (empty for a Python object: its prints go to its own stdout)
+        if printed:
+            last = printed[-1] if len(printed[-1]) <= PRINTED_WIDTH else printed[-1][:PRINTED_WIDTH - 1] + "…"
+            lines.append(("printed:", last))
         target = st.get("target")
         g = self.ghost
         if g is not None:
@@ -218,7 +223,8 @@ class Handoff:
         if not scene.user_capable or user is None:
             return {}
         out = {"controller": "yours" if self.driving else "twolink", "user_failed": bool(user.failed),
-               "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads}
+               "user_error": user.error, "user_params": dict(user.params), "user_reloads": user.reloads,
+               "user_output": list(user.output_lines)[-10:]}
         loop = self.check_loop(force=True) if self.driving else None
         if loop is not None:
             out["user_loop"] = loop.describe(self._shorter(loop))
