@@ -649,11 +649,9 @@ def bench_lab_frame(table, rounds=3, frames=120):
     frame, a push in progress, clicks. Times are medians over the frames, best of ``rounds``. The
     numpy column runs the same frames with the reference step loop (compiled steppers off).
     """
-    from twolink import _kernels
     from twolink.app.app import Lab
     from twolink.sim import Simulator
-
-    step_kernels = _kernels.load("step")
+    from twolink.sim import fast as step_kernels  # the compiled stepper's adapter
     lab = Lab(headless=True, size=(1280, 800), render=False)
     try:
         for name in LAB_SCENARIOS:

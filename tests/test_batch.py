@@ -29,6 +29,7 @@ from twolink.sim import Env, SimulationError, Simulator, Wall, simulate
 kern = pytest.importorskip("twolink._kernels.sim")
 from twolink._kernels._math import SINCOS_MAX  # noqa: E402
 from twolink._kernels.layout import BLOCK  # noqa: E402
+from twolink.sim import fast as sim_fast  # noqa: E402
 
 ARM = Arm(1.0, 0.7, 1.0, 1.0)
 MODEL = Arm(1.0, 0.7, 1.2, 0.9)
@@ -118,7 +119,7 @@ def test_batch_computed_torque_on_a_line_plan_equals_reference(loops):
     fast, ref = _both(make, q0=q0, duration=0.3)
     assert loops["run_batch"] >= 1
     _close(fast, ref)
-    seg = kern.run_simulator(Simulator(ARM, make(), q0=q0), 300, segment=7)
+    seg = sim_fast.run_simulator(Simulator(ARM, make(), q0=q0), 300, segment=7)
     _same_bits(seg, fast, "(segments of 7 steps)")
 
 
@@ -161,12 +162,12 @@ def test_batch_wall_push_switches_when_every_arm_touches(loops):
 def test_batch_declines_what_the_reference_must_do():
     # dop853 and friction go to numpy; a diverging batch raises the reference's error.
     sim = Simulator(ARM, None, q0=np.zeros((3, 2)), integrator="dop853")
-    assert kern.run_simulator(sim, 10) is None
+    assert sim_fast.run_simulator(sim, 10) is None
     rough = Env(walls=[Wall((1.2, -2.0), (1.2, 2.0), friction=0.1)])
-    assert kern.run_simulator(Simulator(ARM, None, q0=np.zeros((3, 2)), env=rough), 10) is None
+    assert sim_fast.run_simulator(Simulator(ARM, None, q0=np.zeros((3, 2)), env=rough), 10) is None
     qd0 = np.zeros((4, 2))
     qd0[2] = (2e4, 0.0)
-    assert kern.run_simulator(Simulator(ARM, None, q0=np.zeros((4, 2)), qd0=qd0), 10) is None
+    assert sim_fast.run_simulator(Simulator(ARM, None, q0=np.zeros((4, 2)), qd0=qd0), 10) is None
     with pytest.raises(SimulationError, match="diverged"):
         simulate(ARM, None, q0=np.zeros((4, 2)), qd0=qd0, duration=0.1)
 
@@ -237,7 +238,7 @@ def test_an_arm_gives_the_same_bits_in_any_batch(case):
     for B in (7, 256, 1000):
         _same_bits(runs[B], thinned, f"(batch of {B})")
     # The batch loop forced onto the single arm, and cut into segments, gives the same bits too.
-    forced = kern.run_simulator(Simulator(ARM, make(1, 0), q0=q0, qd0=qd0, **_sim_kwargs(kwargs)), n,
+    forced = sim_fast.run_simulator(Simulator(ARM, make(1, 0), q0=q0, qd0=qd0, **_sim_kwargs(kwargs)), n,
                                 batch_loop=True, segment=37)
     _same_bits(forced, alone, "(batch loop, one arm, segments of 37)")
 
@@ -251,12 +252,12 @@ def test_segments_and_blocks_do_not_change_a_wall_push():
     # depend on how the run is cut into calls.
     env = Env(walls=[((1.5, -1.0), (1.5, 1.5))])
     q0 = np.array([[0.2, 0.9], [1.2, -1.0], [-0.2, 1.3]])  # elbows up and down: they touch at different times
-    runs = [kern.run_simulator(Simulator(ARM, WallPush(wall=env.walls[0], point=(1.5, 0.3), force=8.0, tf=0.4),
+    runs = [sim_fast.run_simulator(Simulator(ARM, WallPush(wall=env.walls[0], point=(1.5, 0.3), force=8.0, tf=0.4),
                                          q0=q0, env=env), 1500, segment=seg) for seg in (None, 1, 250)]
     assert all(r is not None for r in runs)
     for r in runs[1:]:
         _same_bits(r, runs[0])
-        assert r["events"] == runs[0]["events"]
+        assert r.events == runs[0].events
 
 
 # ---------------------------------------------------------------- recording
@@ -298,17 +299,17 @@ def test_a_recording_too_large_for_memory_is_refused_up_front(monkeypatch):
                                          r"[\d.]+ GB\), or record='final' for the final state alone \(0\.0098 GB\)$"):
         simulate(ARM, None, q0=q0, duration=1000.0, dt=1e-3)
     # The suggested stride fits, and one less would not.
-    monkeypatch.setattr(twolink.sim, "record_memory_limit", lambda: 100 * 9808)
+    monkeypatch.setattr(twolink.sim.run, "record_memory_limit", lambda: 100 * 9808)
     with pytest.raises(ValueError, match=r"pass record=1011 or more \(a row every 1011 steps"):
         simulate(ARM, None, q0=np.zeros((100, 2)), duration=100.0, record=10)
     simulate(ARM, None, q0=np.zeros((100, 2)), duration=0.2, dt=2e-3, record="final")
     # Only the final state fits, then nothing does.
-    monkeypatch.setattr(twolink.sim, "record_memory_limit", lambda: 10_000)
+    monkeypatch.setattr(twolink.sim.run, "record_memory_limit", lambda: 10_000)
     with pytest.raises(ValueError, match=r"^record=50 \(a row every 50 steps of 100 arm\(s\) over 10 steps\) would "
                                          r"need 1\.96e-05 GB, more than the 1e-05 GB .*; pass record='final' for the "
                                          r"final state alone \(9\.81e-06 GB\)$"):
         simulate(ARM, None, q0=np.zeros((100, 2)), duration=0.01, record=50)
-    monkeypatch.setattr(twolink.sim, "record_memory_limit", lambda: 5_000)
+    monkeypatch.setattr(twolink.sim.run, "record_memory_limit", lambda: 5_000)
     with pytest.raises(ValueError, match=r"even record='final' needs 9\.81e-06 GB: simulate fewer arms per call$"):
         simulate(ARM, None, q0=np.zeros((100, 2)), duration=0.01, record="final")
 

@@ -73,8 +73,8 @@ def calls(monkeypatch):
 @pytest.fixture
 def held_steps(monkeypatch):
     """Counts the steps the compiled held-torque stepper ran."""
-    kern = twolink._kernels.load("step")
-    assert kern is not None
+    assert twolink._kernels.load("step") is not None
+    kern = twolink.sim.fast
     count = [0]
     fn = kern.advance_held
 

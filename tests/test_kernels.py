@@ -318,7 +318,8 @@ from twolink.control import ComputedTorque, Impedance, PDGravity, WallPush  # no
 from twolink.env import contact_force  # noqa: E402
 from twolink.sim import Env, Wall  # noqa: E402
 
-sim_kernels = twolink._kernels.load("sim")
+sim_kernels = twolink.sim.fast   # the whole-run kernels' adapter
+assert twolink._kernels.load("sim") is not None
 
 
 def _both(*args, **kwargs):

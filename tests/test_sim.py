@@ -285,6 +285,55 @@ def test_docstring_examples():
     import twolink.sim
     import twolink.trajectory
 
-    for mod in (twolink.sim, twolink.trajectory):
+    for mod in (twolink.sim.run, twolink.trajectory):  # (simulate lives in twolink.sim.run)
         result = doctest.testmod(mod)
         assert result.attempted > 0 and result.failed == 0, mod.__name__
+
+
+# ------------------------------------------------------------ which path ran, and why
+def test_result_says_which_path_ran_and_why():
+    from twolink import _kernels
+
+    ref = simulate(ARM11, None, (0.3, 0.5), duration=0.05, fast=False)
+    assert (ref.path, ref.path_reason) == ("reference", "fast=False")
+    dop = simulate(ARM11, None, (0.3, 0.5), duration=0.05, integrator="dop853")
+    assert dop.path == "reference" and "dop853" in dop.path_reason
+    kin = simulate(ARM11, KinematicFollower(target=(1.2, 0.8), steps=10), (0.3, 0.5), duration=0.05)
+    assert kin.path == "reference" and "kinematic" in kin.path_reason
+    if not _kernels.enabled():
+        pytest.skip("compiled kernels off")
+    one = simulate(ARM11, None, (0.3, 0.5), duration=0.05)
+    batch = simulate(ARM11, PDGravity(q_goal=(0.1, 0.2)), np.zeros((3, 2)), duration=0.05)
+    assert (one.path, batch.path) == ("compiled", "compiled")
+    assert one.path_reason == "one arm: the time loop" and batch.path_reason == "a batch: arms in SIMD lanes"
+    np.testing.assert_allclose(one.q, ref.q, rtol=0, atol=1e-12)
+
+
+def test_a_subclass_that_overrides_the_law_runs_it_on_the_reference_path():
+    class Limp(PDGravity):
+        def torque(self, arm, t, q, qd, f_contact, dt):
+            return np.zeros(2)
+
+    res = simulate(ARM11, Limp(q_goal=(1.0, 0.2)), (0.3, 0.5), duration=0.1)
+    assert res.path == "reference"
+    assert res.path_reason == "Limp overrides PDGravity.torque; the compiled law is PDGravity's own"
+    # Its own law ran (zero torque: the passive arm's reference, bit for bit), not PDGravity's compiled one.
+    passive = simulate(ARM11, None, (0.3, 0.5), duration=0.1, fast=False)
+    assert res.q.tobytes() == passive.q.tobytes()
+    # The stepper does the same: capabilities are resolved when the controller is assigned.
+    s = Simulator(ARM11, None, (0.3, 0.5))
+    assert s.capabilities.kernel_spec is None and s.capabilities.reason == ""
+    s.controller = Limp(q_goal=(1.0, 0.2))
+    assert s.capabilities.kernel_spec is None and "overrides PDGravity.torque" in s.capabilities.reason
+    s.controller = PDGravity(q_goal=(1.0, 0.2))
+    assert s.capabilities.kernel_spec is not None and s.capabilities.reason == ""
+
+
+def test_capabilities_of_a_user_controller():
+    from twolink.control import UserController
+
+    ctrl = UserController(lambda t, q, qd, goal, arm: -qd, period=0.01)
+    s = Simulator(ARM11, ctrl, (0.3, 0.5))
+    caps = s.capabilities
+    assert caps.held_torque == ctrl.held_torque and caps.sense == ctrl.sense and caps.kernel_spec is None
+    assert caps.reason == "UserController has no compiled law" and not caps.kinematic

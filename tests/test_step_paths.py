@@ -32,8 +32,8 @@ Q0 = (0.5, 0.9)
 @pytest.fixture
 def counted(monkeypatch):
     """Counts, per controller type, the steps the compiled stepper ran."""
-    kern = twolink._kernels.load("step")
-    assert kern is not None
+    assert twolink._kernels.load("step") is not None
+    kern = twolink.sim.fast
     counts = {}
     fn = kern.advance_simulator
 

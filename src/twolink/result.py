@@ -107,6 +107,15 @@ class Result:
         exactly what ``"all"`` would hold there; ``t`` gives their times.
     steps : int or None
         Physics steps the run took (None: ``len(t) - 1``, the recording of every step).
+    path : {"compiled", "reference"}
+        Which loop ran the whole run: ``"compiled"``, the whole-run kernels of
+        :mod:`twolink._kernels.sim` (through :mod:`twolink.sim.fast`), or ``"reference"``, the
+        numpy loop of :meth:`twolink.sim.Simulator.record` (whose steps may still go through the
+        compiled chunk stepper where it covers the controller).
+    path_reason : str
+        Why the reference ran (e.g. ``"fast=False"``, ``"integrator 'dop853' has no compiled
+        loop"``, ``"MyPD overrides PDGravity.torque; the compiled law is PDGravity's own"``), or
+        which compiled loop ran (``"one arm: the time loop"``, ``"a batch: arms in SIMD lanes"``).
     """
 
     t: np.ndarray
@@ -127,6 +136,8 @@ class Result:
     info: dict = dataclasses.field(default_factory=dict)
     record: str | int = "all"
     steps: int | None = None
+    path: str = "reference"
+    path_reason: str = ""
 
     def __len__(self):
         return len(self.t)

@@ -56,9 +56,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..env import wall_table
-from ..guard import QD_LIMIT
-from ..result import record_rows
 from . import JIT_OPTIONS
 from ._math import in_range, prefer_wide_vectors, sincos
 from .laws import computed_torque, control, quintic_at, reference, saturate, spring_to, wall_touching
@@ -66,11 +63,8 @@ from .layout import (
     BLOCK,
     COMPUTED_TORQUE,
     EV_FINAL_PHASE,
-    EV_SIZE,
     IMPEDANCE,
-    METHODS,
     PASSIVE,
-    PHASES,
     PL_SIZE,
     RK4,
     SC_C1,
@@ -476,145 +470,3 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
             X[r, b0:b0 + nb] = WK[blk, r, :nb]
     EV[EV_FINAL_PHASE] = phase
     return status, k
-
-
-# -------------------------------------------------------------- adapter
-_NO_CONSTANTS = np.zeros((1, 1))
-_NO_REF = np.zeros((1, 1, 6))
-REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
-
-
-def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
-    """Plan position, rate and acceleration at the controller ticks of steps ``k_lo <= k < k_hi``,
-    shape (n_ticks, B, 6)."""
-    k = np.arange(-(-k_lo // m) * m, k_hi, m)
-    t = t0 + k * dt
-    pos, vel, acc = plan.eval(t.reshape((-1,) + (1,) * len(bshape)))
-    full = (len(k),) + bshape + (2,)
-    ref = np.concatenate([np.broadcast_to(pos, full), np.broadcast_to(vel, full), np.broadcast_to(acc, full)],
-                         axis=-1)
-    return np.ascontiguousarray(ref.reshape(len(k), -1, 6))
-
-
-def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, segment=None):
-    """Run ``n`` steps of a freshly reset :class:`~twolink.sim.Simulator` in :func:`run` or :func:`run_batch`.
-
-    Returns the dict of time-first arrays :func:`twolink.simulate` records
-    (``q, qd, tau, f_contact, saturated`` of shape ``(rows, ..., 2)`` for the
-    steps :func:`twolink.result.kept_steps` keeps, and ``substeps`` and
-    ``events``), or None to decline. The simulator itself is not advanced;
-    the controller's phase is set to where the run ended.
-
-    Parameters
-    ----------
-    every : int
-        Keep every ``every``-th step and the last (1: all; 0: the last alone).
-    callback : callable, optional
-        ``callback(steps_done, n)`` after each segment of a batch run (about 1% of the run).
-    batch_loop : bool, optional
-        Force :func:`run_batch` (True) or :func:`run` (False); by default a batch of more than one
-        arm takes :func:`run_batch` and a single arm :func:`run` (the same bits either way).
-    segment : int, optional
-        Steps per :func:`run_batch` call (default: the whole run, or less to sample a non-quintic
-        plan or to report progress); the bits do not depend on it.
-    """
-    method = METHODS.get(sim.integrator)
-    if method is None:
-        return None
-    rough = sim.env is not None and bool(sim.env.walls) and sim.env.friction > 0.0
-    ctrl = sim.controller
-    bshape = sim.q.shape[:-1]
-    B = int(np.prod(bshape)) if bshape else 1
-    if ctrl is None:
-        kind, C, PL, phase, integ = PASSIVE, _NO_CONSTANTS, None, 0, np.zeros((B, 2))
-        model = sim.arm
-    else:
-        spec = getattr(ctrl, "kernel_spec", lambda _shape: None)(bshape)
-        if spec is None:
-            return None
-        kind, C, PL = spec.kind, spec.C, spec.PL
-        if kind == IMPEDANCE and spec.phase != SPRING:
-            return None  # the impedance move's release stays in numpy
-        phase = spec.phase
-        integ = spec.integral
-        model = sim.arm if ctrl.model is None else ctrl.model
-    if B == 0:
-        return None
-    t0 = float(sim.t)
-    dt, m = float(sim.dt), int(sim.control_steps)
-    plan = getattr(ctrl, "plan", None) if kind != PASSIVE else None
-    sampled = PL is None and plan is not None
-    if PL is None:
-        PL = np.zeros((0, PL_SIZE))
-    lim = sim.torque_limits
-    lim = np.full(2, np.inf) if lim is None else np.broadcast_to(np.asarray(lim, dtype=float), (2,)).copy()
-    substeps = sim.contact_substeps()
-    W = wall_table(sim.arm, sim.env)
-    rows = record_rows(n, every)
-    shape = (rows, B, 2)
-    Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
-    SAT = np.zeros(shape, dtype=np.bool_)
-    EV = np.full(EV_SIZE, -1, dtype=np.int64)
-    integ = np.ascontiguousarray(np.broadcast_to(np.asarray(integ, dtype=float), (B, 2)))
-    q0 = np.ascontiguousarray(sim.q.reshape(B, 2))
-    qd0 = np.ascontiguousarray(sim.qd.reshape(B, 2))
-    if sampled:
-        ref_bytes = (n // m + 1) * B * 48
-    if batch_loop is None:
-        batch_loop = B > 1 or (sampled and ref_bytes > REF_BYTES)
-    if rough and (batch_loop or every != 1):
-        return None  # the check of the substeps below needs every step's force of one arm
-    if not batch_loop:
-        REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
-        status = run(sim.arm.packed, model.packed, W, kind, C, REF, PL, np.full(B, phase, dtype=np.int64), integ, q0,
-                     qd0, n, dt, m, int(substeps), method, lim, t0, float(QD_LIMIT), int(every), Q, QD, TAU, FC,
-                     SAT, EV)
-        if callback is not None and status == 0:
-            callback(n, n)
-    else:
-        X = np.zeros((X_SIZE, B))
-        X[X_Q1], X[X_Q2] = q0[:, 0], q0[:, 1]
-        X[X_QD1], X[X_QD2] = qd0[:, 0], qd0[:, 1]
-        X[X_FC1:X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
-        X[X_I1], X[X_I2] = integ[:, 0], integ[:, 1]
-        EV[EV_FINAL_PHASE] = phase
-        if segment is None:
-            segment = n + 1
-            if sampled:
-                segment = max(m, REF_BYTES // (B * 48) * m)
-            if callback is not None:
-                segment = min(segment, max(1, n // 100))
-        k0, status, done = 0, 0, 0
-        while k0 <= n and status == 0:
-            k1 = min(n + 1, k0 + int(segment))
-            REF = _plan_samples(plan, k0, k1, m, dt, t0, bshape) if sampled else _NO_REF
-            status, _k = run_batch(sim.arm.packed, model.packed, W, kind, C, REF, -(-k0 // m), PL, k0, k1, n, dt, m,
-                                   int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, EV, Q, QD,
-                                   TAU, FC, SAT)
-            k0 = k1
-            if callback is not None and status == 0 and min(k1, n) > done:
-                done = min(k1, n)   # (the last row, k = n, takes no step: no second report of n)
-                callback(done, n)
-    if status != 0:
-        return None  # diverged: let the reference run raise SimulationError
-    if rough and n > 0:
-        # The substeps were chosen at the start, from the controller's force bound; if the contact force went
-        # past what they resolve, the reference run (which re-chooses them at every tick) decides instead.
-        flat = FC.reshape(-1, 2)
-        peak = flat[np.argmax(np.einsum("ij,ij->i", flat, flat))]
-        try:   # (the guard counts twice the force it is given, a margin for the next tick: give it half the peak)
-            if sim.contact_substeps(0.5 * peak) > substeps:
-                return None
-        except ValueError:
-            return None
-    out_shape = (rows,) + bshape + (2,)
-    events = []
-    if ctrl is not None:
-        names = PHASES[kind]
-        for p in range(1, len(names)):
-            if EV[p - 1] >= 0:
-                events.append((t0 + (EV[p - 1] + 1) * dt, names[p]))
-        ctrl.kernel_update(int(EV[EV_FINAL_PHASE]), None, False)
-    return {"q": Q.reshape(out_shape), "qd": QD.reshape(out_shape), "tau": TAU.reshape(out_shape),
-            "f_contact": FC.reshape(out_shape), "saturated": SAT.reshape(out_shape),
-            "substeps": int(substeps), "events": events}

@@ -40,21 +40,16 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..env import wall_table
-from ..guard import QD_LIMIT
 from . import JIT_OPTIONS
 from .laws import control, reference, saturate, wall_touching
 from .layout import (
     DIVERGED,
     DONE,
     HELD_TORQUE,
-    HT_SIZE,
     HT_TAU1,
     HT_TAU2,
-    METHODS,
     PASSIVE,
     PHASE_CHANGED,
-    PL_SIZE,
     S_FC1,
     S_FC2,
     S_I1,
@@ -66,7 +61,6 @@ from .layout import (
     S_QD2,
     S_SAT1,
     S_SAT2,
-    S_SIZE,
     S_STATUS,
     S_SUBSTEPS,
     S_TAU1,
@@ -78,10 +72,9 @@ from .layout import (
 )
 from .physics import accel_at, diverged, integrate, sensed, start
 
-__all__ = ["advance", "advance_simulator", "advance_held"]
+__all__ = ["advance"]
 
 _OPT = JIT_OPTIONS
-_NO_REF = np.zeros((1, 1, 6))
 
 
 @nb.njit(**_OPT)
@@ -170,114 +163,3 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
     S[S_TICK_FC1], S[S_TICK_FC2] = tfx, tfy
     S[S_STATUS] = status
     return done
-
-
-# -------------------------------------------------------------- adapter
-_INF2 = np.full(2, np.inf)
-_NO_PLAN = np.zeros((1, PL_SIZE))
-_NO_CONSTANTS = np.zeros((1, 1))
-_walls = [None, None, None]  # arm, env, table: both are frozen, kept alive here so their ids stay unique
-
-
-def _walls_for(arm, env):
-    """The wall table for ``(arm, env)``, or None when a wall has friction."""
-    if _walls[0] is not arm or _walls[1] is not env:
-        rough = env is not None and env.friction > 0.0
-        _walls[:] = [arm, env, None if rough else wall_table(arm, env)]
-    return _walls[2]
-
-
-def advance_simulator(sim, n: int) -> int:
-    """Advance a single-arm :class:`~twolink.sim.Simulator` by up to ``n`` steps in :func:`advance`.
-
-    Runs the steps in as many kernel calls as there are phase changes and
-    returns how many it ran (0 to decline); the simulator and its controller
-    are left exactly as the reference loop would leave them after those steps.
-    """
-    if not _covered(sim):
-        return 0
-    ctrl = sim.controller
-    if ctrl is None:
-        return _run(sim, n, PASSIVE, _NO_CONSTANTS, _NO_PLAN, 0, (0.0, 0.0), sim.arm, None)
-    spec = getattr(ctrl, "kernel_spec", lambda _shape: None)(())
-    if spec is None:
-        return 0
-    return _run(sim, n, spec.kind, spec.C, _NO_PLAN if spec.PL is None else spec.PL, spec.phase, spec.integral[0],
-                sim.arm if ctrl.model is None else ctrl.model, ctrl.kernel_update)
-
-
-def advance_held(sim, n: int, tau) -> int:
-    """Advance a single-arm :class:`~twolink.sim.Simulator` by up to ``n`` steps under a held torque.
-
-    For a controller whose ``torque`` returns the same ``tau`` (N m, shape (2,), before the
-    torque limits) at every controller tick of these steps without computing anything: a
-    user's law between its calls (:meth:`twolink.control.UserController.held_torque`). Each tick
-    still latches the clipped torque and runs the stiffness guard's substeps, as the reference
-    does; the controller sees each tick's sensed contact force through its ``sense`` method,
-    if it has one (once, with the last tick's). Returns the steps run (0 to decline).
-    """
-    if not _covered(sim):
-        return 0
-    C = np.empty((1, HT_SIZE))
-    C[0, HT_TAU1:HT_TAU2 + 1] = tau
-    sense = getattr(sim.controller, "sense", None)
-    return _run(sim, n, HELD_TORQUE, C, _NO_PLAN, 0, (0.0, 0.0), sim.arm, None, sense)
-
-
-def _covered(sim) -> bool:
-    """Whether :func:`advance` covers the simulator's integrator, batch, limits and walls."""
-    limits = sim.torque_limits
-    return (METHODS.get(sim.integrator) is not None and sim.q.shape == (2,)
-            and (limits is None or limits.shape == (2,)) and _walls_for(sim.arm, sim.env) is not None)
-
-
-def _run(sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> int:
-    """:func:`advance` in as many calls as there are phase changes; the state handed back through ``sim.adopt``.
-
-    ``update(phase, integral, ticked)`` (if given) takes the controller's state after each call,
-    ``sense(f_contact)`` (if given) the contact force of the last tick of each call that ticked.
-    """
-    arm, W, lim = sim.arm, _walls_for(sim.arm, sim.env), sim.torque_limits
-    method = METHODS[sim.integrator]
-    dt, t0, k = sim.dt, sim.t0, sim.steps_taken
-    lim = _INF2 if lim is None else lim
-    m = sim.control_steps
-    S = np.empty(S_SIZE)
-    S[S_Q1:S_Q2 + 1] = sim.q
-    S[S_QD1:S_QD2 + 1] = sim.qd
-    S[S_TAU1:S_TAU2 + 1] = sim.tau
-    S[S_FC1:S_FC2 + 1] = sim.f_contact
-    S[S_SAT1:S_SAT2 + 1] = sim.saturated
-    S[S_PHASE] = phase
-    S[S_I1:S_I2 + 1] = integ
-    S[S_SUBSTEPS] = sim.substeps
-    S[S_TICK_FC1:S_TICK_FC2 + 1] = 0.0
-    total = 0
-    while total < n:
-        k0 = k + total
-        left = n - total
-        if -k0 % m < left:  # a controller tick comes in this call: the reference's guard runs there
-            try:
-                sub_tick = sim.check()
-            except ValueError:
-                break  # the reference raises it at that tick
-        else:
-            sub_tick = sim.substeps
-        S[S_TICKED] = 0.0
-        done = advance(arm.packed, model.packed, W, kind, C, PL, _NO_REF, S, left, k0, m, dt, t0, sub_tick,
-                       method, lim, QD_LIMIT)
-        if done:
-            ticked = bool(S[S_TICKED])
-            sim.adopt(S[S_Q1:S_Q2 + 1], S[S_QD1:S_QD2 + 1], done,
-                      tau=S[S_TAU1:S_TAU2 + 1] if ticked else None,
-                      saturated=S[S_SAT1:S_SAT2 + 1] != 0.0 if ticked else None,
-                      substeps=int(S[S_SUBSTEPS]) if ticked else None,
-                      f_contact=S[S_FC1:S_FC2 + 1] if W.shape[0] else np.zeros(2))
-            total += done
-            if update is not None:
-                update(int(S[S_PHASE]), S[S_I1:S_I2 + 1], ticked)
-            if sense is not None and ticked:
-                sense(S[S_TICK_FC1:S_TICK_FC2 + 1].copy())
-        if S[S_STATUS] != PHASE_CHANGED:
-            break
-    return total

@@ -24,6 +24,20 @@ the state at ``t + dt``. No dynamics are simulated for it.
 a model (``model=``) computes with that model instead, which lets a run show
 what a wrong mass estimate does.
 
+Optional capabilities, declared here with their defaults and looked at once,
+when a controller is assigned to a simulator (:func:`capabilities`):
+
+* ``kinematic`` (above);
+* ``phase``, the current phase name, recorded in ``Result.events``;
+* ``plan``, the controller's reference plan (an object with ``eval(t)``) or
+  None; the whole-run loop samples a plan it cannot evaluate itself;
+* ``model``, the arm the controller computes with (None: the simulated arm);
+* ``held_torque(t) -> tau or None``: a controller that holds its last torque
+  between calls of a law that cannot be compiled (a user's law at its own
+  period) says so; None (the default) for the others;
+* ``sense(f_contact)``: takes the sensed contact force of the ticks that the
+  compiled stepper ran under a held torque; None by default.
+
 The built-in controllers also describe themselves to the compiled loops:
 ``kernel_spec(batch_shape)`` packs their numbers in the layouts of
 :mod:`twolink._kernels.layout` (one method per controller, used by the
@@ -44,7 +58,7 @@ from .._kernels import layout as L
 from .._validate import as_vec2, check_array
 from ..arm import Arm
 
-__all__ = ["Controller", "KernelSpec", "reachable_point", "goal_from_target"]
+__all__ = ["Controller", "KernelSpec", "Capabilities", "capabilities", "reachable_point", "goal_from_target"]
 
 
 class KernelSpec(NamedTuple):
@@ -75,11 +89,19 @@ class KernelSpec(NamedTuple):
 class Controller:
     """Base class; subclasses override :meth:`torque` (or :meth:`advance`)."""
 
+    #: True for a controller that sets the state itself (``advance``) instead of producing torques.
     kinematic = False
     #: Current phase name, e.g. "move", "hold", "push"; recorded in Result.events.
     phase = "run"
     #: Kind code of the compiled law (:mod:`twolink._kernels.layout`), or None.
     kernel_kind = None
+    #: The reference plan being followed (``eval(t) -> (q, qd, qdd)``), or None.
+    plan = None
+    #: ``held_torque(t) -> tau or None`` for a controller that holds a torque between calls of its law
+    #: (see :meth:`twolink.control.UserController.held_torque`); None: it does not.
+    held_torque = None
+    #: ``sense(f_contact)`` takes the contact force (N) of ticks run without calling :meth:`torque`; None: unused.
+    sense = None
 
     def __init__(self, model: Arm | None = None):
         if model is not None and not isinstance(model, Arm):
@@ -138,6 +160,22 @@ class Controller:
         if self.kernel_kind is not None:
             self.phase = L.PHASES[self.kernel_kind][phase]
 
+    def kernel_reason(self) -> str:
+        """Why this controller's law runs in numpy ("" when it has a compiled one).
+
+        A subclass of a built-in controller runs in numpy, since the compiled law is the built-in
+        class's own and the subclass may change it; the reason names the class and what it overrides.
+        """
+        own = next((c for c in type(self).__mro__ if "kernel_spec" in vars(c)), Controller)
+        if own is Controller:
+            return f"{type(self).__name__} has no compiled law"
+        if type(self) is own:
+            return ""
+        changed = [name for name in ("torque", "reset", "kernel_spec") if getattr(type(self), name) is not
+                   getattr(own, name)]
+        what = f"overrides {own.__name__}.{changed[0]}" if changed else f"is a subclass of {own.__name__}"
+        return f"{type(self).__name__} {what}; the compiled law is {own.__name__}'s own"
+
     def _compiled(self, cls) -> bool:
         """Whether the compiled law of ``cls`` is this controller's: True for ``cls`` itself, not a subclass."""
         return type(self) is cls
@@ -155,6 +193,52 @@ class Controller:
         tables = build()
         self._tables_cache = (key, tables)
         return tables
+
+
+class Capabilities(NamedTuple):
+    """What a simulator may do with a controller, read once when it is assigned (:func:`capabilities`).
+
+    Attributes
+    ----------
+    kinematic : bool
+        The controller sets the state (``advance``); no dynamics are simulated.
+    held_torque : callable or None
+        ``held_torque(t) -> tau or None`` (see :class:`Controller`).
+    sense : callable or None
+        ``sense(f_contact)``.
+    kernel_spec : callable or None
+        ``kernel_spec(batch_shape) -> KernelSpec or None``; None where no compiled law exists.
+    kernel_update : callable or None
+        ``kernel_update(phase, integral, ticked)``.
+    reason : str
+        Why the law runs in numpy ("" when it may run compiled); see :meth:`Controller.kernel_reason`.
+    """
+
+    kinematic: bool
+    held_torque: object
+    sense: object
+    kernel_spec: object
+    kernel_update: object
+    reason: str
+
+
+PASSIVE_CAPABILITIES = Capabilities(False, None, None, None, None, "")
+
+
+def capabilities(ctrl) -> Capabilities:
+    """The :class:`Capabilities` of ``ctrl`` (a :class:`Controller`, or None for a passive arm).
+
+    The one place that looks at which of the optional hooks a controller has.
+    """
+    if ctrl is None:
+        return PASSIVE_CAPABILITIES
+    reason = ctrl.kernel_reason() if isinstance(ctrl, Controller) else f"{type(ctrl).__name__} has no compiled law"
+    kinematic = bool(getattr(ctrl, "kinematic", False))
+    if kinematic:
+        reason = f"{type(ctrl).__name__} is kinematic: it sets the state itself, no dynamics to compile"
+    spec = getattr(ctrl, "kernel_spec", None) if not reason else None
+    return Capabilities(kinematic, getattr(ctrl, "held_torque", None), getattr(ctrl, "sense", None), spec,
+                        getattr(ctrl, "kernel_update", None), reason)
 
 
 # ------------------------------------------------------------------ helpers

@@ -1,9 +1,9 @@
-"""Running the arm under a controller: :class:`Simulator` and :func:`simulate`.
+"""The numpy reference of a run: :class:`Simulator`, its state and its controller ticks.
 
-* :func:`step` (from :mod:`twolink.integrators`) is the pure physics
-  transition: ``(q, qd)`` -> ``(q, qd)`` over ``dt`` with the motor torque
-  held constant (zero-order hold) and the environment's contact forces
-  evaluated inside the integrator.
+* :func:`~twolink.integrators.step` is the pure physics transition:
+  ``(q, qd)`` -> ``(q, qd)`` over ``dt`` with the motor torque held constant
+  (zero-order hold) and the environment's contact forces evaluated inside the
+  integrator.
 * :class:`Simulator` adds a controller that runs at its own period
   (``control_dt``, a multiple of ``dt``), optional torque limits, the
   stiffness guard (:mod:`twolink.guard`) and the divergence check. It holds
@@ -11,93 +11,56 @@
   out read-only snapshots; simulated time is ``t0 + k dt`` and never depends
   on the wall clock, so a real-time front end calls ``step`` from a frame
   accumulator.
-* :func:`simulate` runs a :class:`Simulator` for a fixed duration and
-  returns a :class:`~twolink.result.Result` (arrays time-first).
 
-Both hand their steps to the compiled kernels when those cover the case
-(:mod:`twolink._kernels.sim` for whole runs, :mod:`twolink._kernels.step`
-for chunks of steps); the numpy loop here is the reference they equal.
+The rules of the loop are written here once for numpy: a controller tick at
+the steps ``k`` with ``k % control_steps == 0`` (the guard, then the law, the
+torque latched and clipped to the limits), the step, the divergence check
+before the new state is committed (:meth:`Simulator._reference_steps`), and
+the rows a run records, its last row taking no step, and its phase events
+(:meth:`Simulator.rows`, :meth:`Simulator.record`). The compiled loops
+(through :mod:`twolink.sim.fast`) equal them.
 
 Everything broadcasts over a leading batch axis: ``q0`` of shape ``(B, 2)``
 and per-batch controller gains run ``B`` arms in lockstep.
 
 Sign conventions: ``f_ext`` is the force the environment applies *to* the
-end effector; ``Result.f_contact`` is the force the arm applies *to* the
+end effector; ``f_contact`` is the force the arm applies *to* the
 environment (``-f_ext``), which is what a force sensor at a wall reads.
-
-This module also re-exports the pieces a run is made of, so that
-``twolink.sim`` stays the one place to import them from: :class:`Env`,
-:class:`Wall`, :class:`Result`, :class:`SimulationError`, the integrators
-and the stiffness guard.
 """
 
 from __future__ import annotations
 
 import operator
-import os
 from typing import NamedTuple
 
 import numpy as np
 
-from . import _kernels, _model
-from ._validate import as_vec2, check_int, check_number, check_positive, check_steps
-from .arm import Arm
-from .env import Env, Wall, contact_force
-from .errors import SimulationError
-from .guard import (
-    MAX_SUBSTEPS,
-    QD_LIMIT,
-    check_control_rate,
-    choose_substeps,
-    contact_rate,
-    contact_substeps,
-    control_rate,
-    mass_bounds,
-    stiffness_rate,
-)
-from .integrators import INTEGRATORS, STEPPERS, check_integrator, step
-from .result import Result, kept_steps, record_bytes, record_every
+from .._validate import as_vec2, check_int, check_number, check_positive, check_steps
+from ..arm import Arm
+from ..env import Env, contact_force
+from ..errors import SimulationError
+from ..guard import QD_LIMIT, check_control_rate, contact_substeps, control_rate
+from ..integrators import STEPPERS, check_integrator
+from ..result import kept_steps
+from . import fast
 
-__all__ = ["simulate", "step", "Simulator", "Snapshot", "Result", "Env", "Wall", "SimulationError",
-           "INTEGRATORS", "stiffness_rate", "contact_rate", "control_rate", "choose_substeps",
-           "check_control_rate", "mass_bounds", "MAX_SUBSTEPS", "QD_LIMIT", "record_memory_limit"]
+__all__ = ["Simulator", "Snapshot", "MAX_STEPS"]
 
 MAX_STEPS = 50_000_000   # simulate() refuses longer runs
-RECORD_MEMORY_FRACTION = 0.5   # simulate() refuses to record more than this share of the machine's memory
-_FALLBACK_MEMORY = 16 << 30    # bytes assumed where the OS does not tell
 
 
-def record_memory_limit() -> int:
-    """The most bytes :func:`simulate` may record: half of the machine's physical memory.
+class _Passive(NamedTuple):
+    """The capabilities of no controller (the fields of :class:`twolink.control.base.Capabilities`)."""
 
-    From ``os.sysconf`` (``SC_PAGE_SIZE * SC_PHYS_PAGES``); 8 GiB where that is not available.
-    """
-    try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (AttributeError, ValueError, OSError):
-        total = _FALLBACK_MEMORY
-    return int(total * RECORD_MEMORY_FRACTION)
+    kinematic: bool = False
+    held_torque: object = None
+    sense: object = None
+    kernel_spec: object = None
+    kernel_update: object = None
+    reason: str = ""
 
 
-def _check_record_memory(n: int, every: int, batch: int, record) -> None:
-    """Refuse a recording that would not fit, naming the memory it needs and the option that fits."""
-    need, limit = record_bytes(n, every, batch), record_memory_limit()
-    if need <= limit:
-        return
-    gb = 1e9
-    what = {1: "every step", 0: "the final state"}.get(every, f"a row every {every} steps")
-    msg = (f"record={record!r} ({what} of {batch} arm(s) over {n} steps) would need {need / gb:.3g} GB, more than "
-           f"the {limit / gb:.3g} GB a run may record here (half of this machine's memory); ")
-    final = record_bytes(n, 0, batch)
-    if final > limit:
-        raise ValueError(msg + f"even record='final' needs {final / gb:.3g} GB: simulate fewer arms per call")
-    rows = limit // record_bytes(0, 0, batch)  # the most rows that fit
-    alone = f"record='final' for the final state alone ({final / gb:.3g} GB)"
-    if rows < 2:
-        raise ValueError(msg + "pass " + alone)
-    k = -(-n // (rows - 1))  # the smallest stride that fits: ceil(n / k) + 1 rows
-    raise ValueError(msg + f"pass record={k} or more (a row every {k} steps: {record_bytes(n, k, batch) / gb:.3g} "
-                     f"GB), or {alone}")
+_PASSIVE = _Passive()
 
 
 class Snapshot(NamedTuple):
@@ -213,6 +176,26 @@ class Simulator:
         return self._m
 
     @property
+    def controller(self):
+        """The controller (None: a passive arm). Its capabilities are resolved when it is assigned."""
+        return self._controller
+
+    @controller.setter
+    def controller(self, ctrl):
+        self._controller = ctrl
+        if ctrl is None:
+            self._caps = _PASSIVE
+        else:
+            from ..control.base import capabilities  # (here: a passive run need not import the controllers)
+
+            self._caps = capabilities(ctrl)
+
+    @property
+    def capabilities(self):
+        """The controller's :class:`~twolink.control.base.Capabilities`, as resolved when it was assigned."""
+        return self._caps
+
+    @property
     def torque_limits(self):
         """Per-joint torque limits (N m), shape (2,), or None."""
         return self._limits
@@ -257,7 +240,7 @@ class Simulator:
         pts = self.arm.joint_positions(self.q)
         return Snapshot(self.t, self.q.copy(), self.qd.copy(), self.tau.copy(), self.f_contact.copy(),
                         pts[..., 2, :].copy(), pts, self.saturated.copy(),
-                        getattr(self.controller, "phase", "passive" if self.controller is None else ""))
+                        "passive" if self.controller is None else self.controller.phase)
 
     def retarget(self, target, **kwargs):
         """Give the controller a new Cartesian target, replanned from the current state.
@@ -274,7 +257,7 @@ class Simulator:
         (clipped) torque, shape (..., 2).
         """
         ctrl = self.controller
-        if ctrl is None or getattr(ctrl, "kinematic", False):
+        if ctrl is None or self._caps.kinematic:
             tau = np.zeros_like(self.q)
         else:
             tau = np.asarray(ctrl.torque(self.arm, self.t, self.q, self.qd, self.f_contact, self.control_dt),
@@ -326,8 +309,8 @@ class Simulator:
     def adopt(self, q, qd, steps: int, *, tau=None, saturated=None, substeps=None, f_contact=None) -> None:
         """Take over a state that a compiled path advanced ``steps`` physics steps to.
 
-        This is the one way in which code outside this class (the kernels of
-        :mod:`twolink._kernels`) writes a simulator's state. The caller
+        This is the one way in which code outside this class (the compiled
+        paths' adapter, :mod:`twolink.sim.fast`) writes a simulator's state. The caller
         guarantees that the new state is what :meth:`step` would have
         reached; the controller's own state (phase, integral) is the
         controller's business.
@@ -361,7 +344,7 @@ class Simulator:
         """Advance ``n`` physics steps of ``dt``.
 
         For a single arm the compiled chunk stepper
-        (:func:`twolink._kernels.step.advance_simulator`) runs as many of
+        (:func:`twolink.sim.fast.advance_simulator`) runs as many of
         the steps as it covers, and a kinematic controller skips straight
         to the chunk's last step; the numpy reference loop runs the rest.
         A controller that holds a torque between calls of a law the stepper
@@ -378,19 +361,62 @@ class Simulator:
             From the stiffness guard, at the controller tick where it trips.
         """
         n = operator.index(n)  # as range(n) would insist, before a compiled path sees it
-        ctrl = self.controller
-        kin = ctrl is not None and getattr(ctrl, "kinematic", False)
+        caps = self._caps
         if n > 0 and self.fast is not False and self.q.shape == (2,):
-            if kin:
+            if caps.kinematic:
                 n -= self._skip_kinematic(n)
-            elif getattr(ctrl, "held_torque", None) is not None:
+            elif caps.held_torque is not None:
                 n -= self._step_held(n)
             else:
-                kern = _kernels.load("step", work=n)
-                if kern is not None:
-                    n -= kern.advance_simulator(self, n)
+                n -= fast.advance_simulator(self, n)
         self._reference_steps(n)
         return self
+
+    def rows(self, n: int):
+        """The ``n + 1`` rows of an ``n``-step run from here, as every run records them.
+
+        Yields ``(q, qd, f_contact, tau, saturated)`` for the steps ``k = 0 .. n``: the state at
+        step ``k`` and the torque latched at its tick (held from the last tick between ticks).
+        Every row but the last is followed by its step (:meth:`step`); the last row takes no
+        step, and its torque is the command at the final state when a tick falls there.
+        """
+        for _ in range(n):
+            q, qd, fc = self.q, self.qd, self.f_contact
+            self.step()
+            yield q, qd, fc, self.tau, self.saturated
+        if self._k % self._m == 0:
+            self.command()
+        yield self.q, self.qd, self.f_contact, self.tau, self.saturated
+
+    def record(self, n: int, every: int = 1, callback=None) -> fast.Recorded:
+        """Run ``n`` steps in :meth:`rows` and keep the rows :func:`twolink.result.kept_steps` keeps.
+
+        The numpy reference of a whole recorded run (what :func:`twolink.simulate` returns): the kept
+        rows, the most substeps the guard chose, and the phase events (the step after which the
+        controller's ``phase`` changed; the final command at the last row is not an event).
+        ``callback(steps_done, n)`` is called about every 1% of the run.
+        """
+        kept = kept_steps(n, every)
+        shape = (len(kept),) + self.q.shape
+        Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
+        SAT = np.zeros(shape, dtype=bool)
+        ctrl = self.controller
+        phase = None if ctrl is None else ctrl.phase
+        events, max_sub, report, row = [], 1, max(1, n // 100), 0
+        for k, (q, qd, fc, tau, sat) in enumerate(self.rows(n)):
+            if kept[row] == k:
+                Q[row], QD[row], FC[row], TAU[row], SAT[row] = q, qd, fc, tau, sat
+                row += 1
+            if k == n:
+                break
+            max_sub = max(max_sub, self.substeps)
+            new_phase = None if ctrl is None else ctrl.phase
+            if new_phase != phase:
+                events.append((float(self.t), str(new_phase)))
+                phase = new_phase
+            if callback is not None and (k + 1) % report == 0:
+                callback(k + 1, n)
+        return fast.Recorded(Q, QD, TAU, FC, SAT, max_sub, events)
 
     def _reference_steps(self, n: int, ticked: bool = False) -> None:
         """The numpy reference loop: ``n`` steps, the controller ticking every ``control_steps``.
@@ -398,7 +424,7 @@ class Simulator:
         ``ticked``: the first step's tick has run already (its guard and torque are in effect).
         """
         ctrl = self.controller
-        kin = ctrl is not None and getattr(ctrl, "kinematic", False)
+        kin = self._caps.kinematic
         stepper = STEPPERS[self.integrator]
         p = self.arm.params
         for i in range(n):
@@ -428,17 +454,16 @@ class Simulator:
         Returns the steps taken (fewer than ``n`` where the compiled stepper declined or stopped before
         a diverging step: the reference loop takes the rest and raises its error).
         """
-        kern = _kernels.load("step", work=n)
-        if kern is None:
+        if not fast.stepper_ready(n):
             return 0
-        ctrl, m, done = self.controller, self._m, 0
+        held_torque, m, done = self._caps.held_torque, self._m, 0
         while done < n:
             k, left = self._k, n - done
             # The steps up to the first tick at which the controller would compute: the ticks' times as
             # the reference computes them.
             tick, tau = k + (-k % m), self.tau
             while tick < k + left:
-                held = ctrl.held_torque(self.t0 + tick * self.dt)
+                held = held_torque(self.t0 + tick * self.dt)
                 if held is None:
                     break
                 tau, tick = held, tick + m
@@ -449,11 +474,11 @@ class Simulator:
                 # same torque again) unless it does not (no period, the safe hold): then the reference steps.
                 self.substeps = self.check()
                 self.command()
-                if ctrl.held_torque(self.t) is None:
+                if held_torque(self.t) is None:
                     self._reference_steps(1, ticked=True)
                     done += 1
                 continue
-            ran = kern.advance_held(self, covered, tau)
+            ran = fast.advance_held(self, covered, tau)
             done += ran
             if ran < covered:
                 break
@@ -496,126 +521,3 @@ def _finite_state(q, qd, shape=None) -> bool:
     return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.max(np.abs(qd)) <= QD_LIMIT)
 
 
-def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float = 1.0, dt: float = 1e-3,
-             integrator: str = "rk4", env: Env | None = None, control_dt: float | None = None,
-             torque_limits=None, substeps: int | None = None, t0: float = 0.0, callback=None,
-             fast: bool | None = None, record="all") -> Result:
-    """Simulate the arm under a controller for a fixed time.
-
-    Parameters
-    ----------
-    arm : Arm
-        The simulated (true) arm.
-    controller : Controller or None
-        ``None``: zero torque. It is reset at ``(t0, q0, qd0)`` first.
-    q0 : array_like, shape (..., 2)
-        Initial joint angles (rad); ``(B, 2)`` runs B arms in lockstep.
-    qd0 : array_like, shape (..., 2), optional
-        Initial joint rates (rad/s); zero by default.
-    duration : float
-        Simulated time (s), > 0; rounded to a whole number of steps.
-    dt : float
-        Physics step and sampling interval (s), > 0.
-    integrator : {"rk4", "semi-implicit-euler", "dop853"}
-        ``"dop853"`` (scipy, adaptive, tight tolerance) is for reference runs.
-    env : Env, optional
-        Walls to touch.
-    control_dt : float, optional
-        Controller period (s), a whole multiple of ``dt``; default ``dt``.
-    torque_limits : float or (float, float), optional
-        Per-joint |tau| limits (N m).
-    substeps : int, optional
-        Fixed physics substeps per ``dt``; default: the stiffness guard's choice.
-    t0 : float
-        Start time (s).
-    callback : callable, optional
-        ``callback(steps_done, steps_total)``, called about every 1% of the
-        run (for progress bars).
-    fast : bool, optional
-        Run the whole simulation in the compiled loops of
-        :mod:`twolink._kernels.sim` where they cover the controller (default):
-        a single arm in a loop over time, a batch in a loop over time with the
-        arms inside in SIMD lanes (the same bits for an arm either way).
-        Where they do not, the per-step loop still uses the compiled chunk
-        stepper of :meth:`Simulator.step`. ``False`` forces the numpy
-        reference throughout.
-    record : {"all", "final"} or int
-        Which rows the Result keeps: ``"all"`` every step (default);
-        ``"final"`` the final state alone; ``K`` (an integer >= 1) every K-th
-        step from the start, and the final one. Every step is simulated and
-        watched (events, divergence) whatever is kept; see :class:`Result`.
-
-    Returns
-    -------
-    Result
-
-    Raises
-    ------
-    ValueError
-        For bad parameters, a run too stiff for ``dt`` even with substeps, or
-        a recording that would take more than :func:`record_memory_limit`
-        (half of the machine's memory; the message names the ``record`` that fits).
-    SimulationError
-        If the run diverges.
-
-    Examples
-    --------
-    >>> from twolink import Arm
-    >>> res = simulate(Arm(1.0, 1.0, 1.0, 1.0), None, q0=(0.3, 0.5), duration=0.1)
-    >>> res.q.shape, float(res.t[-1])
-    ((101, 2), 0.1)
-    """
-    every = record_every(record)
-    sim = Simulator(arm, controller, q0, qd0, dt=dt, integrator=integrator, env=env, control_dt=control_dt,
-                    torque_limits=torque_limits, substeps=substeps, t0=t0, fast=fast)
-    duration = check_positive("duration", duration)
-    sim.check()
-    n = check_steps("duration", duration, sim.dt, MAX_STEPS)
-    _check_record_memory(n, every, int(np.prod(sim.q.shape[:-1])), record)
-    kept = kept_steps(n, every)
-    t = sim.t0 + kept * sim.dt
-    kin = controller is not None and getattr(controller, "kinematic", False)
-
-    arrays = None
-    kern = None if fast is False or kin else _kernels.load("sim", work=n * (sim.q.size // 2))  # (numba on first use)
-    if kern is not None:
-        arrays = kern.run_simulator(sim, n, every, callback=callback)
-    events = []
-    max_sub = 1
-    if arrays is None:
-        shape = (len(kept),) + sim.q.shape
-        Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
-        SAT = np.zeros(shape, dtype=bool)
-        phase = getattr(controller, "phase", None)
-        report = max(1, n // 100)
-        row = 0
-        for k in range(n):
-            keep = kept[row] == k
-            if keep:
-                Q[row], QD[row], FC[row] = sim.q, sim.qd, sim.f_contact
-            sim.step()
-            if keep:
-                TAU[row], SAT[row] = sim.tau, sim.saturated
-                row += 1
-            max_sub = max(max_sub, sim.substeps)
-            new_phase = getattr(controller, "phase", None)
-            if new_phase != phase:
-                events.append((float(sim.t), str(new_phase)))
-                phase = new_phase
-            if callback is not None and (k + 1) % report == 0:
-                callback(k + 1, n)
-        Q[row], QD[row], FC[row] = sim.q, sim.qd, sim.f_contact
-        if n % sim.control_steps == 0:
-            sim.command()
-        TAU[row], SAT[row] = sim.tau, sim.saturated
-    else:
-        Q, QD, TAU, FC, SAT = (arrays[k] for k in ("q", "qd", "tau", "f_contact", "saturated"))
-        max_sub = int(arrays["substeps"])
-        events = list(arrays.get("events", []))
-    fast_arm = None if fast is False else _kernels.load("arm", work=Q.size // 2)
-    ee, ee_vel = fast_arm.ee_state(arm.packed, Q, QD) if fast_arm else _model.ee_state(arm.params, Q, QD)
-    info = controller.describe() if controller is not None and hasattr(controller, "describe") else {}
-    return Result(t=t, q=Q, qd=QD, tau=TAU, ee=ee, ee_vel=ee_vel, f_contact=FC, saturated=SAT, arm=arm,
-                  dt=sim.dt, control_dt=sim.control_dt, integrator=sim.integrator, substeps=max_sub,
-                  kinematic=kin, events=events, info=info,
-                  record={1: "all", 0: "final"}.get(every, every), steps=None if every == 1 else n)
