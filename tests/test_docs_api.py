@@ -57,7 +57,7 @@ def test_every_exported_name_is_documented_exactly_once(api):
             homes.setdefault(home, set()).add(f"{modname}.{name}")
     # One page per object: the top-level names live where they are defined.
     assert cat.home[id(twolink.Arm)] == "twolink.arm.Arm"
-    assert cat.home[id(twolink.simulate)] == "twolink.sim.simulate"
+    assert cat.home[id(twolink.simulate)] == "twolink.sim.run.simulate"   # (defined in the sim package's run.py)
     assert cat.home[id(twolink.Controller)] == "twolink.control.base.Controller"
     assert cat.home[id(twolink.control)] == "twolink.control"
     # The generated pages hold one entry per object, at its home, and a link everywhere else.

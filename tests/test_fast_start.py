@@ -315,11 +315,11 @@ def test_a_foreign_temp_cache_folder_is_not_used(tmp_path, monkeypatch):
 def _lab_states(script_name: str, until: float, switch_at=None):
     """Frame by frame (t, q, qd, tau, f_contact, phase) of a headless lab under the background policy;
     its kernels come in at ``switch_at`` (s), or never. Also returns the main thread's kernel calls per frame."""
-    from twolink._kernels import step as step_kernels
     from twolink.app.app import Lab
     from twolink.app.kernels import LabKernels
     from twolink.app.script import load_script
     from twolink.app.settings import Settings
+    from twolink.sim import fast as step_kernels  # the compiled stepper's adapter
 
     script = load_script(str(SCRIPTS / f"{script_name}.toml"))
     settings = Settings()

@@ -473,8 +473,8 @@ def _first_diverged(arm, k, b, gravity_compensation, model, q0, rest, start, dt,
 def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integrator, substeps, torque_limits):
     """The reference: one lockstep :class:`~twolink.sim.Simulator` batch feeding a :class:`SpringMeter`.
 
-    Steps exactly as :func:`twolink.simulate` does (same rows, same final
-    command), buffering a few hundred rows between meter updates.
+    Its rows are those of :meth:`twolink.sim.Simulator.rows`, the ones :func:`twolink.simulate`
+    records (the last one taking no step), buffered a few hundred at a time between meter updates.
     """
     from . import _model, sim
 
@@ -488,10 +488,9 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     tau_buf = np.empty((rows, m, 2))
     j = 0
     try:
-        for _ in range(steps):
-            ee_buf[j] = _model.fk(p, stepper.q)
-            stepper.step()
-            tau_buf[j] = stepper.tau
+        for q, _qd, _fc, tau, _sat in stepper.rows(steps):   # the rows simulate() records, one at a time
+            ee_buf[j] = _model.fk(p, q)
+            tau_buf[j] = tau
             j += 1
             if j == rows:
                 meter.update(ee_buf, tau_buf)
@@ -499,9 +498,6 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     except sim.SimulationError as exc:
         return np.full((m, len(METRICS)), np.nan), np.full((m, 4), np.nan), (-1, float(exc.t))
     meter.update(ee_buf[:j], tau_buf[:j])
-    if steps % control_steps == 0:
-        stepper.command()  # the torque commanded at the final state, as simulate() records it
-    meter.update(_model.fk(p, stepper.q)[None], stepper.tau[None])
     res = meter.result(np.arange(steps + 1) * dt)
     metrics = np.stack([res[name] for name in METRICS], axis=-1)
     return metrics, np.concatenate([stepper.q, stepper.qd], axis=-1), None

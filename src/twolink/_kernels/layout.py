@@ -23,11 +23,14 @@ Arrays:
     One row of controller constants per arm, laid out per controller kind
     (the ``CT_``, ``PD_``, ``IMP_`` and ``WP_`` columns below; 2x2 matrices
     row-major; flags 0/1).
-``S``, shape (S_SIZE,)
-    The lab stepper's state, in and out (the ``S_`` indices).
+``R``, shape (R_SIZE,)
+    A loop's settings (the ``R_`` entries): kind, integrator, steps, period, substeps, recording,
+    the call's first and end step, time step, start time, divergence limit, torque limits.
 ``X``, shape (X_SIZE, B)
-    The batch loop's state, in and out, one row per quantity and one column per arm (structure
-    of arrays, so that the loops over arms run in SIMD lanes; the ``X_`` rows).
+    The arms' state, in and out, one row per quantity and one column per arm (structure of
+    arrays, so that the loops over arms run in SIMD lanes; the ``X_`` rows).
+``S``, shape (S_SIZE,)
+    The lab stepper's state of one arm, in and out: the ``X_`` rows, then the ``S_`` entries.
 ``WK``, shape (blocks, WK_SIZE, BLOCK)
     The batch loop's own work array, in blocks of ``BLOCK`` arms: the ``X_`` rows, then scratch
     rows (``SC_``: the sines, the walls' force at the start of a step, the phase each arm reached).
@@ -128,19 +131,16 @@ HT_SIZE = 2
 C_SIZE = {PASSIVE: 1, COMPUTED_TORQUE: CT_SIZE, PD_GRAVITY: PD_SIZE, IMPEDANCE: IMP_SIZE, WALL_PUSH: WP_SIZE,
           HELD_TORQUE: HT_SIZE}
 
-# --------------------------------------------------------- lab stepper state S
-S_Q1, S_Q2, S_QD1, S_QD2 = 0, 1, 2, 3
-S_TAU1, S_TAU2 = 4, 5
-S_FC1, S_FC2 = 6, 7          # sensed contact force (by the arm on the walls)
-S_SAT1, S_SAT2 = 8, 9        # 0/1
-S_PHASE = 10
-S_I1, S_I2 = 11, 12          # the controller's integral terms
-S_SUBSTEPS = 13
-S_TICKED = 14                # out: whether a controller tick ran
-S_STATUS = 15                # out: DONE, PHASE_CHANGED or DIVERGED
-S_TICK_FC1, S_TICK_FC2 = 16, 17  # out: the sensed contact force the last tick ran with (if one ran)
-S_SIZE = 18
-DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
+# --------------------------------------------------------------- loop settings R
+# What every loop over time is told (one float64 array, so that no kernel takes a long row of scalars):
+# the controller kind, the integrator, the steps, the controller period in steps, the physics substeps
+# per step, the recorded rows (every-th step and the last; 0: the last alone), the first step and the
+# end of this call (the batch loop and the lab's stepper run a part of a run per call), the first
+# controller tick of the call's sampled plan, the step (s), the start time (s), the joint rate counted
+# as divergence (rad/s) and the torque limits (N m, inf for none). Integers are stored exactly.
+(R_KIND, R_METHOD, R_N, R_M, R_SUBSTEPS, R_EVERY, R_K0, R_K1, R_TICK0, R_DT, R_T0, R_QD_LIMIT, R_LIM1,
+ R_LIM2) = range(14)
+R_SIZE = 14
 
 # ------------------------------------------------------------ whole-run events
 # EV[p - 1] is the step at which the run switched into phase p (1, 2), -1 if never;
@@ -148,13 +148,23 @@ DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
 EV_FINAL_PHASE = 3
 EV_SIZE = 4
 
-# ------------------------------------------------------ batch loop state X, scratch SC
+# ---------------------------------------------- an arm's state: X (batch loop), S (lab stepper)
+# The batch loop keeps these rows per arm (X[row, arm]); the lab stepper's state S of one arm is the
+# same rows, then its own entries.
 X_Q1, X_Q2, X_QD1, X_QD2 = 0, 1, 2, 3
 X_TAU1, X_TAU2 = 4, 5        # the torque latched at the last controller tick
 X_FC1, X_FC2 = 6, 7          # sensed contact force (by the arm on the walls)
 X_SAT1, X_SAT2 = 8, 9        # 0/1
 X_I1, X_I2 = 10, 11          # the controller's integral terms
 X_SIZE = 12
+S_PHASE = X_SIZE             # the phase code, in and out
+S_SUBSTEPS = X_SIZE + 1      # the substeps in effect, in and out
+S_TICKED = X_SIZE + 2        # out: whether a controller tick ran
+S_STATUS = X_SIZE + 3        # out: DONE, PHASE_CHANGED or DIVERGED
+S_TICK_FC1, S_TICK_FC2 = X_SIZE + 4, X_SIZE + 5  # out: the sensed contact force the last tick ran with (if one ran)
+S_SIZE = X_SIZE + 6
+DONE, PHASE_CHANGED, DIVERGED = 0, 1, 2
+# The batch loop's work array WK: the X rows, then scratch rows.
 SC_S1, SC_C1, SC_S2, SC_C2 = 12, 13, 14, 15   # in WK: sin, cos of q1 and q2
 SC_FX, SC_FY = 16, 17                         # the walls' force on the end effector (N)
 SC_PHASE = 18                                 # the phase code an arm's law reached at a tick
@@ -169,8 +179,8 @@ SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
 N_METRICS = 5
 
 # Pairs that the adapters read and write as slices must stay adjacent.
-assert S_Q2 == S_Q1 + 1 and S_QD2 == S_QD1 + 1 and S_TAU2 == S_TAU1 + 1 and S_FC2 == S_FC1 + 1
-assert S_SAT2 == S_SAT1 + 1 and S_I2 == S_I1 + 1 and S_TICK_FC2 == S_TICK_FC1 + 1 and HT_TAU2 == HT_TAU1 + 1
+assert X_Q2 == X_Q1 + 1 and X_QD2 == X_QD1 + 1 and X_TAU2 == X_TAU1 + 1 and X_FC2 == X_FC1 + 1
+assert X_SAT2 == X_SAT1 + 1 and X_I2 == X_I1 + 1 and S_TICK_FC2 == S_TICK_FC1 + 1 and HT_TAU2 == HT_TAU1 + 1
 assert CT_KP2 == CT_KP1 + 1 and CT_KD2 == CT_KD1 + 1 and CT_KI2 == CT_KI1 + 1
 assert PD_KP2 == PD_KP1 + 1 and PD_KD2 == PD_KD1 + 1 and PD_QG2 == PD_QG1 + 1
 assert PL_END2 == PL_END1 + 1 and PL_VEND2 == PL_VEND1 + 1

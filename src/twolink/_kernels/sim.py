@@ -66,6 +66,20 @@ from .layout import (
     IMPEDANCE,
     PASSIVE,
     PL_SIZE,
+    R_DT,
+    R_EVERY,
+    R_K0,
+    R_K1,
+    R_KIND,
+    R_LIM1,
+    R_LIM2,
+    R_M,
+    R_METHOD,
+    R_N,
+    R_QD_LIMIT,
+    R_SUBSTEPS,
+    R_T0,
+    R_TICK0,
     RK4,
     SC_C1,
     SC_C2,
@@ -121,44 +135,46 @@ def record_row(k, n, every, rows):
 
 
 @nb.njit(**_OPT)
-def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method, lim, t0, qd_limit, every, Q, QD,
-        TAU, FC, SAT, EV):
+def run(P, PM, W, C, REF, PL, R, X, EV, rec):
     """Simulate every arm of the batch, arm by arm; returns 0, or 1 if a run diverged.
 
-    Parameters (all trusted)
-    ------------------------
+    Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
+    ---------------------------------------------------------------------
     P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
     W : (n_walls, W_SIZE) wall table.
-    kind : controller kind; C : (B, nc) per-arm controller constants (layouts in :mod:`twolink._kernels.layout`).
+    C : (B, nc) per-arm controller constants of the kind ``R[R_KIND]``.
     REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick, used when ``PL`` has no rows;
         PL : (B, PL_SIZE) the quintic plans (see :func:`~twolink._kernels.laws.reference`).
-    PH0 : (B,) int64 start phase code; I0 : (B, 2) start integral terms.
-    q0, qd0 : (B, 2) start state (rad, rad/s).
-    n, dt, m, substeps, method : steps, step (s), controller period in steps, substeps, integrator.
-    lim : (2,) torque limits (inf for none).
-    t0 : start time (s).
-    qd_limit : joint rate beyond which a run counts as diverged (rad/s).
-    every : the rows kept (see :func:`record_row`).
-    Q, QD, TAU, FC : (rows, B, 2) outputs; SAT (rows, B, 2) bool.
-    EV : (EV_SIZE,) int64 out: ``EV[p - 1]`` the step index of the switch into phase ``p`` = 1, 2 (-1 if
-        none; as in the reference, a switch at the last row is not an event), ``EV[EV_FINAL_PHASE]`` the
-        last arm's final phase.
+    R : (R_SIZE,) the settings: kind, integrator, steps ``n``, period ``m`` in steps, substeps, the rows
+        kept (``every``, see :func:`record_row`), step (s), start time (s), divergence limit, torque limits.
+    X : (X_SIZE, B) the start state (q, qd, integral terms), in; the final state, out.
+    EV : (EV_SIZE,) int64, in: ``EV[EV_FINAL_PHASE]`` the start phase; out: ``EV[p - 1]`` the step index
+        of the switch into phase ``p`` = 1, 2 (-1 if none; as in the reference, a switch at the last row
+        is not an event), ``EV[EV_FINAL_PHASE]`` the last arm's final phase.
+    rec : (Q, QD, TAU, FC, SAT), each (rows, B, 2) (SAT bool): the record, out.
     """
-    B = q0.shape[0]
+    Q, QD, TAU, FC, SAT = rec
+    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
+    n, m, substeps, every = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS]), np.int64(R[R_EVERY])
+    dt, t0, qd_limit, lim1, lim2 = R[R_DT], R[R_T0], R[R_QD_LIMIT], R[R_LIM1], R[R_LIM2]
+    phase0 = EV[EV_FINAL_PHASE]
+    B = X.shape[1]
     rows = Q.shape[0]
     h = dt / substeps
     cdt = m * dt
     no_walls = W.shape[0] == 0
     for b in range(B):
-        q1, q2 = q0[b, 0], q0[b, 1]
-        w1, w2 = qd0[b, 0], qd0[b, 1]
+        q1, q2 = X[X_Q1, b], X[X_Q2, b]
+        w1, w2 = X[X_QD1, b], X[X_QD2, b]
         t1 = 0.0
         t2 = 0.0
+        fcx = 0.0
+        fcy = 0.0
         sat1 = False
         sat2 = False
-        integ1 = I0[b, 0]
-        integ2 = I0[b, 1]
-        phase = PH0[b]
+        integ1 = X[X_I1, b]
+        integ2 = X[X_I2, b]
+        phase = phase0
         for k in range(n + 1):
             # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
             s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
@@ -174,7 +190,7 @@ def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method
                         for p in range(phase + 1, new_phase + 1):
                             EV[p - 1] = k
                     phase = new_phase
-                t1, t2, sat1, sat2 = saturate(t1, t2, lim[0], lim[1])
+                t1, t2, sat1, sat2 = saturate(t1, t2, lim1, lim2)
             r = record_row(k, n, every, rows)
             if r >= 0:
                 Q[r, b, 0] = q1
@@ -196,6 +212,11 @@ def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method
                 q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
             if diverged(q1, q2, w1, w2, qd_limit):
                 return 1
+        X[X_Q1, b], X[X_Q2, b], X[X_QD1, b], X[X_QD2, b] = q1, q2, w1, w2
+        X[X_TAU1, b], X[X_TAU2, b], X[X_FC1, b], X[X_FC2, b] = t1, t2, fcx, fcy
+        X[X_SAT1, b] = 1.0 if sat1 else 0.0
+        X[X_SAT2, b] = 1.0 if sat2 else 0.0
+        X[X_I1, b], X[X_I2, b] = integ1, integ2
         EV[EV_FINAL_PHASE] = phase
     return 0
 
@@ -324,8 +345,7 @@ def scalar_pass(P, W, method, substeps, h, x, nb):
 
 
 @nb.njit(**_OPT)
-def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, method, lim, t0, qd_limit, every, X,
-              EV, Q, QD, TAU, FC, SAT):
+def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
     """Rows ``k0 <= k < k1`` of a batch run (``k1 <= n + 1``), each followed by its step if ``k < n``.
 
     Time is the outer loop; inside it the passes run over blocks of ``BLOCK`` arms held in a work
@@ -333,18 +353,20 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
     (the caller does that to sample a plan or report progress segment by segment). Returns
     ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the step after row ``k``.
 
-    Parameters (all trusted)
-    ------------------------
-    P, PM, W, kind, dt, m, substeps, method, lim, t0, qd_limit, every : as for :func:`run`.
-    C, PL : as for :func:`run`.
-    REF : (ticks, B, 6) the sampled plan from tick ``tick0`` on (when ``PL`` has no rows).
-    n : the run's steps (the last row, ``k = n``, takes no step).
+    Parameters (all trusted): as for :func:`run`, with
+    -----------------------------------------------------
+    R : also ``R[R_K0]``, ``R[R_K1]``: this call's rows, and ``R[R_TICK0]``: the controller tick
+        of ``REF``'s first row (when ``PL`` has no rows, ``REF`` samples the plan from there on).
     X : (X_SIZE, B) the state, in and out (``X_`` rows: q, qd, latched torque, sensed contact force,
         saturation 0/1, integral terms).
     EV : (EV_SIZE,) int64, in and out: the events as in :func:`run`; ``EV[EV_FINAL_PHASE]`` the phase
         (the same for every arm: all of the reference's switches are global).
-    Q, QD, TAU, FC, SAT : (rows, B, 2) the record, as in :func:`run`.
     """
+    Q, QD, TAU, FC, SAT = rec
+    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
+    n, m, substeps, every = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS]), np.int64(R[R_EVERY])
+    k0, k1, tick0 = np.int64(R[R_K0]), np.int64(R[R_K1]), np.int64(R[R_TICK0])
+    dt, t0, qd_limit = R[R_DT], R[R_T0], R[R_QD_LIMIT]
     prefer_wide_vectors()
     B = X.shape[1]
     rows = Q.shape[0]
@@ -371,7 +393,7 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
                 PLB[blk, col, :nb] = PL[b0:b0 + nb, col]
     free = np.zeros(nblk, dtype=np.bool_)
     Pt, PMt = params_tuple(P), params_tuple(PM)  # (tuples: no reference counts in the passes)
-    lim1, lim2 = lim[0], lim[1]
+    lim1, lim2 = R[R_LIM1], R[R_LIM2]
     h = dt / substeps
     cdt = m * dt
     walls = W.shape[0] > 0

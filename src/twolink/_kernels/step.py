@@ -50,25 +50,36 @@ from .layout import (
     HT_TAU2,
     PASSIVE,
     PHASE_CHANGED,
-    S_FC1,
-    S_FC2,
-    S_I1,
-    S_I2,
+    R_DT,
+    R_K0,
+    R_KIND,
+    R_LIM1,
+    R_LIM2,
+    R_M,
+    R_METHOD,
+    R_N,
+    R_QD_LIMIT,
+    R_SUBSTEPS,
+    R_T0,
     S_PHASE,
-    S_Q1,
-    S_Q2,
-    S_QD1,
-    S_QD2,
-    S_SAT1,
-    S_SAT2,
     S_STATUS,
     S_SUBSTEPS,
-    S_TAU1,
-    S_TAU2,
     S_TICK_FC1,
     S_TICK_FC2,
     S_TICKED,
     WALL_PUSH,
+    X_FC1,
+    X_FC2,
+    X_I1,
+    X_I2,
+    X_Q1,
+    X_Q2,
+    X_QD1,
+    X_QD2,
+    X_SAT1,
+    X_SAT2,
+    X_TAU1,
+    X_TAU2,
 )
 from .physics import accel_at, diverged, integrate, sensed, start
 
@@ -78,30 +89,31 @@ _OPT = JIT_OPTIONS
 
 
 @nb.njit(**_OPT)
-def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, lim, qd_limit):
-    """Run up to ``n`` steps from step index ``k0``; returns the steps run, ``S`` updated in place.
+def advance(P, PM, W, C, REF, PL, R, S):
+    """Run up to ``R[R_N]`` steps from step index ``R[R_K0]``; returns the steps run, ``S`` updated in place.
 
-    Parameters (all trusted)
-    ------------------------
+    Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
+    ---------------------------------------------------------------------
     P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
     W : (n_walls, W_SIZE) wall table.
-    kind : controller kind; C : (1, nc) its constants (HELD_TORQUE: the torque to apply at every tick).
-    PL : (1, PL_SIZE) the quintic plan (see :func:`twolink._kernels.laws.reference`); REF : unused table.
-    S : (S_SIZE,) state in and out (the ``S_`` indices of :mod:`twolink._kernels.layout`): q, qd, tau,
-        f_contact (sensed, by the arm), saturated (0/1), phase code, integral (2), substeps in effect; out:
-        whether a tick ran, the status (DONE, PHASE_CHANGED, DIVERGED), the sensed force of the last tick.
-    n, k0, m : steps, index of the first one, controller period in steps.
-    dt, t0 : step and the simulator's start time (s); tick time ``t0 + k dt`` as in the reference.
-    sub_tick : substeps the guard chose for ticks in this call.
-    method : RK4 or SEMI_IMPLICIT_EULER; lim : (2,) torque limits (inf for none).
-    qd_limit : joint rate beyond which the run counts as diverged (rad/s).
+    C : (1, nc) the constants of the kind ``R[R_KIND]`` (HELD_TORQUE: the torque to apply at every tick).
+    REF : unused table; PL : (1, PL_SIZE) the quintic plan (see :func:`twolink._kernels.laws.reference`).
+    R : (R_SIZE,) the settings: kind, integrator, steps, first step index, period in steps, the substeps
+        the guard chose for ticks in this call, step and the simulator's start time (s; tick time
+        ``t0 + k dt`` as in the reference), divergence limit, torque limits (inf for none).
+    S : (S_SIZE,) one arm's state in and out: the ``X_`` rows (q, qd, tau, f_contact sensed by the arm,
+        saturated 0/1, integral), the phase code and the substeps in effect; out: whether a tick ran,
+        the status (DONE, PHASE_CHANGED, DIVERGED), the sensed force of the last tick.
     """
-    q1, q2, w1, w2 = S[S_Q1], S[S_Q2], S[S_QD1], S[S_QD2]
-    t1, t2 = S[S_TAU1], S[S_TAU2]
-    fcx, fcy = S[S_FC1], S[S_FC2]
-    sat1, sat2 = S[S_SAT1], S[S_SAT2]
+    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
+    n, k0, m, sub_tick = np.int64(R[R_N]), np.int64(R[R_K0]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS])
+    dt, t0, qd_limit, lim1, lim2 = R[R_DT], R[R_T0], R[R_QD_LIMIT], R[R_LIM1], R[R_LIM2]
+    q1, q2, w1, w2 = S[X_Q1], S[X_Q2], S[X_QD1], S[X_QD2]
+    t1, t2 = S[X_TAU1], S[X_TAU2]
+    fcx, fcy = S[X_FC1], S[X_FC2]
+    sat1, sat2 = S[X_SAT1], S[X_SAT2]
     phase = np.int64(S[S_PHASE])
-    i1, i2 = S[S_I1], S[S_I2]
+    i1, i2 = S[X_I1], S[X_I2]
     sub = np.int64(S[S_SUBSTEPS])
     ticked = S[S_TICKED]
     tfx, tfy = S[S_TICK_FC1], S[S_TICK_FC2]
@@ -132,7 +144,7 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
                 touching = kind == WALL_PUSH and wall_touching(C, 0, fcx, fcy)
                 t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2,
                                                 s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
-            t1, t2, x1, x2 = saturate(t1, t2, lim[0], lim[1])
+            t1, t2, x1, x2 = saturate(t1, t2, lim1, lim2)
             sat1 = 1.0 if x1 else 0.0
             sat2 = 1.0 if x2 else 0.0
         a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
@@ -152,12 +164,12 @@ def advance(P, PM, W, kind, C, PL, REF, S, n, k0, m, dt, t0, sub_tick, method, l
             break
     if done > 0 and W.shape[0] > 0:
         fcx, fcy = sensed(P, W, q1, q2, w1, w2)
-    S[S_Q1], S[S_Q2], S[S_QD1], S[S_QD2] = q1, q2, w1, w2
-    S[S_TAU1], S[S_TAU2] = t1, t2
-    S[S_FC1], S[S_FC2] = fcx, fcy
-    S[S_SAT1], S[S_SAT2] = sat1, sat2
+    S[X_Q1], S[X_Q2], S[X_QD1], S[X_QD2] = q1, q2, w1, w2
+    S[X_TAU1], S[X_TAU2] = t1, t2
+    S[X_FC1], S[X_FC2] = fcx, fcy
+    S[X_SAT1], S[X_SAT2] = sat1, sat2
     S[S_PHASE] = phase
-    S[S_I1], S[S_I2] = i1, i2
+    S[X_I1], S[X_I2] = i1, i2
     S[S_SUBSTEPS] = sub
     S[S_TICKED] = ticked
     S[S_TICK_FC1], S[S_TICK_FC2] = tfx, tfy

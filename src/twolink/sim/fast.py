@@ -70,7 +70,6 @@ class Recorded(NamedTuple):
 
 _NO_CONSTANTS = np.zeros((1, 1))
 _NO_REF = np.zeros((1, 1, 6))
-_INF2 = np.full(2, np.inf)
 REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
 
 
@@ -90,6 +89,16 @@ def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
     ref = np.concatenate([np.broadcast_to(pos, full), np.broadcast_to(vel, full), np.broadcast_to(acc, full)],
                          axis=-1)
     return np.ascontiguousarray(ref.reshape(len(k), -1, 6))
+
+
+def _settings(kind, method, n, m, substeps, every, dt, t0, lim):
+    """The loop settings ``R`` (the ``R_`` entries of :mod:`twolink._kernels.layout`)."""
+    L = _layout()
+    R = np.zeros(L.R_SIZE)
+    R[L.R_KIND], R[L.R_METHOD], R[L.R_N], R[L.R_M], R[L.R_SUBSTEPS], R[L.R_EVERY] = kind, method, n, m, substeps, every
+    R[L.R_DT], R[L.R_T0], R[L.R_QD_LIMIT] = dt, t0, QD_LIMIT
+    R[L.R_LIM1], R[L.R_LIM2] = (np.inf, np.inf) if lim is None else (lim[0], lim[1])
+    return R
 
 
 def _decline(why, reason):
@@ -163,31 +172,29 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     if PL is None:
         PL = np.zeros((0, L.PL_SIZE))
     lim = sim.torque_limits
-    lim = np.full(2, np.inf) if lim is None else np.broadcast_to(np.asarray(lim, dtype=float), (2,)).copy()
-    substeps = sim.contact_substeps()
+    lim = None if lim is None else np.broadcast_to(np.asarray(lim, dtype=float), (2,))
+    substeps = int(sim.contact_substeps())
+    R = _settings(kind, method, n, m, substeps, every, dt, t0, lim)
     W = wall_table(sim.arm, sim.env)
     rows = record_rows(n, every)
     shape = (rows, B, 2)
     Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
     SAT = np.zeros(shape, dtype=np.bool_)
+    rec = (Q, QD, TAU, FC, SAT)
     EV = np.full(L.EV_SIZE, -1, dtype=np.int64)
-    integ = np.ascontiguousarray(np.broadcast_to(np.asarray(integ, dtype=float), (B, 2)))
-    q0 = np.ascontiguousarray(sim.q.reshape(B, 2))
-    qd0 = np.ascontiguousarray(sim.qd.reshape(B, 2))
+    EV[L.EV_FINAL_PHASE] = phase
+    integ = np.broadcast_to(np.asarray(integ, dtype=float), (B, 2))
+    X = np.zeros((L.X_SIZE, B))
+    X[L.X_Q1:L.X_Q2 + 1] = sim.q.reshape(B, 2).T
+    X[L.X_QD1:L.X_QD2 + 1] = sim.qd.reshape(B, 2).T
+    X[L.X_FC1:L.X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
+    X[L.X_I1:L.X_I2 + 1] = integ.T
     if not batch_loop:
         REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
-        status = kern.run(sim.arm.packed, model.packed, W, kind, C, REF, PL, np.full(B, phase, dtype=np.int64), integ,
-                          q0, qd0, n, dt, m, int(substeps), method, lim, t0, float(QD_LIMIT), int(every), Q, QD, TAU,
-                          FC, SAT, EV)
+        status = kern.run(sim.arm.packed, model.packed, W, C, REF, PL, R, X, EV, rec)
         if callback is not None and status == 0:
             callback(n, n)
     else:
-        X = np.zeros((L.X_SIZE, B))
-        X[L.X_Q1], X[L.X_Q2] = q0[:, 0], q0[:, 1]
-        X[L.X_QD1], X[L.X_QD2] = qd0[:, 0], qd0[:, 1]
-        X[L.X_FC1:L.X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
-        X[L.X_I1], X[L.X_I2] = integ[:, 0], integ[:, 1]
-        EV[L.EV_FINAL_PHASE] = phase
         if segment is None:
             segment = n + 1
             if sampled:
@@ -198,9 +205,8 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
         while k0 <= n and status == 0:
             k1 = min(n + 1, k0 + int(segment))
             REF = _plan_samples(plan, k0, k1, m, dt, t0, bshape) if sampled else _NO_REF
-            status, _k = kern.run_batch(sim.arm.packed, model.packed, W, kind, C, REF, -(-k0 // m), PL, k0, k1, n, dt,
-                                        m, int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, EV, Q, QD,
-                                        TAU, FC, SAT)
+            R[L.R_K0], R[L.R_K1], R[L.R_TICK0] = k0, k1, -(-k0 // m)
+            status, _k = kern.run_batch(sim.arm.packed, model.packed, W, C, REF, PL, R, X, EV, rec)
             k0 = k1
             if callback is not None and status == 0 and min(k1, n) > done:
                 done = min(k1, n)   # (the last row, k = n, takes no step: no second report of n)
@@ -304,21 +310,19 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
     ``sense(f_contact)`` (if given) the contact force of the last tick of each call that ticked.
     """
     L = _layout()
-    arm, W, lim = sim.arm, _walls_for(sim.arm, sim.env), sim.torque_limits
-    method = L.METHODS[sim.integrator]
-    dt, t0, k = sim.dt, sim.t0, sim.steps_taken
-    lim = _INF2 if lim is None else lim
-    m = sim.control_steps
+    arm, W = sim.arm, _walls_for(sim.arm, sim.env)
+    k, m = sim.steps_taken, sim.control_steps
+    R = _settings(kind, L.METHODS[sim.integrator], 0, m, 1, 1, sim.dt, sim.t0, sim.torque_limits)
     if PL is None:
         PL = _no_plan()
     S = np.empty(L.S_SIZE)
-    S[L.S_Q1:L.S_Q2 + 1] = sim.q
-    S[L.S_QD1:L.S_QD2 + 1] = sim.qd
-    S[L.S_TAU1:L.S_TAU2 + 1] = sim.tau
-    S[L.S_FC1:L.S_FC2 + 1] = sim.f_contact
-    S[L.S_SAT1:L.S_SAT2 + 1] = sim.saturated
+    S[L.X_Q1:L.X_Q2 + 1] = sim.q
+    S[L.X_QD1:L.X_QD2 + 1] = sim.qd
+    S[L.X_TAU1:L.X_TAU2 + 1] = sim.tau
+    S[L.X_FC1:L.X_FC2 + 1] = sim.f_contact
+    S[L.X_SAT1:L.X_SAT2 + 1] = sim.saturated
     S[L.S_PHASE] = phase
-    S[L.S_I1:L.S_I2 + 1] = integ
+    S[L.X_I1:L.X_I2 + 1] = integ
     S[L.S_SUBSTEPS] = sim.substeps
     S[L.S_TICK_FC1:L.S_TICK_FC2 + 1] = 0.0
     total = 0
@@ -333,18 +337,18 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
         else:
             sub_tick = sim.substeps
         S[L.S_TICKED] = 0.0
-        done = kern.advance(arm.packed, model.packed, W, kind, C, PL, _NO_REF, S, left, k0, m, dt, t0, sub_tick,
-                            method, lim, QD_LIMIT)
+        R[L.R_N], R[L.R_K0], R[L.R_SUBSTEPS] = left, k0, sub_tick
+        done = kern.advance(arm.packed, model.packed, W, C, _NO_REF, PL, R, S)
         if done:
             ticked = bool(S[L.S_TICKED])
-            sim.adopt(S[L.S_Q1:L.S_Q2 + 1], S[L.S_QD1:L.S_QD2 + 1], done,
-                      tau=S[L.S_TAU1:L.S_TAU2 + 1] if ticked else None,
-                      saturated=S[L.S_SAT1:L.S_SAT2 + 1] != 0.0 if ticked else None,
+            sim.adopt(S[L.X_Q1:L.X_Q2 + 1], S[L.X_QD1:L.X_QD2 + 1], done,
+                      tau=S[L.X_TAU1:L.X_TAU2 + 1] if ticked else None,
+                      saturated=S[L.X_SAT1:L.X_SAT2 + 1] != 0.0 if ticked else None,
                       substeps=int(S[L.S_SUBSTEPS]) if ticked else None,
-                      f_contact=S[L.S_FC1:L.S_FC2 + 1] if W.shape[0] else np.zeros(2))
+                      f_contact=S[L.X_FC1:L.X_FC2 + 1] if W.shape[0] else np.zeros(2))
             total += done
             if update is not None:
-                update(int(S[L.S_PHASE]), S[L.S_I1:L.S_I2 + 1], ticked)
+                update(int(S[L.S_PHASE]), S[L.X_I1:L.X_I2 + 1], ticked)
             if sense is not None and ticked:
                 sense(S[L.S_TICK_FC1:L.S_TICK_FC2 + 1].copy())
         if S[L.S_STATUS] != L.PHASE_CHANGED:

@@ -367,7 +367,7 @@ class Simulator:
                 n -= self._skip_kinematic(n)
             elif caps.held_torque is not None:
                 n -= self._step_held(n)
-            else:
+            elif fast.stepper_ready(n):
                 n -= fast.advance_simulator(self, n)
         self._reference_steps(n)
         return self
