@@ -62,6 +62,7 @@ from .laws import computed_torque, control, quintic_at, reference, saturate, spr
 from .layout import (
     BLOCK,
     COMPUTED_TORQUE,
+    DIVERGED,
     EV_FINAL_PHASE,
     IMPEDANCE,
     PASSIVE,
@@ -105,6 +106,7 @@ from .layout import (
     X_TAU1,
     X_TAU2,
 )
+from .loop import arm_loop, record_row
 from .physics import (
     accel_at,
     accel_free,
@@ -123,20 +125,10 @@ from .physics import (
 _OPT = JIT_OPTIONS
 
 
-@nb.njit(inline="always", **_OPT)
-def record_row(k, n, every, rows):
-    """The row of step ``k`` in a record of ``rows`` rows that keeps every ``every``-th step and the last
-    (``every = 0``: the last alone), or -1 if the step is not kept. :func:`twolink.result.kept_steps` in numba."""
-    if every > 0 and k % every == 0:
-        return k // every
-    if k == n:
-        return rows - 1
-    return -1
-
-
 @nb.njit(**_OPT)
 def run(P, PM, W, C, REF, PL, R, X, EV, rec):
-    """Simulate every arm of the batch, arm by arm; returns 0, or 1 if a run diverged.
+    """Simulate every arm of the batch, arm by arm, in :func:`~twolink._kernels.loop.arm_loop`; returns 0, or 1
+    if a run diverged.
 
     Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
     ---------------------------------------------------------------------
@@ -146,78 +138,18 @@ def run(P, PM, W, C, REF, PL, R, X, EV, rec):
     REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick, used when ``PL`` has no rows;
         PL : (B, PL_SIZE) the quintic plans (see :func:`~twolink._kernels.laws.reference`).
     R : (R_SIZE,) the settings: kind, integrator, steps ``n``, period ``m`` in steps, substeps, the rows
-        kept (``every``, see :func:`record_row`), step (s), start time (s), divergence limit, torque limits.
-    X : (X_SIZE, B) the start state (q, qd, integral terms), in; the final state, out.
-    EV : (EV_SIZE,) int64, in: ``EV[EV_FINAL_PHASE]`` the start phase; out: ``EV[p - 1]`` the step index
-        of the switch into phase ``p`` = 1, 2 (-1 if none; as in the reference, a switch at the last row
-        is not an event), ``EV[EV_FINAL_PHASE]`` the last arm's final phase.
+        kept (``every``, see :func:`~twolink._kernels.loop.record_row`), ``R_K0 = 0``, ``R_K1 = n + 1``,
+        step (s), start time (s), divergence limit, torque limits.
+    X : (S_SIZE, B) the start state (q, qd, integral terms, phase), in; the final state, out.
+    EV : (EV_SIZE,) int64 out: ``EV[p - 1]`` the step index of the switch into phase ``p`` = 1, 2 (-1 if
+        none; as in the reference, a switch at the last row is not an event), ``EV[EV_FINAL_PHASE]`` the
+        last arm's final phase.
     rec : (Q, QD, TAU, FC, SAT), each (rows, B, 2) (SAT bool): the record, out.
     """
-    Q, QD, TAU, FC, SAT = rec
-    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
-    n, m, substeps, every = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS]), np.int64(R[R_EVERY])
-    dt, t0, qd_limit, lim1, lim2 = R[R_DT], R[R_T0], R[R_QD_LIMIT], R[R_LIM1], R[R_LIM2]
-    phase0 = EV[EV_FINAL_PHASE]
-    B = X.shape[1]
-    rows = Q.shape[0]
-    h = dt / substeps
-    cdt = m * dt
-    no_walls = W.shape[0] == 0
-    for b in range(B):
-        q1, q2 = X[X_Q1, b], X[X_Q2, b]
-        w1, w2 = X[X_QD1, b], X[X_QD2, b]
-        t1 = 0.0
-        t2 = 0.0
-        fcx = 0.0
-        fcy = 0.0
-        sat1 = False
-        sat2 = False
-        integ1 = X[X_I1, b]
-        integ2 = X[X_I2, b]
-        phase = phase0
-        for k in range(n + 1):
-            # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
-            s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
-            fcx = -fx
-            fcy = -fy
-            if k % m == 0:
-                if kind != PASSIVE:  # (the check keeps the law's tables, and their refcounts, off this path)
-                    touching = kind == WALL_PUSH and wall_touching(C, b, fcx, fcy)
-                    t1, t2, new_phase, integ1, integ2 = control(kind, reference, PM, C, REF, PL, k // m, b,
-                                                                t0 + k * dt, q1, q2, w1, w2, s1, c1, s2, c2, fcx,
-                                                                fcy, phase, integ1, integ2, cdt, touching)
-                    if k < n:
-                        for p in range(phase + 1, new_phase + 1):
-                            EV[p - 1] = k
-                    phase = new_phase
-                t1, t2, sat1, sat2 = saturate(t1, t2, lim1, lim2)
-            r = record_row(k, n, every, rows)
-            if r >= 0:
-                Q[r, b, 0] = q1
-                Q[r, b, 1] = q2
-                QD[r, b, 0] = w1
-                QD[r, b, 1] = w2
-                FC[r, b, 0] = fcx
-                FC[r, b, 1] = fcy
-                TAU[r, b, 0] = t1
-                TAU[r, b, 1] = t2
-                SAT[r, b, 0] = sat1
-                SAT[r, b, 1] = sat2
-            if k == n:
-                break
-            a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-            if no_walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
-                q1, q2, w1, w2 = integrate_free(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
-            else:
-                q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
-            if diverged(q1, q2, w1, w2, qd_limit):
-                return 1
-        X[X_Q1, b], X[X_Q2, b], X[X_QD1, b], X[X_QD2, b] = q1, q2, w1, w2
-        X[X_TAU1, b], X[X_TAU2, b], X[X_FC1, b], X[X_FC2, b] = t1, t2, fcx, fcy
-        X[X_SAT1, b] = 1.0 if sat1 else 0.0
-        X[X_SAT2, b] = 1.0 if sat2 else 0.0
-        X[X_I1, b], X[X_I2, b] = integ1, integ2
-        EV[EV_FINAL_PHASE] = phase
+    for b in range(X.shape[1]):
+        status, _done = arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, False)
+        if status == DIVERGED:
+            return 1
     return 0
 
 

@@ -38,50 +38,9 @@ the right tick).
 from __future__ import annotations
 
 import numba as nb
-import numpy as np
 
 from . import JIT_OPTIONS
-from .laws import control, reference, saturate, wall_touching
-from .layout import (
-    DIVERGED,
-    DONE,
-    HELD_TORQUE,
-    HT_TAU1,
-    HT_TAU2,
-    PASSIVE,
-    PHASE_CHANGED,
-    R_DT,
-    R_K0,
-    R_KIND,
-    R_LIM1,
-    R_LIM2,
-    R_M,
-    R_METHOD,
-    R_N,
-    R_QD_LIMIT,
-    R_SUBSTEPS,
-    R_T0,
-    S_PHASE,
-    S_STATUS,
-    S_SUBSTEPS,
-    S_TICK_FC1,
-    S_TICK_FC2,
-    S_TICKED,
-    WALL_PUSH,
-    X_FC1,
-    X_FC2,
-    X_I1,
-    X_I2,
-    X_Q1,
-    X_Q2,
-    X_QD1,
-    X_QD2,
-    X_SAT1,
-    X_SAT2,
-    X_TAU1,
-    X_TAU2,
-)
-from .physics import accel_at, diverged, integrate, sensed, start
+from .loop import arm_loop
 
 __all__ = ["advance"]
 
@@ -89,8 +48,12 @@ _OPT = JIT_OPTIONS
 
 
 @nb.njit(**_OPT)
-def advance(P, PM, W, C, REF, PL, R, S):
-    """Run up to ``R[R_N]`` steps from step index ``R[R_K0]``; returns the steps run, ``S`` updated in place.
+def advance(P, PM, W, C, REF, PL, R, S, EV, rec):
+    """Run up to ``R[R_K1] - R[R_K0]`` steps from step index ``R[R_K0]``; returns the steps run, ``S`` updated.
+
+    :func:`~twolink._kernels.loop.arm_loop` as a chunk: it stops after a controller tick that
+    changed the phase and before a step that diverges (``S[S_STATUS]``: DONE, PHASE_CHANGED,
+    DIVERGED), and records nothing.
 
     Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
     ---------------------------------------------------------------------
@@ -98,80 +61,14 @@ def advance(P, PM, W, C, REF, PL, R, S):
     W : (n_walls, W_SIZE) wall table.
     C : (1, nc) the constants of the kind ``R[R_KIND]`` (HELD_TORQUE: the torque to apply at every tick).
     REF : unused table; PL : (1, PL_SIZE) the quintic plan (see :func:`twolink._kernels.laws.reference`).
-    R : (R_SIZE,) the settings: kind, integrator, steps, first step index, period in steps, the substeps
-        the guard chose for ticks in this call, step and the simulator's start time (s; tick time
-        ``t0 + k dt`` as in the reference), divergence limit, torque limits (inf for none).
-    S : (S_SIZE,) one arm's state in and out: the ``X_`` rows (q, qd, tau, f_contact sensed by the arm,
+    R : (R_SIZE,) the settings: kind, integrator, the first step ``R_K0`` and the end ``R_K1`` (also in
+        ``R_N``: a chunk has no last row), period in steps, the substeps the guard chose for ticks in this
+        call, step and the simulator's start time (s; tick time ``t0 + k dt`` as in the reference),
+        divergence limit, torque limits (inf for none).
+    S : (S_SIZE, 1) one arm's state in and out: the ``X_`` rows (q, qd, tau, f_contact sensed by the arm,
         saturated 0/1, integral), the phase code and the substeps in effect; out: whether a tick ran,
-        the status (DONE, PHASE_CHANGED, DIVERGED), the sensed force of the last tick.
+        the status, the sensed force of the last tick.
+    EV, rec : unused (a chunk records no rows and no events; :func:`twolink._kernels.sim.run`'s arguments).
     """
-    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
-    n, k0, m, sub_tick = np.int64(R[R_N]), np.int64(R[R_K0]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS])
-    dt, t0, qd_limit, lim1, lim2 = R[R_DT], R[R_T0], R[R_QD_LIMIT], R[R_LIM1], R[R_LIM2]
-    q1, q2, w1, w2 = S[X_Q1], S[X_Q2], S[X_QD1], S[X_QD2]
-    t1, t2 = S[X_TAU1], S[X_TAU2]
-    fcx, fcy = S[X_FC1], S[X_FC2]
-    sat1, sat2 = S[X_SAT1], S[X_SAT2]
-    phase = np.int64(S[S_PHASE])
-    i1, i2 = S[X_I1], S[X_I2]
-    sub = np.int64(S[S_SUBSTEPS])
-    ticked = S[S_TICKED]
-    tfx, tfy = S[S_TICK_FC1], S[S_TICK_FC2]
-    status = DONE
-    cdt = m * dt
-    done = 0
-    for j in range(n):
-        k = k0 + j
-        # What a diverging step must leave untouched (the reference redoes its tick).
-        b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub = t1, t2, sat1, sat2, phase, i1, i2, sub
-        old_phase = phase
-        tick = k % m == 0
-        s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
-        if j > 0 and W.shape[0] > 0:
-            # The force the arm senses at the state the last step reached (the first step uses the
-            # caller's, which is the reference's, even if the walls changed since).
-            fcx = -fx
-            fcy = -fy
-        if tick:
-            sub = sub_tick
-            if kind == PASSIVE:
-                t1 = 0.0
-                t2 = 0.0
-            elif kind == HELD_TORQUE:
-                t1 = C[0, HT_TAU1]
-                t2 = C[0, HT_TAU2]
-            else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
-                touching = kind == WALL_PUSH and wall_touching(C, 0, fcx, fcy)
-                t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, 0, 0, t0 + k * dt, q1, q2, w1, w2,
-                                                s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
-            t1, t2, x1, x2 = saturate(t1, t2, lim1, lim2)
-            sat1 = 1.0 if x1 else 0.0
-            sat2 = 1.0 if x2 else 0.0
-        a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-        n1, n2, u1, u2 = integrate(P, W, method, sub, dt / sub, q1, q2, w1, w2, t1, t2, a1, b1)
-        if diverged(n1, n2, u1, u2, qd_limit):
-            t1, t2, sat1, sat2, phase, i1, i2, sub = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub
-            status = DIVERGED
-            break
-        if tick:
-            ticked = 1.0
-            tfx = fcx
-            tfy = fcy
-        q1, q2, w1, w2 = n1, n2, u1, u2
-        done += 1
-        if phase != old_phase:
-            status = PHASE_CHANGED
-            break
-    if done > 0 and W.shape[0] > 0:
-        fcx, fcy = sensed(P, W, q1, q2, w1, w2)
-    S[X_Q1], S[X_Q2], S[X_QD1], S[X_QD2] = q1, q2, w1, w2
-    S[X_TAU1], S[X_TAU2] = t1, t2
-    S[X_FC1], S[X_FC2] = fcx, fcy
-    S[X_SAT1], S[X_SAT2] = sat1, sat2
-    S[S_PHASE] = phase
-    S[X_I1], S[X_I2] = i1, i2
-    S[S_SUBSTEPS] = sub
-    S[S_TICKED] = ticked
-    S[S_TICK_FC1], S[S_TICK_FC2] = tfx, tfy
-    S[S_STATUS] = status
+    _status, done = arm_loop(P, PM, W, C, REF, PL, R, S, 0, EV, rec, True)
     return done

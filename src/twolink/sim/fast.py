@@ -70,6 +70,9 @@ class Recorded(NamedTuple):
 
 _NO_CONSTANTS = np.zeros((1, 1))
 _NO_REF = np.zeros((1, 1, 6))
+_NO_EV = np.zeros(4, dtype=np.int64)   # (EV_SIZE; the stepper records no events and no rows)
+_NO_REC = (np.zeros((0, 1, 2)), np.zeros((0, 1, 2)), np.zeros((0, 1, 2)), np.zeros((0, 1, 2)),
+           np.zeros((0, 1, 2), dtype=np.bool_))
 REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
 
 
@@ -184,13 +187,15 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     EV = np.full(L.EV_SIZE, -1, dtype=np.int64)
     EV[L.EV_FINAL_PHASE] = phase
     integ = np.broadcast_to(np.asarray(integ, dtype=float), (B, 2))
-    X = np.zeros((L.X_SIZE, B))
+    X = np.zeros((L.S_SIZE, B))   # (the batch loop reads the X_ rows, the time loop the S_ entries too)
+    X[L.S_PHASE], X[L.S_SUBSTEPS] = phase, substeps
     X[L.X_Q1:L.X_Q2 + 1] = sim.q.reshape(B, 2).T
     X[L.X_QD1:L.X_QD2 + 1] = sim.qd.reshape(B, 2).T
     X[L.X_FC1:L.X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
     X[L.X_I1:L.X_I2 + 1] = integ.T
     if not batch_loop:
         REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
+        R[L.R_K0], R[L.R_K1] = 0, n + 1
         status = kern.run(sim.arm.packed, model.packed, W, C, REF, PL, R, X, EV, rec)
         if callback is not None and status == 0:
             callback(n, n)
@@ -315,16 +320,17 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
     R = _settings(kind, L.METHODS[sim.integrator], 0, m, 1, 1, sim.dt, sim.t0, sim.torque_limits)
     if PL is None:
         PL = _no_plan()
-    S = np.empty(L.S_SIZE)
-    S[L.X_Q1:L.X_Q2 + 1] = sim.q
-    S[L.X_QD1:L.X_QD2 + 1] = sim.qd
-    S[L.X_TAU1:L.X_TAU2 + 1] = sim.tau
-    S[L.X_FC1:L.X_FC2 + 1] = sim.f_contact
-    S[L.X_SAT1:L.X_SAT2 + 1] = sim.saturated
-    S[L.S_PHASE] = phase
-    S[L.X_I1:L.X_I2 + 1] = integ
-    S[L.S_SUBSTEPS] = sim.substeps
-    S[L.S_TICK_FC1:L.S_TICK_FC2 + 1] = 0.0
+    X = np.empty((L.S_SIZE, 1))
+    X[L.X_Q1:L.X_Q2 + 1, 0] = sim.q
+    X[L.X_QD1:L.X_QD2 + 1, 0] = sim.qd
+    X[L.X_TAU1:L.X_TAU2 + 1, 0] = sim.tau
+    X[L.X_FC1:L.X_FC2 + 1, 0] = sim.f_contact
+    X[L.X_SAT1:L.X_SAT2 + 1, 0] = sim.saturated
+    X[L.S_PHASE] = phase
+    X[L.X_I1:L.X_I2 + 1, 0] = integ
+    X[L.S_SUBSTEPS] = sim.substeps
+    X[L.S_TICK_FC1:L.S_TICK_FC2 + 1] = 0.0
+    S = X[:, 0]   # (a view: what the kernel writes into X)
     total = 0
     while total < n:
         k0 = k + total
@@ -337,8 +343,9 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
         else:
             sub_tick = sim.substeps
         S[L.S_TICKED] = 0.0
-        R[L.R_N], R[L.R_K0], R[L.R_SUBSTEPS] = left, k0, sub_tick
-        done = kern.advance(arm.packed, model.packed, W, C, _NO_REF, PL, R, S)
+        R[L.R_K0], R[L.R_SUBSTEPS] = k0, sub_tick
+        R[L.R_K1] = R[L.R_N] = k0 + left   # (a chunk has no last row)
+        done = kern.advance(arm.packed, model.packed, W, C, _NO_REF, PL, R, X, _NO_EV, _NO_REC)
         if done:
             ticked = bool(S[L.S_TICKED])
             sim.adopt(S[L.X_Q1:L.X_Q2 + 1], S[L.X_QD1:L.X_QD2 + 1], done,

@@ -1,0 +1,213 @@
+"""The loop over time of one arm, written once for the whole-run loop and the lab's chunks.
+
+:func:`arm_loop` holds the rules of a run as the numpy reference
+(:class:`twolink.sim.Simulator`) has them: a controller tick at the steps
+``k`` with ``k % m == 0`` (the guard's substeps take effect, the law runs or
+the held torque applies, the command is latched and clipped to the limits),
+the row recorded with the torque latched at its tick, the last row of a run
+taking no step, the divergence check before a step is committed, and the
+phase events. Two entry points inline it with a constant ``chunk`` flag, so
+that LLVM compiles each one's own loop from this one source:
+
+* :func:`twolink._kernels.sim.run` (``chunk=False``): a whole recorded run of
+  each arm in turn, the events in ``EV``;
+* :func:`twolink._kernels.step.advance` (``chunk=True``): the lab's chunks of
+  :meth:`Simulator.step <twolink.sim.Simulator.step>`, which stop after a tick
+  that changed the phase (the adapter runs the guard for the new phase) and
+  before a step that diverges, with the state from before that step's tick
+  (the reference then redoes the step and raises). Its first step senses the
+  contact force the caller hands in (the reference's), and it records nothing.
+
+Each step takes one of two paths, the same as the batch loop
+(:func:`twolink._kernels.sim.run_batch`) takes, so that an arm's bits do not
+depend on the loop: the polynomial ``sincos`` without walls while its angles
+are within ``SINCOS_MAX``, else libm and the walls.
+
+No entry point of its own: numba caches a kernel by its entry's source file,
+so after editing this module clear the cache of ``sim`` and ``step`` (see
+:mod:`twolink._kernels.layout`).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from . import JIT_OPTIONS
+from ._math import in_range
+from .laws import control, reference, saturate, wall_touching
+from .layout import (
+    DIVERGED,
+    DONE,
+    EV_FINAL_PHASE,
+    HELD_TORQUE,
+    HT_TAU1,
+    HT_TAU2,
+    PASSIVE,
+    PHASE_CHANGED,
+    R_DT,
+    R_EVERY,
+    R_K0,
+    R_K1,
+    R_KIND,
+    R_LIM1,
+    R_LIM2,
+    R_M,
+    R_METHOD,
+    R_N,
+    R_QD_LIMIT,
+    R_SUBSTEPS,
+    R_T0,
+    R_TICK0,
+    S_PHASE,
+    S_STATUS,
+    S_SUBSTEPS,
+    S_TICK_FC1,
+    S_TICK_FC2,
+    S_TICKED,
+    WALL_PUSH,
+    X_FC1,
+    X_FC2,
+    X_I1,
+    X_I2,
+    X_Q1,
+    X_Q2,
+    X_QD1,
+    X_QD2,
+    X_SAT1,
+    X_SAT2,
+    X_TAU1,
+    X_TAU2,
+)
+from .physics import accel_at, diverged, integrate, integrate_free, sensed, start
+
+__all__ = ["arm_loop", "record_row"]
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def record_row(k, n, every, rows):
+    """The row of step ``k`` in a record of ``rows`` rows that keeps every ``every``-th step and the last
+    (``every = 0``: the last alone), or -1 if the step is not kept. :func:`twolink.result.kept_steps` in numba."""
+    if every > 0 and k % every == 0:
+        return k // every
+    if k == n:
+        return rows - 1
+    return -1
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
+    """Rows ``R[R_K0] <= k < R[R_K1]`` of arm ``b``, each followed by its step unless ``k == R[R_N]``.
+
+    Returns ``(status, steps)``: DONE, PHASE_CHANGED (``chunk``) or DIVERGED, and the steps taken.
+
+    Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
+    ---------------------------------------------------------------------
+    P, PM, W : the simulated arm's and the controller model's parameters, the wall table.
+    C, REF, PL : the controller's constants (row ``b``), sampled plan and quintic plans.
+    R : (R_SIZE,) the settings; a chunk sets ``R_N = R_K1`` (no last row).
+    X : (S_SIZE, B) the state, column ``b`` in and out: the ``X_`` rows, the phase and the substeps in
+        effect; out also whether a tick ran and the sensed force it ran with, and the status.
+    EV : (EV_SIZE,) int64 events out (not ``chunk``): ``EV[p - 1]`` the step of the switch into phase ``p``.
+    rec : (Q, QD, TAU, FC, SAT) the kept rows, out (not ``chunk``).
+    chunk : a constant: the lab's chunk (True) or a whole run (False).
+    """
+    Q, QD, TAU, FC, SAT = rec
+    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
+    n, m, every, sub_tick = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_EVERY]), np.int64(R[R_SUBSTEPS])
+    k0, k1, tick0 = np.int64(R[R_K0]), np.int64(R[R_K1]), np.int64(R[R_TICK0])
+    dt, t0, qd_limit, lim1, lim2 = R[R_DT], R[R_T0], R[R_QD_LIMIT], R[R_LIM1], R[R_LIM2]
+    rows = Q.shape[0]
+    cdt = m * dt
+    walls = W.shape[0] > 0
+    q1, q2, w1, w2 = X[X_Q1, b], X[X_Q2, b], X[X_QD1, b], X[X_QD2, b]
+    t1, t2 = X[X_TAU1, b], X[X_TAU2, b]
+    fcx, fcy = X[X_FC1, b], X[X_FC2, b]
+    sat1, sat2 = X[X_SAT1, b] != 0.0, X[X_SAT2, b] != 0.0
+    i1, i2 = X[X_I1, b], X[X_I2, b]
+    phase = np.int64(X[S_PHASE, b])
+    sub = np.int64(X[S_SUBSTEPS, b])
+    ticked = X[S_TICKED, b]
+    tfx, tfy = X[S_TICK_FC1, b], X[S_TICK_FC2, b]
+    status = DONE
+    k = k0
+    while k < k1:
+        # What a diverging step must leave untouched (the reference redoes its tick).
+        b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub = t1, t2, sat1, sat2, phase, i1, i2, sub
+        old_phase = phase
+        tick = k % m == 0
+        # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
+        s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
+        if not chunk or (k > k0 and walls):
+            # The force the arm senses at this state (a chunk's first step uses the caller's, which is the
+            # reference's, even if the walls changed since).
+            fcx = -fx
+            fcy = -fy
+        if tick:
+            sub = sub_tick
+            if kind == PASSIVE:
+                t1 = 0.0
+                t2 = 0.0
+            elif kind == HELD_TORQUE:
+                t1 = C[0, HT_TAU1]
+                t2 = C[0, HT_TAU2]
+            else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
+                touching = kind == WALL_PUSH and wall_touching(C, b, fcx, fcy)
+                j = 0 if chunk else k // m - tick0
+                t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, j, b, t0 + k * dt, q1, q2, w1, w2,
+                                                s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
+                if not chunk and k < n:  # (a switch at the last row is not an event)
+                    for p in range(old_phase + 1, phase + 1):
+                        EV[p - 1] = k
+            t1, t2, sat1, sat2 = saturate(t1, t2, lim1, lim2)
+        if not chunk:
+            r = record_row(k, n, every, rows)
+            if r >= 0:
+                Q[r, b, 0] = q1
+                Q[r, b, 1] = q2
+                QD[r, b, 0] = w1
+                QD[r, b, 1] = w2
+                FC[r, b, 0] = fcx
+                FC[r, b, 1] = fcy
+                TAU[r, b, 0] = t1
+                TAU[r, b, 1] = t2
+                SAT[r, b, 0] = sat1
+                SAT[r, b, 1] = sat2
+            if k == n:
+                break   # the last row takes no step
+        a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+        h = dt / sub
+        if not walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
+            n1, n2, u1, u2 = integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+        else:
+            n1, n2, u1, u2 = integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+        if diverged(n1, n2, u1, u2, qd_limit):
+            t1, t2, sat1, sat2, phase, i1, i2, sub = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub
+            status = DIVERGED
+            break
+        if tick:
+            ticked = 1.0
+            tfx = fcx
+            tfy = fcy
+        q1, q2, w1, w2 = n1, n2, u1, u2
+        k += 1
+        if chunk and phase != old_phase:
+            status = PHASE_CHANGED
+            break
+    done = k - k0
+    if chunk and done > 0 and walls:
+        fcx, fcy = sensed(P, W, q1, q2, w1, w2)
+    X[X_Q1, b], X[X_Q2, b], X[X_QD1, b], X[X_QD2, b] = q1, q2, w1, w2
+    X[X_TAU1, b], X[X_TAU2, b] = t1, t2
+    X[X_FC1, b], X[X_FC2, b] = fcx, fcy
+    X[X_SAT1, b] = 1.0 if sat1 else 0.0
+    X[X_SAT2, b] = 1.0 if sat2 else 0.0
+    X[X_I1, b], X[X_I2, b] = i1, i2
+    X[S_PHASE, b] = phase
+    X[S_SUBSTEPS, b] = sub
+    X[S_TICKED, b] = ticked
+    X[S_TICK_FC1, b], X[S_TICK_FC2, b] = tfx, tfy
+    X[S_STATUS, b] = status
+    if not chunk:
+        EV[EV_FINAL_PHASE] = phase
+    return status, done
