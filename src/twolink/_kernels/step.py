@@ -38,8 +38,10 @@ the right tick).
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from . import JIT_OPTIONS
+from .layout import EV_SIZE
 from .loop import arm_loop
 
 __all__ = ["advance"]
@@ -48,7 +50,7 @@ _OPT = JIT_OPTIONS
 
 
 @nb.njit(**_OPT)
-def advance(P, PM, W, C, REF, PL, R, S, EV, rec):
+def advance(P, PM, W, C, REF, PL, R, S):
     """Run up to ``R[R_K1] - R[R_K0]`` steps from step index ``R[R_K0]``; returns the steps run, ``S`` updated.
 
     :func:`~twolink._kernels.loop.arm_loop` as a chunk: it stops after a controller tick that
@@ -65,10 +67,13 @@ def advance(P, PM, W, C, REF, PL, R, S, EV, rec):
         ``R_N``: a chunk has no last row), period in steps, the substeps the guard chose for ticks in this
         call, step and the simulator's start time (s; tick time ``t0 + k dt`` as in the reference),
         divergence limit, torque limits (inf for none).
-    S : (S_SIZE, 1) one arm's state in and out: the ``X_`` rows (q, qd, tau, f_contact sensed by the arm,
+    S : (S_SIZE,) one arm's state in and out: the ``X_`` rows (q, qd, tau, f_contact sensed by the arm,
         saturated 0/1, integral), the phase code and the substeps in effect; out: whether a tick ran,
         the status, the sensed force of the last tick.
-    EV, rec : unused (a chunk records no rows and no events; :func:`twolink._kernels.sim.run`'s arguments).
     """
-    _status, done = arm_loop(P, PM, W, C, REF, PL, R, S, 0, EV, rec, True)
+    # (No rows, no events: a chunk records neither. Made here: arguments cost more to pass than to make.)
+    none = np.empty((0, 1, 2))
+    rec = (none, none, none, none, np.empty((0, 1, 2), dtype=np.bool_))
+    _status, done = arm_loop(P, PM, W, C, REF, PL, R, S.reshape((S.shape[0], 1)), 0, np.empty(EV_SIZE, np.int64),
+                             rec, True)
     return done

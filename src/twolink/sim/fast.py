@@ -37,6 +37,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import _kernels
+from .._kernels import layout as L
 from ..env import wall_table
 from ..guard import QD_LIMIT
 from ..result import record_rows
@@ -70,16 +71,7 @@ class Recorded(NamedTuple):
 
 _NO_CONSTANTS = np.zeros((1, 1))
 _NO_REF = np.zeros((1, 1, 6))
-_NO_EV = np.zeros(4, dtype=np.int64)   # (EV_SIZE; the stepper records no events and no rows)
-_NO_REC = (np.zeros((0, 1, 2)), np.zeros((0, 1, 2)), np.zeros((0, 1, 2)), np.zeros((0, 1, 2)),
-           np.zeros((0, 1, 2), dtype=np.bool_))
 REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
-
-
-def _layout():
-    from .._kernels import layout
-
-    return layout
 
 
 def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
@@ -94,14 +86,14 @@ def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
     return np.ascontiguousarray(ref.reshape(len(k), -1, 6))
 
 
+assert (L.R_KIND, L.R_METHOD, L.R_N, L.R_M, L.R_SUBSTEPS, L.R_EVERY, L.R_K0, L.R_K1, L.R_TICK0, L.R_DT, L.R_T0,
+        L.R_QD_LIMIT, L.R_LIM1, L.R_LIM2) == tuple(range(L.R_SIZE))   # the order _settings packs them in
+
+
 def _settings(kind, method, n, m, substeps, every, dt, t0, lim):
-    """The loop settings ``R`` (the ``R_`` entries of :mod:`twolink._kernels.layout`)."""
-    L = _layout()
-    R = np.zeros(L.R_SIZE)
-    R[L.R_KIND], R[L.R_METHOD], R[L.R_N], R[L.R_M], R[L.R_SUBSTEPS], R[L.R_EVERY] = kind, method, n, m, substeps, every
-    R[L.R_DT], R[L.R_T0], R[L.R_QD_LIMIT] = dt, t0, QD_LIMIT
-    R[L.R_LIM1], R[L.R_LIM2] = (np.inf, np.inf) if lim is None else (lim[0], lim[1])
-    return R
+    """The loop settings ``R`` (the ``R_`` entries of :mod:`twolink._kernels.layout`; the call's steps left at 0)."""
+    lim1, lim2 = (np.inf, np.inf) if lim is None else (float(lim[0]), float(lim[1]))
+    return np.array((kind, method, n, m, substeps, every, 0, 0, 0, dt, t0, QD_LIMIT, lim1, lim2), dtype=float)
 
 
 def _decline(why, reason):
@@ -134,7 +126,6 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     why : list, optional
         Gets one string appended: why the kernels declined, or which loop ran.
     """
-    L = _layout()
     method = L.METHODS.get(sim.integrator)
     if method is None:
         return _decline(why, f"integrator {sim.integrator!r} has no compiled loop")
@@ -270,7 +261,6 @@ def advance_simulator(sim, n: int) -> int:
     kern = _kernels.load("step", work=n)
     if kern is None or not _covered(sim):
         return 0
-    L = _layout()
     ctrl = sim.controller
     if ctrl is None:
         return _run(kern, sim, n, L.PASSIVE, _NO_CONSTANTS, None, 0, (0.0, 0.0), sim.arm, None)
@@ -295,7 +285,6 @@ def advance_held(sim, n: int, tau) -> int:
     kern = _kernels.load("step", work=n)
     if kern is None or not _covered(sim):
         return 0
-    L = _layout()
     C = np.empty((1, L.HT_SIZE))
     C[0, L.HT_TAU1:L.HT_TAU2 + 1] = tau
     return _run(kern, sim, n, L.HELD_TORQUE, C, None, 0, (0.0, 0.0), sim.arm, None, sim.capabilities.sense)
@@ -304,7 +293,7 @@ def advance_held(sim, n: int, tau) -> int:
 def _covered(sim) -> bool:
     """Whether the stepper covers the simulator's integrator, batch, limits and walls."""
     limits = sim.torque_limits
-    return (_layout().METHODS.get(sim.integrator) is not None and sim.q.shape == (2,)
+    return (L.METHODS.get(sim.integrator) is not None and sim.q.shape == (2,)
             and (limits is None or limits.shape == (2,)) and _walls_for(sim.arm, sim.env) is not None)
 
 
@@ -314,23 +303,21 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
     ``update(phase, integral, ticked)`` (if given) takes the controller's state after each call,
     ``sense(f_contact)`` (if given) the contact force of the last tick of each call that ticked.
     """
-    L = _layout()
     arm, W = sim.arm, _walls_for(sim.arm, sim.env)
     k, m = sim.steps_taken, sim.control_steps
     R = _settings(kind, L.METHODS[sim.integrator], 0, m, 1, 1, sim.dt, sim.t0, sim.torque_limits)
     if PL is None:
-        PL = _no_plan()
-    X = np.empty((L.S_SIZE, 1))
-    X[L.X_Q1:L.X_Q2 + 1, 0] = sim.q
-    X[L.X_QD1:L.X_QD2 + 1, 0] = sim.qd
-    X[L.X_TAU1:L.X_TAU2 + 1, 0] = sim.tau
-    X[L.X_FC1:L.X_FC2 + 1, 0] = sim.f_contact
-    X[L.X_SAT1:L.X_SAT2 + 1, 0] = sim.saturated
-    X[L.S_PHASE] = phase
-    X[L.X_I1:L.X_I2 + 1, 0] = integ
-    X[L.S_SUBSTEPS] = sim.substeps
-    X[L.S_TICK_FC1:L.S_TICK_FC2 + 1] = 0.0
-    S = X[:, 0]   # (a view: what the kernel writes into X)
+        PL = _NO_PLAN
+    S = np.empty(L.S_SIZE)
+    S[L.X_Q1:L.X_Q2 + 1] = sim.q
+    S[L.X_QD1:L.X_QD2 + 1] = sim.qd
+    S[L.X_TAU1:L.X_TAU2 + 1] = sim.tau
+    S[L.X_FC1:L.X_FC2 + 1] = sim.f_contact
+    S[L.X_SAT1:L.X_SAT2 + 1] = sim.saturated
+    S[L.S_PHASE] = phase
+    S[L.X_I1:L.X_I2 + 1] = integ
+    S[L.S_SUBSTEPS] = sim.substeps
+    S[L.S_TICK_FC1:L.S_TICK_FC2 + 1] = 0.0
     total = 0
     while total < n:
         k0 = k + total
@@ -345,7 +332,7 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
         S[L.S_TICKED] = 0.0
         R[L.R_K0], R[L.R_SUBSTEPS] = k0, sub_tick
         R[L.R_K1] = R[L.R_N] = k0 + left   # (a chunk has no last row)
-        done = kern.advance(arm.packed, model.packed, W, C, _NO_REF, PL, R, X, _NO_EV, _NO_REC)
+        done = kern.advance(arm.packed, model.packed, W, C, _NO_REF, PL, R, S)
         if done:
             ticked = bool(S[L.S_TICKED])
             sim.adopt(S[L.X_Q1:L.X_Q2 + 1], S[L.X_QD1:L.X_QD2 + 1], done,
@@ -363,10 +350,4 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
     return total
 
 
-_PLAN = []
-
-
-def _no_plan():
-    if not _PLAN:
-        _PLAN.append(np.zeros((1, _layout().PL_SIZE)))
-    return _PLAN[0]
+_NO_PLAN = np.zeros((1, L.PL_SIZE))
