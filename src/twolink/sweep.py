@@ -420,18 +420,20 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     # Fresh writable arrays: a read-only input would compile (and cache) a second signature.
     P = np.array(arm.packed, dtype=float)
     PM = np.array((model if model is not None else arm).packed, dtype=float)
-    q0s = np.empty((m, 2))
-    q0s[:] = q0
-    qd0s = np.zeros((m, 2))
-    lim = np.full(2, np.inf) if torque_limits is None else np.array(torque_limits, dtype=float)
-    rest_a = np.asarray(rest, dtype=float)
-    u = release_direction(rest, start)
-    band = settle_band(rest, start)
-    method = L.METHODS[integrator]
+    lim = (np.inf, np.inf) if torque_limits is None else np.broadcast_to(np.asarray(torque_limits, dtype=float), (2,))
+    R = np.zeros(L.R_SIZE)
+    R[L.R_METHOD], R[L.R_N], R[L.R_M], R[L.R_SUBSTEPS] = L.METHODS[integrator], steps, control_steps, substeps
+    R[L.R_DT], R[L.R_QD_LIMIT], R[L.R_LIM1], R[L.R_LIM2] = dt, QD_LIMIT, lim[0], lim[1]
+    G = np.zeros(L.SG_SIZE)
+    G[L.SG_RX:L.SG_RY + 1] = rest
+    G[L.SG_UX:L.SG_UY + 1] = release_direction(rest, start)
+    G[L.SG_BAND] = settle_band(rest, start)
+    q0s = np.broadcast_to(np.asarray(q0, dtype=float), (m, 2))
     for s in chunk_slices(m, _BLOCK):
-        status, i, row = kern.spring_metrics(P, PM, C[s], q0s[s], qd0s[s], steps, dt, control_steps, substeps,
-                                             method, lim, rest_a, u, band, float(QD_LIMIT), metrics[s],
-                                             state[s])
+        X = np.zeros((L.X_SIZE, s.stop - s.start))   # (the start rate is zero)
+        X[L.X_Q1:L.X_Q2 + 1] = q0s[s].T
+        status, i, row = kern.spring_metrics(P, PM, C[s], R, G, X, metrics[s])
+        state[s] = X[L.X_Q1:L.X_QD2 + 1].T
         if status == 1:
             return metrics, state, (s.start + i, row * dt)
         if status == 2:  # an angle beyond the polynomial sincos' range: rerun this block in numpy

@@ -177,6 +177,10 @@ BLOCK = 512
 # ------------------------------------------------------------- spring sweep out
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)
 N_METRICS = 5
+# The spring's goal for the sweep's metrics: the rest point (m), the unit release direction (zero if
+# the start is the rest point) and the settling band's radius (m).
+SG_RX, SG_RY, SG_UX, SG_UY, SG_BAND = range(5)
+SG_SIZE = 5
 
 # Pairs that the adapters read and write as slices must stay adjacent.
 assert X_Q2 == X_Q1 + 1 and X_QD2 == X_QD1 + 1 and X_TAU2 == X_TAU1 + 1 and X_FC2 == X_FC1 + 1

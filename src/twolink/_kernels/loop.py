@@ -127,13 +127,15 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
     i1, i2 = X[X_I1, b], X[X_I2, b]
     phase = np.int64(X[S_PHASE, b])
     sub = np.int64(X[S_SUBSTEPS, b])
+    h = dt / sub
+    h_tick = dt / sub_tick
     ticked = X[S_TICKED, b]
     tfx, tfy = X[S_TICK_FC1, b], X[S_TICK_FC2, b]
     status = DONE
     k = k0
     while k < k1:
         # What a diverging step must leave untouched (the reference redoes its tick).
-        b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub = t1, t2, sat1, sat2, phase, i1, i2, sub
+        b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h = t1, t2, sat1, sat2, phase, i1, i2, sub, h
         old_phase = phase
         tick = k % m == 0
         # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
@@ -145,6 +147,7 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
             fcy = -fy
         if tick:
             sub = sub_tick
+            h = h_tick
             if kind == PASSIVE:
                 t1 = 0.0
                 t2 = 0.0
@@ -176,13 +179,12 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
             if k == n:
                 break   # the last row takes no step
         a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-        h = dt / sub
         if not walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
             n1, n2, u1, u2 = integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
         else:
             n1, n2, u1, u2 = integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
         if diverged(n1, n2, u1, u2, qd_limit):
-            t1, t2, sat1, sat2, phase, i1, i2, sub = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub
+            t1, t2, sat1, sat2, phase, i1, i2, sub, h = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h
             status = DIVERGED
             break
         if tick:

@@ -27,7 +27,34 @@ import numpy as np
 from . import with_fma
 from ._math import in_range, prefer_wide_vectors, sincos
 from .laws import clip, spring
-from .layout import FINAL_ERROR, IMP_GC, IMP_K, MAX_ERROR, OVERSHOOT, PEAK_TORQUE, RK4, SETTLE, W_SIZE
+from .layout import (
+    FINAL_ERROR,
+    IMP_GC,
+    IMP_K,
+    MAX_ERROR,
+    OVERSHOOT,
+    PEAK_TORQUE,
+    R_DT,
+    R_LIM1,
+    R_LIM2,
+    R_M,
+    R_METHOD,
+    R_N,
+    R_QD_LIMIT,
+    R_SUBSTEPS,
+    RK4,
+    SETTLE,
+    SG_BAND,
+    SG_RX,
+    SG_RY,
+    SG_UX,
+    SG_UY,
+    W_SIZE,
+    X_Q1,
+    X_Q2,
+    X_QD1,
+    X_QD2,
+)
 from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
 
 _OPT = with_fma()   # the only loop of its kind: FMAs allowed (see with_fma)
@@ -35,37 +62,37 @@ __all__ = ["spring_metrics"]
 
 
 @nb.njit(**_OPT)
-def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, band, qd_limit, out, state):
+def spring_metrics(P, PM, C, R, G, X, out):
     """Impedance spring runs of a block of arms, metrics accumulated row by row.
 
-    Parameters (trusted, validated by :func:`twolink.sweep.spring_sweep`)
-    ---------------------------------------------------------------------
+    Parameters (trusted, validated by :func:`twolink.sweep.spring_sweep`; layouts in :mod:`twolink._kernels.layout`)
+    ---------------------------------------------------------------------------------------------------------------
     P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
     C : (B, IMP_SWEEP_SIZE) per arm: the first columns of the impedance row (K, B, gravity flag).
-    q0, qd0 : (B, 2) start state (rad, rad/s).
-    n, dt, m, substeps, method : steps, step (s), controller period in steps, physics substeps per
-        step, integrator (RK4 or SEMI_IMPLICIT_EULER).
-    lim : (2,) torque limits (inf for none).
-    rest, u : (2,) rest point (m) and unit release direction (zero if start == rest).
-    band : settling band radius (m).
-    qd_limit : joint rate beyond which a run counts as diverged (rad/s).
+    R : (R_SIZE,) the settings: integrator (RK4 or SEMI_IMPLICIT_EULER), steps ``n``, controller period
+        in steps, physics substeps per step, step (s), divergence limit (rad/s), torque limits (inf for none).
+    G : (SG_SIZE,) the spring's goal: rest point (m), unit release direction, settling band radius (m).
+    X : (X_SIZE, B) the start state (the q, qd rows), in; the final q, qd, out.
     out : (B, N_METRICS) out (columns SETTLE ... MAX_ERROR): settle time (s, nan if not settled),
-        overshoot (m), peak |tau| (N m), final and largest (after the start) distance to ``rest`` (m).
-    state : (B, 4) out: final q1, q2, qd1, qd2.
+        overshoot (m), peak |tau| (N m), final and largest (after the start) distance to the rest point (m).
 
     Returns
     -------
     (status, arm, step) : status 0 done, 1 ``arm`` diverged before row ``step``, 2 an angle left
-        the polynomial sincos' range at row ``step`` (``out`` and ``state`` are then not filled).
+        the polynomial sincos' range at row ``step`` (``out`` and ``X`` are then not filled).
     """
+    method, n, m, substeps = np.int64(R[R_METHOD]), np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS])
+    dt, qd_limit = R[R_DT], R[R_QD_LIMIT]
+    lim1, lim2 = R[R_LIM1], R[R_LIM2]
+    band = G[SG_BAND]
     prefer_wide_vectors()
-    B = q0.shape[0]
+    B = X.shape[1]
     h = dt / substeps
     no_walls = np.empty((0, W_SIZE))
-    q1 = q0[:, 0].copy()
-    q2 = q0[:, 1].copy()
-    w1 = qd0[:, 0].copy()
-    w2 = qd0[:, 1].copy()
+    q1 = X[X_Q1].copy()
+    q2 = X[X_Q2].copy()
+    w1 = X[X_QD1].copy()
+    w2 = X[X_QD2].copy()
     t1 = np.zeros(B)
     t2 = np.zeros(B)
     err = np.zeros(B)
@@ -73,7 +100,7 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
     peak = np.zeros(B)
     max_err = np.zeros(B)
     last_out = np.full(B, -1, dtype=np.int64)
-    rx, ry, ux, uy = rest[0], rest[1], u[0], u[1]
+    rx, ry, ux, uy = G[SG_RX], G[SG_RY], G[SG_UX], G[SG_UY]
     for k in range(n + 1):
         bad = False
         for i in range(B):
@@ -102,8 +129,8 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
                 s2, c2 = sincos(q2[i])
                 # The controller sees the model's kinematics and gravity.
                 a1, a2 = spring(PM, s1, c1, s2, c2, w1[i], w2[i], C, i, IMP_K, rx, ry, C[i, IMP_GC] != 0.0)
-                t1[i] = clip(a1, lim[0])
-                t2[i] = clip(a2, lim[1])
+                t1[i] = clip(a1, lim1)
+                t2[i] = clip(a2, lim2)
         for i in range(B):
             peak[i] = max(peak[i], abs(t1[i]), abs(t2[i]))
         if k == n:
@@ -123,8 +150,8 @@ def spring_metrics(P, PM, C, q0, qd0, n, dt, m, substeps, method, lim, rest, u, 
         out[i, PEAK_TORQUE] = peak[i]
         out[i, FINAL_ERROR] = err[i]
         out[i, MAX_ERROR] = max_err[i]
-        state[i, 0] = q1[i]
-        state[i, 1] = q2[i]
-        state[i, 2] = w1[i]
-        state[i, 3] = w2[i]
+        X[X_Q1, i] = q1[i]
+        X[X_Q2, i] = q2[i]
+        X[X_QD1, i] = w1[i]
+        X[X_QD2, i] = w2[i]
     return 0, -1, n
