@@ -22,6 +22,15 @@ straight-line code so that LLVM runs several arms per SIMD instruction (as in
 ``[-pi, pi)`` after each environment step (an exact no-op for angles already
 there), which keeps them inside the polynomial ``sincos``' range.
 
+Why this is its own loop and not a use of the simulator's
+(:mod:`twolink._kernels.loop`): an environment step follows other rules. The
+action is the torque, clipped and held over the whole environment step (no
+controller, no control period, no law latched at ticks); nothing is recorded
+and there are no phase events; every step yields the observation, reward and
+truncation and counts the episode's steps; the angles are wrapped; and resets
+are interleaved with steps (next-step autoreset). What the two share is the
+physics.
+
 Resets run in scalar loops with libm (``math.sin``, ``math.atan2``...), from
 the uniform draws ``U[env]`` that the Python side takes from each
 environment's own random generator.

@@ -9,6 +9,10 @@ taking no step, the divergence check before a step is committed, and the
 phase events. Two entry points inline it with a constant ``chunk`` flag, so
 that LLVM compiles each one's own loop from this one source:
 
+The batch loop (:func:`twolink._kernels.sim.run_batch`, arms in SIMD lanes)
+keeps its own passes over the arms, but takes :func:`record_row` and
+:func:`note_events` from here, and the laws and physics from the same modules.
+
 * :func:`twolink._kernels.sim.run` (``chunk=False``): a whole recorded run of
   each arm in turn, the events in ``EV``;
 * :func:`twolink._kernels.step.advance` (``chunk=True``): the lab's chunks of
@@ -81,7 +85,7 @@ from .layout import (
 )
 from .physics import accel_at, diverged, integrate, integrate_free, sensed, start
 
-__all__ = ["arm_loop", "record_row"]
+__all__ = ["arm_loop", "note_events", "record_row"]
 
 
 @nb.njit(inline="always", **JIT_OPTIONS)
@@ -93,6 +97,16 @@ def record_row(k, n, every, rows):
     if k == n:
         return rows - 1
     return -1
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def note_events(EV, phase, new_phase, k, n):
+    """A tick at step ``k`` of an ``n``-step run moved the phase from ``phase`` to ``new_phase``: each phase
+    passed is entered at ``k`` (``EV[p - 1] = k``), except at the last row, which takes no step (the
+    reference's final command is not an event)."""
+    if k < n:
+        for p in range(phase + 1, new_phase + 1):
+            EV[p - 1] = k
 
 
 @nb.njit(inline="always", **JIT_OPTIONS)
@@ -159,9 +173,8 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
                 j = 0 if chunk else k // m - tick0
                 t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, j, b, t0 + k * dt, q1, q2, w1, w2,
                                                 s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
-                if not chunk and k < n:  # (a switch at the last row is not an event)
-                    for p in range(old_phase + 1, phase + 1):
-                        EV[p - 1] = k
+                if not chunk:
+                    note_events(EV, old_phase, phase, k, n)
             t1, t2, sat1, sat2 = saturate(t1, t2, lim1, lim2)
         if not chunk:
             r = record_row(k, n, every, rows)

@@ -1,50 +1,39 @@
-"""Compiled whole-simulation loops for :func:`twolink.simulate`.
+"""Compiled whole-simulation loops for :func:`twolink.simulate`: functions of arrays, returning status codes.
 
 Two loops run a whole simulation inside numba, with no Python object touched
-per step, and :func:`run_simulator`, their adapter, picks one by batch size:
+per step; the adapter :func:`twolink.sim.fast.run_simulator` packs their
+arrays and picks one by batch size:
 
-* :func:`run`, for one arm: time in the loop, the state in registers.
+* :func:`run`, for one arm: time in the loop, the state in registers. It is
+  :func:`twolink._kernels.loop.arm_loop`, the one-arm loop the lab's stepper
+  runs too, over each arm in turn.
 * :func:`run_batch`, for a batch: time outside, arms inside. The state lives
   in structure-of-arrays rows (``X``, named in :mod:`twolink._kernels.layout`)
   and every pass over the arms is straight-line code (the branches on the
   controller tick, the integrator and the walls sit outside it), so LLVM runs
   several arms per SIMD instruction. With time outside, a phase switch that
   is global over the batch (a wall push starts pushing when every arm
-  touches) happens where the reference makes it.
+  touches) happens where the reference makes it. Its rows and events use the
+  rules of :mod:`twolink._kernels.loop` (``record_row``, ``note_events``).
 
-Both reproduce the numpy reference loop of :func:`twolink.simulate` step for
-step (zero-order-hold torque, controller period, substeps, saturation,
-contact forces inside the integrator, the sensed contact force after each
-step, phase events) and agree with it to rounding error; tests/test_kernels.py
-checks that to 1e-12. They give the same bits as each other: an arm's run
-does not depend on the batch it is in, nor on how the batch is cut into
-calls. Each arm's step takes one of two paths, the same in both loops: the
-polynomial ``sincos`` without walls while its angles are within
-``SINCOS_MAX`` (:func:`~twolink._kernels.physics.integrate_free`; in the
-batch loop a SIMD pass over all arms when every arm qualifies), else libm and
-the walls (:func:`~twolink._kernels.physics.integrate`).
-
-The adapter declines (returns None, and the reference runs) for what the
-loops do not cover: the dop853 integrator, walls with friction on a batch
-or with a sparse recording (the reference picks substeps per tick from the
-measured force; a single arm recording every step runs compiled and hands
-over when its peak force outgrew the substeps chosen at the start), controllers
-without a ``kernel_spec`` (kinematic ones, user controllers), and any run
-that diverges, so that the reference raises its own
-:class:`twolink.SimulationError`. Covered:
-
-* no controller (passive arm), with or without walls;
-* :class:`~twolink.control.ComputedTorque`: a quintic plan is evaluated
-  inside the loop, any other plan at every controller tick in numpy first
-  (it depends only on the start state; a batch samples it a segment of the
-  run at a time);
-* :class:`~twolink.control.PDGravity` (step or quintic reference);
-* :class:`~twolink.control.Impedance` starting in its spring phase, scalar
-  or matrix and per-batch gains;
-* :class:`~twolink.control.WallPush`, its phase switches global over a batch.
+Both take ``(P, PM, W, C, REF, PL, R, X, EV, rec)``: the arm, the controller's
+model, the walls, the controller's tables, the settings ``R``, the state
+``X``, the events and the record (layouts in :mod:`twolink._kernels.layout`).
+Both reproduce the numpy reference loop of :class:`twolink.sim.Simulator`
+step for step (zero-order-hold torque, controller period, substeps,
+saturation, contact forces inside the integrator, the sensed contact force
+after each step, phase events) and agree with it to rounding error;
+tests/test_kernels.py checks that to 1e-12. They give the same bits as each
+other: an arm's run does not depend on the batch it is in, nor on how the
+batch is cut into calls. Each arm's step takes one of two paths, the same in
+both loops: the polynomial ``sincos`` without walls while its angles are
+within ``SINCOS_MAX`` (:func:`~twolink._kernels.physics.integrate_free`; in
+the batch loop a SIMD pass over all arms when every arm qualifies), else libm
+and the walls (:func:`~twolink._kernels.physics.integrate`).
 
 Both loops record only the rows the caller keeps (``every``): every step,
-every K-th step and the last, or the last alone.
+every K-th step and the last, or the last alone. What they cover, and what
+the adapter declines, is listed in :mod:`twolink.sim.fast`.
 
 The controller laws are those of :mod:`twolink._kernels.laws` and the
 physics that of :mod:`twolink._kernels.physics`, shared with the lab's
@@ -106,7 +95,7 @@ from .layout import (
     X_TAU1,
     X_TAU2,
 )
-from .loop import arm_loop, record_row
+from .loop import arm_loop, note_events, record_row
 from .physics import (
     accel_at,
     accel_free,
@@ -378,9 +367,7 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
                         law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0)
                 latched = kind == PASSIVE
                 new_phase = np.int64(WK[g_lo, SC_PHASE, 0])
-                if k < n:
-                    for p in range(phase + 1, new_phase + 1):
-                        EV[p - 1] = k
+                note_events(EV, phase, new_phase, k, n)
                 phase = new_phase
             r = record_row(k, n, every, rows)
             if r >= 0:

@@ -1,24 +1,23 @@
 """Compiled chunks of :meth:`twolink.sim.Simulator.step` for one arm.
 
-:meth:`Simulator.step <twolink.sim.Simulator.step>` hands its steps to
-:func:`advance_simulator`. The interactive lab calls ``Simulator.step(k)``
-with ``k`` of a few steps many times per frame and edits the controller
-between calls (new targets, gains, rest point, drag point), so the adapter
-asks the controller for its numbers (``kernel_spec``) afresh at every call,
-runs the steps in numba (:func:`advance`) and hands everything back: the
-state, the latched torque and its saturation, the substeps and the sensed
-contact force through :meth:`Simulator.adopt <twolink.sim.Simulator.adopt>`,
-the phase and the integral term through the controller's ``kernel_update``.
+:meth:`Simulator.step <twolink.sim.Simulator.step>` hands its steps to the
+adapter :func:`twolink.sim.fast.advance_simulator`. The interactive lab calls
+``Simulator.step(k)`` with ``k`` of a few steps many times per frame and edits
+the controller between calls (new targets, gains, rest point, drag point), so
+the adapter asks the controller for its numbers (``kernel_spec``) afresh at
+every call, runs the steps here (:func:`advance`) and hands everything back
+(``Simulator.adopt``, the controller's ``kernel_update``).
 
-The per-step law of every controller is the one of its ``torque`` method,
-from :mod:`twolink._kernels.laws` (the same code as the whole-run loop of
-:mod:`twolink._kernels.sim`); results equal the numpy reference loop to
-rounding (tests/test_step_paths.py checks 1e-12).
+:func:`advance` is :func:`twolink._kernels.loop.arm_loop`, the loop of a whole
+run of one arm, as a chunk: the per-step law of every controller is the one of
+its ``torque`` method, from :mod:`twolink._kernels.laws`, and an arm's steps
+have the same bits as in :func:`twolink._kernels.sim.run`; results equal the
+numpy reference loop to rounding (tests/test_step_paths.py checks 1e-12).
 
 A controller whose law cannot be compiled but which holds its torque between
 calls (a user's law at its own period, ``UserController.held_torque``) gets
-the steps between those calls from :func:`advance_held`: the same kernel with
-the kind ``HELD_TORQUE``, whose tick applies the held torque.
+the steps between those calls with the kind ``HELD_TORQUE``, whose tick
+applies the held torque.
 
 The kernel stops early, and the reference loop takes the remaining steps,
 
@@ -27,12 +26,6 @@ The kernel stops early, and the reference loop takes the remaining steps,
 * before a step that diverges, with the controller's state from before that
   step's tick, so that the reference redoes the step and raises
   :class:`twolink.SimulationError` itself.
-
-The adapter declines (returns 0) for what it does not cover: batches, the
-dop853 integrator, walls with friction (the reference picks substeps per
-tick from the measured force), controllers without a ``kernel_spec``, or a
-guard that refuses the gains (the reference then raises its ValueError at
-the right tick).
 """
 
 from __future__ import annotations

@@ -49,6 +49,7 @@ numpy.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -166,15 +167,7 @@ class Controller:
         A subclass of a built-in controller runs in numpy, since the compiled law is the built-in
         class's own and the subclass may change it; the reason names the class and what it overrides.
         """
-        own = next((c for c in type(self).__mro__ if "kernel_spec" in vars(c)), Controller)
-        if own is Controller:
-            return f"{type(self).__name__} has no compiled law"
-        if type(self) is own:
-            return ""
-        changed = [name for name in ("torque", "reset", "kernel_spec") if getattr(type(self), name) is not
-                   getattr(own, name)]
-        what = f"overrides {own.__name__}.{changed[0]}" if changed else f"is a subclass of {own.__name__}"
-        return f"{type(self).__name__} {what}; the compiled law is {own.__name__}'s own"
+        return _kernel_reason(type(self))
 
     def _compiled(self, cls) -> bool:
         """Whether the compiled law of ``cls`` is this controller's: True for ``cls`` itself, not a subclass."""
@@ -193,6 +186,20 @@ class Controller:
         tables = build()
         self._tables_cache = (key, tables)
         return tables
+
+
+@functools.lru_cache(maxsize=256)
+def _kernel_reason(cls) -> str:
+    """:meth:`Controller.kernel_reason` of the class ``cls`` (a class's answer never changes: cached,
+    since the lab assigns controllers to its simulator around every step)."""
+    own = next((c for c in cls.__mro__ if "kernel_spec" in vars(c)), Controller)
+    if own is Controller:
+        return f"{cls.__name__} has no compiled law"
+    if cls is own:
+        return ""
+    changed = [name for name in ("torque", "reset", "kernel_spec") if getattr(cls, name) is not getattr(own, name)]
+    what = f"overrides {own.__name__}.{changed[0]}" if changed else f"is a subclass of {own.__name__}"
+    return f"{cls.__name__} {what}; the compiled law is {own.__name__}'s own"
 
 
 class Capabilities(NamedTuple):

@@ -159,6 +159,7 @@ class Simulator:
             raise ValueError(f"env must be a twolink.Env or None, got {type(env).__name__}")
         self.arm = arm
         self.env = env
+        self._caps_seen = {}
         self.controller = controller
         self.torque_limits = torque_limits
         self.fast = fast
@@ -185,10 +186,19 @@ class Simulator:
         self._controller = ctrl
         if ctrl is None:
             self._caps = _PASSIVE
-        else:
-            from ..control.base import capabilities  # (here: a passive run need not import the controllers)
+            return
+        # The lab hands the arm back and forth between two controllers around every step: each one's
+        # capabilities are resolved the first time it is assigned (the few last ones are kept).
+        seen = self._caps_seen.get(id(ctrl))
+        if seen is not None and seen[0] is ctrl:
+            self._caps = seen[1]
+            return
+        from ..control.base import capabilities  # (here: a passive run need not import the controllers)
 
-            self._caps = capabilities(ctrl)
+        if len(self._caps_seen) >= 8:
+            self._caps_seen.clear()
+        self._caps = capabilities(ctrl)
+        self._caps_seen[id(ctrl)] = (ctrl, self._caps)
 
     @property
     def capabilities(self):
