@@ -140,9 +140,11 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
     sat1, sat2 = X[X_SAT1, b] != 0.0, X[X_SAT2, b] != 0.0
     i1, i2 = X[X_I1, b], X[X_I2, b]
     phase = np.int64(X[S_PHASE, b])
-    sub = np.int64(X[S_SUBSTEPS, b])
-    h = dt / sub
     h_tick = dt / sub_tick
+    sub, h = sub_tick, h_tick   # (a whole run starts at a tick: its substeps never change)
+    if chunk:
+        sub = np.int64(X[S_SUBSTEPS, b])
+        h = dt / sub
     ticked = X[S_TICKED, b]
     tfx, tfy = X[S_TICK_FC1, b], X[S_TICK_FC2, b]
     status = DONE
@@ -160,8 +162,9 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
             fcx = -fx
             fcy = -fy
         if tick:
-            sub = sub_tick
-            h = h_tick
+            if chunk:
+                sub = sub_tick
+                h = h_tick
             if kind == PASSIVE:
                 t1 = 0.0
                 t2 = 0.0
@@ -197,10 +200,11 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
         else:
             n1, n2, u1, u2 = integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
         if diverged(n1, n2, u1, u2, qd_limit):
-            t1, t2, sat1, sat2, phase, i1, i2, sub, h = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h
+            if chunk:  # (a whole run is abandoned: nothing to restore, nothing kept live across the step)
+                t1, t2, sat1, sat2, phase, i1, i2, sub, h = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h
             status = DIVERGED
             break
-        if tick:
+        if chunk and tick:
             ticked = 1.0
             tfx = fcx
             tfy = fcy
