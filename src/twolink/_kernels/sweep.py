@@ -83,7 +83,7 @@ def spring_metrics(P, PM, C, R, G, X, out):
     """
     method, n, m, substeps = np.int64(R[R_METHOD]), np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS])
     dt, qd_limit = R[R_DT], R[R_QD_LIMIT]
-    lim1, lim2 = R[R_LIM1], R[R_LIM2]
+    lim = R[R_LIM1:R_LIM2 + 1]   # (read as an array in the tick's loop: as two scalars it ran 7% slower)
     band = G[SG_BAND]
     prefer_wide_vectors()
     B = X.shape[1]
@@ -129,8 +129,8 @@ def spring_metrics(P, PM, C, R, G, X, out):
                 s2, c2 = sincos(q2[i])
                 # The controller sees the model's kinematics and gravity.
                 a1, a2 = spring(PM, s1, c1, s2, c2, w1[i], w2[i], C, i, IMP_K, rx, ry, C[i, IMP_GC] != 0.0)
-                t1[i] = clip(a1, lim1)
-                t2[i] = clip(a2, lim2)
+                t1[i] = clip(a1, lim[0])
+                t2[i] = clip(a2, lim[1])
         for i in range(B):
             peak[i] = max(peak[i], abs(t1[i]), abs(t2[i]))
         if k == n:
