@@ -130,7 +130,8 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
     kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
     n, m, every, sub_tick = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_EVERY]), np.int64(R[R_SUBSTEPS])
     k0, k1, tick0 = np.int64(R[R_K0]), np.int64(R[R_K1]), np.int64(R[R_TICK0])
-    dt, t0, qd_limit, lim1, lim2 = R[R_DT], R[R_T0], R[R_QD_LIMIT], R[R_LIM1], R[R_LIM2]
+    dt, t0, qd_limit = R[R_DT], R[R_T0], R[R_QD_LIMIT]
+    lim = R[R_LIM1:R_LIM2 + 1]   # (read as an array at each tick, as the sweep does: two scalars ran slower)
     rows = Q.shape[0]
     cdt = m * dt
     walls = W.shape[0] > 0
@@ -178,7 +179,7 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
                                                 s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
                 if not chunk:
                     note_events(EV, old_phase, phase, k, n)
-            t1, t2, sat1, sat2 = saturate(t1, t2, lim1, lim2)
+            t1, t2, sat1, sat2 = saturate(t1, t2, lim[0], lim[1])
         if not chunk:
             r = record_row(k, n, every, rows)
             if r >= 0:
