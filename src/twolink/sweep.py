@@ -239,18 +239,20 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     # Fresh writable arrays: a read-only input would compile (and cache) a second signature.
     P = np.array(arm.packed, dtype=float)
     PM = np.array((model if model is not None else arm).packed, dtype=float)
-    q0s = np.empty((m, 2))
-    q0s[:] = q0
-    qd0s = np.zeros((m, 2))
-    lim = np.full(2, np.inf) if torque_limits is None else np.array(torque_limits, dtype=float)
-    rest_a = np.asarray(rest, dtype=float)
-    u = release_direction(rest, start)
-    band = settle_band(rest, start)
-    method = L.METHODS[integrator]
+    lim = (np.inf, np.inf) if torque_limits is None else np.broadcast_to(np.asarray(torque_limits, dtype=float), (2,))
+    R = np.zeros(L.R_SIZE)
+    R[L.R_METHOD], R[L.R_N], R[L.R_M], R[L.R_SUBSTEPS] = L.METHODS[integrator], steps, control_steps, substeps
+    R[L.R_DT], R[L.R_QD_LIMIT], R[L.R_LIM1], R[L.R_LIM2] = dt, QD_LIMIT, lim[0], lim[1]
+    G = np.zeros(L.SG_SIZE)
+    G[L.SG_RX:L.SG_RY + 1] = rest
+    G[L.SG_UX:L.SG_UY + 1] = release_direction(rest, start)
+    G[L.SG_BAND] = settle_band(rest, start)
+    q0s = np.broadcast_to(np.asarray(q0, dtype=float), (m, 2))
     for s in chunk_slices(m, _BLOCK):
-        status, i, row = kern.spring_metrics(P, PM, C[s], q0s[s], qd0s[s], steps, dt, control_steps, substeps,
-                                             method, lim, rest_a, u, band, float(QD_LIMIT), metrics[s],
-                                             state[s])
+        X = np.zeros((L.X_SIZE, s.stop - s.start))   # (the start rate is zero)
+        X[L.X_Q1:L.X_Q2 + 1] = q0s[s].T
+        status, i, row = kern.spring_metrics(P, PM, C[s], R, G, X, metrics[s])
+        state[s] = X[L.X_Q1:L.X_QD2 + 1].T
         if status == 1:
             return metrics, state, (s.start + i, row * dt)
         if status == 2:  # an angle beyond the polynomial sincos' range: rerun this block in numpy
@@ -292,8 +294,8 @@ def _first_diverged(arm, k, b, gravity_compensation, model, q0, rest, start, dt,
 def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integrator, substeps, torque_limits):
     """The reference: one lockstep :class:`~twolink.sim.Simulator` batch feeding a :class:`SpringMeter`.
 
-    Steps exactly as :func:`twolink.simulate` does (same rows, same final
-    command), buffering a few hundred rows between meter updates.
+    Its rows are those of :meth:`twolink.sim.Simulator.rows`, the ones :func:`twolink.simulate`
+    records (the last one taking no step), buffered a few hundred at a time between meter updates.
     """
     from . import _model, sim
 
@@ -307,10 +309,9 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     tau_buf = np.empty((rows, m, 2))
     j = 0
     try:
-        for _ in range(steps):
-            ee_buf[j] = _model.fk(p, stepper.q)
-            stepper.step()
-            tau_buf[j] = stepper.tau
+        for q, _qd, _fc, tau, _sat in stepper.rows(steps):   # the rows simulate() records, one at a time
+            ee_buf[j] = _model.fk(p, q)
+            tau_buf[j] = tau
             j += 1
             if j == rows:
                 meter.update(ee_buf, tau_buf)
@@ -318,9 +319,6 @@ def _numpy_block(arm, ctrl, m, q0, rest, start, steps, dt, control_steps, integr
     except sim.SimulationError as exc:
         return np.full((m, len(METRICS)), np.nan), np.full((m, 4), np.nan), (-1, float(exc.t))
     meter.update(ee_buf[:j], tau_buf[:j])
-    if steps % control_steps == 0:
-        stepper.command()  # the torque commanded at the final state, as simulate() records it
-    meter.update(_model.fk(p, stepper.q)[None], stepper.tau[None])
     res = meter.result(np.arange(steps + 1) * dt)
     metrics = np.stack([res[name] for name in METRICS], axis=-1)
     return metrics, np.concatenate([stepper.q, stepper.qd], axis=-1), None

@@ -1,50 +1,39 @@
-"""Compiled whole-simulation loops for :func:`twolink.simulate`.
+"""Compiled whole-simulation loops for :func:`twolink.simulate`: functions of arrays, returning status codes.
 
 Two loops run a whole simulation inside numba, with no Python object touched
-per step, and :func:`run_simulator`, their adapter, picks one by batch size:
+per step; the adapter :func:`twolink.sim.fast.run_simulator` packs their
+arrays and picks one by batch size:
 
-* :func:`run`, for one arm: time in the loop, the state in registers.
+* :func:`run`, for one arm: time in the loop, the state in registers. It is
+  :func:`twolink._kernels.loop.arm_loop`, the one-arm loop the lab's stepper
+  runs too, over each arm in turn.
 * :func:`run_batch`, for a batch: time outside, arms inside. The state lives
   in structure-of-arrays rows (``X``, named in :mod:`twolink._kernels.layout`)
   and every pass over the arms is straight-line code (the branches on the
   controller tick, the integrator and the walls sit outside it), so LLVM runs
   several arms per SIMD instruction. With time outside, a phase switch that
   is global over the batch (a wall push starts pushing when every arm
-  touches) happens where the reference makes it.
+  touches) happens where the reference makes it. Its rows and events use the
+  rules of :mod:`twolink._kernels.loop` (``record_row``, ``note_events``).
 
-Both reproduce the numpy reference loop of :func:`twolink.simulate` step for
-step (zero-order-hold torque, controller period, substeps, saturation,
-contact forces inside the integrator, the sensed contact force after each
-step, phase events) and agree with it to rounding error; tests/test_kernels.py
-checks that to 1e-12. They give the same bits as each other: an arm's run
-does not depend on the batch it is in, nor on how the batch is cut into
-calls. Each arm's step takes one of two paths, the same in both loops: the
-polynomial ``sincos`` without walls while its angles are within
-``SINCOS_MAX`` (:func:`~twolink._kernels.physics.integrate_free`; in the
-batch loop a SIMD pass over all arms when every arm qualifies), else libm and
-the walls (:func:`~twolink._kernels.physics.integrate`).
-
-The adapter declines (returns None, and the reference runs) for what the
-loops do not cover: the dop853 integrator, walls with friction on a batch
-or with a sparse recording (the reference picks substeps per tick from the
-measured force; a single arm recording every step runs compiled and hands
-over when its peak force outgrew the substeps chosen at the start), controllers
-without a ``kernel_spec`` (kinematic ones, user controllers), and any run
-that diverges, so that the reference raises its own
-:class:`twolink.SimulationError`. Covered:
-
-* no controller (passive arm), with or without walls;
-* :class:`~twolink.control.ComputedTorque`: a quintic plan is evaluated
-  inside the loop, any other plan at every controller tick in numpy first
-  (it depends only on the start state; a batch samples it a segment of the
-  run at a time);
-* :class:`~twolink.control.PDGravity` (step or quintic reference);
-* :class:`~twolink.control.Impedance` starting in its spring phase, scalar
-  or matrix and per-batch gains;
-* :class:`~twolink.control.WallPush`, its phase switches global over a batch.
+Both take ``(P, PM, W, C, REF, PL, R, X, EV, rec)``: the arm, the controller's
+model, the walls, the controller's tables, the settings ``R``, the state
+``X``, the events and the record (layouts in :mod:`twolink._kernels.layout`).
+Both reproduce the numpy reference loop of :class:`twolink.sim.Simulator`
+step for step (zero-order-hold torque, controller period, substeps,
+saturation, contact forces inside the integrator, the sensed contact force
+after each step, phase events) and agree with it to rounding error;
+tests/test_kernels.py checks that to 1e-12. They give the same bits as each
+other: an arm's run does not depend on the batch it is in, nor on how the
+batch is cut into calls. Each arm's step takes one of two paths, the same in
+both loops: the polynomial ``sincos`` without walls while its angles are
+within ``SINCOS_MAX`` (:func:`~twolink._kernels.physics.integrate_free`; in
+the batch loop a SIMD pass over all arms when every arm qualifies), else libm
+and the walls (:func:`~twolink._kernels.physics.integrate`).
 
 Both loops record only the rows the caller keeps (``every``): every step,
-every K-th step and the last, or the last alone.
+every K-th step and the last, or the last alone. What they cover, and what
+the adapter declines, is listed in :mod:`twolink.sim.fast`.
 
 The controller laws are those of :mod:`twolink._kernels.laws` and the
 physics that of :mod:`twolink._kernels.physics`, shared with the lab's
@@ -56,22 +45,31 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..env import wall_table
-from ..guard import QD_LIMIT
-from ..result import record_rows
 from . import JIT_OPTIONS
 from ._math import in_range, prefer_wide_vectors, sincos
 from .laws import computed_torque, control, quintic_at, reference, saturate, spring_to, wall_touching
 from .layout import (
     BLOCK,
     COMPUTED_TORQUE,
+    DIVERGED,
     EV_FINAL_PHASE,
-    EV_SIZE,
     IMPEDANCE,
-    METHODS,
     PASSIVE,
-    PHASES,
     PL_SIZE,
+    R_DT,
+    R_EVERY,
+    R_K0,
+    R_K1,
+    R_KIND,
+    R_LIM1,
+    R_LIM2,
+    R_M,
+    R_METHOD,
+    R_N,
+    R_QD_LIMIT,
+    R_SUBSTEPS,
+    R_T0,
+    R_TICK0,
     RK4,
     SC_C1,
     SC_C2,
@@ -97,6 +95,7 @@ from .layout import (
     X_TAU1,
     X_TAU2,
 )
+from .loop import arm_loop, note_events, record_row
 from .physics import (
     accel_at,
     accel_free,
@@ -115,94 +114,31 @@ from .physics import (
 _OPT = JIT_OPTIONS
 
 
-@nb.njit(inline="always", **_OPT)
-def record_row(k, n, every, rows):
-    """The row of step ``k`` in a record of ``rows`` rows that keeps every ``every``-th step and the last
-    (``every = 0``: the last alone), or -1 if the step is not kept. :func:`twolink.result.kept_steps` in numba."""
-    if every > 0 and k % every == 0:
-        return k // every
-    if k == n:
-        return rows - 1
-    return -1
-
-
 @nb.njit(**_OPT)
-def run(P, PM, W, kind, C, REF, PL, PH0, I0, q0, qd0, n, dt, m, substeps, method, lim, t0, qd_limit, every, Q, QD,
-        TAU, FC, SAT, EV):
-    """Simulate every arm of the batch, arm by arm; returns 0, or 1 if a run diverged.
+def run(P, PM, W, C, REF, PL, R, X, EV, rec):
+    """Simulate every arm of the batch, arm by arm, in :func:`~twolink._kernels.loop.arm_loop`; returns 0, or 1
+    if a run diverged.
 
-    Parameters (all trusted)
-    ------------------------
+    Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
+    ---------------------------------------------------------------------
     P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
     W : (n_walls, W_SIZE) wall table.
-    kind : controller kind; C : (B, nc) per-arm controller constants (layouts in :mod:`twolink._kernels.layout`).
+    C : (B, nc) per-arm controller constants of the kind ``R[R_KIND]``.
     REF : (n_ticks, B, 6) reference q_d, qd_d, qdd_d per controller tick, used when ``PL`` has no rows;
         PL : (B, PL_SIZE) the quintic plans (see :func:`~twolink._kernels.laws.reference`).
-    PH0 : (B,) int64 start phase code; I0 : (B, 2) start integral terms.
-    q0, qd0 : (B, 2) start state (rad, rad/s).
-    n, dt, m, substeps, method : steps, step (s), controller period in steps, substeps, integrator.
-    lim : (2,) torque limits (inf for none).
-    t0 : start time (s).
-    qd_limit : joint rate beyond which a run counts as diverged (rad/s).
-    every : the rows kept (see :func:`record_row`).
-    Q, QD, TAU, FC : (rows, B, 2) outputs; SAT (rows, B, 2) bool.
+    R : (R_SIZE,) the settings: kind, integrator, steps ``n``, period ``m`` in steps, substeps, the rows
+        kept (``every``, see :func:`~twolink._kernels.loop.record_row`), ``R_K0 = 0``, ``R_K1 = n + 1``,
+        step (s), start time (s), divergence limit, torque limits.
+    X : (S_SIZE, B) the start state (q, qd, integral terms, phase), in; the final state, out.
     EV : (EV_SIZE,) int64 out: ``EV[p - 1]`` the step index of the switch into phase ``p`` = 1, 2 (-1 if
         none; as in the reference, a switch at the last row is not an event), ``EV[EV_FINAL_PHASE]`` the
         last arm's final phase.
+    rec : (Q, QD, TAU, FC, SAT), each (rows, B, 2) (SAT bool): the record, out.
     """
-    B = q0.shape[0]
-    rows = Q.shape[0]
-    h = dt / substeps
-    cdt = m * dt
-    no_walls = W.shape[0] == 0
-    for b in range(B):
-        q1, q2 = q0[b, 0], q0[b, 1]
-        w1, w2 = qd0[b, 0], qd0[b, 1]
-        t1 = 0.0
-        t2 = 0.0
-        sat1 = False
-        sat2 = False
-        integ1 = I0[b, 0]
-        integ2 = I0[b, 1]
-        phase = PH0[b]
-        for k in range(n + 1):
-            # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
-            s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
-            fcx = -fx
-            fcy = -fy
-            if k % m == 0:
-                if kind != PASSIVE:  # (the check keeps the law's tables, and their refcounts, off this path)
-                    touching = kind == WALL_PUSH and wall_touching(C, b, fcx, fcy)
-                    t1, t2, new_phase, integ1, integ2 = control(kind, reference, PM, C, REF, PL, k // m, b,
-                                                                t0 + k * dt, q1, q2, w1, w2, s1, c1, s2, c2, fcx,
-                                                                fcy, phase, integ1, integ2, cdt, touching)
-                    if k < n:
-                        for p in range(phase + 1, new_phase + 1):
-                            EV[p - 1] = k
-                    phase = new_phase
-                t1, t2, sat1, sat2 = saturate(t1, t2, lim[0], lim[1])
-            r = record_row(k, n, every, rows)
-            if r >= 0:
-                Q[r, b, 0] = q1
-                Q[r, b, 1] = q2
-                QD[r, b, 0] = w1
-                QD[r, b, 1] = w2
-                FC[r, b, 0] = fcx
-                FC[r, b, 1] = fcy
-                TAU[r, b, 0] = t1
-                TAU[r, b, 1] = t2
-                SAT[r, b, 0] = sat1
-                SAT[r, b, 1] = sat2
-            if k == n:
-                break
-            a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-            if no_walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
-                q1, q2, w1, w2 = integrate_free(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
-            else:
-                q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a1, b1)
-            if diverged(q1, q2, w1, w2, qd_limit):
-                return 1
-        EV[EV_FINAL_PHASE] = phase
+    for b in range(X.shape[1]):
+        status, _done = arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, False)
+        if status == DIVERGED:
+            return 1
     return 0
 
 
@@ -330,8 +266,7 @@ def scalar_pass(P, W, method, substeps, h, x, nb):
 
 
 @nb.njit(**_OPT)
-def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, method, lim, t0, qd_limit, every, X,
-              EV, Q, QD, TAU, FC, SAT):
+def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
     """Rows ``k0 <= k < k1`` of a batch run (``k1 <= n + 1``), each followed by its step if ``k < n``.
 
     Time is the outer loop; inside it the passes run over blocks of ``BLOCK`` arms held in a work
@@ -339,18 +274,20 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
     (the caller does that to sample a plan or report progress segment by segment). Returns
     ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the step after row ``k``.
 
-    Parameters (all trusted)
-    ------------------------
-    P, PM, W, kind, dt, m, substeps, method, lim, t0, qd_limit, every : as for :func:`run`.
-    C, PL : as for :func:`run`.
-    REF : (ticks, B, 6) the sampled plan from tick ``tick0`` on (when ``PL`` has no rows).
-    n : the run's steps (the last row, ``k = n``, takes no step).
+    Parameters (all trusted): as for :func:`run`, with
+    -----------------------------------------------------
+    R : also ``R[R_K0]``, ``R[R_K1]``: this call's rows, and ``R[R_TICK0]``: the controller tick
+        of ``REF``'s first row (when ``PL`` has no rows, ``REF`` samples the plan from there on).
     X : (X_SIZE, B) the state, in and out (``X_`` rows: q, qd, latched torque, sensed contact force,
         saturation 0/1, integral terms).
     EV : (EV_SIZE,) int64, in and out: the events as in :func:`run`; ``EV[EV_FINAL_PHASE]`` the phase
         (the same for every arm: all of the reference's switches are global).
-    Q, QD, TAU, FC, SAT : (rows, B, 2) the record, as in :func:`run`.
     """
+    Q, QD, TAU, FC, SAT = rec
+    kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
+    n, m, substeps, every = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS]), np.int64(R[R_EVERY])
+    k0, k1, tick0 = np.int64(R[R_K0]), np.int64(R[R_K1]), np.int64(R[R_TICK0])
+    dt, t0, qd_limit = R[R_DT], R[R_T0], R[R_QD_LIMIT]
     prefer_wide_vectors()
     B = X.shape[1]
     rows = Q.shape[0]
@@ -377,7 +314,7 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
                 PLB[blk, col, :nb] = PL[b0:b0 + nb, col]
     free = np.zeros(nblk, dtype=np.bool_)
     Pt, PMt = params_tuple(P), params_tuple(PM)  # (tuples: no reference counts in the passes)
-    lim1, lim2 = lim[0], lim[1]
+    lim1, lim2 = R[R_LIM1], R[R_LIM2]
     h = dt / substeps
     cdt = m * dt
     walls = W.shape[0] > 0
@@ -430,9 +367,7 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
                         law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0)
                 latched = kind == PASSIVE
                 new_phase = np.int64(WK[g_lo, SC_PHASE, 0])
-                if k < n:
-                    for p in range(phase + 1, new_phase + 1):
-                        EV[p - 1] = k
+                note_events(EV, phase, new_phase, k, n)
                 phase = new_phase
             r = record_row(k, n, every, rows)
             if r >= 0:
@@ -476,145 +411,3 @@ def run_batch(P, PM, W, kind, C, REF, tick0, PL, k0, k1, n, dt, m, substeps, met
             X[r, b0:b0 + nb] = WK[blk, r, :nb]
     EV[EV_FINAL_PHASE] = phase
     return status, k
-
-
-# -------------------------------------------------------------- adapter
-_NO_CONSTANTS = np.zeros((1, 1))
-_NO_REF = np.zeros((1, 1, 6))
-REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
-
-
-def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
-    """Plan position, rate and acceleration at the controller ticks of steps ``k_lo <= k < k_hi``,
-    shape (n_ticks, B, 6)."""
-    k = np.arange(-(-k_lo // m) * m, k_hi, m)
-    t = t0 + k * dt
-    pos, vel, acc = plan.eval(t.reshape((-1,) + (1,) * len(bshape)))
-    full = (len(k),) + bshape + (2,)
-    ref = np.concatenate([np.broadcast_to(pos, full), np.broadcast_to(vel, full), np.broadcast_to(acc, full)],
-                         axis=-1)
-    return np.ascontiguousarray(ref.reshape(len(k), -1, 6))
-
-
-def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, segment=None):
-    """Run ``n`` steps of a freshly reset :class:`~twolink.sim.Simulator` in :func:`run` or :func:`run_batch`.
-
-    Returns the dict of time-first arrays :func:`twolink.simulate` records
-    (``q, qd, tau, f_contact, saturated`` of shape ``(rows, ..., 2)`` for the
-    steps :func:`twolink.result.kept_steps` keeps, and ``substeps`` and
-    ``events``), or None to decline. The simulator itself is not advanced;
-    the controller's phase is set to where the run ended.
-
-    Parameters
-    ----------
-    every : int
-        Keep every ``every``-th step and the last (1: all; 0: the last alone).
-    callback : callable, optional
-        ``callback(steps_done, n)`` after each segment of a batch run (about 1% of the run).
-    batch_loop : bool, optional
-        Force :func:`run_batch` (True) or :func:`run` (False); by default a batch of more than one
-        arm takes :func:`run_batch` and a single arm :func:`run` (the same bits either way).
-    segment : int, optional
-        Steps per :func:`run_batch` call (default: the whole run, or less to sample a non-quintic
-        plan or to report progress); the bits do not depend on it.
-    """
-    method = METHODS.get(sim.integrator)
-    if method is None:
-        return None
-    rough = sim.env is not None and bool(sim.env.walls) and sim.env.friction > 0.0
-    ctrl = sim.controller
-    bshape = sim.q.shape[:-1]
-    B = int(np.prod(bshape)) if bshape else 1
-    if ctrl is None:
-        kind, C, PL, phase, integ = PASSIVE, _NO_CONSTANTS, None, 0, np.zeros((B, 2))
-        model = sim.arm
-    else:
-        spec = getattr(ctrl, "kernel_spec", lambda _shape: None)(bshape)
-        if spec is None:
-            return None
-        kind, C, PL = spec.kind, spec.C, spec.PL
-        if kind == IMPEDANCE and spec.phase != SPRING:
-            return None  # the impedance move's release stays in numpy
-        phase = spec.phase
-        integ = spec.integral
-        model = sim.arm if ctrl.model is None else ctrl.model
-    if B == 0:
-        return None
-    t0 = float(sim.t)
-    dt, m = float(sim.dt), int(sim.control_steps)
-    plan = getattr(ctrl, "plan", None) if kind != PASSIVE else None
-    sampled = PL is None and plan is not None
-    if PL is None:
-        PL = np.zeros((0, PL_SIZE))
-    lim = sim.torque_limits
-    lim = np.full(2, np.inf) if lim is None else np.broadcast_to(np.asarray(lim, dtype=float), (2,)).copy()
-    substeps = sim.contact_substeps()
-    W = wall_table(sim.arm, sim.env)
-    rows = record_rows(n, every)
-    shape = (rows, B, 2)
-    Q, QD, TAU, FC = (np.empty(shape) for _ in range(4))
-    SAT = np.zeros(shape, dtype=np.bool_)
-    EV = np.full(EV_SIZE, -1, dtype=np.int64)
-    integ = np.ascontiguousarray(np.broadcast_to(np.asarray(integ, dtype=float), (B, 2)))
-    q0 = np.ascontiguousarray(sim.q.reshape(B, 2))
-    qd0 = np.ascontiguousarray(sim.qd.reshape(B, 2))
-    if sampled:
-        ref_bytes = (n // m + 1) * B * 48
-    if batch_loop is None:
-        batch_loop = B > 1 or (sampled and ref_bytes > REF_BYTES)
-    if rough and (batch_loop or every != 1):
-        return None  # the check of the substeps below needs every step's force of one arm
-    if not batch_loop:
-        REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
-        status = run(sim.arm.packed, model.packed, W, kind, C, REF, PL, np.full(B, phase, dtype=np.int64), integ, q0,
-                     qd0, n, dt, m, int(substeps), method, lim, t0, float(QD_LIMIT), int(every), Q, QD, TAU, FC,
-                     SAT, EV)
-        if callback is not None and status == 0:
-            callback(n, n)
-    else:
-        X = np.zeros((X_SIZE, B))
-        X[X_Q1], X[X_Q2] = q0[:, 0], q0[:, 1]
-        X[X_QD1], X[X_QD2] = qd0[:, 0], qd0[:, 1]
-        X[X_FC1:X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
-        X[X_I1], X[X_I2] = integ[:, 0], integ[:, 1]
-        EV[EV_FINAL_PHASE] = phase
-        if segment is None:
-            segment = n + 1
-            if sampled:
-                segment = max(m, REF_BYTES // (B * 48) * m)
-            if callback is not None:
-                segment = min(segment, max(1, n // 100))
-        k0, status, done = 0, 0, 0
-        while k0 <= n and status == 0:
-            k1 = min(n + 1, k0 + int(segment))
-            REF = _plan_samples(plan, k0, k1, m, dt, t0, bshape) if sampled else _NO_REF
-            status, _k = run_batch(sim.arm.packed, model.packed, W, kind, C, REF, -(-k0 // m), PL, k0, k1, n, dt, m,
-                                   int(substeps), method, lim, t0, float(QD_LIMIT), int(every), X, EV, Q, QD,
-                                   TAU, FC, SAT)
-            k0 = k1
-            if callback is not None and status == 0 and min(k1, n) > done:
-                done = min(k1, n)   # (the last row, k = n, takes no step: no second report of n)
-                callback(done, n)
-    if status != 0:
-        return None  # diverged: let the reference run raise SimulationError
-    if rough and n > 0:
-        # The substeps were chosen at the start, from the controller's force bound; if the contact force went
-        # past what they resolve, the reference run (which re-chooses them at every tick) decides instead.
-        flat = FC.reshape(-1, 2)
-        peak = flat[np.argmax(np.einsum("ij,ij->i", flat, flat))]
-        try:   # (the guard counts twice the force it is given, a margin for the next tick: give it half the peak)
-            if sim.contact_substeps(0.5 * peak) > substeps:
-                return None
-        except ValueError:
-            return None
-    out_shape = (rows,) + bshape + (2,)
-    events = []
-    if ctrl is not None:
-        names = PHASES[kind]
-        for p in range(1, len(names)):
-            if EV[p - 1] >= 0:
-                events.append((t0 + (EV[p - 1] + 1) * dt, names[p]))
-        ctrl.kernel_update(int(EV[EV_FINAL_PHASE]), None, False)
-    return {"q": Q.reshape(out_shape), "qd": QD.reshape(out_shape), "tau": TAU.reshape(out_shape),
-            "f_contact": FC.reshape(out_shape), "saturated": SAT.reshape(out_shape),
-            "substeps": int(substeps), "events": events}
