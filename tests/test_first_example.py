@@ -64,8 +64,14 @@ def test_simulate_custom_warns_at_a_4ms_hold(my_pd, capsys):
     out, err = capsys.readouterr()
     data = json.loads(out)
     assert "kd T \u03bb = 2.4 > 2 at the 4 ms hold: lower kd or shorten the period" in err
-    shown = next(line for line in PAGE.read_text(encoding="utf-8").splitlines() if line.startswith("twolink: warn"))
-    assert err.strip() == shown                                       # the page shows it as it is
+    lines = PAGE.read_text(encoding="utf-8").splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("twolink: warn"))
+    folded = [lines[first]]
+    for line in lines[first + 1:]:      # the page folds the line to fit its column; a shell shows one line
+        if not line.startswith("    "):
+            break
+        folded.append(line.strip())
+    assert err.strip() == " ".join(folded)                            # the page shows it as it is
     assert data["loop"]["unstable"] and data["loop"]["at"] == "target"
     assert data["peak_torque"] > 1000.0                               # and it is: the arm whirls
     assert main(argv) == 0

@@ -44,7 +44,7 @@ def public_name(module: str, qualname: str) -> str:
 
 
 class Recorder:
-    """The twolink functions the student's code calls between :meth:`start` and :meth:`stop`.
+    """The twolink functions the student's code calls between ``start`` and ``stop``.
 
     Everything the record depends on (``sys.setprofile``, ``sys.getprofile``,
     ``threading.setprofile``, the list it writes to) is captured when the recorder is made,
