@@ -123,6 +123,13 @@ def test_a_window_lengthens_the_hold_of_a_slow_law_and_checks_the_loop_there(my_
         assert any("calls it every 5 ms" in text for _, text in lab.ctx.messages)
         user.cost = 1.0e-3                                   # a little faster: no flicker back to 4 ms
         assert lab.watcher.pace() == pytest.approx(5e-3)
+        user.cost = 2.6e-4                                   # fits 2 ms, but twice it would not fit 1 ms
+        assert lab.watcher.pace() == pytest.approx(3e-3)     # shortened only as far as twice the cost allows
+        seen = []
+        for cost in (2.1e-4, 2.6e-4, 1.6e-4, 2.6e-4, 2.4e-4):  # a cost wandering across 0.25 ms: no flicker
+            user.cost = cost
+            seen.append(round(lab.watcher.pace() * 1e3, 9))
+        assert seen == [2.0, 2.0, 2.0, 2.0, 2.0]              # 2 ms throughout, where 1-2-1-2-1 flickered
         user.cost = 80e-6
         assert lab.watcher.pace() == pytest.approx(1e-3)
         assert user.hold_period(1e-3) == pytest.approx(1e-3)

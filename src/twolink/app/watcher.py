@@ -115,13 +115,16 @@ class UserCodeWatcher:
         if user is None or user.cost is None or user.period is None:
             return None
         dt = max(self.ctx.dt, LAB_PERIOD)
-        want = min(choose_period(user.cost, dt), MAX_HOLD)
         now = user.period
-        # Longer at once; shorter only at half or less, so that a cost near a step does not flicker.
-        if want > now + 1e-12 or want <= now / 2.0 + 1e-12:
+        # Longer at once; shorter only where twice the cost would fit, so that a cost near a step does not
+        # flicker between two holds (a law whose cost wanders by 2x stays where it is).
+        want = min(choose_period(user.cost, dt), MAX_HOLD)
+        if want <= now + 1e-12:
+            want = max(want, min(choose_period(2.0 * user.cost, dt), MAX_HOLD))
+            want = min(want, now)
+        if abs(want - now) > 1e-12:
             user.period = want
-            if abs(want - now) > 1e-12:
-                rate = "every physics step" if want <= dt + 1e-12 else f"every {want * 1e3:.3g} ms"
-                self.ctx.message(f"your law takes {user.cost * 1e3:.2g} ms a call: the lab calls it {rate} "
-                                 "and holds its torque in between")
+            rate = "every physics step" if want <= dt + 1e-12 else f"every {want * 1e3:.3g} ms"
+            self.ctx.message(f"your law takes {user.cost * 1e3:.2g} ms a call: the lab calls it {rate} "
+                             "and holds its torque in between")
         return user.period
