@@ -1,0 +1,79 @@
+// The port against the Python package's golden vectors (golden.json, written by golden.py).
+// Run: node --test src/twolink/web/
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import * as T from './twolink.js';
+
+const golden = JSON.parse(readFileSync(new URL('./golden.json', import.meta.url), 'utf8'));
+
+/** Largest |a - b| / max(|b|, floor) over nested arrays. */
+function relErr(a, b, floor) {
+  if (Array.isArray(b)) return Math.max(...b.map((bi, i) => relErr(a[i], bi, floor)));
+  if (typeof a !== 'number' || !Number.isFinite(a)) return Infinity;
+  return Math.abs(a - b) / Math.max(Math.abs(b), floor);
+}
+
+function close(name, a, b, rtol, floor = 1.0) {
+  const e = relErr(a, b, floor);
+  assert.ok(e <= rtol, `${name}: relative error ${e} > ${rtol}\n  js ${JSON.stringify(a)}\n  py ${JSON.stringify(b)}`);
+  return e;
+}
+
+test('model functions agree with the Python package to 1e-12 relative', () => {
+  let worst = 0;
+  for (const c of golden.model) {
+    const arm = new T.Arm(c.arm);
+    const checks = [
+      ['fk', arm.fk(c.q), c.fk],
+      ['elbow', arm.elbow(c.q), c.elbow],
+      ['jacobian', arm.jacobian(c.q), c.jacobian],
+      ['massMatrix', arm.massMatrix(c.q), c.mass_matrix],
+      ['gravity', arm.gravity(c.q), c.gravity],
+      ['coriolis', arm.coriolis(c.q, c.qd), c.coriolis],
+      ['forwardDynamics', arm.forwardDynamics(c.q, c.qd, c.tau), c.forward_dynamics],
+      ['forwardDynamics f_ext', arm.forwardDynamics(c.q, c.qd, c.tau, c.f_ext), c.forward_dynamics_f],
+      ['inverseDynamics f_ext', arm.inverseDynamics(c.q, c.qd, c.qdd_in, c.f_ext), c.inverse_dynamics_f],
+      ['energy', arm.energy(c.q, c.qd), c.energy],
+      ['ik down', arm.ik(c.target, 'down'), c.ik_down],
+      ['ik up', arm.ik(c.target, 'up'), c.ik_up],
+      ['ikNear', arm.ikNear(c.target, c.q), c.ik_near],
+    ];
+    // Relative to the size of each quantity (a component that cancels to ~0 is compared to its siblings).
+    for (const [name, js, py] of checks) {
+      const scale = Math.max(1e-300, ...py.flat().map(Math.abs));
+      worst = Math.max(worst, close(name, js, py, 1e-12, scale));
+    }
+  }
+  console.log(`model: worst relative error ${worst.toExponential(2)} over ${golden.model.length} arms`);
+});
+
+function controller(kind, opts) {
+  if (kind === null) return null;
+  const o = { ...opts };
+  if (o.model) o.model = new T.Arm(o.model);
+  return new T[kind](o);
+}
+
+for (const run of golden.runs) {
+  test(`10 s run "${run.name}" agrees with the Python reference loop to 1e-9`, () => {
+    const arm = new T.Arm(run.arm);
+    const env = run.walls ? new T.Env({ walls: run.walls }) : null;
+    const res = T.simulate(arm, controller(run.controller, run.options), {
+      q0: run.q0, qd0: run.qd0, duration: run.duration, dt: run.dt, env, torqueLimits: run.torque_limits,
+    });
+    const pick = (xs) => run.t.map((_, i) => xs[i * run.every]);
+    close('t', Array.from(pick(res.t)), run.t, 1e-12);
+    const eq = close('q', pick(res.q), run.q, 1e-9);
+    const eqd = close('qd', pick(res.qd), run.qd, 1e-9);
+    const etau = close('tau', pick(res.tau), run.tau, 1e-9);
+    close('fContact', pick(res.fContact), run.f_contact, 1e-9);
+    console.log(`${run.name}: q ${eq.toExponential(1)}, qd ${eqd.toExponential(1)}, tau ${etau.toExponential(1)}`);
+  });
+}
+
+test('wall run uses the substeps the Python guard chose', () => {
+  const run = golden.runs.find((r) => r.walls);
+  const arm = new T.Arm(run.arm);
+  assert.equal(T.contactSubsteps(arm, new T.Env({ walls: run.walls }), run.dt), run.substeps);
+});
