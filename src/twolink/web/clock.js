@@ -4,7 +4,7 @@
 
 export class FixedClock {
   /** @param {number} dt physics step (s) @param {number} maxFrame largest real time (s) one frame may consume */
-  constructor(dt = 1e-3, maxFrame = 0.1) {
+  constructor(dt = 1e-3, maxFrame = 0.25) {
     this.dt = dt;
     this.maxFrame = maxFrame;
     this.acc = 0;

@@ -45,8 +45,8 @@ test('bad parameters raise RangeError naming them', () => {
 });
 
 test('the fixed-step clock: simulated time follows real time at any frame rate, clamped after a stall', () => {
-  for (const fps of [30, 60, 144, 7]) {
-    const clock = new FixedClock(1e-3, 0.1);
+  for (const fps of [30, 60, 144, 5]) {
+    const clock = new FixedClock(1e-3, 0.25);
     let steps = 0;
     clock.start(0);
     for (let frame = 1; frame <= 2 * fps; frame++) steps += clock.advance((frame * 1000) / fps);
