@@ -376,3 +376,55 @@ export class WallPush extends Controller {
     return [jtf[0] + G[0], jtf[1] + G[1]];
   }
 }
+
+/**
+ * Task 1 without dynamics: steps equal joint increments to the IK goal, one every step_time seconds
+ * (twolink.control.KinematicFollower). Kinematic: the simulator calls advance() instead of integrating.
+ */
+export class KinematicFollower extends Controller {
+  /** @param {{target?: Vec2, steps?: number, step_time?: number, q_goal?: Vec2}} [opts] */
+  constructor({ target = null, steps = 50, step_time = 0.02, q_goal = null } = {}) {
+    super(null);
+    if (!Number.isInteger(steps) || steps < 1) throw new RangeError(`steps must be an integer >= 1, got ${steps}`);
+    this.kinematic = true;
+    this.steps = steps;
+    this.step_time = positive('step_time', step_time);
+    this.target = target ? vec(target) : null;
+    this.qGoalGiven = q_goal ? vec(q_goal) : null;
+    this.phase = 'hold';
+  }
+
+  reset(arm, t, q) { this._plan(arm, t, q); }
+
+  setTarget(arm, target, t, q) {
+    this.target = vec(target);
+    this.qGoalGiven = null;
+    this._plan(arm, t, q);
+  }
+
+  _plan(arm, t, q) {
+    if (this.qGoalGiven) this.qGoal = [...this.qGoalGiven];
+    else if (this.target) this.qGoal = goalFromTarget(arm, this.target, q)[1];
+    else this.qGoal = [q[0], q[1]];
+    this.reached = arm.fk(this.qGoal);
+    this.qStart = [q[0], q[1]];
+    this.tStart = t;
+    this.phase = this.qGoal[0] !== q[0] || this.qGoal[1] !== q[1] ? 'move' : 'hold';
+  }
+
+  /** (q, qd) at t + dt. */
+  advance(arm, t, q, qd, dt) {
+    let k = Math.floor((t + dt - this.tStart) / this.step_time + 1e-9);
+    k = Math.min(Math.max(k, 0), this.steps);
+    const delta = [this.qGoal[0] - this.qStart[0], this.qGoal[1] - this.qStart[1]];
+    if (k >= this.steps) {
+      this.phase = 'hold';
+      return [[...this.qGoal], [0, 0]];
+    }
+    const T = this.steps * this.step_time;
+    return [[this.qStart[0] + delta[0] * (k / this.steps), this.qStart[1] + delta[1] * (k / this.steps)],
+      [delta[0] / T, delta[1] / T]];
+  }
+
+  torque() { return [0, 0]; }
+}

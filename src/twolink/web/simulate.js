@@ -75,12 +75,18 @@ export class Simulator {
 
   /** Advance n physics steps of dt; throws Error when the state diverges. */
   step(n = 1) {
+    const ctrl = this.controller;
     for (let i = 0; i < n; i++) {
-      this.substeps = this.fixedSubsteps ?? contactSubsteps(this.arm, this.env, this.dt);
-      this.command();
       let q = this.q, qd = this.qd;
-      const h = this.dt / this.substeps;
-      for (let s = 0; s < this.substeps; s++) [q, qd] = rk4(this.arm, this.env, q, qd, this.tau, h);
+      if (ctrl && ctrl.kinematic) {
+        this.tau = [0, 0];
+        [q, qd] = ctrl.advance(this.arm, this.t, q, qd, this.dt);
+      } else {
+        this.substeps = this.fixedSubsteps ?? contactSubsteps(this.arm, this.env, this.dt);
+        this.command();
+        const h = this.dt / this.substeps;
+        for (let s = 0; s < this.substeps; s++) [q, qd] = rk4(this.arm, this.env, q, qd, this.tau, h);
+      }
       this.k += 1;
       if (!(Number.isFinite(q[0]) && Number.isFinite(q[1]) && Math.abs(qd[0]) <= QD_LIMIT && Math.abs(qd[1]) <= QD_LIMIT)) {
         throw new Error(`the simulation diverged at t = ${this.t.toPrecision(6)} s; lower dt, the gains or the stiffness`);
@@ -126,7 +132,7 @@ export function simulate(arm, controller, { q0 = [0, 0], qd0 = [0, 0], duration 
   }
   t[n] = n * dt;
   q.push(sim.q); qd.push(sim.qd); fContact.push(sim.fContact);
-  sim.command();
+  if (!(controller && controller.kinematic)) sim.command();
   tau.push(sim.tau);
   phase.push(controller ? controller.phase : 'passive');
   return { t, q, qd, tau, fContact, phase };

@@ -3,7 +3,7 @@ export { Arm, wrapAngle, nearestBranch } from './model.js';
 export { Wall, Env, contactForce } from './env.js';
 export { rk4, contactSubsteps } from './integrator.js';
 export { Quintic, quintic } from './trajectory.js';
-export { Controller, ComputedTorque, PDGravity, Impedance, WallPush, goalFromTarget } from './controllers.js';
+export { Controller, ComputedTorque, PDGravity, Impedance, WallPush, KinematicFollower, goalFromTarget } from './controllers.js';
 export { Simulator, simulate } from './simulate.js';
 export { FixedClock } from './clock.js';
 export { JointLimits, boundaryCurves, reachableInLimits } from './workspace.js';

@@ -1,0 +1,66 @@
+"""The browser port's golden vectors: fresh from the package, and the JavaScript checks against them.
+
+``src/twolink/web/golden.json`` is written by ``src/twolink/web/golden.py``; the port is held to it by
+``node --test src/twolink/web/``. The first test fails when the committed file no longer matches what
+the package computes (the equations or a controller changed: run the script again and commit the
+file). The second runs the JavaScript tests when Node is installed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+WEB = Path(__file__).resolve().parents[1] / "src" / "twolink" / "web"
+
+
+def _golden_module():
+    spec = importlib.util.spec_from_file_location("twolink_web_golden", WEB / "golden.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _compare(path, fresh, committed):
+    """Every number equal to 1e-13 relative (float formatting may differ), every other value equal."""
+    if isinstance(fresh, dict):
+        assert isinstance(committed, dict) and fresh.keys() == committed.keys(), f"{path}: keys differ"
+        for k in fresh:
+            _compare(f"{path}.{k}", fresh[k], committed[k])
+    elif isinstance(fresh, list) and fresh and all(isinstance(x, (int, float)) for x in np.ravel(fresh)):
+        a, b = np.asarray(fresh, dtype=float), np.asarray(committed, dtype=float)
+        assert a.shape == b.shape, f"{path}: shape {a.shape} != {b.shape}"
+        np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13, err_msg=path)
+    elif isinstance(fresh, list):
+        assert isinstance(committed, list) and len(fresh) == len(committed), f"{path}: lengths differ"
+        for i, (x, y) in enumerate(zip(fresh, committed)):
+            _compare(f"{path}[{i}]", x, y)
+    else:
+        assert fresh == committed, f"{path}: {fresh!r} != {committed!r}"
+
+
+def test_committed_golden_vectors_are_current():
+    fresh = json.loads(json.dumps(_golden_module().build()))
+    committed = json.loads((WEB / "golden.json").read_text())
+    try:
+        _compare("golden", fresh, committed)
+    except AssertionError as exc:
+        raise AssertionError(f"src/twolink/web/golden.json is stale: run `python src/twolink/web/golden.py` and "
+                             f"commit it ({exc})") from None
+    assert len(committed["runs"]) >= 8 and len(committed["model"]) >= 20
+    assert (WEB / "golden.json").stat().st_size < 1_000_000
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="node is not on PATH: the JavaScript port's tests need it")
+def test_node_port_tests_pass():
+    out = subprocess.run(["node", "--test", str(WEB)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-2000:]
+    assert "# fail 0" in out.stdout and "# pass " in out.stdout
+    passed = int(out.stdout.split("# pass ")[1].split()[0])
+    assert passed >= 10, out.stdout[-2000:]   # the golden-vector tests were found and ran
