@@ -64,3 +64,40 @@ def test_node_port_tests_pass():
     assert "# fail 0" in out.stdout and "# pass " in out.stdout
     passed = int(out.stdout.split("# pass ")[1].split()[0])
     assert passed >= 10, out.stdout[-2000:]   # the golden-vector tests were found and ran
+
+
+def test_twolink_web_serves_the_page_on_localhost():
+    """`twolink web --no-browser` serves index.html and the modules (with a JavaScript type) on 127.0.0.1."""
+    import os
+    import sys
+    import urllib.request
+
+    env = {**os.environ, "PYTHONPATH": str(WEB.parents[1])}
+    proc = subprocess.Popen([sys.executable, "-m", "twolink", "web", "--no-browser"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line, line + proc.stderr.read()
+        url = line.split("at ", 1)[1].split()[0]
+        with urllib.request.urlopen(url + "index.html", timeout=10) as r:
+            page = r.read().decode()
+        assert '<script type="module" src="app.js">' in page and "twolink web" in page
+        for name in ("app.js", "twolink.js", "model.js"):
+            with urllib.request.urlopen(url + name, timeout=10) as r:
+                assert r.headers["Content-Type"].startswith("text/javascript"), (name, r.headers["Content-Type"])
+                assert b" from './" in r.read()   # an ES module: it imports or re-exports its siblings
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+@pytest.mark.parametrize("port", ["70000", "-1"])
+def test_twolink_web_refuses_a_bad_port_on_one_line(port):
+    import os
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(WEB.parents[1])}
+    out = subprocess.run([sys.executable, "-m", "twolink", "web", "--no-browser", "--port", port],
+                         capture_output=True, text=True, env=env, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and "--port must be an integer in 1..65535" in out.stderr, out.stderr

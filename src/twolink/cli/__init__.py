@@ -28,6 +28,7 @@ TABLE = (
     ("sweep", "twolink.cli.sweep_cmd", "parameter sweeps (gain maps)"),
     ("workspace", "twolink.cli.workspace_cmd", "sample the workspace, its exact boundary and area; plot it"),
     ("reach", "twolink.cli.workspace_cmd", "closest reachable point to a target under joint limits"),
+    ("web", "twolink.cli.web_cmd", "serve the lab's browser version on 127.0.0.1 and open it"),
     ("lab", "twolink.cli.lab_cmd", "open the interactive lab (pygame-ce window), or run a script headless"),
     ("demo", "twolink.cli.lab_cmd", "render a scripted run of each task to DIR/<task>.gif and DIR/<task>.png"),
     ("export", "twolink.cli.export_cmd", "write the arm as an MJCF (MuJoCo) or URDF model file"),

@@ -37,7 +37,8 @@ SEED = 20261224
 def _arm_params(rng) -> dict:
     l1, l2 = rng.uniform(0.3, 1.5, 2)
     m1, m2 = rng.uniform(0.3, 3.0, 2)
-    return {"l1": l1, "l2": l2, "m1": m1, "m2": m2, "lc1": l1 * rng.uniform(0.2, 0.8), "lc2": l2 * rng.uniform(0.2, 0.8),
+    return {"l1": l1, "l2": l2, "m1": m1, "m2": m2,
+            "lc1": l1 * rng.uniform(0.2, 0.8), "lc2": l2 * rng.uniform(0.2, 0.8),
             "I1": m1 * l1 ** 2 * rng.uniform(0.02, 0.15), "I2": m2 * l2 ** 2 * rng.uniform(0.02, 0.15),
             "g": rng.uniform(0.0, 12.0), "base": [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)]}
 
