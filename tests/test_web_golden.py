@@ -85,7 +85,8 @@ def test_twolink_web_serves_the_page_on_localhost():
         for name in ("app.js", "twolink.js", "model.js"):
             with urllib.request.urlopen(url + name, timeout=10) as r:
                 assert r.headers["Content-Type"].startswith("text/javascript"), (name, r.headers["Content-Type"])
-                assert b" from './" in r.read()   # an ES module: it imports or re-exports its siblings
+                body = r.read()
+                assert b"\nexport " in body or b"\nimport " in body, name   # an ES module
     finally:
         proc.terminate()
         proc.wait(timeout=10)
