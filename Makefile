@@ -41,10 +41,12 @@ test: $(STAMP)
 docs: $(DOCS_STAMP)
 	cd docs && ../$(PY) -m sphinx -b html -E -W --keep-going -j 2 . _build/html
 
-# The built site in headless Chromium: figures, maths, links, screenshots in docs/_build/screenshots.
+# The built site in headless Chromium: figures, maths, links, screenshots in docs/_build/screenshots;
+# then the browser lab (src/twolink/web) driven by scripted pointer events, timed at 1280x800.
 docs-check: $(DOCS_STAMP)
 	test -f docs/_build/html/index.html || $(MAKE) docs
-	TWOLINK_SITE=$(CURDIR)/docs/_build/html $(PY) -m pytest -q -p no:cacheprovider tests/test_site.py
+	TWOLINK_SITE=$(CURDIR)/docs/_build/html TWOLINK_WEB=1 $(PY) -m pytest -q -p no:cacheprovider \
+		tests/test_site.py tests/test_web_browser.py
 
 # The tutorials in JupyterLab (the notebooks extra: JupyterLab and jupytext). A tutorial's .md opens
 # as text on a double click; right-click it and choose Open With > Notebook (docs/tutorials/index.md).

@@ -125,7 +125,22 @@ def _copy_mathjax(app, exc):
         copy_asset(str(Path(spec.origin).parent / "static" / "mathjax"), str(Path(app.outdir) / "_static" / "mathjax"))
 
 
+def _copy_web_lab(app, exc):
+    """The browser lab (src/twolink/web: the page, its styles and modules, not its tests) at lab/ of the site."""
+    import shutil
+
+    if exc is None and app.builder.format == "html":
+        src = Path(__file__).resolve().parent.parent / "src" / "twolink" / "web"
+        out = Path(app.outdir) / "lab"
+        shutil.rmtree(out, ignore_errors=True)
+        out.mkdir(parents=True)
+        for f in sorted(src.iterdir()):
+            if f.suffix in (".html", ".css", ".js") and not f.name.endswith(".test.js"):
+                shutil.copy2(f, out / f.name)
+
+
 def setup(app):
     app.connect("build-finished", _copy_mathjax)
+    app.connect("build-finished", _copy_web_lab)
 html_show_sourcelink = False
 html_last_updated_fmt = None

@@ -218,6 +218,9 @@ window.twolinkLab = {
   },
 };
 
+// The link to the documentation works where `make docs` puts the page, at lab/ of the site.
+if (!/\/lab\/(index\.html)?$/.test(location.pathname)) document.getElementById('docs-link').hidden = true;
+
 buildPanel();
 resize();
 clock.start(performance.now());
