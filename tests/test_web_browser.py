@@ -67,6 +67,9 @@ def browser(tmp_path_factory):
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
     driver.set_script_timeout(60)
+    # The page itself at 1280 x 800 (the window's size would count the browser's own frame).
+    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                           {"width": 1280, "height": 800, "deviceScaleFactor": 1, "mobile": False})
     yield driver
     driver.quit()
 
@@ -100,6 +103,15 @@ def _state(browser):
                 aim: twolinkLab.scene.aim ?? null, error: twolinkLab.scene.error};""")
 
 
+def _wait_sim(browser, seconds):
+    """Wait until the page's simulated time has advanced ``seconds`` (real time, at the page's pace)."""
+    t0 = _state(browser)["t"]
+    deadline = time.monotonic() + 10.0 * seconds + 10.0   # a loaded machine may drop frames; the clock test counts
+    while _state(browser)["t"] - t0 < seconds:
+        assert time.monotonic() < deadline, "the page's clock stopped"
+        time.sleep(0.05)
+
+
 def _errors(browser):
     return [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
 
@@ -124,6 +136,7 @@ def test_each_scene_loads_with_no_console_error_and_no_outside_request(browser, 
 
 def test_file_url_says_to_run_twolink_web(browser):
     browser.get((WEB / "index.html").as_uri())
+    browser.get_log("browser")   # (the refused module is a console error here, and expected)
     notice = browser.find_element("id", "notice")
     assert notice.is_displayed() and "twolink web" in notice.text and "file://" in notice.text
 
@@ -137,9 +150,8 @@ def test_follow_puts_the_tip_within_a_millimetre_of_the_target_after_tf(browser,
     _pointer(browser, "pointermove", target)
     s0 = _state(browser)
     assert math.dist(s0["aim"], target) < 2e-3      # the event landed where it was aimed (pixel rounding)
-    time.sleep(1.0 + 0.15)                           # tf (or N steps of 20 ms = 0.8 s), and a frame or two
+    _wait_sim(browser, 1.0)                           # tf (or N steps of 20 ms = 0.8 s)
     s = _state(browser)
-    assert s["t"] - s0["t"] >= 1.0
     err = math.dist(s["tip"], s0["aim"])
     assert err < 1e-3, f"{mode}: tip {s['tip']} is {err * 1e3:.3f} mm from the target {s0['aim']}"
     if mode == "dynamic":
@@ -150,7 +162,7 @@ def test_follow_out_of_reach_goes_to_the_closest_point(browser, server):
     _open(browser, server, "follow")
     _pointer(browser, "pointermove", (2.2, 1.2))
     aim = _state(browser)["aim"]
-    time.sleep(1.2)
+    _wait_sim(browser, 1.1)
     s = _state(browser)
     r = math.hypot(*aim)
     closest = (aim[0] * 1.7 / r, aim[1] * 1.7 / r)   # l1 + l2 = 1.7 m, base at the origin
@@ -164,7 +176,7 @@ def test_wall_contact_force_is_within_two_percent_of_F(browser, server):
         _pointer(browser, "pointerdown", p)
         _pointer(browser, "pointerup", p)
     assert browser.execute_script("return twolinkLab.scene.stage") == 3
-    time.sleep(4.0)   # tf = 1 s to the stand-off point, about 1 s of approach at 5 cm/s, then the push settles
+    _wait_sim(browser, 4.0)   # tf = 1 s to the stand-off point, about 1 s of approach at 5 cm/s, then the push
     forces = []
     for _ in range(10):
         s = _state(browser)
@@ -184,14 +196,13 @@ def test_spring_returns_to_rest_after_a_drag_and_release(browser, server):
     for i in range(1, 11):
         _pointer(browser, "pointermove", (tip[0] - 0.05 * i, tip[1] + 0.02 * i))
         time.sleep(0.03)
-    time.sleep(0.4)
+    _wait_sim(browser, 0.4)
     dragged = _state(browser)
     assert dragged["phase"] == "drag" and math.dist(dragged["tip"], rest) > 0.3, dragged
     _shot(browser, "spring")
     _pointer(browser, "pointerup", (tip[0] - 0.5, tip[1] + 0.2))
-    time.sleep(0.1)
     assert _state(browser)["phase"] == "spring"
-    time.sleep(2.5)
+    _wait_sim(browser, 2.5)
     s = _state(browser)
     assert math.dist(s["tip"], rest) < 1e-3, (s["tip"], rest)
 
@@ -229,17 +240,11 @@ def test_simulated_time_keeps_pace_with_real_time(browser, server):
 
 
 def test_one_frame_of_physics_and_drawing_at_1280x800(browser, server, capsys):
-    # The viewport at 1280 x 800 (the window's size counts the browser's own frame).
-    browser.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                            {"width": 1280, "height": 800, "deviceScaleFactor": 1, "mobile": False})
-    try:
-        _open(browser, server, "follow")
-        size = browser.execute_script("return [window.innerWidth, window.innerHeight]")
-        assert size == [1280, 800]
-        _pointer(browser, "pointermove", (0.3, 1.25))
-        timing = browser.execute_script("return twolinkLab.benchFrame(600)")
-    finally:
-        browser.execute_cdp_cmd("Emulation.clearDeviceMetricsOverride", {})
+    _open(browser, server, "follow")
+    size = browser.execute_script("return [window.innerWidth, window.innerHeight]")
+    assert size == [1280, 800]
+    _pointer(browser, "pointermove", (0.3, 1.25))
+    timing = browser.execute_script("return twolinkLab.benchFrame(600)")
     with capsys.disabled():
         print(f"\nweb lab frame (1/60 s of 1 ms RK4 + drawing, page {size[0]}x{size[1]}, canvas "
               f"{timing['width']:.0f}x{timing['height']:.0f}): mean {timing['mean']:.3f} ms, "

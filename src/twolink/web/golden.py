@@ -11,7 +11,7 @@ What it holds:
   gravity, Coriolis terms, forward and inverse dynamics (with an end-effector force), energy, and
   the inverse kinematics of a reachable point on both elbow branches.
 * ``runs``: 10 s RK4 runs at dt = 1 ms of every controller the port has (ComputedTorque, PDGravity,
-  Impedance in its spring and location modes, WallPush against a wall, a passive arm), on the
+  Impedance in its spring and location modes, WallPush against a wall, KinematicFollower, a passive arm), on the
   numpy reference loop (``fast=False``), every 100th step kept.
 
 The arms have no joint friction: twolink's Python model has none yet, so the port's ``b``/``cf``
@@ -105,6 +105,8 @@ RUNS = (
       "hold": 0.5}, [0.2, 0.9], [0.0, 0.0], None, None),
     ("wall_push", "WallPush", {"wall": WALL, "point": [1.2, 0.2], "force": 10.0, "tf": 1.0},
      [0.5, 1.2], [0.0, 0.0], [WALL], None),
+    ("kinematic_follower", "KinematicFollower", {"target": [-0.6, 1.3], "steps": 40}, [0.2, 0.4], [0.0, 0.0],
+     None, None),
     ("passive", None, {}, [0.3, 0.5], [0.0, 1.0], None, None),
 )
 DURATION = 10.0
