@@ -91,7 +91,10 @@ ALLOWED = {
     "cli.simulate_cmd": "._common _validate animation control control.user errors plotting.sim sim spring workspace",
     "cli.sweep_cmd": "._common _kernels control parallel plotting plotting.sim spring sweep",
     "cli.warmup_cmd": "warmup",
+    "cli.web_cmd": "",
     "cli.workspace_cmd": "._common angles plotting.workspace workspace",
+    # The browser port's golden vectors, written from the public API and the model's equations.
+    "web.golden": "twolink _model control",
     "config": "arm",
     "course": "_version",
     "control": ".base .computed_torque .impedance .kinematic .lqr .pd .user .wall",

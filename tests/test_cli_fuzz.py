@@ -21,6 +21,7 @@ import signal
 import tempfile
 import time
 from pathlib import Path
+from unittest import mock
 
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
@@ -202,7 +203,13 @@ def check_case(argv):
     os.chdir(WORK)                  # the lab's default --save-dir "." and any relative path land here
     t0 = time.perf_counter()
     try:
-        with alarm(CASE_SECONDS), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with contextlib.ExitStack() as stack:
+            if argv[0] == "web":   # `twolink web` serves until Ctrl-C and opens a browser: here it only binds
+                stack.enter_context(mock.patch("twolink.cli.web_cmd.serve", lambda httpd: httpd.server_close()))
+                stack.enter_context(mock.patch("twolink.cli.web_cmd.open_browser", lambda url: True))
+            stack.enter_context(alarm(CASE_SECONDS))
+            stack.enter_context(contextlib.redirect_stdout(out))
+            stack.enter_context(contextlib.redirect_stderr(err))
             code = main(argv)
     finally:
         os.chdir(cwd)
@@ -264,6 +271,6 @@ def test_the_fuzzer_builds_its_cases_from_the_parser():
     assert set(COMMANDS) == {("simulate", "follow"), ("simulate", "wall"), ("simulate", "spring"),
                              ("sweep", "spring"), ("workspace",), ("reach",), ("lab",), ("demo",),
                              ("export",), ("check",), ("warmup",), ("course", "export"),
-                             ("simulate", "custom"), ("realaigym", "score")}
+                             ("simulate", "custom"), ("realaigym", "score"), ("web",)}
     options = {o for a in LEAVES[("simulate", "wall")]._actions for o in a.option_strings}
     assert {"--wall", "--mu", "--csv", "--gif", "--torque-limit", "--config"} <= options

@@ -55,18 +55,28 @@ def make_server(port: int = 0):
     return http.server.ThreadingHTTPServer(("127.0.0.1", port), functools.partial(Handler, directory=str(root)))
 
 
-def run_web(args) -> int:
+def open_browser(url: str) -> bool:
+    """Open ``url`` in the default browser; False when none could be opened."""
     import webbrowser
 
-    httpd = make_server(args.port)
-    url = f"http://127.0.0.1:{httpd.server_address[1]}/"
-    print(f"twolink lab in the browser at {url} (Ctrl-C stops the server)", flush=True)
-    if not args.no_browser and not webbrowser.open(url):
-        print(f"no browser could be opened here: open {url} yourself", file=sys.stderr, flush=True)
+    return webbrowser.open(url)
+
+
+def serve(httpd) -> None:
+    """Serve until Ctrl-C, then close the socket."""
     try:
         httpd.serve_forever()
     except KeyboardInterrupt:
         pass
     finally:
         httpd.server_close()
+
+
+def run_web(args) -> int:
+    httpd = make_server(args.port)
+    url = f"http://127.0.0.1:{httpd.server_address[1]}/"
+    print(f"twolink lab in the browser at {url} (Ctrl-C stops the server)", flush=True)
+    if not args.no_browser and not open_browser(url):
+        print(f"no browser could be opened here: open {url} yourself", file=sys.stderr, flush=True)
+    serve(httpd)
     return 0
