@@ -75,6 +75,7 @@ def browser(tmp_path_factory):
 
 
 def _open(browser, server, scene):
+    browser.get("about:blank")   # a fresh page each time (a change of #scene alone would keep the old settings)
     browser.get(f"{server}index.html#{scene}")
     for _ in range(100):
         if browser.execute_script("return !!(window.twolinkLab && window.twolinkLab.view)"):
@@ -154,8 +155,6 @@ def test_follow_puts_the_tip_within_a_millimetre_of_the_target_after_tf(browser,
     s = _state(browser)
     err = math.dist(s["tip"], s0["aim"])
     assert err < 1e-3, f"{mode}: tip {s['tip']} is {err * 1e3:.3f} mm from the target {s0['aim']}"
-    if mode == "dynamic":
-        _shot(browser, "follow")
 
 
 def test_follow_out_of_reach_goes_to_the_closest_point(browser, server):
@@ -167,6 +166,7 @@ def test_follow_out_of_reach_goes_to_the_closest_point(browser, server):
     r = math.hypot(*aim)
     closest = (aim[0] * 1.7 / r, aim[1] * 1.7 / r)   # l1 + l2 = 1.7 m, base at the origin
     assert math.dist(s["tip"], closest) < 1e-3, (s["tip"], closest)
+    _shot(browser, "follow")
 
 
 def test_wall_contact_force_is_within_two_percent_of_F(browser, server):

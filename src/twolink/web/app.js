@@ -53,6 +53,7 @@ function buildPanel() {
   form.replaceChildren();
   for (const p of PARAMS) {
     if (p.scenes && !p.scenes.includes(sceneName)) continue;
+    if (p.when && !p.when({ ...settings, scene: sceneName })) continue;
     const id = `param-${p.name}`;
     const label = document.createElement('label');
     label.htmlFor = id;
@@ -92,6 +93,7 @@ function set(name, shown, fromPanel = false) {
     message(e.message);
   }
   if (['l1', 'l2'].includes(name)) resize();
+  if (PARAMS.some((q) => q.when) && p.choices) buildPanel();   // a mode shows and hides its rows
   return v;
 }
 

@@ -14,14 +14,17 @@ export const DEG = Math.PI / 180;
  * @property {boolean} [degrees] stored in rad, shown in deg
  * @property {string[]} [choices] a choice instead of a number
  * @property {string[]|null} scenes where the panel shows it (null: every scene)
+ * @property {(s: object) => boolean} [when] shown only while this holds for the settings
  */
 
 /** @type {Param[]} */
 export const PARAMS = [
   { name: 'followMode', label: 'mode', unit: '', choices: ['dynamic', 'kinematic'], scenes: ['follow'] },
   { name: 'springMode', label: 'mode', unit: '', choices: ['drag', 'location'], scenes: ['spring'] },
-  { name: 'tf', label: 'tf (motion time)', unit: 's', lo: 0.05, hi: 30, step: 0.05, scenes: ['follow', 'wall', 'spring'] },
-  { name: 'steps', label: 'N (kinematic steps)', unit: '', lo: 1, hi: 2000, step: 1, scenes: ['follow'] },
+  { name: 'tf', label: 'tf (motion time)', unit: 's', lo: 0.05, hi: 30, step: 0.05, scenes: ['follow', 'wall', 'spring'],
+    when: (s) => s.followMode === 'dynamic' || s.scene !== 'follow' },
+  { name: 'steps', label: 'N (kinematic steps)', unit: '', lo: 1, hi: 2000, step: 1, scenes: ['follow'],
+    when: (s) => s.followMode === 'kinematic' },
   { name: 'force', label: 'F (push force)', unit: 'N', lo: 0.5, hi: 200, step: 0.5, scenes: ['wall'] },
   { name: 'k', label: 'k (stiffness)', unit: 'N/m', lo: 0, hi: 10000, step: 10, scenes: ['spring'] },
   { name: 'b', label: 'b (damping)', unit: 'N s/m', lo: 0, hi: 300, step: 1, scenes: ['spring'] },
