@@ -185,6 +185,7 @@ def test_wall_contact_force_is_within_two_percent_of_F(browser, server):
         time.sleep(0.05)
     mean = sum(forces) / len(forces)
     assert abs(mean - 20.0) < 0.02 * 20.0 and max(abs(f - 20.0) for f in forces) < 0.4, forces
+    assert not _errors(browser)
     _shot(browser, "wall")
 
 
@@ -205,6 +206,7 @@ def test_spring_returns_to_rest_after_a_drag_and_release(browser, server):
     _wait_sim(browser, 2.5)
     s = _state(browser)
     assert math.dist(s["tip"], rest) < 1e-3, (s["tip"], rest)
+    assert not _errors(browser)
 
 
 def test_workspace_scene_reaches_inside_the_ranges_only(browser, server):

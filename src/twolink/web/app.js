@@ -119,7 +119,11 @@ const world = (e) => {
 };
 canvas.addEventListener('pointerdown', (e) => {
   if (e.button !== 0) return;
-  canvas.setPointerCapture?.(e.pointerId);
+  try {
+    canvas.setPointerCapture(e.pointerId);   // keep the drag when the pointer leaves the canvas
+  } catch {
+    // (a pointer the browser no longer tracks: nothing to capture)
+  }
   scene.onDown(world(e));
   e.preventDefault();
 });
