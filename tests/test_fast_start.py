@@ -72,14 +72,8 @@ def test_is_cached_reads_numbas_own_index(tmp_path):
     folder = Path(_run(["-c", "from twolink import warmup; print(warmup.cache_dir())"],
                        NUMBA_CACHE_DIR=seeded).stdout.strip())
     for index in folder.glob("arm.fd_flat-*.nbi"):
-        index.write_bytes(index.read_bytes().replace(_sha256(KERNELS_DIR / "arm.py"), b"\0" * 32))
+        index.write_bytes(index.read_bytes().replace(_kernels.cache.source_stamp("arm"), b"\0" * 32))
     assert _run(["-c", code], NUMBA_CACHE_DIR=seeded).stdout.strip() == "False"
-
-
-def _sha256(path: Path) -> bytes:
-    import hashlib
-
-    return hashlib.sha256(path.read_bytes()).digest()
 
 
 def _seed(cache_root: Path, drop=()) -> Path:

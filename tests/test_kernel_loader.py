@@ -334,3 +334,51 @@ def test_after_warmup_no_command_scene_or_environment_compiles(tmp_path):
     used = set(json.loads(runs[0].stdout.splitlines()[-1].replace("'", '"')))
     assert {f"twolink._kernels.{n}" for n in _kernels.MODULES} <= used   # every kernel module did its work
     assert _files(folder) == before
+
+
+# ------------------------------------------------------------------ an edit to an inlined source recompiles
+EE = '''
+import json, sys
+import numpy as np
+import twolink
+from twolink import _kernels
+assert twolink.__file__.startswith({site!r}), twolink.__file__
+kern = _kernels.load("arm")
+arm = twolink.Arm(1.0, 0.8, 1.0, 0.8)
+pos, _vel = kern.ee_state(arm.packed, np.array([[0.3, 0.5]]), np.zeros((1, 2)))
+stats = kern.ee_flat.stats
+print(json.dumps({{"x": float(pos[0, 0]), "x_numpy": float(arm.fk(np.array([0.3, 0.5]))[0]),
+                  "hits": sum(stats.cache_hits.values()), "misses": sum(stats.cache_misses.values()),
+                  "cache": kern.ee_flat._cache.cache_path}}))
+'''
+EE_LINE = "    x = P[P_BX] + l1 * c1 + l2 * c12\n"
+
+
+def test_an_edit_to_an_inlined_source_recompiles_the_modules_built_from_it(tmp_path):
+    """numba stamps a kernel's cache with its own file's hash: arm.py inlines physics.ee, and an edit there
+    alone must not load the machine code compiled before it."""
+    site = tmp_path / "site"
+    shutil.copytree(PACKAGE, site / "twolink", ignore=shutil.ignore_patterns("__pycache__"))
+    kernels = site / "twolink" / "_kernels"
+    assert "physics" in _kernels.cache.sources("arm") and "_math" in _kernels.cache.sources("arm")
+    assert {"loop", "laws", "physics", "_math", "layout"} <= set(_kernels.cache.sources("sim"))
+    code = EE.format(site=str(site))
+    env = {"PYTHONPATH": site, "XDG_CACHE_HOME": tmp_path / "home", "TMPDIR": tmp_path}
+
+    def run():
+        r = _python(code, cwd=tmp_path, **env)
+        assert r.returncode == 0, r.stderr
+        return json.loads(r.stdout.splitlines()[-1])
+
+    first = run()
+    assert first["cache"] == str(kernels / "__pycache__")
+    assert first["misses"] == 1 and abs(first["x"] - first["x_numpy"]) < 1e-12   # compiled, the reference's x
+    assert run()["hits"] == 1                                                     # then read from the cache
+    physics = kernels / "physics.py"
+    text = physics.read_text()
+    assert text.count(EE_LINE) == 1, "physics.ee changed: update EE_LINE"
+    physics.write_text(text.replace(EE_LINE, EE_LINE.rstrip("\n") + " + 0.25\n"))
+    edited = run()
+    assert edited["misses"] == 1 and edited["hits"] == 0                          # not the first run's code
+    assert edited["x"] == pytest.approx(first["x"] + 0.25, abs=1e-12)             # the edit's
+    assert run()["hits"] == 1 and run()["x"] == edited["x"]

@@ -13,14 +13,19 @@ and adds two cases numba does not know:
 * no writable cache folder at all: a private folder in the temp directory,
   else no cache (the kernels compile in every process).
 
-In those cases :func:`place` gives the kernels of a freshly imported module a
-cache object of their own (:func:`kernel_cache`). Nothing here writes to
+:func:`place` gives the kernels of a freshly imported module a cache object
+of our own (:func:`kernel_cache`), in every case: numba stamps an index with
+the hash of the kernel's own source file, but a kernel module is built from
+several (``sim.py`` inlines ``loop.py``, ``laws.py``, ``physics.py``, ...),
+so an edit to one of those would load stale machine code. Ours stamps it
+with :func:`source_stamp`, a hash of every file the module is built from
+(:func:`sources`). Nothing here writes to
 numba's configuration or to the environment, so a user's own numba code keeps
 its cache, and the order in which numba and twolink are imported does not
 matter.
 
 :func:`is_cached` reads numba's index files (without importing numba) to tell
-whether a module's machine code is on disk for its current source.
+whether a module's machine code is on disk for its current sources.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from typing import NamedTuple
 # light.
 
 __all__ = ["HERE", "Placement", "placement", "cache_dir", "read_dirs", "is_cached", "numba_version",
-           "private_temp_dir", "place", "jit_cache"]
+           "private_temp_dir", "place", "jit_cache", "sources", "source_stamp"]
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 IN_TREE = os.path.join(HERE, "__pycache__")
@@ -65,7 +70,7 @@ class Placement(NamedTuple):
 
     @property
     def numbas_own(self) -> bool:
-        """Whether numba's own cache objects do the job (no :func:`place` needed)."""
+        """Whether this is numba's ordinary placement (a missing kernel compiles without a word from us)."""
         return self.numba is not None and self.read == (self.numba,) and self.write == self.numba
 
 
@@ -193,6 +198,59 @@ def jit_cache() -> bool:
     return placement().numba is not None
 
 
+# ------------------------------------------------------------------ what a module is built from
+@functools.lru_cache(maxsize=64)
+def _file_facts(path: str, mtime_ns: int, size: int) -> tuple:
+    """``(sha256 of the file, the package modules it imports from)``, found again when the file changes."""
+    import hashlib
+    import re
+
+    with open(path, "rb") as f:
+        data = f.read()
+    deps = {m.group(1).decode() or "__init__" for m in re.finditer(rb"^from \.(\w*) import", data, re.M)}
+    return hashlib.sha256(data).digest(), tuple(sorted(deps))
+
+
+def _facts(module: str) -> tuple:
+    path = os.path.join(HERE, f"{module}.py")
+    st = os.stat(path)
+    return _file_facts(path, st.st_mtime_ns, st.st_size)
+
+
+def sources(name: str) -> tuple:
+    """The modules of this package that ``twolink._kernels.<name>``'s machine code is built from, sorted.
+
+    The module itself and every module it imports from (``from .physics import
+    ...``), followed through their imports; the package's ``__init__`` (the
+    jit options) counts, but not what it imports (the loader's own files).
+    OSError if one cannot be read.
+    """
+    seen, todo = set(), [name]
+    while todo:
+        module = todo.pop()
+        if module in seen:
+            continue
+        seen.add(module)
+        if module != "__init__":
+            todo.extend(_facts(module)[1])
+    return tuple(sorted(seen))
+
+
+def source_stamp(name: str) -> bytes:
+    """The stamp our cache objects give the index of every kernel of module ``name``: a hash of its :func:`sources`.
+
+    An edit to any of them (a constant in ``physics.py`` that ``sim.py``
+    inlines) makes the module's machine code stale, where numba's own stamp
+    (the hash of ``sim.py`` alone) would have loaded the old code.
+    """
+    import hashlib
+
+    h = hashlib.sha256(b"twolink kernel sources\0")
+    for module in sources(name):
+        h.update(module.encode() + b"\0" + _facts(module)[0])
+    return h.digest()
+
+
 # ------------------------------------------------------------------ our own cache objects
 @functools.lru_cache(maxsize=1)
 def kernel_cache():
@@ -209,6 +267,9 @@ def kernel_cache():
 
         def get_cache_path(self):
             return self._cache_path
+
+        def get_source_stamp(self):
+            return source_stamp(os.path.splitext(os.path.basename(self._py_file))[0])
 
     class FolderImpl(caching.CompileResultCacheImpl):
         # numba's file names (CacheImpl.__init__), in a folder we choose instead of its locators'
@@ -258,13 +319,14 @@ def kernel_cache():
 def place(modules, on_miss=None) -> None:
     """Give the kernels of these freshly imported modules the cache of :func:`placement`.
 
-    Nothing to do in the ordinary case, where numba's own cache objects point at
-    the same folder. A kernel already placed keeps its cache. ``on_miss()`` is
+    Always, even where numba's own cache objects would use the same folder:
+    ours stamp the index with :func:`source_stamp`. A kernel already placed
+    keeps its cache. Outside numba's ordinary placement, ``on_miss()`` is
     called when a kernel is not found in the cache, just before numba compiles it.
     """
     where = placement()
     if where.numbas_own:
-        return
+        on_miss = None   # the loader has already said whatever needs saying about a compile
     from numba.core.dispatcher import Dispatcher
 
     cls = kernel_cache()
@@ -357,7 +419,7 @@ _cached_seen: dict = {}
 
 
 def is_cached(name: str) -> bool:
-    """Whether every kernel of ``twolink._kernels.<name>`` has machine code on disk for its current source.
+    """Whether every kernel of ``twolink._kernels.<name>`` has machine code on disk for its current sources.
 
     Reads numba's index files (without importing numba) in every folder of
     :func:`read_dirs`; a kernel that is cached for another CPU or another
@@ -369,14 +431,14 @@ def is_cached(name: str) -> bool:
         return False
     path = os.path.join(HERE, f"{name}.py")
     try:
-        st = os.stat(path)
-        key = (folders, tuple(_mtime(f) for f in folders), st.st_mtime_ns, st.st_size)
+        stamp = source_stamp(name)
+        key = (folders, tuple(_mtime(f) for f in folders), stamp)
     except OSError:
         return False
     seen = _cached_seen.get(name)
     if seen is not None and seen[0] == key:
-        return seen[1]   # nothing was written to the folders since the last look
-    answer = _is_cached(name, folders, path, st)
+        return seen[1]   # nothing was written to the folders and no source changed since the last look
+    answer = _is_cached(name, folders, path, stamp)
     _cached_seen[name] = (key, answer)
     return answer
 
@@ -388,16 +450,13 @@ def _mtime(folder):
         return None
 
 
-def _is_cached(name, folders, path, st) -> bool:
-    import hashlib
-
+def _is_cached(name, folders, path, stamp) -> bool:
     try:
         with open(path, "rb") as f:
             source = f.read()
     except OSError:
         return False
-    # numba 0.68 stamps an index with the source's sha256; older releases used (mtime, size).
-    stamps = (hashlib.sha256(source).digest(), (st.st_mtime, st.st_size))
+    stamps = (stamp,)   # what our cache objects write (place); numba's own stamp (one file's hash) is stale
     version = numba_version()
     tag = f".py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}.nbi"
     listings = []

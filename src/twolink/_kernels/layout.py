@@ -35,9 +35,10 @@ Arrays:
     The batch loop's own work array, in blocks of ``BLOCK`` arms: the ``X_`` rows, then scratch
     rows (``SC_``: the sines, the walls' force at the start of a step, the phase each arm reached).
 
-Numba caches a compiled kernel by its own source file only: after editing
-this module, clear the cache (``__pycache__/*.nbi``, ``*.nbc`` under
-``twolink/_kernels``) or touch the kernel modules.
+An edit here makes every kernel module built from this one recompile: the
+loader stamps a module's cached machine code with a hash of all the sources
+it is built from (:func:`twolink._kernels.cache.source_stamp`), not of its
+own file alone as numba would.
 """
 
 from __future__ import annotations

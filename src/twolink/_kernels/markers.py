@@ -17,7 +17,9 @@ from . import cache
 __all__ = ["warmed", "mark_warmed"]
 
 # The loader's own modules: no kernel of theirs is compiled, so an edit to them leaves the markers standing.
-LOADER_FILES = ("__init__.py", "cache.py", "loader.py", "markers.py", "registry.py")
+# The package's __init__ is not one of them: it holds the jit options every kernel is compiled with (and
+# cache.source_stamp counts it).
+LOADER_FILES = ("cache.py", "loader.py", "markers.py", "registry.py")
 
 
 def _name(module: str):
