@@ -2,7 +2,7 @@
 
 :func:`arm_loop` holds the rules of a run as the numpy reference
 (:class:`twolink.sim.Simulator`) has them: a controller tick at the steps
-``k`` with ``k % m == 0`` (the guard's substeps take effect, the law runs or
+``k`` of :func:`is_tick` (the guard's substeps take effect, the law runs or
 the held torque applies, the command is latched and clipped to the limits),
 the row recorded with the torque latched at its tick, the last row of a run
 taking no step, the divergence check before a step is committed, and the
@@ -27,9 +27,10 @@ Each step takes one of two paths, the same as the batch loop
 depend on the loop: the polynomial ``sincos`` without walls while its angles
 are within ``SINCOS_MAX``, else libm and the walls.
 
-No entry point of its own: numba caches a kernel by its entry's source file,
-so after editing this module clear the cache of ``sim`` and ``step`` (see
-:mod:`twolink._kernels.layout`).
+No entry point of its own: the kernel modules that inline it (``sim``,
+``step``, ``sweep``) recompile after an edit here, since the loader stamps
+their cache with every source they are built from
+(:func:`twolink._kernels.cache.source_stamp`).
 """
 
 from __future__ import annotations
@@ -85,7 +86,13 @@ from .layout import (
 )
 from .physics import accel_at, diverged, integrate, integrate_free, sensed, start
 
-__all__ = ["arm_loop", "note_events", "record_row"]
+__all__ = ["arm_loop", "is_tick", "note_events", "record_row"]
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def is_tick(k, m):
+    """Whether the controller (period ``m`` steps) ticks at step ``k``: :func:`twolink.sim.ticks.is_tick` in numba."""
+    return k % m == 0
 
 
 @nb.njit(inline="always", **JIT_OPTIONS)
@@ -154,7 +161,7 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
         # What a diverging step must leave untouched (the reference redoes its tick).
         b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h = t1, t2, sat1, sat2, phase, i1, i2, sub, h
         old_phase = phase
-        tick = k % m == 0
+        tick = is_tick(k, m)
         # Sines, cosines and contact of this state once, for the sensed force, the law and RK4's first stage.
         s1, c1, s2, c2, fx, fy = start(P, W, q1, q2, w1, w2)
         if not chunk or (k > k0 and walls):

@@ -95,7 +95,7 @@ from .layout import (
     X_TAU1,
     X_TAU2,
 )
-from .loop import arm_loop, note_events, record_row
+from .loop import arm_loop, is_tick, note_events, record_row
 from .physics import (
     accel_at,
     accel_free,
@@ -333,7 +333,7 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
         for blk in range(g_lo, g_hi):
             free[blk] = not walls and all_in_range(WK[blk], min(BLOCK, B - blk * BLOCK))
         while k < k1:
-            tick = k % m == 0
+            tick = is_tick(k, m)
             t = t0 + k * dt
             j = k // m - tick0
             sines = tick and kind != PASSIVE

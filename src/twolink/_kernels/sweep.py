@@ -55,6 +55,7 @@ from .layout import (
     X_QD1,
     X_QD2,
 )
+from .loop import is_tick
 from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
 
 _OPT = with_fma()   # the only loop of its kind: FMAs allowed (see with_fma)
@@ -123,7 +124,7 @@ def spring_metrics(P, PM, C, R, G, X, out):
             last_out[i] = k if e > band else last_out[i]
             over[i] = max(over[i], -(ex * ux + ey * uy))
             max_err[i] = max(max_err[i], e) if k > 0 else max_err[i]
-        if k % m == 0:
+        if is_tick(k, m):
             for i in range(B):
                 s1, c1 = sincos(q1[i])
                 s2, c2 = sincos(q2[i])

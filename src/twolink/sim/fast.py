@@ -41,6 +41,7 @@ from .._kernels import layout as L
 from ..env import wall_table
 from ..guard import QD_LIMIT
 from ..result import record_rows
+from .ticks import next_tick
 
 __all__ = ["Recorded", "run_simulator", "advance_simulator", "advance_held", "stepper_ready"]
 
@@ -322,7 +323,7 @@ def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> 
     while total < n:
         k0 = k + total
         left = n - total
-        if -k0 % m < left:  # a controller tick comes in this call: the reference's guard runs there
+        if next_tick(k0, m) < k0 + left:  # a controller tick comes in this call: the reference's guard runs there
             try:
                 sub_tick = sim.check()
             except ValueError:

@@ -13,7 +13,7 @@
   accumulator.
 
 The rules of the loop are written here once for numpy: a controller tick at
-the steps ``k`` with ``k % control_steps == 0`` (the guard, then the law, the
+the steps ``k`` of :func:`~twolink.sim.ticks.is_tick` (the guard, then the law, the
 torque latched and clipped to the limits), the step, the divergence check
 before the new state is committed (:meth:`Simulator._reference_steps`), and
 the rows a run records, its last row taking no step, and its phase events
@@ -43,6 +43,7 @@ from ..guard import QD_LIMIT, check_control_rate, contact_substeps, control_rate
 from ..integrators import STEPPERS, check_integrator
 from ..result import kept_steps
 from . import fast
+from .ticks import is_tick, next_tick
 
 __all__ = ["Simulator", "Snapshot", "MAX_STEPS"]
 
@@ -394,7 +395,7 @@ class Simulator:
             q, qd, fc = self.q, self.qd, self.f_contact
             self.step()
             yield q, qd, fc, self.tau, self.saturated
-        if self._k % self._m == 0:
+        if is_tick(self._k, self._m):
             self.command()
         yield self.q, self.qd, self.f_contact, self.tau, self.saturated
 
@@ -438,7 +439,7 @@ class Simulator:
         stepper = STEPPERS[self.integrator]
         p = self.arm.params
         for i in range(n):
-            if self._k % self._m == 0 and not (ticked and i == 0):
+            if is_tick(self._k, self._m) and not (ticked and i == 0):
                 self.substeps = 1 if kin else self.check()
                 self.command()
             if kin:
@@ -471,7 +472,7 @@ class Simulator:
             k, left = self._k, n - done
             # The steps up to the first tick at which the controller would compute: the ticks' times as
             # the reference computes them.
-            tick, tau = k + (-k % m), self.tau
+            tick, tau = next_tick(k, m), self.tau
             while tick < k + left:
                 held = held_torque(self.t0 + tick * self.dt)
                 if held is None:
@@ -508,7 +509,7 @@ class Simulator:
         # chunk's first and last steps covers the ones in between.
         if not _finite_state(*last, shape=(2,)):
             return 0
-        ticked = -k0 % self._m < n
+        ticked = next_tick(k0, self._m) < k0 + n
         zero = np.zeros(2)
         self.adopt(last[0], last[1], n, tau=zero if ticked else None,
                    saturated=zero.astype(bool) if ticked else None, substeps=1 if ticked else None)
