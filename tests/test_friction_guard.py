@@ -113,3 +113,38 @@ def test_a_rough_wall_without_a_force_bound_runs_in_the_reference_when_the_force
     assert fast.substeps == ref.substeps
     np.testing.assert_allclose(fast.q, ref.q, rtol=0, atol=1e-10)
     assert np.max(_depth(wall, fast.ee)) < wall.thickness
+
+
+def test_the_guard_counts_the_force_bound_the_capabilities_resolved():
+    # The simulator hands the guard the bound its controller's capabilities resolved, once, when it was
+    # assigned; the guard's public function reads the same bound off a controller, and counts 0 N without one.
+    from twolink import guard
+
+    wall = Wall((1.2, -1.0), (1.2, 1.0), friction=1.0)
+    env = Env([wall])
+    ctrl = WallPush(wall, (1.2, 0.3), 90.0)
+    sim = Simulator(ARM, ctrl, Q0, env=env)
+    bound = 2.0 * 90.0 + ctrl.approach_force   # WallPush's: twice F plus the approach force
+    assert sim.capabilities.contact_force_bound() == ctrl.contact_force_bound() == bound
+    zero = np.zeros(2)
+    pushed = guard.contact_substeps(ARM, env, sim.dt, "rk4", zero, f_bound=bound)
+    assert sim.check() == pushed == guard.contact_substeps(ARM, env, sim.dt, "rk4", zero, ctrl)
+    assert guard.contact_substeps(ARM, env, sim.dt, "rk4", zero) < pushed   # no bound: 0 N counted
+
+    class Duck:
+        """A controller that is no twolink Controller and declares no optional capability."""
+
+        def reset(self, arm, t, q, qd):
+            pass
+
+        def torque(self, arm, t, q, qd, f_contact, dt):
+            return np.zeros(2)
+
+        def rates(self, arm):
+            return (0.0, 0.0)
+
+    duck = Simulator(ARM, Duck(), Q0, env=env)
+    assert duck.capabilities.contact_force_bound is None and not duck.capabilities.kinematic
+    assert duck.check() == guard.contact_substeps(ARM, env, duck.dt, "rk4", zero)
+    duck.step(3)
+    assert np.all(np.isfinite(duck.q))

@@ -86,11 +86,14 @@ def contact_rate(arm: Arm, env: Env | None, f_contact=None, f_bound: float = 0.0
 
 
 def contact_substeps(arm: Arm, env: Env | None, dt: float, integrator: str = "rk4", f_contact=None,
-                     controller=None, max_substeps: int = MAX_SUBSTEPS) -> int:
+                     controller=None, max_substeps: int = MAX_SUBSTEPS, *, f_bound: float | None = None) -> int:
     """Substeps per ``dt`` for the contacts: :func:`choose_substeps` of :func:`contact_rate`.
 
     With friction the normal force counted is the larger of twice
-    ``f_contact`` and ``controller.contact_force_bound()``.
+    ``f_contact`` and the controller's bound on the force it presses with:
+    ``f_bound`` (N) if given (the simulator passes the one its controller's
+    capabilities resolved), else ``controller.contact_force_bound()`` (a
+    :class:`~twolink.control.Controller` declares it), else 0.
 
     Raises
     ------
@@ -98,8 +101,8 @@ def contact_substeps(arm: Arm, env: Env | None, dt: float, integrator: str = "rk
         If more than ``max_substeps`` would be needed; with friction the
         message names the friction coefficient and the force it counted.
     """
-    bound = getattr(controller, "contact_force_bound", None)
-    f_bound = float(bound()) if callable(bound) else 0.0
+    if f_bound is None:
+        f_bound = 0.0 if controller is None else float(controller.contact_force_bound())
     rate = contact_rate(arm, env, f_contact, f_bound)
     try:
         return choose_substeps(rate, dt, integrator, max_substeps)
@@ -118,9 +121,14 @@ def contact_substeps(arm: Arm, env: Env | None, dt: float, integrator: str = "rk
             f"use {_dt_hint(limit, rate)} or friction mu <= {mu_max:.3g}") from None
 
 
-def control_rate(arm: Arm, controller) -> float:
-    """Fastest closed-loop rate a controller's gains create (1/s), from ``controller.rates(arm)``."""
-    if controller is None or getattr(controller, "kinematic", False):
+def control_rate(arm: Arm, controller, *, kinematic: bool | None = None) -> float:
+    """Fastest closed-loop rate a controller's gains create (1/s), from ``controller.rates(arm)``.
+
+    0 for no controller or a kinematic one: ``kinematic`` if given (the
+    simulator passes its controller's resolved capability), else the
+    controller's declared ``kinematic`` attribute.
+    """
+    if controller is None or (controller.kinematic if kinematic is None else kinematic):
         return 0.0
     w2, gam = controller.rates(arm)
     return max(math.sqrt(w2), gam)

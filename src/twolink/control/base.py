@@ -219,6 +219,9 @@ class Capabilities(NamedTuple):
         ``kernel_update(phase, integral, ticked)``.
     reason : str
         Why the law runs in numpy ("" when it may run compiled); see :meth:`Controller.kernel_reason`.
+    contact_force_bound : callable or None
+        ``contact_force_bound() -> float`` (see :meth:`Controller.contact_force_bound`); None: 0 N, it does
+        not push on purpose. The stiffness guard gets its value from the simulator.
     """
 
     kinematic: bool
@@ -227,6 +230,7 @@ class Capabilities(NamedTuple):
     kernel_spec: object
     kernel_update: object
     reason: str
+    contact_force_bound: object = None
 
 
 PASSIVE_CAPABILITIES = Capabilities(False, None, None, None, None, "")
@@ -244,8 +248,9 @@ def capabilities(ctrl) -> Capabilities:
     if kinematic:
         reason = f"{type(ctrl).__name__} is kinematic: it sets the state itself, no dynamics to compile"
     spec = getattr(ctrl, "kernel_spec", None) if not reason else None
+    bound = getattr(ctrl, "contact_force_bound", None)
     return Capabilities(kinematic, getattr(ctrl, "held_torque", None), getattr(ctrl, "sense", None), spec,
-                        getattr(ctrl, "kernel_update", None), reason)
+                        getattr(ctrl, "kernel_update", None), reason, bound if callable(bound) else None)
 
 
 # ------------------------------------------------------------------ helpers

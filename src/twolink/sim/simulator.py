@@ -59,6 +59,7 @@ class _Passive(NamedTuple):
     kernel_spec: object = None
     kernel_update: object = None
     reason: str = ""
+    contact_force_bound: object = None
 
 
 _PASSIVE = _Passive()
@@ -302,8 +303,10 @@ class Simulator:
         """
         if self._fixed_substeps is not None:
             return self._fixed_substeps
+        bound = self._caps.contact_force_bound
         return contact_substeps(self.arm, self.env, self.dt, self.integrator,
-                                self.f_contact if f_contact is None else f_contact, self.controller)
+                                self.f_contact if f_contact is None else f_contact,
+                                f_bound=0.0 if bound is None else float(bound()))
 
     def check(self):
         """Apply the stiffness guard now; returns the substeps it chooses.
@@ -314,7 +317,7 @@ class Simulator:
             If the gains are too stiff for the control period, or the contacts
             for ``dt`` even with substeps.
         """
-        check_control_rate(control_rate(self.arm, self.controller), self.control_dt)
+        check_control_rate(control_rate(self.arm, self.controller, kinematic=self._caps.kinematic), self.control_dt)
         return self.contact_substeps()
 
     def adopt(self, q, qd, steps: int, *, tau=None, saturated=None, substeps=None, f_contact=None) -> None:
