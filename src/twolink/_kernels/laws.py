@@ -196,8 +196,10 @@ def wall_touching(C, b, fcx, fcy):
 
 
 @nb.njit(**_INLINE)
-def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt, touching):
+def wall_force(PM, C, b, st, sensed, phase, i1, cdt):
     """WallPush in the approach or push phase; returns ``(t1, t2, phase, i1)``.
+
+    ``st`` and ``sensed`` are the tuples of :func:`control`.
 
     Normal: approach at ``approach_speed`` until the sensed force ``fc . n`` passes the
     threshold (then push, integral reset), push to ``force`` with feedback ``kf``, integral
@@ -207,6 +209,8 @@ def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt, touch
     ``touching`` says whether the threshold is passed: :func:`wall_touching` of this arm for a
     single arm, of every arm for a batch (the reference switches a batch when all arms touch).
     """
+    _q1, _q2, w1, w2, s1, c1, s2, c2 = st
+    fcx, fcy, touching = sensed
     nx, ny, ux, uy = C[b, WP_NX], C[b, WP_NY], C[b, WP_UX], C[b, WP_UY]
     x, y, vx, vy = ee(PM, s1, c1, s2, c2, w1, w2)
     f_meas = wall_measured(C, b, fcx, fcy)
@@ -233,12 +237,14 @@ def wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, phase, fcx, fcy, i1, cdt, touch
 
 
 @nb.njit(**_INLINE)
-def tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, g):
-    """The plan at ``t`` and the tracking law's commanded acceleration, gains from column ``g`` on.
+def tracked(ref, C, REF, PL, tick, st, g):
+    """The plan at the tick's time and the tracking law's commanded acceleration, gains from column ``g`` on.
 
     Returns ``(r1, r2, v1, v2)``: the planned position (rad) and :func:`tracking` with
     ``kp1, kp2, kd1, kd2`` at ``C[b, g + TRACK_*]`` (rad/s^2).
     """
+    i, b, t, _cdt = tick
+    q1, q2, w1, w2 = st[0], st[1], st[2], st[3]
     kp1, kp2, kd1, kd2 = C[b, g + TRACK_KP1], C[b, g + TRACK_KP2], C[b, g + TRACK_KD1], C[b, g + TRACK_KD2]
     r1, r2, rd1, rd2, rdd1, rdd2 = ref(REF, PL, i, b, t)
     v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, kp1, kp2, kd1, kd2)
@@ -246,13 +252,16 @@ def tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, g):
 
 
 @nb.njit(**_INLINE)
-def computed_torque(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase, i1, i2, cdt):
+def computed_torque(ref, PM, C, REF, PL, tick, st, mem):
     """ComputedTorque: ``M (qdd_d + kd e' + kp e + ki int e) + C qd + G``; hold from ``t_end`` on.
 
-    Returns ``(t1, t2, phase, i1, i2)`` as :func:`control` does.
+    Takes the tuples of :func:`control`; returns ``(t1, t2, phase, i1, i2)`` as it does.
     """
+    _i, b, t, cdt = tick
+    q1, q2, w1, w2, s1, c1, s2, c2 = st
+    phase, i1, i2 = mem
     any_ki, ki1, ki2, t_end = C[b, CT_ANY_KI] != 0.0, C[b, CT_KI1], C[b, CT_KI2], C[b, CT_T_END]
-    r1, r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, CT_KP1)
+    r1, r2, v1, v2 = tracked(ref, C, REF, PL, tick, st, CT_KP1)
     # Selects, not branches: the batch loop runs this law in a SIMD pass over arms.
     v1, v2 = select(any_ki, v1 + ki1 * i1, v1), select(any_ki, v2 + ki2 * i2, v2)
     i1, i2 = select(any_ki, i1 + (r1 - q1) * cdt, i1), select(any_ki, i2 + (r2 - q2) * cdt, i2)
@@ -262,8 +271,10 @@ def computed_torque(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2
 
 
 @nb.njit(**_INLINE)
-def pd_gravity(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase):
+def pd_gravity(ref, PM, C, REF, PL, tick, st, phase):
     """PDGravity: ``kp (q_d - q) + kd (qd_d - qd) + G(q)`` to a step goal or along a plan; ``(t1, t2, phase)``."""
+    i, b, t, _cdt = tick
+    q1, q2, w1, w2, s1, c1, s2, c2 = st
     if C[b, PD_HAS_PLAN] != 0.0:
         r1, r2, rd1, rd2, _a1, _a2 = ref(REF, PL, i, b, t)
         if t >= C[b, PD_T_END]:
@@ -277,11 +288,13 @@ def pd_gravity(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, pha
 
 
 @nb.njit(**_INLINE)
-def impedance(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase):
+def impedance(ref, PM, C, REF, PL, tick, st, phase):
     """Impedance: the move of location mode (computed torque, released into the spring at ``release_at``), or
     :func:`spring` to rest, or in drag to the drag point; ``(t1, t2, phase)``."""
+    _i, b, t, _cdt = tick
+    _q1, _q2, w1, w2, s1, c1, s2, c2 = st
     if phase == IMP_MOVE:
-        _r1, _r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, IMP_KP)
+        _r1, _r2, v1, v2 = tracked(ref, C, REF, PL, tick, st, IMP_KP)
         t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
         if t >= C[b, IMP_RELEASE_AT]:
             phase = SPRING
@@ -299,45 +312,51 @@ def spring_to(PM, s1, c1, s2, c2, w1, w2, C, b, drag):
 
 
 @nb.njit(**_INLINE)
-def wall_push(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, cdt, touching):
+def wall_push(ref, PM, C, REF, PL, tick, st, sensed, phase, i1):
     """WallPush: computed torque along the plan until ``t_end``, then :func:`wall_force`; ``(t1, t2, phase, i1)``."""
+    _i, b, t, cdt = tick
+    _q1, _q2, w1, w2, s1, c1, s2, c2 = st
     if phase == WP_MOVE and t < C[b, WP_T_END]:
-        _r1, _r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, WP_KP1)
+        _r1, _r2, v1, v2 = tracked(ref, C, REF, PL, tick, st, WP_KP1)
         t1, t2 = inverse_dynamics(PM, s1, c1, s2, c2, w1, w2, v1, v2)
         return t1, t2, phase, i1
-    return wall_force(PM, s1, c1, s2, c2, w1, w2, C, b, max(phase, APPROACH), fcx, fcy, i1, cdt, touching)
+    return wall_force(PM, C, b, st, sensed, max(phase, APPROACH), i1, cdt)
 
 
 @nb.njit(**_INLINE)
-def control(kind, ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt,
-            touching):
-    """The torque of controller ``kind`` for arm ``b`` at tick ``i``, time ``t`` (s): the law of its kind.
+def control(kind, ref, PM, C, REF, PL, tick, st, sensed, mem):
+    """The torque of controller ``kind`` for one arm at one tick: the law of its kind.
 
     ``ref`` is :func:`reference` (the scalar loops) or an inlined :func:`reference_at` or
-    :func:`quintic_at` (the batch loop); they compute the same numbers. ``(s1, c1, s2, c2)`` are
-    the sines and cosines of ``(q1, q2)``, which the caller has computed for the integrator too.
-    ``PM`` is the controller's model, ``C`` its constants, ``REF, PL`` its plan, ``(fcx, fcy)``
-    the sensed contact force (N), ``phase`` and ``(i1, i2)`` its phase code and integral term,
-    ``cdt`` the controller period (s), ``touching`` whether a wall push may switch from approach
-    to push (see :func:`wall_force`).
+    :func:`quintic_at` (the batch loop); they compute the same numbers. ``PM`` is the
+    controller's model, ``C`` its constants, ``REF, PL`` its plan. The per-tick quantities come
+    in tuples, unpacked by name in each law (numba refuses a tuple of the wrong length, where it
+    would take two swapped floats):
+
+    * ``tick = (i, b, t, cdt)``: the tick's index, the arm's row ``b``, the time (s) and the
+      controller period (s);
+    * ``st = (q1, q2, w1, w2, s1, c1, s2, c2)``: the state and the sines and cosines of ``(q1, q2)``,
+      which the caller has computed for the integrator too;
+    * ``sensed = (fcx, fcy, touching)``: the sensed contact force (N) and whether a wall push may
+      switch from approach to push (see :func:`wall_force`);
+    * ``mem = (phase, i1, i2)``: the controller's phase code and integral term.
 
     Returns ``(t1, t2, phase, i1, i2)``: the torque before saturation (N m) and the updated state
     (PASSIVE: zero torque). Phase switches: move to hold at ``t >= t_end``; impedance move to spring
     at ``release_at``; wall push move to approach at ``t_end``, approach to push on contact.
     Every switch is global over a batch: it depends on the time and ``touching`` alone.
     """
+    phase, i1, i2 = mem
     t1 = 0.0
     t2 = 0.0
     if kind == COMPUTED_TORQUE:
-        t1, t2, phase, i1, i2 = computed_torque(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase,
-                                                i1, i2, cdt)
+        t1, t2, phase, i1, i2 = computed_torque(ref, PM, C, REF, PL, tick, st, mem)
     elif kind == PD_GRAVITY:
-        t1, t2, phase = pd_gravity(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase)
+        t1, t2, phase = pd_gravity(ref, PM, C, REF, PL, tick, st, phase)
     elif kind == IMPEDANCE:
-        t1, t2, phase = impedance(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase)
+        t1, t2, phase = impedance(ref, PM, C, REF, PL, tick, st, phase)
     elif kind == WALL_PUSH:
-        t1, t2, phase, i1 = wall_push(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, fcx, fcy, phase,
-                                      i1, cdt, touching)
+        t1, t2, phase, i1 = wall_push(ref, PM, C, REF, PL, tick, st, sensed, phase, i1)
     return t1, t2, phase, i1, i2
 
 

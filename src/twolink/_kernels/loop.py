@@ -182,8 +182,9 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
             else:  # (the check keeps the law's tables, and their refcounts, off the passive path)
                 touching = kind == WALL_PUSH and wall_touching(C, b, fcx, fcy)
                 j = 0 if chunk else k // m - tick0
-                t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, j, b, t0 + k * dt, q1, q2, w1, w2,
-                                                s1, c1, s2, c2, fcx, fcy, phase, i1, i2, cdt, touching)
+                t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, (j, b, t0 + k * dt, cdt),
+                                                (q1, q2, w1, w2, s1, c1, s2, c2), (fcx, fcy, touching),
+                                                (phase, i1, i2))
                 if not chunk:
                     note_events(EV, old_phase, phase, k, n)
             t1, t2, sat1, sat2 = saturate(t1, t2, lim[0], lim[1])

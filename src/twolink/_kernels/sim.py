@@ -181,6 +181,12 @@ def start_pass(P, W, x, nb):
 
 
 @nb.njit(inline="always", **_OPT)
+def arm_state(x, i):
+    """Arm ``i``'s ``st`` tuple of :func:`~twolink._kernels.laws.control` from the block ``x`` (its sines computed)."""
+    return (x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i])
+
+
+@nb.njit(inline="always", **_OPT)
 def passive_pass(x, nb, phase, lim1, lim2):
     for i in range(nb):
         latch(x, i, 0.0, 0.0, phase, lim1, lim2)
@@ -191,8 +197,7 @@ def computed_torque_pass(PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb):
     """(``C``, ``PL``: the block's rows.)"""
     for i in range(nb):
         a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque(
-            quintic_at, PM, C, REF, PL, j, i, t, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[SC_S1, i],
-            x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], phase, x[X_I1, i], x[X_I2, i], cdt)
+            quintic_at, PM, C, REF, PL, (j, i, t, cdt), arm_state(x, i), (phase, x[X_I1, i], x[X_I2, i]))
         latch(x, i, a, b, ph, lim1, lim2)
 
 
@@ -210,9 +215,8 @@ def law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb
     """Any kind, in scalar code (wall pushes and PD control; a computed torque with a sampled plan)."""
     for i in range(nb):
         a, b, ph, x[X_I1, i], x[X_I2, i] = control(
-            kind, reference, PM, C, REF, PL, j, b0 + i, t, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i],
-            x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], x[X_FC1, i], x[X_FC2, i], phase, x[X_I1, i],
-            x[X_I2, i], cdt, touching)
+            kind, reference, PM, C, REF, PL, (j, b0 + i, t, cdt), arm_state(x, i), (x[X_FC1, i], x[X_FC2, i], touching),
+            (phase, x[X_I1, i], x[X_I2, i]))
         latch(x, i, a, b, ph, lim1, lim2)
 
 
