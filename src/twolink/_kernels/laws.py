@@ -159,18 +159,28 @@ def quintic_at(REF, PL, i, b, t):
 
 
 @nb.njit(**_INLINE)
-def tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, kp1, kp2, kd1, kd2):
-    """Commanded joint acceleration ``qdd_d + kd (qd_d - qd) + kp (q_d - q)`` (rad/s^2)."""
+def tracking(r, st, gains):
+    """Commanded joint acceleration ``qdd_d + kd (qd_d - qd) + kp (q_d - q)`` (rad/s^2).
+
+    ``r = (r1, r2, rd1, rd2, rdd1, rdd2)`` is the plan's point (as :func:`reference` returns it),
+    ``st`` the arm's state tuple of :func:`control`, ``gains = (kp1, kp2, kd1, kd2)``.
+    """
+    r1, r2, rd1, rd2, rdd1, rdd2 = r
+    q1, q2, w1, w2 = st[0], st[1], st[2], st[3]
+    kp1, kp2, kd1, kd2 = gains
     return rdd1 + kd1 * (rd1 - w1) + kp1 * (r1 - q1), rdd2 + kd2 * (rd2 - w2) + kp2 * (r2 - q2)
 
 
 @nb.njit(**_INLINE)
-def spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, x0, y0, gc):
+def spring(PM, st, C, b, o, rest, gc):
     """Cartesian spring-damper ``J^T (K (x0 - x) - B v)``, plus ``G(q)`` if ``gc``.
 
-    ``K`` is ``C[b, o:o + 4]`` and ``B`` the four columns from ``o + IMP_DAMPING_OFFSET`` (both
-    row-major), ``(x0, y0)`` the rest point (m); kinematics and gravity of the model ``PM``.
+    ``st`` is the arm's state tuple of :func:`control`. ``K`` is ``C[b, o:o + 4]`` and ``B`` the
+    four columns from ``o + IMP_DAMPING_OFFSET`` (both row-major), ``rest = (x0, y0)`` the rest
+    point (m); kinematics and gravity of the model ``PM``.
     """
+    _q1, _q2, w1, w2, s1, c1, s2, c2 = st
+    x0, y0 = rest
     x, y, vx, vy = ee(PM, s1, c1, s2, c2, w1, w2)
     ex = x0 - x
     ey = y0 - y
@@ -244,11 +254,10 @@ def tracked(ref, C, REF, PL, tick, st, g):
     ``kp1, kp2, kd1, kd2`` at ``C[b, g + TRACK_*]`` (rad/s^2).
     """
     i, b, t, _cdt = tick
-    q1, q2, w1, w2 = st[0], st[1], st[2], st[3]
-    kp1, kp2, kd1, kd2 = C[b, g + TRACK_KP1], C[b, g + TRACK_KP2], C[b, g + TRACK_KD1], C[b, g + TRACK_KD2]
-    r1, r2, rd1, rd2, rdd1, rdd2 = ref(REF, PL, i, b, t)
-    v1, v2 = tracking(r1, r2, rd1, rd2, rdd1, rdd2, q1, q2, w1, w2, kp1, kp2, kd1, kd2)
-    return r1, r2, v1, v2
+    gains = C[b, g + TRACK_KP1], C[b, g + TRACK_KP2], C[b, g + TRACK_KD1], C[b, g + TRACK_KD2]
+    r = ref(REF, PL, i, b, t)
+    v1, v2 = tracking(r, st, gains)
+    return r[0], r[1], v1, v2
 
 
 @nb.njit(**_INLINE)
@@ -299,16 +308,16 @@ def impedance(ref, PM, C, REF, PL, tick, st, phase):
         if t >= C[b, IMP_RELEASE_AT]:
             phase = SPRING
         return t1, t2, phase
-    t1, t2 = spring_to(PM, s1, c1, s2, c2, w1, w2, C, b, phase == DRAG)
+    t1, t2 = spring_to(PM, st, C, b, phase == DRAG)
     return t1, t2, phase
 
 
 @nb.njit(**_INLINE)
-def spring_to(PM, s1, c1, s2, c2, w1, w2, C, b, drag):
+def spring_to(PM, st, C, b, drag):
     """Impedance in its spring phase (:func:`spring` to rest) or, if ``drag``, its drag coupling."""
     o = select(drag, np.int64(IMP_DRAG_K), np.int64(IMP_K))
     x0 = select(drag, np.int64(IMP_DRAG_TARGET), np.int64(IMP_REST))
-    return spring(PM, s1, c1, s2, c2, w1, w2, C, b, o, C[b, x0], C[b, x0 + 1], C[b, IMP_GC] != 0.0)
+    return spring(PM, st, C, b, o, (C[b, x0], C[b, x0 + 1]), C[b, IMP_GC] != 0.0)
 
 
 @nb.njit(**_INLINE)

@@ -193,8 +193,10 @@ def passive_pass(x, nb, phase, lim1, lim2):
 
 
 @nb.njit(inline="always", **_OPT)
-def computed_torque_pass(PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb):
-    """(``C``, ``PL``: the block's rows.)"""
+def computed_torque_pass(PM, C, REF, PL, at, lims, x, nb):
+    """(``C``, ``PL``: the block's rows; ``at = (j, t, phase, cdt, touching)``, ``lims = (lim1, lim2)``.)"""
+    j, t, phase, cdt, _touching = at
+    lim1, lim2 = lims
     for i in range(nb):
         a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque(
             quintic_at, PM, C, REF, PL, (j, i, t, cdt), arm_state(x, i), (phase, x[X_I1, i], x[X_I2, i]))
@@ -205,14 +207,19 @@ def computed_torque_pass(PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb):
 def spring_pass(PM, C, lim1, lim2, x, nb):
     """(``C``: the block's rows.)"""
     for i in range(nb):
-        a, b = spring_to(PM, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], x[X_QD1, i], x[X_QD2, i], C, i,
-                         False)
+        a, b = spring_to(PM, arm_state(x, i), C, i, False)
         latch(x, i, a, b, SPRING, lim1, lim2)
 
 
 @nb.njit(inline="always", **_OPT)
-def law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0):
-    """Any kind, in scalar code (wall pushes and PD control; a computed torque with a sampled plan)."""
+def law_pass(kind, PM, C, REF, PL, at, lims, x, nb, b0):
+    """Any kind, in scalar code (wall pushes and PD control; a computed torque with a sampled plan).
+
+    ``at = (j, t, phase, cdt, touching)``: the tick's index, time (s), the batch's phase, the controller
+    period (s) and whether every arm touches; ``lims = (lim1, lim2)``; ``b0`` the block's first arm.
+    """
+    j, t, phase, cdt, touching = at
+    lim1, lim2 = lims
     for i in range(nb):
         a, b, ph, x[X_I1, i], x[X_I2, i] = control(
             kind, reference, PM, C, REF, PL, (j, b0 + i, t, cdt), arm_state(x, i), (x[X_FC1, i], x[X_FC2, i], touching),
@@ -319,6 +326,7 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
     free = np.zeros(nblk, dtype=np.bool_)
     Pt, PMt = params_tuple(P), params_tuple(PM)  # (tuples: no reference counts in the passes)
     lim1, lim2 = R[R_LIM1], R[R_LIM2]
+    lims = (lim1, lim2)
     h = dt / substeps
     cdt = m * dt
     walls = W.shape[0] > 0
@@ -356,6 +364,7 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
                     for blk in range(g_lo, g_hi):
                         for i in range(min(BLOCK, B - blk * BLOCK)):
                             touching &= wall_touching(C, blk * BLOCK + i, WK[blk, X_FC1, i], WK[blk, X_FC2, i])
+                at = (j, t, phase, cdt, touching)
                 for blk in range(g_lo, g_hi):
                     x = WK[blk]
                     b0 = blk * BLOCK
@@ -364,11 +373,11 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
                         if not latched:
                             passive_pass(x, nb, phase, lim1, lim2)
                     elif kind == COMPUTED_TORQUE and PL.shape[0] > 0:
-                        computed_torque_pass(PMt, CB[blk].T, REF, PLB[blk].T, j, t, phase, cdt, lim1, lim2, x, nb)
+                        computed_torque_pass(PMt, CB[blk].T, REF, PLB[blk].T, at, lims, x, nb)
                     elif kind == IMPEDANCE and phase == SPRING:
                         spring_pass(PMt, CB[blk].T, lim1, lim2, x, nb)
                     else:
-                        law_pass(kind, PM, C, REF, PL, j, t, phase, cdt, touching, lim1, lim2, x, nb, b0)
+                        law_pass(kind, PM, C, REF, PL, at, lims, x, nb, b0)
                 latched = kind == PASSIVE
                 new_phase = np.int64(WK[g_lo, SC_PHASE, 0])
                 note_events(EV, phase, new_phase, k, n)

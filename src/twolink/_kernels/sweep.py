@@ -129,7 +129,8 @@ def spring_metrics(P, PM, C, R, G, X, out):
                 s1, c1 = sincos(q1[i])
                 s2, c2 = sincos(q2[i])
                 # The controller sees the model's kinematics and gravity.
-                a1, a2 = spring(PM, s1, c1, s2, c2, w1[i], w2[i], C, i, IMP_K, rx, ry, C[i, IMP_GC] != 0.0)
+                a1, a2 = spring(PM, (q1[i], q2[i], w1[i], w2[i], s1, c1, s2, c2), C, i, IMP_K, (rx, ry),
+                                C[i, IMP_GC] != 0.0)
                 t1[i] = clip(a1, lim[0])
                 t2[i] = clip(a2, lim[1])
         for i in range(B):
