@@ -69,7 +69,9 @@ def warmed(names) -> bool:
 def mark_warmed(name: str) -> None:
     """Record that ``name``'s warm-up workloads ran (a missing record only costs a second warm-up)."""
     folder, marker = cache.cache_dir(), _name(name)
-    if folder and marker:
+    # An existing marker is left as it is: a second warm-up writes nothing to the cache folder (a test that
+    # checks the folder does not change must not see another process's warm-up).
+    if folder and marker and not os.path.exists(os.path.join(folder, marker)):
         try:
             with open(os.path.join(folder, marker), "w"):
                 pass
