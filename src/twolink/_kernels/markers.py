@@ -17,7 +17,9 @@ from . import cache
 __all__ = ["warmed", "mark_warmed"]
 
 # The loader's own modules: no kernel of theirs is compiled, so an edit to them leaves the markers standing.
-LOADER_FILES = ("__init__.py", "cache.py", "loader.py", "markers.py", "registry.py")
+# The package's __init__ is not one of them: it holds the jit options every kernel is compiled with (and
+# cache.source_stamp counts it).
+LOADER_FILES = ("cache.py", "loader.py", "markers.py", "registry.py")
 
 
 def _name(module: str):
@@ -67,7 +69,9 @@ def warmed(names) -> bool:
 def mark_warmed(name: str) -> None:
     """Record that ``name``'s warm-up workloads ran (a missing record only costs a second warm-up)."""
     folder, marker = cache.cache_dir(), _name(name)
-    if folder and marker:
+    # An existing marker is left as it is: a second warm-up writes nothing to the cache folder (a test that
+    # checks the folder does not change must not see another process's warm-up).
+    if folder and marker and not os.path.exists(os.path.join(folder, marker)):
         try:
             with open(os.path.join(folder, marker), "w"):
                 pass

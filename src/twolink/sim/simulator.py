@@ -13,7 +13,7 @@
   accumulator.
 
 The rules of the loop are written here once for numpy: a controller tick at
-the steps ``k`` with ``k % control_steps == 0`` (the guard, then the law, the
+the steps ``k`` of :func:`~twolink.sim.ticks.is_tick` (the guard, then the law, the
 torque latched and clipped to the limits), the step, the divergence check
 before the new state is committed (:meth:`Simulator._reference_steps`), and
 the rows a run records, its last row taking no step, and its phase events
@@ -43,6 +43,7 @@ from ..guard import QD_LIMIT, check_control_rate, contact_substeps, control_rate
 from ..integrators import STEPPERS, check_integrator
 from ..result import kept_steps
 from . import fast
+from .ticks import is_tick, next_tick
 
 __all__ = ["Simulator", "Snapshot", "MAX_STEPS"]
 
@@ -58,6 +59,7 @@ class _Passive(NamedTuple):
     kernel_spec: object = None
     kernel_update: object = None
     reason: str = ""
+    contact_force_bound: object = None
 
 
 _PASSIVE = _Passive()
@@ -301,8 +303,10 @@ class Simulator:
         """
         if self._fixed_substeps is not None:
             return self._fixed_substeps
+        bound = self._caps.contact_force_bound
         return contact_substeps(self.arm, self.env, self.dt, self.integrator,
-                                self.f_contact if f_contact is None else f_contact, self.controller)
+                                self.f_contact if f_contact is None else f_contact,
+                                f_bound=0.0 if bound is None else float(bound()))
 
     def check(self):
         """Apply the stiffness guard now; returns the substeps it chooses.
@@ -313,7 +317,7 @@ class Simulator:
             If the gains are too stiff for the control period, or the contacts
             for ``dt`` even with substeps.
         """
-        check_control_rate(control_rate(self.arm, self.controller), self.control_dt)
+        check_control_rate(control_rate(self.arm, self.controller, kinematic=self._caps.kinematic), self.control_dt)
         return self.contact_substeps()
 
     def adopt(self, q, qd, steps: int, *, tau=None, saturated=None, substeps=None, f_contact=None) -> None:
@@ -394,7 +398,7 @@ class Simulator:
             q, qd, fc = self.q, self.qd, self.f_contact
             self.step()
             yield q, qd, fc, self.tau, self.saturated
-        if self._k % self._m == 0:
+        if is_tick(self._k, self._m):
             self.command()
         yield self.q, self.qd, self.f_contact, self.tau, self.saturated
 
@@ -438,7 +442,7 @@ class Simulator:
         stepper = STEPPERS[self.integrator]
         p = self.arm.params
         for i in range(n):
-            if self._k % self._m == 0 and not (ticked and i == 0):
+            if is_tick(self._k, self._m) and not (ticked and i == 0):
                 self.substeps = 1 if kin else self.check()
                 self.command()
             if kin:
@@ -471,7 +475,7 @@ class Simulator:
             k, left = self._k, n - done
             # The steps up to the first tick at which the controller would compute: the ticks' times as
             # the reference computes them.
-            tick, tau = k + (-k % m), self.tau
+            tick, tau = next_tick(k, m), self.tau
             while tick < k + left:
                 held = held_torque(self.t0 + tick * self.dt)
                 if held is None:
@@ -508,7 +512,7 @@ class Simulator:
         # chunk's first and last steps covers the ones in between.
         if not _finite_state(*last, shape=(2,)):
             return 0
-        ticked = -k0 % self._m < n
+        ticked = next_tick(k0, self._m) < k0 + n
         zero = np.zeros(2)
         self.adopt(last[0], last[1], n, tau=zero if ticked else None,
                    saturated=zero.astype(bool) if ticked else None, substeps=1 if ticked else None)
