@@ -178,7 +178,8 @@ def test_float32_actions_and_lists_are_accepted():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(torque_limits=0.0), r"torque_limits\[0\] must be in \(0, inf\)"),
+    (dict(torque_limits=0.0), r"torque_limits: at least one joint must be actuated"),
+    (dict(torque_limits=(-1.0, 1.0)), r"torque_limits\[0\] must be in \[0, inf\)"),
     (dict(torque_limits=(1.0, 2.0, 3.0)), r"torque_limits must be one or two"),
     (dict(substeps=0), r"substeps must be an integer in \[1, 64\]"),
     (dict(dt=-0.01), r"dt must be in \(0, 1\]"),

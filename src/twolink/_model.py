@@ -19,9 +19,14 @@ Lumped parameters (see docs/theory.md)::
     g1 = (m1 lc1 + m2 l1) g
     g2 = m2 lc2 g
 
-so that ``M = [[a + 2 b cos q2, d + b cos q2], [d + b cos q2, d]]``,
+so that ``M = [[a + 2 b cos q2, d12 + b cos q2], [d12 + b cos q2, d]]``,
 ``C(q, qd) qd = b sin q2 [-(2 qd1 qd2 + qd2^2), qd1^2]`` and
-``G = [g1 cos q1 + g2 cos(q1 + q2), g2 cos(q1 + q2)]``.
+``G = [g1 cos q1 + g2 cos(q1 + q2), g2 cos(q1 + q2)]``. A motor rotor of
+inertia ``Ir`` behind a gear of ratio ``gr`` (the RealAIGym plant's model)
+adds ``(gr^2 + 1) Ir`` to ``a``, ``gr^2 Ir`` to ``d`` and ``-gr Ir`` to the
+off-diagonal ``d12 = I2 + m2 lc2^2 - gr Ir``. Joint friction is the torque
+``F(qd) = b_i qd_i + cf_i atan(100 qd_i)`` per joint (viscous and smoothed
+Coulomb), so that ``M qdd + C qd + G + F = tau + J^T f_ext``.
 """
 
 from __future__ import annotations
@@ -37,14 +42,19 @@ from .angles import wrap_angle
 __all__ = [
     "Params", "lumped", "solve2", "elbow", "fk", "joint_positions", "jacobian", "jacobian_dot", "ee_velocity",
     "ee_state", "jt_force", "mass_terms", "mass_matrix", "mass_inverse", "coriolis_terms", "coriolis_matrix",
-    "gravity_terms",
+    "gravity_terms", "friction_terms", "friction_slopes", "COULOMB_SHARPNESS",
     "inverse_dynamics", "forward_dynamics", "linearize", "energy", "inverse_mass_cartesian", "mass_bounds",
     "elbow_cosines", "ik_terms", "ik_solution", "nearest_branch",
 ]
 
 
+# The slope of the smoothed Coulomb law at zero rate, ``atan(COULOMB_SHARPNESS qd)`` (s/rad), as the
+# RealAIGym benchmark's plant writes it.
+COULOMB_SHARPNESS = 100.0
+
+
 class Params(NamedTuple):
-    """Flat float parameters of an arm: link lengths, lumped inertias, gravity terms, base (SI)."""
+    """Flat float parameters of an arm: link lengths, lumped inertias, gravity terms, base, friction (SI)."""
 
     l1: float
     l2: float
@@ -55,17 +65,34 @@ class Params(NamedTuple):
     g2: float  # m2 lc2 g
     bx: float
     by: float
+    d12: float = 0.0       # the constant part of M12: I2 + m2 lc2^2 - gr Ir
+    b1: float = 0.0        # viscous damping of joint 1 (N m s/rad)
+    b2: float = 0.0
+    cf1: float = 0.0       # Coulomb friction of joint 1 (N m)
+    cf2: float = 0.0
+    friction: float = 0.0  # 1.0 if any of b1, b2, cf1, cf2 is nonzero, else 0.0
 
 
-def lumped(l1, l2, m1, m2, lc1, lc2, I1, I2, g, base) -> Params:
-    """The :class:`Params` of an arm from its physical parameters (SI units)."""
-    return Params(l1=l1, l2=l2,
-                  a=I1 + I2 + m1 * lc1 ** 2 + m2 * (l1 ** 2 + lc2 ** 2),
+def lumped(l1, l2, m1, m2, lc1, lc2, I1, I2, g, base, b1=0.0, b2=0.0, cf1=0.0, cf2=0.0, Ir=0.0,
+           gr=1.0) -> Params:
+    """The :class:`Params` of an arm from its physical parameters (SI units).
+
+    ``Ir`` (kg m^2) and ``gr`` are a motor rotor's inertia and gear ratio; with ``Ir = 0`` the
+    lumped inertias are the links' alone, bit for bit.
+    """
+    d = I2 + m2 * lc2 ** 2
+    a = I1 + I2 + m1 * lc1 ** 2 + m2 * (l1 ** 2 + lc2 ** 2)
+    d12 = d
+    if Ir != 0.0:
+        a, d, d12 = a + (gr * gr + 1.0) * Ir, d + gr * gr * Ir, d - gr * Ir
+    return Params(l1=l1, l2=l2, a=a,
                   b=m2 * l1 * lc2,
-                  d=I2 + m2 * lc2 ** 2,
+                  d=d,
                   g1=(m1 * lc1 + m2 * l1) * g,
                   g2=m2 * lc2 * g,
-                  bx=base[0], by=base[1])
+                  bx=base[0], by=base[1],
+                  d12=d12, b1=b1, b2=b2, cf1=cf1, cf2=cf2,
+                  friction=1.0 if (b1 or b2 or cf1 or cf2) else 0.0)
 
 
 def solve2(A, b):
@@ -166,7 +193,7 @@ def mass_terms(p: Params, q):
     """``(M11, M12, M22)`` of the mass matrix (kg m^2), each shape (...)."""
     bc = p.b * np.cos(q[..., 1])
     m22 = np.full(q.shape[:-1], p.d)
-    return p.a + 2.0 * bc, p.d + bc, m22
+    return p.a + 2.0 * bc, p.d12 + bc, m22
 
 
 def mass_matrix(p: Params, q):
@@ -210,25 +237,48 @@ def gravity_terms(p: Params, q):
     return p.g1 * np.cos(q[..., 0]) + c12, c12
 
 
+def friction_terms(p: Params, qd):
+    """The two components of the joint friction ``F(qd) = b qd + cf atan(100 qd)`` (N m).
+
+    The torque friction takes out of each joint (it opposes the rate); ``(0, 0)`` for an arm
+    without friction.
+    """
+    w1, w2 = qd[..., 0], qd[..., 1]
+    k = COULOMB_SHARPNESS
+    return p.b1 * w1 + p.cf1 * np.arctan(k * w1), p.b2 * w2 + p.cf2 * np.arctan(k * w2)
+
+
+def friction_slopes(p: Params, qd):
+    """``dF_i/dqd_i = b_i + 100 cf_i / (1 + (100 qd_i)^2)`` (N m s/rad), each (...)."""
+    k = COULOMB_SHARPNESS
+    w1, w2 = k * qd[..., 0], k * qd[..., 1]
+    return p.b1 + k * p.cf1 / (1.0 + w1 * w1), p.b2 + k * p.cf2 / (1.0 + w2 * w2)
+
+
 def inverse_dynamics(p: Params, q, qd, qdd, f_ext=None):
-    """``M qdd + C qd + G - J^T f_ext`` (N m), shape (..., 2)."""
+    """``M qdd + C qd + G + F - J^T f_ext`` (N m), shape (..., 2)."""
     m11, m12, m22 = mass_terms(p, q)
     c1, c2 = coriolis_terms(p, q, qd)
     g1, g2 = gravity_terms(p, q)
     tau = np.stack([m11 * qdd[..., 0] + m12 * qdd[..., 1] + c1 + g1,
                     m12 * qdd[..., 0] + m22 * qdd[..., 1] + c2 + g2], axis=-1)
+    if p.friction:
+        tau = tau + np.stack(friction_terms(p, qd), axis=-1)
     if f_ext is not None:
         tau = tau - jt_force(p, q, f_ext)
     return tau
 
 
 def forward_dynamics(p: Params, q, qd, tau, f_ext=None):
-    """``qdd`` (rad/s^2) solving ``M qdd = tau + J^T f_ext - C qd - G`` in closed form, shape (..., 2)."""
+    """``qdd`` (rad/s^2) solving ``M qdd = tau + J^T f_ext - C qd - G - F`` in closed form, shape (..., 2)."""
     m11, m12, m22 = mass_terms(p, q)
     c1, c2 = coriolis_terms(p, q, qd)
     g1, g2 = gravity_terms(p, q)
     r1 = tau[..., 0] - c1 - g1
     r2 = tau[..., 1] - c2 - g2
+    if p.friction:
+        f1, f2 = friction_terms(p, qd)
+        r1, r2 = r1 - f1, r2 - f2
     if f_ext is not None:
         jtf = jt_force(p, q, f_ext)
         r1 = r1 + jtf[..., 0]
@@ -246,15 +296,19 @@ def linearize(p: Params, q, qd, tau):
         d qdd/d q_k  = -M^-1 (dM/dq_k qdd + dh/dq_k)
         d qdd/d qd_k = -M^-1 dh/dqd_k
 
-    with ``qdd`` the forward dynamics at the point. ``M`` depends on ``q2`` alone,
-    ``dM/dq2 = -b sin q2 [[2, 1], [1, 0]]``; the ``C qd`` terms and ``G`` are differentiated
-    term by term below. ``M^-1`` is the closed-form 2x2 (adjugate over determinant).
+    with ``qdd`` the forward dynamics at the point and ``h = C qd + G + F`` (friction included).
+    ``M`` depends on ``q2`` alone, ``dM/dq2 = -b sin q2 [[2, 1], [1, 0]]`` (the rotor's terms are
+    constant); the ``C qd`` terms and ``G`` are differentiated term by term below, and the friction
+    ``F_i(qd_i)`` adds its slope ``b_i + 100 cf_i / (1 + (100 qd_i)^2)`` to ``dh_i/dqd_i``. ``M^-1`` is the closed-form 2x2 (adjugate over determinant).
     """
     shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape)[:-1]
     i11, i12, i22 = _inverse_terms(p, q)                      # M^-1, symmetric
     c1, c2 = coriolis_terms(p, q, qd)
     g1, g2 = gravity_terms(p, q)
     r1, r2 = tau[..., 0] - c1 - g1, tau[..., 1] - c2 - g2
+    if p.friction:
+        f1, f2 = friction_terms(p, qd)
+        r1, r2 = r1 - f1, r2 - f2
     a1, a2 = i11 * r1 + i12 * r2, i12 * r1 + i22 * r2        # qdd = M^-1 (tau - h), the forward dynamics
     w1, w2 = qd[..., 0], qd[..., 1]
     h, hc = p.b * np.sin(q[..., 1]), p.b * np.cos(q[..., 1])
@@ -266,6 +320,10 @@ def linearize(p: Params, q, qd, tau):
             -h * a1 + hc * w1 * w1 - gs12)
     r_w1 = (-2.0 * h * w2, 2.0 * h * w1)
     r_w2 = (-2.0 * h * (w1 + w2), 0.0)
+    if p.friction:
+        k1, k2 = friction_slopes(p, qd)
+        r_w1 = (r_w1[0] + k1, r_w1[1])
+        r_w2 = (r_w2[0], r_w2[1] + k2)
     A = np.zeros(shape + (4, 4))
     A[..., 0, 2] = 1.0
     A[..., 1, 3] = 1.0
@@ -280,7 +338,11 @@ def linearize(p: Params, q, qd, tau):
 
 
 def energy(p: Params, q, qd):
-    """Kinetic and potential energy (J), each (...); potential from the pose hanging straight down."""
+    """Kinetic and potential energy (J), each (...); potential from the pose hanging straight down.
+
+    The kinetic energy is ``qd^T M qd / 2`` with the rotor's inertia in ``M``. Friction takes energy
+    out at the rate ``qd . F(qd)`` (W); the total is conserved only without friction and torque.
+    """
     m11, m12, m22 = mass_terms(p, q)
     w1, w2 = qd[..., 0], qd[..., 1]
     kinetic = 0.5 * (m11 * w1 * w1 + 2.0 * m12 * w1 * w2 + m22 * w2 * w2)

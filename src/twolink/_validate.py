@@ -128,6 +128,21 @@ def check_nonnegative(name: str, value) -> float:
     return check_number(name, value, 0.0, math.inf)
 
 
+def check_torque_pair(name: str, limits, names=None) -> tuple[float, float]:
+    """Two per-joint torque limits (N m), each finite and >= 0, at least one > 0.
+
+    A zero limit makes that joint passive (joint 1: the acrobot; joint 2: the pendubot); ``name``
+    is the option's name as the caller's user knows it, each limit is named ``names`` (by default
+    ``name[0]``, ``name[1]``).
+    """
+    n1, n2 = names or (f"{name}[0]", f"{name}[1]")
+    pair = (check_nonnegative(n1, limits[0]), check_nonnegative(n2, limits[1]))
+    if pair[0] == 0.0 and pair[1] == 0.0:
+        raise ValueError(f"{name}: at least one joint must be actuated (a limit > 0 N m; 0 makes a joint "
+                         f"passive), got ({pair[0]:g}, {pair[1]:g})")
+    return pair
+
+
 def check_int(name: str, value, lo: int = 1, hi: int | None = None) -> int:
     """An integer in ``[lo, hi]``."""
     rng = f"[{lo}, {hi if hi is not None else 'inf'}" + ("]" if hi is not None else ")")

@@ -55,6 +55,8 @@ MASS_RANGE = (1e-6, 1e6)
 INERTIA_MAX = 1e12
 G_MAX = 1e3
 BASE_MAX = 1e6
+FRICTION_MAX = 1e6
+GEAR_MAX = 1e6
 
 
 class UnreachableError(ValueError):
@@ -91,6 +93,17 @@ class Arm:
         Gravitational acceleration (m/s^2), in [0, 1e3], acting along world -y.
     base : (float, float)
         World position of the shoulder joint (m), ``|x|, |y| <= 1e6``.
+    b1, b2 : float, optional
+        Viscous damping of each joint (N m s/rad), in [0, 1e6]; 0 by default.
+    cf1, cf2 : float, optional
+        Coulomb friction of each joint (N m), in [0, 1e6], smoothed as the
+        RealAIGym benchmark's plant does: the joints lose the torque
+        ``F_i = b_i qd_i + cf_i atan(100 qd_i)``. 0 by default.
+    Ir : float, optional
+        Inertia of a motor rotor (kg m^2), in [0, 1e12]; 0 by default.
+    gr : float, optional
+        Its gear ratio, in [0, 1e6]; 1 by default. The rotor adds
+        ``Ir [[gr^2 + 1, -gr], [-gr, gr^2]]`` to ``M`` (the benchmark plant's model).
 
     The ranges keep every term of the dynamics (``m l^2``, ``det M``, ...)
     far from overflow and underflow, from a millimetre robot to a crane.
@@ -117,6 +130,12 @@ class Arm:
     I2: float | None = None
     g: float = 9.81
     base: tuple[float, float] = (0.0, 0.0)
+    b1: float = 0.0
+    b2: float = 0.0
+    cf1: float = 0.0
+    cf2: float = 0.0
+    Ir: float = 0.0
+    gr: float = 1.0
     # Which of lc1, lc2, I1, I2 were left to their uniform-rod defaults, so that
     # :meth:`replace` can re-derive them when a length or mass changes.
     _defaulted: frozenset = dataclasses.field(default=frozenset(), init=False, repr=False, compare=False)
@@ -148,6 +167,10 @@ class Arm:
             raise ValueError(f"base must have |x|, |y| <= {base_hi:g} m (farther out the arm's millimetres are lost "
                              f"to rounding), got ({base[0]:g}, {base[1]:g})")
         set_(self, "base", base)
+        for name, hint in (("b1", "N m s/rad"), ("b2", "N m s/rad"), ("cf1", "N m"), ("cf2", "N m")):
+            set_(self, name, check_number(name, getattr(self, name), 0.0, FRICTION_MAX, hint=hint))
+        set_(self, "Ir", check_number("Ir", self.Ir, 0.0, i_hi, hint="kg m^2"))
+        set_(self, "gr", check_number("gr", self.gr, 0.0, GEAR_MAX))
         if self.I1 + self.m1 * self.lc1 ** 2 <= 0.0:
             raise ValueError(f"link 1 has no rotational inertia about its joint: I1 + m1*lc1^2 must be > 0, "
                              f"got I1={self.I1:g}, lc1={self.lc1:g}")
@@ -156,7 +179,8 @@ class Arm:
                              f"got I2={self.I2:g}, lc2={self.lc2:g}")
         set_(self, "_defaulted", frozenset(defaulted))
         set_(self, "_p", _model.lumped(self.l1, self.l2, self.m1, self.m2, self.lc1, self.lc2, self.I1, self.I2,
-                                       self.g, self.base))
+                                       self.g, self.base, self.b1, self.b2, self.cf1, self.cf2, self.Ir,
+                                       self.gr))
         # The same numbers as one float64 array, the form the compiled kernels take.
         set_(self, "_pa", np.array(self._p, dtype=float))
 
@@ -186,7 +210,7 @@ class Arm:
 
     @property
     def packed(self) -> np.ndarray:
-        """:attr:`params` as one float64 array, shape (9,): the form the compiled kernels take.
+        """:attr:`params` as one float64 array, shape (P_SIZE,) = (15,): the form the compiled kernels take.
 
         The same array every time; treat it as read-only.
         """
@@ -203,10 +227,11 @@ class Arm:
 
         Two bodies on hinge joints about z with this arm's masses, centres of
         mass and inertias, gravity ``(0, -g, 0)``, the base at :attr:`base`,
-        RK4 at ``timestep``, no contact, damping or armature, and a motor per
-        joint (``ctrl`` = torque, N m). :mod:`twolink.export` documents the
-        choices (inertia about the link's own axis, the tendon that carries an
-        absolute ``q2`` limit).
+        RK4 at ``timestep``, no contact, the joints' viscous damping ``b1``, ``b2``,
+        and a motor per joint (``ctrl`` = torque, N m). It cannot carry the smooth
+        Coulomb friction or the coupled rotor inertia (an XML comment says so).
+        :mod:`twolink.export` documents the choices (inertia about the link's own
+        axis, the tendon that carries an absolute ``q2`` limit).
 
         Parameters
         ----------

@@ -14,8 +14,14 @@ files describe the same two rigid links as :class:`twolink.Arm`:
   moment below 1e-15 kg m^2, so a zero ``I`` (a point mass) is written as
   ``INERTIA_FLOOR`` times the link's inertia about its joint (an exact file is
   not possible there, and the dynamics change by that relative amount);
-* the base at ``Arm.base``, no contact, damping, friction or armature, and a
-  ``tip`` frame at the end effector.
+* the base at ``Arm.base``, no contact, and a ``tip`` frame at the end effector;
+* each joint's viscous damping ``Arm.b1``, ``Arm.b2`` (N m s/rad) as its
+  ``damping``. Not carried, and said so in an XML comment of every file:
+  the smoothed Coulomb friction ``cf atan(100 qd)`` (MuJoCo's ``frictionloss``
+  and URDF's ``friction`` are a different, dry law) and the rotor's coupled
+  inertia ``Ir [[gr^2 + 1, -gr], [-gr, gr^2]]`` (MJCF's ``armature`` adds to
+  the diagonal only; with ``gr = 0`` the term is diagonal, and MJCF writes it
+  exactly as the shoulder's armature).
 
 Gravity: twolink's world is y-up. The MJCF file sets ``gravity="0 -g 0"``. A
 URDF file has no gravity: its consumer must set ``(0, -g, 0)``, or ask for
@@ -63,6 +69,21 @@ def _moments(mass: float, lc: float, inertia: float) -> tuple[float, float, floa
 def _radius(arm) -> float:
     """Radius of the drawn links (m): 2 % of the reach, three digits."""
     return float(f"{0.02 * (arm.l1 + arm.l2):.3g}")
+
+
+def _not_carried(arm, mjcf: bool) -> str:
+    """The one line that says what of the arm's joint model the file cannot carry."""
+    line = f"not carried: the smooth Coulomb friction cf atan(100 qd) (cf1={arm.cf1!r}, cf2={arm.cf2!r})"
+    if mjcf and _exact_armature(arm):
+        rotor = f"; the rotor inertia Ir={arm.Ir!r} (gr=0: no coupling) is the shoulder's armature"
+    else:
+        rotor = f" and the coupled rotor inertia Ir [[gr^2 + 1, -gr], [-gr, gr^2]] (Ir={arm.Ir!r}, gr={arm.gr!r})"
+    return f"{line}{rotor}; the viscous damping b1={arm.b1!r}, b2={arm.b2!r} is the joints' damping"
+
+
+def _exact_armature(arm) -> bool:
+    """Whether the rotor's term is diagonal (``gr = 0``: ``Ir`` on the shoulder alone), as MJCF's armature is."""
+    return arm.Ir > 0.0 and arm.gr == 0.0
 
 
 def _header(arm) -> str:
@@ -122,10 +143,12 @@ def mjcf(arm, joint_limits=None, *, timestep: float = 1e-3, name: str = "twolink
                              "min < max (leave a joint free, or give it a range)")
     radius = _radius(arm)    # drawing only: the geoms have no mass and no contact
 
-    def joint(jname, rng):
+    def joint(jname, rng, damping, armature):
         limit = "" if rng is None else f' limited="true" range="{_f(rng[0])} {_f(rng[1])}"'
-        return (f'<joint name="{jname}" type="hinge" axis="0 0 1" damping="0" armature="0" '
-                f'frictionloss="0"{limit}/>')
+        return (f'<joint name="{jname}" type="hinge" axis="0 0 1" damping="{_f(damping)}" '
+                f'armature="{_f(armature)}" frictionloss="0"{limit}/>')
+
+    armature = arm.Ir if _exact_armature(arm) else 0.0
 
     def inertial(mass, lc, inertia):
         ax, iy, iz = _moments(mass, lc, inertia)
@@ -143,15 +166,16 @@ def mjcf(arm, joint_limits=None, *, timestep: float = 1e-3, name: str = "twolink
     bx, by = arm.base
     return f"""<mujoco model="{name}">
   <!-- {_header(arm)} -->
+  <!-- {_not_carried(arm, True)} -->
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{_f(timestep)}" integrator="RK4" gravity="0 {_f(-arm.g)} 0"/>
   <worldbody>
     <body name="link1" pos="{_f(bx)} {_f(by)} 0">
-      {joint("shoulder", shoulder)}
+      {joint("shoulder", shoulder, arm.b1, armature)}
       {inertial(arm.m1, arm.lc1, arm.I1)}
       {geom(arm.l1)}
       <body name="link2" pos="{_f(arm.l1)} 0 0">
-        {joint("elbow", elbow)}
+        {joint("elbow", elbow, arm.b2, 0.0)}
         {inertial(arm.m2, arm.lc2, arm.I2)}
         {geom(arm.l2)}
         <site name="tip" pos="{_f(arm.l2)} 0 0"/>
@@ -226,7 +250,7 @@ def urdf(arm, joint_limits=None, *, effort: float | None = None, velocity: float
   </link>
 """
 
-    def joint(jname, parent, child, xyz, rpy, rng):
+    def joint(jname, parent, child, xyz, rpy, rng, damping):
         kind = "continuous" if rng is None else "revolute"
         lim = ""
         if rng is not None or effort is not None or velocity is not None:
@@ -238,7 +262,7 @@ def urdf(arm, joint_limits=None, *, effort: float | None = None, velocity: float
     <child link="{child}"/>
     <origin xyz="{xyz}" rpy="{rpy}"/>
     <axis xyz="0 0 1"/>
-    <dynamics damping="0" friction="0"/>{lim}
+    <dynamics damping="{_f(damping)}" friction="0"/>{lim}
   </joint>
 """
 
@@ -252,10 +276,11 @@ def urdf(arm, joint_limits=None, *, effort: float | None = None, velocity: float
     return f"""<?xml version="1.0"?>
 <!-- {_header(arm)} -->
 <!-- frame: {frame} -->
+<!-- {_not_carried(arm, False)} -->
 <robot name="{name}">
   <link name="base"/>
-{link("link1", arm.m1, arm.lc1, arm.I1, arm.l1)}{joint("shoulder", "base", "link1", base_xyz, base_rpy, shoulder)}\
-{link("link2", arm.m2, arm.lc2, arm.I2, arm.l2)}{joint("elbow", "link1", "link2", f"{_f(arm.l1)} 0 0", "0 0 0", elbow)}\
+{link("link1", arm.m1, arm.lc1, arm.I1, arm.l1)}{joint("shoulder", "base", "link1", base_xyz, base_rpy, shoulder, arm.b1)}\
+{link("link2", arm.m2, arm.lc2, arm.I2, arm.l2)}{joint("elbow", "link1", "link2", f"{_f(arm.l1)} 0 0", "0 0 0", elbow, arm.b2)}\
   <link name="tip"/>
   <joint name="tip_joint" type="fixed">
     <parent link="link2"/>

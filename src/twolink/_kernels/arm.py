@@ -102,7 +102,7 @@ def forward_dynamics(P, q, qd, tau, f_ext=None):
 
     Parameters
     ----------
-    P : ndarray, shape (9,)
+    P : ndarray, shape (P_SIZE,)
         Packed parameters (see the module docstring).
     q, qd, tau, f_ext : ndarray, shape (..., 2)
         Float64 arrays of one common shape (``f_ext`` may be None).

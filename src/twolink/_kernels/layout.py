@@ -9,8 +9,12 @@ the module-level integers as compile-time constants, so naming costs nothing.
 
 Arrays:
 
-``P``, shape (9,)
-    An arm's lumped parameters, :class:`twolink._model.Params` in order.
+``P``, shape (P_SIZE,)
+    An arm's lumped parameters, :class:`twolink._model.Params` in order: lengths, inertias,
+    gravity terms and base (the ``P_`` columns up to ``P_BY``), the constant part of ``M12``
+    (``P_D12``, which differs from ``P_D`` by the rotor's terms), the joint friction
+    (``P_B1`` .. ``P_CF2``) and ``P_FRICTION``, 1.0 if any friction is nonzero (the kernels skip
+    the friction's ``atan`` without it).
 ``W``, shape (n_walls, W_SIZE)
     One row per wall: start point, unit tangent, unit normal pointing away
     from the arm's base, length, slab thickness, contact stiffness and
@@ -44,7 +48,8 @@ from __future__ import annotations
 
 # ------------------------------------------------------------- arm parameters
 P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY = range(9)
-P_SIZE = 9
+P_D12, P_B1, P_B2, P_CF1, P_CF2, P_FRICTION = range(9, 15)
+P_SIZE = 15
 
 # ------------------------------------------------------------------ wall table
 (W_AX, W_AY, W_UX, W_UY, W_NX, W_NY, W_LENGTH, W_THICKNESS, W_STIFFNESS, W_DAMPING, W_FRICTION,

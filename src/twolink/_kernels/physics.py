@@ -39,9 +39,15 @@ from ._math import fma, sincos, sincos2
 from .layout import (
     P_A,
     P_B,
+    P_B1,
+    P_B2,
     P_BX,
     P_BY,
+    P_CF1,
+    P_CF2,
     P_D,
+    P_D12,
+    P_FRICTION,
     P_G1,
     P_G2,
     P_L1,
@@ -62,6 +68,7 @@ from .layout import (
 )
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
+COULOMB_SHARPNESS = 100.0   # as _model.COULOMB_SHARPNESS (the tests hold them equal)
 
 
 @nb.njit(**_INLINE)
@@ -71,10 +78,12 @@ def params_tuple(P):
     The batch loop hands the laws and the integrators a tuple: numba keeps no reference count
     on it, where an array read inside a branching law keeps the loop over arms from vectorising.
     """
-    return (P[P_L1], P[P_L2], P[P_A], P[P_B], P[P_D], P[P_G1], P[P_G2], P[P_BX], P[P_BY])
+    return (P[P_L1], P[P_L2], P[P_A], P[P_B], P[P_D], P[P_G1], P[P_G2], P[P_BX], P[P_BY],
+            P[P_D12], P[P_B1], P[P_B2], P[P_CF1], P[P_CF2], P[P_FRICTION])
 
 
-assert (P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY) == tuple(range(9))
+assert (P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY, P_D12, P_B1, P_B2, P_CF1, P_CF2,
+        P_FRICTION) == tuple(range(15))
 
 
 # --------------------------------------------------------------- kinematics
@@ -110,14 +119,25 @@ def gravity(P, s1, c1, s2, c2):
 
 
 @nb.njit(**_INLINE)
+def friction(P, w1, w2):
+    """Joint friction ``F = b qd + cf atan(100 qd)`` (N m), the twin of ``_model.friction_terms``."""
+    return (P[P_B1] * w1 + P[P_CF1] * math.atan(COULOMB_SHARPNESS * w1),
+            P[P_B2] * w2 + P[P_CF2] * math.atan(COULOMB_SHARPNESS * w2))
+
+
+@nb.njit(**_INLINE)
 def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
-    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q)``."""
+    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q) - F(qd)``."""
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     r1 = fma(h, w2 * fma(2.0, w1, w2), t1) - g1
     r2 = fma(-h * w1, w1, t2) - g2
-    return fma(2.0, bc, P[P_A]), P[P_D] + bc, r1, r2
+    if P[P_FRICTION] != 0.0:   # the same for every arm of a loop: a branch the loops hoist
+        f1, f2 = friction(P, w1, w2)
+        r1 = r1 - f1
+        r2 = r2 - f2
+    return fma(2.0, bc, P[P_A]), P[P_D12] + bc, r1, r2
 
 
 @nb.njit(**_INLINE)
@@ -144,15 +164,20 @@ def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
 
 @nb.njit(**_INLINE)
 def inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
-    """``M(q) v + C(q, qd) qd + G(q)`` (N m) for a joint acceleration ``v``."""
+    """``M(q) v + C(q, qd) qd + G(q) + F(qd)`` (N m) for a joint acceleration ``v``."""
     d = P[P_D]
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     m11 = P[P_A] + 2.0 * bc
-    m12 = d + bc
-    return (m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1,
-            m12 * v1 + d * v2 + h * w1 * w1 + g2)
+    m12 = P[P_D12] + bc
+    u1 = m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1
+    u2 = m12 * v1 + d * v2 + h * w1 * w1 + g2
+    if P[P_FRICTION] != 0.0:
+        f1, f2 = friction(P, w1, w2)
+        u1 = u1 + f1
+        u2 = u2 + f2
+    return u1, u2
 
 
 # ------------------------------------------------------------------ contact

@@ -74,7 +74,7 @@ def add_sim_args(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--control-dt", type=float, metavar="S", help="controller period (s), a multiple of dt")
     g.add_argument("--duration", type=float, metavar="S", help="simulated time (s)")
     g.add_argument("--torque-limit", type=float, nargs=2, metavar=("T1", "T2"),
-                   help="per-joint motor torque limits (N m)")
+                   help="per-joint motor torque limits (N m); 0 makes a joint passive")
 
 
 def sim_settings(args, default_duration: float, default_from: str = "") -> dict:
@@ -83,7 +83,7 @@ def sim_settings(args, default_duration: float, default_from: str = "") -> dict:
     Also ``steps``, the whole steps of dt in the duration, refused above :data:`twolink.sim.MAX_STEPS`.
     ``default_from`` says what the default duration is made of (``"--tf + 1 s"``) for that error.
     """
-    from .._validate import check_positive, check_steps
+    from .._validate import check_positive, check_steps, check_torque_pair
     from ..sim import INTEGRATORS, MAX_STEPS
 
     cfg = load_args_config(args).get("sim", {})
@@ -105,8 +105,7 @@ def sim_settings(args, default_duration: float, default_from: str = "") -> dict:
     steps = check_steps(name, duration, dt, MAX_STEPS)   # before anything sizes an array or a bar by it
     limits = getattr(args, "torque_limit", None)
     if limits is not None:
-        for i, v in enumerate(limits):
-            check_positive(f"torque-limit T{i + 1}", v)
+        check_torque_pair("torque-limit", limits, names=("torque-limit T1", "torque-limit T2"))
     return {"dt": dt, "integrator": integrator, "control_dt": control_dt, "duration": duration,
             "steps": steps, "torque_limits": limits}
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import _kernels, _model, guard
 from .._kernels import layout as L
-from .._validate import check_int, check_nonnegative, check_number, check_positive
+from .._validate import check_int, check_nonnegative, check_number, check_positive, check_torque_pair
 from ..arm import Arm
 from ..env import V_EPS, Env, Wall
 from ..integrators import step as physics_step
@@ -43,9 +43,8 @@ def _limits(torque_limits) -> tuple[float, float]:
     except (TypeError, ValueError):
         lim = None
     if lim is None or lim.shape not in ((), (2,)):
-        raise ValueError(f"torque_limits must be one or two numbers > 0 (N m), got {torque_limits!r}")
-    lim = np.broadcast_to(lim, (2,))
-    return (check_positive("torque_limits[0]", lim[0]), check_positive("torque_limits[1]", lim[1]))
+        raise ValueError(f"torque_limits must be one or two numbers >= 0 (N m), got {torque_limits!r}")
+    return check_torque_pair("torque_limits", np.broadcast_to(lim, (2,)))
 
 
 def speed_bound(arm: Arm, torque_limits, duration: float, start_rate: float = 0.0) -> float:

@@ -86,8 +86,11 @@ def _torque_limits(limits):
     lim = np.asarray(limits, dtype=float)
     if lim.ndim == 0:
         lim = np.full(2, float(lim))
-    if lim.shape[-1:] != (2,) or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
-        raise ValueError("torque_limits must be one or two finite numbers > 0 (N m), "
+    if lim.shape[-1:] != (2,) or not np.all(np.isfinite(lim)) or np.any(lim < 0):
+        raise ValueError("torque_limits must be one or two finite numbers >= 0 (N m; 0 makes a joint passive), "
+                         f"got {np.asarray(limits).tolist()}")
+    if np.any(np.all(lim == 0.0, axis=-1)):
+        raise ValueError("torque_limits: at least one joint must be actuated (a limit > 0 N m), "
                          f"got {np.asarray(limits).tolist()}")
     return lim
 
