@@ -90,6 +90,36 @@ def check_against(arm, M, qacc, q, qd, tau):
     assert rel(qacc, arm.forward_dynamics(q, qd, tau), 1e-300) < TOL
 
 
+@pytest.mark.parametrize("arm", [Arm(1.0, 0.7, 1.0, 1.0, b1=0.4, b2=0.15),
+                                 Arm(0.5, 1.3, 2.0, 0.4, lc1=-0.1, lc2=1.0, I1=0.02, I2=0.3, g=3.7, b1=2.0,
+                                     b2=0.01, Ir=0.03, gr=0.0)], ids=["damped", "damped_rotor_gr0"])
+def test_mjcf_damping_agrees_in_mujoco(arm):
+    # Viscous damping is the joints' damping, and a rotor with gr = 0 (no coupling) the shoulder's armature:
+    # MuJoCo's qdd equals twolink's to 1e-12 of max |qdd| at random states.
+    text = arm.to_mjcf()
+    model = mujoco.MjModel.from_xml_string(text)
+    np.testing.assert_array_equal(model.dof_damping, [arm.b1, arm.b2])
+    np.testing.assert_array_equal(model.dof_armature, [arm.Ir, 0.0])
+    q, qd, tau = states(4)
+    M, qacc = mujoco_dynamics(model, q, qd, tau)
+    ours = arm.forward_dynamics(q, qd, tau)
+    assert np.max(np.abs(qacc - ours)) <= 1e-12 * np.max(np.abs(ours))
+    assert np.max(np.abs(arm.replace(b1=0.0, b2=0.0).forward_dynamics(q, qd, tau) - ours)) > 1e-3   # it mattered
+    assert "not carried: the smooth Coulomb friction" in text
+    assert ("is the shoulder's armature" in text) == (arm.Ir > 0.0)
+
+
+def test_exports_say_what_they_cannot_carry():
+    arm = Arm(1.0, 0.7, 1.0, 1.0, b1=0.4, cf1=0.2, Ir=0.01, gr=6.0)
+    mj, ur = arm.to_mjcf(), arm.to_urdf()
+    for text in (mj, ur):
+        assert "<!-- not carried: the smooth Coulomb friction cf atan(100 qd) (cf1=0.2, cf2=0.0) and the coupled " \
+               "rotor inertia" in text
+    model = mujoco.MjModel.from_xml_string(mj)
+    assert list(model.dof_armature) == [0.0, 0.0] and list(model.dof_frictionloss) == [0.0, 0.0]
+    assert '<dynamics damping="0.4" friction="0"/>' in ur and '<dynamics damping="0" friction="0"/>' in ur
+
+
 @pytest.mark.parametrize("arm", ARMS, ids=IDS)
 def test_mjcf_dynamics_agree_in_mujoco(arm):
     model = mujoco.MjModel.from_xml_string(arm.to_mjcf())

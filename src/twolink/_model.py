@@ -299,7 +299,8 @@ def linearize(p: Params, q, qd, tau):
     with ``qdd`` the forward dynamics at the point and ``h = C qd + G + F`` (friction included).
     ``M`` depends on ``q2`` alone, ``dM/dq2 = -b sin q2 [[2, 1], [1, 0]]`` (the rotor's terms are
     constant); the ``C qd`` terms and ``G`` are differentiated term by term below, and the friction
-    ``F_i(qd_i)`` adds its slope ``b_i + 100 cf_i / (1 + (100 qd_i)^2)`` to ``dh_i/dqd_i``. ``M^-1`` is the closed-form 2x2 (adjugate over determinant).
+    ``F_i(qd_i)`` adds its slope ``b_i + 100 cf_i / (1 + (100 qd_i)^2)`` to ``dh_i/dqd_i``.
+    ``M^-1`` is the closed-form 2x2 (adjugate over determinant).
     """
     shape = np.broadcast_shapes(q.shape, qd.shape, tau.shape)[:-1]
     i11, i12, i22 = _inverse_terms(p, q)                      # M^-1, symmetric

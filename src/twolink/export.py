@@ -273,14 +273,16 @@ def urdf(arm, joint_limits=None, *, effort: float | None = None, velocity: float
     else:
         base_xyz, base_rpy = f"{_f(bx)} {_f(by)} 0", "0 0 0"
         frame = f"twolink's y-up frame: set gravity (0, {_f(-arm.g)}, 0) in the consumer"
+    link1, link2 = link("link1", arm.m1, arm.lc1, arm.I1, arm.l1), link("link2", arm.m2, arm.lc2, arm.I2, arm.l2)
+    shoulder_joint = joint("shoulder", "base", "link1", base_xyz, base_rpy, shoulder, arm.b1)
+    elbow_joint = joint("elbow", "link1", "link2", f"{_f(arm.l1)} 0 0", "0 0 0", elbow, arm.b2)
     return f"""<?xml version="1.0"?>
 <!-- {_header(arm)} -->
 <!-- frame: {frame} -->
 <!-- {_not_carried(arm, False)} -->
 <robot name="{name}">
   <link name="base"/>
-{link("link1", arm.m1, arm.lc1, arm.I1, arm.l1)}{joint("shoulder", "base", "link1", base_xyz, base_rpy, shoulder, arm.b1)}\
-{link("link2", arm.m2, arm.lc2, arm.I2, arm.l2)}{joint("elbow", "link1", "link2", f"{_f(arm.l1)} 0 0", "0 0 0", elbow, arm.b2)}\
+{link1}{shoulder_joint}{link2}{elbow_joint}\
   <link name="tip"/>
   <joint name="tip_joint" type="fixed">
     <parent link="link2"/>
