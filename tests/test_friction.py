@@ -188,3 +188,15 @@ def test_bad_friction_and_rotor_are_refused(name, value, match):
 def test_replace_keeps_friction():
     arm = ROUGH.replace(l2=0.5)
     assert (arm.b1, arm.cf2, arm.Ir, arm.gr) == (0.3, 0.1, 0.004, 6.0)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "semi-implicit-euler"])
+def test_a_frictional_arm_in_a_batch_gives_the_bits_it_gives_alone(integrator):
+    rng = np.random.default_rng(5)
+    q0, qd0 = rng.uniform(-1.0, 1.0, (5, 2)), rng.normal(0.0, 2.0, (5, 2))
+    kw = dict(duration=0.5, dt=1e-3, integrator=integrator, substeps=2, fast=True)
+    batch = simulate(ROUGH, None, q0, qd0=qd0, **kw)
+    for i in range(5):
+        alone = simulate(ROUGH, None, q0[i], qd0=qd0[i], **kw)
+        for name in ("q", "qd", "tau"):
+            assert getattr(alone, name).tobytes() == np.ascontiguousarray(getattr(batch, name)[:, i]).tobytes()

@@ -423,3 +423,59 @@ def test_check_names_each_slip_derived_symbolically(sym):
                 assert row.status == "fail" and row.slip_id == slip, (slip, name, row.status, row.slip_id)
             else:
                 assert row.status == "pass", (slip, name, row.max_rel_error)
+
+
+# ------------------------------------------------- the benchmark plant: friction and a geared rotor
+def derive_plant():
+    """tau of the RealAIGym plant by Euler-Lagrange: the two rods, a rotor of inertia Ir per joint and friction.
+
+    The rotor of joint 1 sits on the base and turns at ``gr qd1``; the rotor of joint 2 rides on link 1 and turns
+    at ``qd1 - gr qd2`` (the sense the benchmark's plant.py gives it: its ``M12`` carries ``-gr Ir``). Friction is
+    a generalised force ``-F_i`` with ``F_i = b_i qd_i + cf_i atan(100 qd_i)``, so it adds ``+F`` to the torque.
+    """
+    Ir, gr, b1, b2, cf1, cf2 = EXTRA
+    funcs, K, V = _lagrangian(False)
+    f1, f2 = funcs
+    K = K + Ir * (gr * f1.diff(t)) ** 2 / 2 + Ir * (f1.diff(t) - gr * f2.diff(t)) ** 2 / 2
+    L = K - V
+    tau = [_to_symbols(sp.diff(L.diff(f.diff(t)), t) - L.diff(f), funcs) for f in funcs]
+    tau[0] += b1 * QD[0] + cf1 * sp.atan(100 * QD[0])
+    tau[1] += b2 * QD[1] + cf2 * sp.atan(100 * QD[1])
+    M = sp.Matrix(2, 2, lambda i, j: sp.expand(tau[i].diff(QDD[j])))
+    return [sp.expand(x) for x in tau], M
+
+
+EXTRA = sp.symbols("Ir gr b1 b2 cf1 cf2", real=True)
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return derive_plant()
+
+
+def test_the_rotor_enters_m_as_the_benchmark_plant_writes_it(plant):
+    _, M = plant
+    rods = derive(False)["M"]
+    Ir, gr = EXTRA[:2]
+    rotor = sp.Matrix([[gr ** 2 * Ir + Ir, -gr * Ir], [-gr * Ir, gr ** 2 * Ir]])
+    assert all(is_zero(e) for e in (M - rods - rotor))
+
+
+def test_friction_and_rotor_match_arm(plant):
+    tau, _ = plant
+    f = sp.lambdify((*STATE, *PARAMS, *EXTRA), tau, "numpy")
+    rng = np.random.default_rng(22)
+    for k in range(6):
+        base = random_arm(rng, **NARROW)
+        extra = dict(Ir=rng.uniform(0.0, 0.05), gr=rng.uniform(0.0, 10.0), b1=rng.uniform(0.0, 1.0),
+                     b2=rng.uniform(0.0, 1.0), cf1=rng.uniform(0.0, 0.5), cf2=rng.uniform(0.0, 0.5))
+        arm = base.replace(**extra)
+        state = np.concatenate([rng.uniform(-np.pi, np.pi, (40, 2)), rng.normal(0.0, 0.05 if k % 2 else 3.0, (40, 2)),
+                                rng.normal(0.0, 5.0, (40, 2))], axis=-1)
+        args = [state[:, j] for j in range(6)] + [arm.m1, arm.m2, arm.l1, arm.l2, arm.lc1, arm.lc2, arm.I1, arm.I2,
+                                                  arm.g] + [extra[n] for n in ("Ir", "gr", "b1", "b2", "cf1", "cf2")]
+        want = np.stack([np.broadcast_to(np.asarray(x, float), (40,)) for x in f(*args)], axis=-1)
+        got = arm.inverse_dynamics(state[:, :2], state[:, 2:4], state[:, 4:])
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10 * np.max(np.abs(want)))
+        qdd = arm.forward_dynamics(state[:, :2], state[:, 2:4], want)
+        np.testing.assert_allclose(qdd, state[:, 4:], rtol=1e-8, atol=1e-9 * np.max(np.abs(state[:, 4:])))

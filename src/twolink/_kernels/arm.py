@@ -16,7 +16,8 @@ import numpy as np
 
 from . import with_fma
 from ._math import in_range, prefer_wide_vectors, sincos, sincos2, sincos2_libm
-from .physics import ee, fd_core, fd_fext_core
+from .layout import P_FRICTION
+from .physics import ee, fd_core, fd_fext_core, fd_rough, fd_smooth
 
 __all__ = ["forward_dynamics", "fd_flat", "fd_fext_flat", "fd_one", "ee_state", "ee_flat"]
 
@@ -48,9 +49,16 @@ def _each_state(at, P, q, args):
 
 @nb.njit(inline="always", **_OPT)
 def _fd_at(P, s1, c1, s2, c2, args, i):
-    """Forward dynamics of state ``i``; ``args = (qd, tau, out)``."""
+    """Forward dynamics of state ``i`` of an arm without friction; ``args = (qd, tau, out)``."""
     qd, tau, out = args
-    out[2 * i], out[2 * i + 1] = fd_core(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i], tau[2 * i + 1])
+    out[2 * i], out[2 * i + 1] = fd_smooth(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i], tau[2 * i + 1])
+
+
+@nb.njit(inline="always", **_OPT)
+def _fd_rough_at(P, s1, c1, s2, c2, args, i):
+    """:func:`_fd_at` of an arm with friction (the flag is tested once, outside the vectorised loop)."""
+    qd, tau, out = args
+    out[2 * i], out[2 * i + 1] = fd_rough(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i], tau[2 * i + 1])
 
 
 @nb.njit(inline="always", **_OPT)
@@ -64,7 +72,10 @@ def _fd_fext_at(P, s1, c1, s2, c2, args, i):
 @nb.njit(**_OPT)
 def fd_flat(P, q, qd, tau, out):
     """Forward dynamics without external force on flat ``(2 n,)`` arrays."""
-    _each_state(_fd_at, P, q, (qd, tau, out))
+    if P[P_FRICTION] != 0.0:
+        _each_state(_fd_rough_at, P, q, (qd, tau, out))
+    else:
+        _each_state(_fd_at, P, q, (qd, tau, out))
 
 
 @nb.njit(**_OPT)

@@ -104,6 +104,7 @@ from .layout import (
     RC_R_MAX,
     RC_R_MIN,
     RC_STEPS,
+    RK4,
     RO_COS1,
     RO_COS2,
     RO_DX,
@@ -141,7 +142,7 @@ from .layout import (
     W_UY,
     W_V_EPS,
 )
-from .physics import accel, accel_free, contact, ee, rk4
+from .physics import accel, contact, ee, free_lanes, rk4
 
 __all__ = ["first_bad", "reach_step", "reach_reset", "push_step", "push_reset"]
 
@@ -265,9 +266,7 @@ def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
     w1 = X[RX_QD1].copy()
     w2 = X[RX_QD2].copy()
     no_walls = np.empty((0, W_SIZE))
-    for _ in range(sub):
-        for i in range(B):
-            q1[i], q2[i], w1[i], w2[i] = rk4(accel_free, P, no_walls, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i], h)
+    free_lanes(P, no_walls, RK4, sub, h, q1, q2, w1, w2, t1, t2)
     c = K[RC_CTRL]
     steps = K[RC_STEPS]
     # Two loops: the arithmetic on arrays local to this call (LLVM vectorises a loop over arrays that

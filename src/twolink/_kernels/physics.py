@@ -13,8 +13,10 @@ model in :mod:`twolink.env`), held equal to them by the tests.
 
 The integrator steps take the acceleration function as their first argument
 (numba compiles one copy per function): :func:`accel` for the scalar loops
-(any angle, walls), :func:`accel_free` for the vectorised sweep (no walls,
-polynomial ``sincos`` only).
+(any angle, walls), :func:`accel_free` and :func:`accel_rough` for the
+vectorised loops (no walls, polynomial ``sincos`` only; without and with the
+joint friction, chosen once per loop on ``P[P_FRICTION]``, since a branch on
+it inside the loop keeps LLVM from vectorising).
 
 Inlining (here and in :mod:`twolink._kernels.laws`): the helpers are
 ``inline="always"``, spliced into their callers by numba, except four that
@@ -126,18 +128,35 @@ def friction(P, w1, w2):
 
 
 @nb.njit(**_INLINE)
-def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
-    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q) - F(qd)``."""
+def mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q)``: friction left out."""
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     r1 = fma(h, w2 * fma(2.0, w1, w2), t1) - g1
     r2 = fma(-h * w1, w1, t2) - g2
-    if P[P_FRICTION] != 0.0:   # the same for every arm of a loop: a branch the loops hoist
-        f1, f2 = friction(P, w1, w2)
-        r1 = r1 - f1
-        r2 = r2 - f2
     return fma(2.0, bc, P[P_A]), P[P_D12] + bc, r1, r2
+
+
+@nb.njit(**_INLINE)
+def mass_rhs_rough(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """:func:`mass_rhs` with the friction always taken off."""
+    m11, m12, r1, r2 = mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    f1, f2 = friction(P, w1, w2)
+    return m11, m12, r1 - f1, r2 - f2
+
+
+@nb.njit(**_INLINE)
+def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q) - F(qd)``.
+
+    The friction's ``atan`` only where the arm has friction (``P[P_FRICTION]``). The vectorised
+    loops cannot take that branch (LLVM leaves the loop scalar): they test the flag once and run
+    :func:`accel_free` or :func:`accel_rough`, which give the same bits as this.
+    """
+    if P[P_FRICTION] != 0.0:
+        return mass_rhs_rough(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
 @nb.njit(**_INLINE)
@@ -151,6 +170,20 @@ def solve(m11, m12, m22, r1, r2):
 def fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2):
     """Forward dynamics ``qdd`` (rad/s^2) without external force."""
     m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return solve(m11, m12, P[P_D], r1, r2)
+
+
+@nb.njit(**_INLINE)
+def fd_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """:func:`fd_core` of an arm without friction (``P[P_FRICTION] == 0``), branch-free."""
+    m11, m12, r1, r2 = mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return solve(m11, m12, P[P_D], r1, r2)
+
+
+@nb.njit(**_INLINE)
+def fd_rough(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """:func:`fd_core` of an arm with friction (``P[P_FRICTION] != 0``), branch-free."""
+    m11, m12, r1, r2 = mass_rhs_rough(P, s1, c1, s2, c2, w1, w2, t1, t2)
     return solve(m11, m12, P[P_D], r1, r2)
 
 
@@ -245,10 +278,19 @@ def accel(P, W, q1, q2, w1, w2, t1, t2):
 
 @nb.njit(**_INLINE)
 def accel_free(P, W, q1, q2, w1, w2, t1, t2):
-    """``qdd`` of one state, ``W`` ignored; branch-free (the caller keeps angles within SINCOS_MAX)."""
+    """``qdd`` of one state of an arm without friction, ``W`` ignored; branch-free (the caller keeps angles
+    within SINCOS_MAX and runs :func:`accel_rough` instead where ``P[P_FRICTION]`` is set)."""
     s1, c1 = sincos(q1)
     s2, c2 = sincos(q2)
-    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return fd_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def accel_rough(P, W, q1, q2, w1, w2, t1, t2):
+    """:func:`accel_free` of an arm with friction: the same bits as :func:`accel` without walls."""
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(q2)
+    return fd_rough(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
 @nb.njit(**_INLINE)
@@ -320,14 +362,48 @@ def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
     run of one arm and the same arm in a batch give the same bits: the caller checks the angles
     at the start of the step (as the batch loop does) and otherwise calls :func:`integrate`.
     """
+    if P[P_FRICTION] != 0.0:
+        return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+    return integrate_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+
+
+@nb.njit(**_INLINE)
+def integrate_with(acc, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """:func:`integrate_free`'s substeps with the acceleration ``acc`` (:func:`accel_free` or :func:`accel_rough`)."""
     for i in range(sub):
         if i > 0:
-            a1, b1 = accel_free(P, W, q1, q2, w1, w2, t1, t2)
+            a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
         if method == RK4:
-            q1, q2, w1, w2 = rk4_from(accel_free, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+            q1, q2, w1, w2 = rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
         else:
             q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
     return q1, q2, w1, w2
+
+
+@nb.njit(**_INLINE)
+def free_lanes(P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
+    """``sub`` steps of ``h`` (s) of every arm ``i`` of the arrays ``q1[i] .. t2[i]``, in place, without walls.
+
+    The vectorised loop of the sweep and the environments: :func:`accel_free` or, for an arm with
+    friction, :func:`accel_rough`, chosen once here.
+    """
+    if P[P_FRICTION] != 0.0:
+        lanes_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2)
+    else:
+        lanes_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def lanes_with(acc, P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
+    """:func:`free_lanes` with the acceleration ``acc``."""
+    for _ in range(sub):
+        if method == RK4:
+            for i in range(q1.shape[0]):
+                q1[i], q2[i], w1[i], w2[i] = rk4(acc, P, W, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i], h)
+        else:
+            for i in range(q1.shape[0]):
+                q1[i], q2[i], w1[i], w2[i] = semi_implicit_euler(acc, P, W, q1[i], q2[i], w1[i], w2[i], t1[i],
+                                                                 t2[i], h)
 
 
 @nb.njit(**_INLINE)

@@ -54,6 +54,7 @@ from .layout import (
     DIVERGED,
     EV_FINAL_PHASE,
     IMPEDANCE,
+    P_FRICTION,
     PASSIVE,
     PL_SIZE,
     R_DT,
@@ -99,8 +100,10 @@ from .loop import arm_loop, note_events, record_row
 from .physics import (
     accel_at,
     accel_free,
+    accel_rough,
     diverged,
-    fd_core,
+    fd_rough,
+    fd_smooth,
     integrate,
     integrate_free,
     params_tuple,
@@ -221,7 +224,17 @@ def free_pass(P, W, method, substeps, h, x, nb, sines):
     """Every arm's step without walls, polynomial sines: the SIMD path (the bits of :func:`integrate_free`).
 
     With ``sines`` (the tick's law pass computed them) the first stage takes the start's sines from ``x``.
+    The arm's friction flag picks the branch-free physics once, outside the loops over arms.
     """
+    if P[P_FRICTION] != 0.0:
+        free_pass_with(accel_rough, fd_rough, P, W, method, substeps, h, x, nb, sines)
+    else:
+        free_pass_with(accel_free, fd_smooth, P, W, method, substeps, h, x, nb, sines)
+
+
+@nb.njit(inline="always", **_OPT)
+def free_pass_with(accel_free, fd_core, P, W, method, substeps, h, x, nb, sines):
+    """:func:`free_pass` with the acceleration ``accel_free`` and its start-state form ``fd_core``."""
     first = 0
     if sines:
         first = 1

@@ -42,7 +42,6 @@ from .layout import (
     R_N,
     R_QD_LIMIT,
     R_SUBSTEPS,
-    RK4,
     SETTLE,
     SG_BAND,
     SG_RX,
@@ -55,7 +54,7 @@ from .layout import (
     X_QD1,
     X_QD2,
 )
-from .physics import accel_free, diverged, ee, rk4, semi_implicit_euler
+from .physics import diverged, ee, free_lanes
 
 _OPT = with_fma()   # the only loop of its kind: FMAs allowed (see with_fma)
 __all__ = ["spring_metrics"]
@@ -135,15 +134,7 @@ def spring_metrics(P, PM, C, R, G, X, out):
             peak[i] = max(peak[i], abs(t1[i]), abs(t2[i]))
         if k == n:
             break
-        for _ in range(substeps):
-            if method == RK4:
-                for i in range(B):
-                    q1[i], q2[i], w1[i], w2[i] = rk4(accel_free, P, no_walls, q1[i], q2[i], w1[i], w2[i], t1[i],
-                                                     t2[i], h)
-            else:
-                for i in range(B):
-                    q1[i], q2[i], w1[i], w2[i] = semi_implicit_euler(accel_free, P, no_walls, q1[i], q2[i], w1[i],
-                                                                     w2[i], t1[i], t2[i], h)
+        free_lanes(P, no_walls, method, substeps, h, q1, q2, w1, w2, t1, t2)
     for i in range(B):
         out[i, SETTLE] = (last_out[i] + 1) * dt if last_out[i] + 1 <= n else math.nan
         out[i, OVERSHOOT] = over[i]

@@ -12,7 +12,8 @@ This package speaks their language:
 * :func:`score` computes the leaderboard criteria and the RealAI Score (v2),
   as the leaderboards do;
 * :func:`arm` is the benchmark's double pendulum as a twolink
-  :class:`~twolink.arm.Arm`; :data:`SYSTEMS`, :data:`DT` and :data:`T_FINAL`
+  :class:`~twolink.arm.Arm` (:func:`gymnasium_acrobot` and :func:`drake_acrobot`
+  are the other named acrobots); :data:`SYSTEMS`, :data:`DT` and :data:`T_FINAL`
   are the protocol's torque limits, step and run length.
 
 Everything this package reads, writes or scores is in the benchmark's
@@ -24,13 +25,13 @@ from __future__ import annotations
 from .convention import from_benchmark, to_benchmark
 from .criteria import CRITERIA, Criterion, score
 from .csvfile import COLUMNS, read_csv, write_csv
-from .presets import PRESETS, arm, gymnasium_acrobot
+from .presets import PRESETS, arm, drake_acrobot, gymnasium_acrobot
 from .protocol import DT, HEIGHT, SYSTEMS, T_FINAL, TORQUE_LIMIT
 
 __all__ = [
     "to_benchmark", "from_benchmark",
     "read_csv", "write_csv", "COLUMNS",
     "score", "CRITERIA", "Criterion",
-    "arm", "gymnasium_acrobot", "PRESETS",
+    "arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]

@@ -13,9 +13,10 @@
   lengths, centres of mass at mid-link, inertia 1 kg m^2 about each centre of
   mass, g = 9.8).
 
-Drake's ``AcrobotPlant`` defaults are not here yet: they include viscous joint
-damping (b1 = b2 = 0.1 N m s/rad), which :class:`~twolink.arm.Arm` does not
-carry, and an arm without it would not be Drake's acrobot.
+* :func:`drake_acrobot`: Drake's ``AcrobotPlant`` with its default
+  ``AcrobotParams`` (Spong's acrobot as Tedrake's Underactuated Robotics uses
+  it), viscous joint damping b1 = b2 = 0.1 N m s/rad included. Drake measures
+  ``q1`` from the downward vertical too.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from types import MappingProxyType
 
 from ..arm import Arm
 
-__all__ = ["arm", "gymnasium_acrobot", "PRESETS", "BENCHMARK_PARAMETERS"]
+__all__ = ["arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS", "BENCHMARK_PARAMETERS", "DRAKE_PARAMETERS"]
 
 #: The benchmark's own numbers for design C.1 / model 1.0 (friction and rotor inertia zeroed as in the
 #: v2 leaderboards): masses (kg), lengths and centre-of-mass distances (m), inertias about the JOINT (kg m^2).
@@ -74,5 +75,36 @@ def gymnasium_acrobot() -> Arm:
     return Arm(l1=1.0, l2=1.0, m1=1.0, m2=1.0, lc1=0.5, lc2=0.5, I1=1.0, I2=1.0, g=9.8)
 
 
+#: Drake's ``AcrobotParams`` defaults (drake/examples/acrobot/acrobot_params.named.yaml): masses (kg), lengths
+#: and centre-of-mass distances (m), inertias about the CENTRES OF MASS (kg m^2), damping (N m s/rad), gravity.
+DRAKE_PARAMETERS = MappingProxyType({
+    "m1": 1.0, "m2": 1.0, "l1": 1.0, "l2": 2.0, "lc1": 0.5, "lc2": 1.0, "Ic1": 0.083, "Ic2": 0.33,
+    "b1": 0.1, "b2": 0.1, "gravity": 9.81,
+})
+
+
+def drake_acrobot() -> Arm:
+    """Drake's ``AcrobotPlant`` with its default parameters.
+
+    Returns
+    -------
+    Arm
+        ``l1 = 1, l2 = 2`` m, ``m1 = m2 = 1`` kg, ``lc1 = 0.5, lc2 = 1`` m,
+        ``I1 = 0.083, I2 = 0.33`` kg m^2 about the centres of mass, viscous
+        damping ``b1 = b2 = 0.1`` N m s/rad, ``g = 9.81``. Drake actuates the
+        elbow alone: simulate it with ``torque_limits=(0.0, limit)``.
+
+    Examples
+    --------
+    >>> a = drake_acrobot()
+    >>> a.b1, a.b2, a.I2
+    (0.1, 0.1, 0.33)
+    """
+    p = DRAKE_PARAMETERS
+    return Arm(l1=p["l1"], l2=p["l2"], m1=p["m1"], m2=p["m2"], lc1=p["lc1"], lc2=p["lc2"], I1=p["Ic1"],
+               I2=p["Ic2"], g=p["gravity"], b1=p["b1"], b2=p["b2"])
+
+
 #: Preset name -> function returning the arm.
-PRESETS = MappingProxyType({"realaigym": arm, "gymnasium-acrobot": gymnasium_acrobot})
+PRESETS = MappingProxyType({"realaigym": arm, "gymnasium-acrobot": gymnasium_acrobot,
+                            "drake-acrobot": drake_acrobot})
