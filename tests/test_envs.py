@@ -52,6 +52,30 @@ def test_check_env_passes_without_warnings(env_id):
     env.close()
 
 
+@pytest.mark.parametrize("cls, vec", [(ReachEnv, ReachVectorEnv), (PushEnv, PushVectorEnv)])
+def test_a_passive_joint_is_a_zero_width_action(cls, vec):
+    # torque_limits=(0, 1): joint 1 is passive (the acrobot). Gymnasium accepts the zero-width Box and warns
+    # once that its bounds are equal; check_env passes otherwise. Whatever the action asks of joint 1, the
+    # environment applies 0 there, in numpy (the single env) and in the kernels (the vector env).
+    env = cls(torque_limits=(0.0, 1.0))
+    assert list(env.action_space.low) == [0.0, -1.0] and list(env.action_space.high) == [0.0, 1.0]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert all("maximum and minimum values are equal" in str(w.message) for w in caught)
+    ref = cls(torque_limits=(0.0, 1.0))
+    env.reset(seed=3)
+    ref.reset(seed=3)
+    for a in (5.0, -7.0, 0.3):
+        obs = env.step(np.array([a, 0.5]))[0]
+        assert np.array_equal(obs, ref.step(np.array([0.0, 0.5]))[0])
+    v, w = vec(3, torque_limits=(0.0, 1.0)), vec(3, torque_limits=(0.0, 1.0))
+    v.reset(seed=4)
+    w.reset(seed=4)
+    act = np.array([[4.0, 0.2], [-3.0, -0.7], [0.0, 1.0]])
+    assert np.array_equal(v.step(act)[0], w.step(act * [0.0, 1.0])[0])
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_registration(env_id):
     spec = gym.spec(env_id)
@@ -271,7 +295,11 @@ def test_steps_match_the_simulators_numpy_physics(task):
         assert np.allclose(env.q, q, rtol=0, atol=1e-12) and np.allclose(env.qd, qd, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("task", [ReachTask(), PushTask()], ids=["reach", "push"])
+ROUGH_ARM = DEFAULT_ARM.replace(b1=0.02, b2=0.01, cf1=0.01, cf2=0.005, Ir=1e-4, gr=3.0)
+
+
+@pytest.mark.parametrize("task", [ReachTask(), PushTask(), ReachTask(arm=ROUGH_ARM), PushTask(arm=ROUGH_ARM)],
+                         ids=["reach", "push", "reach-friction", "push-friction"])
 def test_kernel_equals_numpy_reference(task):
     """The compiled batch step against the numpy reference of the same batch (tasks.Batch(fast=False))."""
     n = 24 if task.name == "reach" else 8
