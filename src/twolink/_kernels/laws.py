@@ -247,10 +247,19 @@ def tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, g):
 
 @nb.njit(**_INLINE)
 def computed_torque(ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase, i1, i2, cdt):
-    """ComputedTorque: ``M (qdd_d + kd e' + kp e + ki int e) + C qd + G``; hold from ``t_end`` on.
+    """ComputedTorque: ``M (qdd_d + kd e' + kp e + ki int e) + C qd + G + F``; hold from ``t_end`` on.
 
     Returns ``(t1, t2, phase, i1, i2)`` as :func:`control` does.
     """
+    return computed_torque_with(inverse_dynamics, ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2,
+                                phase, i1, i2, cdt)
+
+
+@nb.njit(**_INLINE)
+def computed_torque_with(inverse_dynamics, ref, PM, C, REF, PL, i, b, t, q1, q2, w1, w2, s1, c1, s2, c2, phase, i1,
+                         i2, cdt):
+    """:func:`computed_torque` with the model's inverse dynamics ``inverse_dynamics`` (the batch pass picks the
+    branch-free one of its model once, see :func:`twolink._kernels.physics.inverse_dynamics`)."""
     any_ki, ki1, ki2, t_end = C[b, CT_ANY_KI] != 0.0, C[b, CT_KI1], C[b, CT_KI2], C[b, CT_T_END]
     r1, r2, v1, v2 = tracked(ref, C, REF, PL, i, b, t, q1, q2, w1, w2, CT_KP1)
     # Selects, not branches: the batch loop runs this law in a SIMD pass over arms.

@@ -197,20 +197,35 @@ def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
 
 @nb.njit(**_INLINE)
 def inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
-    """``M(q) v + C(q, qd) qd + G(q) + F(qd)`` (N m) for a joint acceleration ``v``."""
+    """``M(q) v + C(q, qd) qd + G(q) + F(qd)`` (N m) for a joint acceleration ``v``.
+
+    The friction's ``atan`` only where ``P[P_FRICTION]`` is set; the batch loop's computed-torque
+    pass tests the flag once and runs :func:`inverse_dynamics_smooth` or :func:`inverse_dynamics_rough`.
+    """
+    if P[P_FRICTION] != 0.0:
+        return inverse_dynamics_rough(P, s1, c1, s2, c2, w1, w2, v1, v2)
+    return inverse_dynamics_smooth(P, s1, c1, s2, c2, w1, w2, v1, v2)
+
+
+@nb.njit(**_INLINE)
+def inverse_dynamics_rough(P, s1, c1, s2, c2, w1, w2, v1, v2):
+    """:func:`inverse_dynamics` of an arm with friction, branch-free."""
+    u1, u2 = inverse_dynamics_smooth(P, s1, c1, s2, c2, w1, w2, v1, v2)
+    f1, f2 = friction(P, w1, w2)
+    return u1 + f1, u2 + f2
+
+
+@nb.njit(**_INLINE)
+def inverse_dynamics_smooth(P, s1, c1, s2, c2, w1, w2, v1, v2):
+    """``M(q) v + C(q, qd) qd + G(q)`` (N m): :func:`inverse_dynamics` with the friction left out."""
     d = P[P_D]
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     m11 = P[P_A] + 2.0 * bc
     m12 = P[P_D12] + bc
-    u1 = m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1
-    u2 = m12 * v1 + d * v2 + h * w1 * w1 + g2
-    if P[P_FRICTION] != 0.0:
-        f1, f2 = friction(P, w1, w2)
-        u1 = u1 + f1
-        u2 = u2 + f2
-    return u1, u2
+    return (m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1,
+            m12 * v1 + d * v2 + h * w1 * w1 + g2)
 
 
 # ------------------------------------------------------------------ contact

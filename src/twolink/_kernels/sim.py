@@ -47,7 +47,7 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from ._math import in_range, prefer_wide_vectors, sincos
-from .laws import computed_torque, control, quintic_at, reference, saturate, spring_to, wall_touching
+from .laws import computed_torque_with, control, quintic_at, reference, saturate, spring_to, wall_touching
 from .layout import (
     BLOCK,
     COMPUTED_TORQUE,
@@ -106,6 +106,8 @@ from .physics import (
     fd_smooth,
     integrate,
     integrate_free,
+    inverse_dynamics_rough,
+    inverse_dynamics_smooth,
     params_tuple,
     rk4,
     rk4_from,
@@ -191,11 +193,19 @@ def passive_pass(x, nb, phase, lim1, lim2):
 
 @nb.njit(inline="always", **_OPT)
 def computed_torque_pass(PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb):
-    """(``C``, ``PL``: the block's rows.)"""
+    """(``C``, ``PL``: the block's rows.) The model's friction flag picks its inverse dynamics once."""
+    if PM[P_FRICTION] != 0.0:
+        computed_torque_pass_with(inverse_dynamics_rough, PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb)
+    else:
+        computed_torque_pass_with(inverse_dynamics_smooth, PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb)
+
+
+@nb.njit(inline="always", **_OPT)
+def computed_torque_pass_with(idyn, PM, C, REF, PL, j, t, phase, cdt, lim1, lim2, x, nb):
     for i in range(nb):
-        a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque(
-            quintic_at, PM, C, REF, PL, j, i, t, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[SC_S1, i],
-            x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], phase, x[X_I1, i], x[X_I2, i], cdt)
+        a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque_with(
+            idyn, quintic_at, PM, C, REF, PL, j, i, t, x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i],
+            x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], phase, x[X_I1, i], x[X_I2, i], cdt)
         latch(x, i, a, b, ph, lim1, lim2)
 
 
