@@ -162,6 +162,7 @@ BAD = [
     (["simulate", "follow", "--target", "1", "0", "--duration", "0"], "duration must be in (0, inf), got 0"),
     (["simulate", "follow", "--target", "1", "0", "--l1", "-1"], "l1 must be in [0.001, 1000] m, got -1"),
     (["simulate", "follow", "--target", "1", "0", "--torque-limit", "5", "-1"], "torque-limit T2"),
+    (["simulate", "follow", "--target", "1", "0", "--torque-limit", "0", "0"], "at least one joint must be actuated"),
     (["simulate", "follow", "--target", "1", "0", "--integrator", "euler"], "invalid choice"),
 ]
 
@@ -210,3 +211,12 @@ def test_gains_too_stiff_for_dt_exit_2(capsys):
     rc = main(["simulate", "spring", "--k", "1e7", "--b", "0", "--rest", "0.9", "0.4", "--start", "1.1", "0.2"])
     _, err = capsys.readouterr()
     assert rc == 2 and err.count("\n") == 1 and "too stiff for a control period of 0.001 s" in err
+
+
+def test_a_zero_torque_limit_makes_a_passive_joint(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    rc = main(["simulate", "follow", "--target", "1", "0.5", "--torque-limit", "0", "5", "--duration", "0.2",
+               "--csv", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert np.all(data["tau1"] == 0.0) and np.max(np.abs(data["tau2"])) > 0.1

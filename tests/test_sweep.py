@@ -81,11 +81,14 @@ def test_small_release_along_a_mode_overshoots_like_a_second_order_system():
     {"integrator": "semi-implicit-euler"},
     {"control_dt": 2e-3, "torque_limits": (25.0, 8.0)},
     {"gravity_compensation": False, "model": ARM.replace(m2=1.2), "elbow": "up"},
+    {"arm": ARM.replace(b1=0.5, b2=0.2, cf1=0.3, cf2=0.1, Ir=0.002, gr=5.0)},   # joint friction and a rotor
 ])
 def test_kernel_equals_the_numpy_lockstep_reference(options):
     k, b = _grid([0.0, 150.0, 1200.0], [0.0, 6.0, 45.0])
-    fast = spring_sweep(ARM, k, b, REST, START, duration=0.5, **options)
-    ref = spring_sweep(ARM, k, b, REST, START, duration=0.5, fast=False, **options)
+    options = dict(options)
+    arm = options.pop("arm", ARM)
+    fast = spring_sweep(arm, k, b, REST, START, duration=0.5, **options)
+    ref = spring_sweep(arm, k, b, REST, START, duration=0.5, fast=False, **options)
     for name in METRICS + ("final_q", "final_qd"):
         np.testing.assert_allclose(fast[name], ref[name], rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=name)
     if "torque_limits" in options:
