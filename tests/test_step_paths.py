@@ -231,3 +231,16 @@ def test_fast_false_and_batches_use_the_reference(counted):
     b = Simulator(ARM, ComputedTorque(target=(1.0, 1.0)), q0=[Q0, (0.1, 0.2)])
     b.step(10)
     assert counted.get(ComputedTorque, 0) == 0
+
+
+# ------------------------------------------------- joint friction, a rotor and a passive joint
+@pytest.mark.parametrize("limits", [(40.0, 15.0), (0.0, 15.0), (40.0, 0.0)], ids=["actuated", "acrobot", "pendubot"])
+def test_chunks_of_a_frictional_arm_with_a_passive_joint(counted, limits):
+    rough = ARM.replace(b1=0.4, b2=0.2, cf1=0.3, cf2=0.15, Ir=0.003, gr=6.0)
+    fast, ref = _pair(lambda: ComputedTorque(target=(1.2, 0.5), tf=0.3, model=rough), arm=rough, q0=Q0,
+                      qd0=(1.0, -2.0), torque_limits=limits)
+    _drive(fast, ref, CHUNKS * 6)
+    assert counted[ComputedTorque] > 0.95 * ref.steps_taken
+    for j in range(2):
+        if limits[j] == 0.0:
+            assert fast.tau[j] == 0.0 and ref.tau[j] == 0.0 and fast.saturated[j]
