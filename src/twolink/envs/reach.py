@@ -30,7 +30,9 @@ class ReachEnv(TwolinkEnv):
     arm : Arm, optional
         Default :data:`twolink.envs.tasks.DEFAULT_ARM` (0.3 m, 0.5 kg links, no gravity).
     torque_limits : float or (float, float)
-        Per-joint torque limits (N m), default 1.
+        Per-joint torque limits (N m), default 1. A zero limit makes that joint
+        passive: its action is a zero-width interval (Gymnasium's ``check_env``
+        warns that its bounds are equal, and passes).
     dt : float
         Environment step (s), default 0.02.
     substeps : int

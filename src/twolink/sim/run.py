@@ -80,7 +80,8 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     control_dt : float, optional
         Controller period (s), a whole multiple of ``dt``; default ``dt``.
     torque_limits : float or (float, float), optional
-        Per-joint |tau| limits (N m).
+        Per-joint |tau| limits (N m), each >= 0; a zero limit makes that joint passive
+        (``(0, 6)``: the acrobot, ``(6, 0)``: the pendubot); at least one must be > 0.
     substeps : int, optional
         Fixed physics substeps per ``dt``; default: the stiffness guard's choice.
     t0 : float

@@ -116,7 +116,9 @@ class Simulator:
         Controller period (s), a whole multiple of ``dt`` (default ``dt``).
         The torque is held between controller updates.
     torque_limits : float or (float, float), optional
-        Per-joint |tau| limits (N m); commands are clipped to them.
+        Per-joint |tau| limits (N m), each >= 0; commands are clipped to them. A zero
+        limit makes that joint passive (``(0, 6)``: the acrobot; ``(6, 0)``: the
+        pendubot); at least one must be > 0.
     substeps : int, optional
         Physics substeps per ``dt``. By default the stiffness guard picks
         them from the contact stiffness and damping and the arm's smallest
