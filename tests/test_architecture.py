@@ -37,7 +37,7 @@ ALLOWED = {
     "_kernels.markers": ".cache",
     "_kernels.registry": "",
     "_kernels._math": ".",
-    "_kernels.arm": ". ._math .physics",
+    "_kernels.arm": ". ._math .layout .physics",
     "_kernels.envs": ". ._math .layout .physics",
     "_kernels.laws": ". ._math .layout .physics",
     "_kernels.layout": "",
