@@ -378,8 +378,15 @@ def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
     at the start of the step (as the batch loop does) and otherwise calls :func:`integrate`.
     """
     if P[P_FRICTION] != 0.0:
-        return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+        return integrate_rough(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
     return integrate_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+
+
+@nb.njit(**JIT_OPTIONS)
+def integrate_rough(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """:func:`integrate_free` of an arm with friction (its own function: the frictionless one stays as small
+    as it was)."""
+    return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
 
 
 @nb.njit(**_INLINE)
