@@ -262,10 +262,17 @@ def tracked(ref, C, REF, PL, tick, st, g):
 
 @nb.njit(**_INLINE)
 def computed_torque(ref, PM, C, REF, PL, tick, st, mem):
-    """ComputedTorque: ``M (qdd_d + kd e' + kp e + ki int e) + C qd + G``; hold from ``t_end`` on.
+    """ComputedTorque: ``M (qdd_d + kd e' + kp e + ki int e) + C qd + G + F``; hold from ``t_end`` on.
 
     Takes the tuples of :func:`control`; returns ``(t1, t2, phase, i1, i2)`` as it does.
     """
+    return computed_torque_with(inverse_dynamics, ref, PM, C, REF, PL, tick, st, mem)
+
+
+@nb.njit(**_INLINE)
+def computed_torque_with(inverse_dynamics, ref, PM, C, REF, PL, tick, st, mem):
+    """:func:`computed_torque` with the model's inverse dynamics ``inverse_dynamics`` (the batch pass picks the
+    branch-free one of its model once, see :func:`twolink._kernels.physics.inverse_dynamics`)."""
     _i, b, t, cdt = tick
     q1, q2, w1, w2, s1, c1, s2, c2 = st
     phase, i1, i2 = mem

@@ -13,8 +13,10 @@ model in :mod:`twolink.env`), held equal to them by the tests.
 
 The integrator steps take the acceleration function as their first argument
 (numba compiles one copy per function): :func:`accel` for the scalar loops
-(any angle, walls), :func:`accel_free` for the vectorised sweep (no walls,
-polynomial ``sincos`` only).
+(any angle, walls), :func:`accel_free` and :func:`accel_rough` for the
+vectorised loops (no walls, polynomial ``sincos`` only; without and with the
+joint friction, chosen once per loop on ``P[P_FRICTION]``, since a branch on
+it inside the loop keeps LLVM from vectorising).
 
 Inlining (here and in :mod:`twolink._kernels.laws`): the helpers are
 ``inline="always"``, spliced into their callers by numba, except four that
@@ -39,9 +41,15 @@ from ._math import fma, sincos, sincos2
 from .layout import (
     P_A,
     P_B,
+    P_B1,
+    P_B2,
     P_BX,
     P_BY,
+    P_CF1,
+    P_CF2,
     P_D,
+    P_D12,
+    P_FRICTION,
     P_G1,
     P_G2,
     P_L1,
@@ -62,6 +70,7 @@ from .layout import (
 )
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
+COULOMB_SHARPNESS = 100.0   # as _model.COULOMB_SHARPNESS (the tests hold them equal)
 
 
 @nb.njit(**_INLINE)
@@ -71,10 +80,12 @@ def params_tuple(P):
     The batch loop hands the laws and the integrators a tuple: numba keeps no reference count
     on it, where an array read inside a branching law keeps the loop over arms from vectorising.
     """
-    return (P[P_L1], P[P_L2], P[P_A], P[P_B], P[P_D], P[P_G1], P[P_G2], P[P_BX], P[P_BY])
+    return (P[P_L1], P[P_L2], P[P_A], P[P_B], P[P_D], P[P_G1], P[P_G2], P[P_BX], P[P_BY],
+            P[P_D12], P[P_B1], P[P_B2], P[P_CF1], P[P_CF2], P[P_FRICTION])
 
 
-assert (P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY) == tuple(range(9))
+assert (P_L1, P_L2, P_A, P_B, P_D, P_G1, P_G2, P_BX, P_BY, P_D12, P_B1, P_B2, P_CF1, P_CF2,
+        P_FRICTION) == tuple(range(15))
 
 
 # --------------------------------------------------------------- kinematics
@@ -110,14 +121,42 @@ def gravity(P, s1, c1, s2, c2):
 
 
 @nb.njit(**_INLINE)
-def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
-    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q)``."""
+def friction(P, w1, w2):
+    """Joint friction ``F = b qd + cf atan(100 qd)`` (N m), the twin of ``_model.friction_terms``."""
+    return (P[P_B1] * w1 + P[P_CF1] * math.atan(COULOMB_SHARPNESS * w1),
+            P[P_B2] * w2 + P[P_CF2] * math.atan(COULOMB_SHARPNESS * w2))
+
+
+@nb.njit(**_INLINE)
+def mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q)``: friction left out."""
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     r1 = fma(h, w2 * fma(2.0, w1, w2), t1) - g1
     r2 = fma(-h * w1, w1, t2) - g2
-    return fma(2.0, bc, P[P_A]), P[P_D] + bc, r1, r2
+    return fma(2.0, bc, P[P_A]), P[P_D12] + bc, r1, r2
+
+
+@nb.njit(**_INLINE)
+def mass_rhs_rough(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """:func:`mass_rhs` with the friction always taken off."""
+    m11, m12, r1, r2 = mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    f1, f2 = friction(P, w1, w2)
+    return m11, m12, r1 - f1, r2 - f2
+
+
+@nb.njit(**_INLINE)
+def mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """``M11, M12`` (``M22`` is ``P[P_D]``) and ``tau - C(q, qd) qd - G(q) - F(qd)``.
+
+    The friction's ``atan`` only where the arm has friction (``P[P_FRICTION]``). The vectorised
+    loops cannot take that branch (LLVM leaves the loop scalar): they test the flag once and run
+    :func:`accel_free` or :func:`accel_rough`, which give the same bits as this.
+    """
+    if P[P_FRICTION] != 0.0:
+        return mass_rhs_rough(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
 @nb.njit(**_INLINE)
@@ -135,6 +174,20 @@ def fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2):
 
 
 @nb.njit(**_INLINE)
+def fd_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """:func:`fd_core` of an arm without friction (``P[P_FRICTION] == 0``), branch-free."""
+    m11, m12, r1, r2 = mass_rhs_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return solve(m11, m12, P[P_D], r1, r2)
+
+
+@nb.njit(**_INLINE)
+def fd_rough(P, s1, c1, s2, c2, w1, w2, t1, t2):
+    """:func:`fd_core` of an arm with friction (``P[P_FRICTION] != 0``), branch-free."""
+    m11, m12, r1, r2 = mass_rhs_rough(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return solve(m11, m12, P[P_D], r1, r2)
+
+
+@nb.njit(**_INLINE)
 def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
     """Forward dynamics ``qdd`` (rad/s^2) with an end-effector force ``f`` (N)."""
     m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
@@ -144,13 +197,33 @@ def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
 
 @nb.njit(**_INLINE)
 def inverse_dynamics(P, s1, c1, s2, c2, w1, w2, v1, v2):
-    """``M(q) v + C(q, qd) qd + G(q)`` (N m) for a joint acceleration ``v``."""
+    """``M(q) v + C(q, qd) qd + G(q) + F(qd)`` (N m) for a joint acceleration ``v``.
+
+    The friction's ``atan`` only where ``P[P_FRICTION]`` is set; the batch loop's computed-torque
+    pass tests the flag once and runs :func:`inverse_dynamics_smooth` or :func:`inverse_dynamics_rough`.
+    """
+    if P[P_FRICTION] != 0.0:
+        return inverse_dynamics_rough(P, s1, c1, s2, c2, w1, w2, v1, v2)
+    return inverse_dynamics_smooth(P, s1, c1, s2, c2, w1, w2, v1, v2)
+
+
+@nb.njit(**_INLINE)
+def inverse_dynamics_rough(P, s1, c1, s2, c2, w1, w2, v1, v2):
+    """:func:`inverse_dynamics` of an arm with friction, branch-free."""
+    u1, u2 = inverse_dynamics_smooth(P, s1, c1, s2, c2, w1, w2, v1, v2)
+    f1, f2 = friction(P, w1, w2)
+    return u1 + f1, u2 + f2
+
+
+@nb.njit(**_INLINE)
+def inverse_dynamics_smooth(P, s1, c1, s2, c2, w1, w2, v1, v2):
+    """``M(q) v + C(q, qd) qd + G(q)`` (N m): :func:`inverse_dynamics` with the friction left out."""
     d = P[P_D]
     bc = P[P_B] * c2
     h = P[P_B] * s2
     g1, g2 = gravity(P, s1, c1, s2, c2)
     m11 = P[P_A] + 2.0 * bc
-    m12 = d + bc
+    m12 = P[P_D12] + bc
     return (m11 * v1 + m12 * v2 - h * (2.0 * w1 * w2 + w2 * w2) + g1,
             m12 * v1 + d * v2 + h * w1 * w1 + g2)
 
@@ -220,10 +293,19 @@ def accel(P, W, q1, q2, w1, w2, t1, t2):
 
 @nb.njit(**_INLINE)
 def accel_free(P, W, q1, q2, w1, w2, t1, t2):
-    """``qdd`` of one state, ``W`` ignored; branch-free (the caller keeps angles within SINCOS_MAX)."""
+    """``qdd`` of one state of an arm without friction, ``W`` ignored; branch-free (the caller keeps angles
+    within SINCOS_MAX and runs :func:`accel_rough` instead where ``P[P_FRICTION]`` is set)."""
     s1, c1 = sincos(q1)
     s2, c2 = sincos(q2)
-    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return fd_smooth(P, s1, c1, s2, c2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def accel_rough(P, W, q1, q2, w1, w2, t1, t2):
+    """:func:`accel_free` of an arm with friction: the same bits as :func:`accel` without walls."""
+    s1, c1 = sincos(q1)
+    s2, c2 = sincos(q2)
+    return fd_rough(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
 @nb.njit(**_INLINE)
@@ -295,14 +377,55 @@ def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
     run of one arm and the same arm in a batch give the same bits: the caller checks the angles
     at the start of the step (as the batch loop does) and otherwise calls :func:`integrate`.
     """
+    if P[P_FRICTION] != 0.0:
+        return integrate_rough(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+    return integrate_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+
+
+@nb.njit(**JIT_OPTIONS)
+def integrate_rough(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """:func:`integrate_free` of an arm with friction (its own function: the frictionless one stays as small
+    as it was)."""
+    return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+
+
+@nb.njit(**_INLINE)
+def integrate_with(acc, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+    """:func:`integrate_free`'s substeps with the acceleration ``acc`` (:func:`accel_free` or :func:`accel_rough`)."""
     for i in range(sub):
         if i > 0:
-            a1, b1 = accel_free(P, W, q1, q2, w1, w2, t1, t2)
+            a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
         if method == RK4:
-            q1, q2, w1, w2 = rk4_from(accel_free, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+            q1, q2, w1, w2 = rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
         else:
             q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
     return q1, q2, w1, w2
+
+
+@nb.njit(**_INLINE)
+def free_lanes(P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
+    """``sub`` steps of ``h`` (s) of every arm ``i`` of the arrays ``q1[i] .. t2[i]``, in place, without walls.
+
+    The vectorised loop of the sweep and the environments: :func:`accel_free` or, for an arm with
+    friction, :func:`accel_rough`, chosen once here.
+    """
+    if P[P_FRICTION] != 0.0:
+        lanes_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2)
+    else:
+        lanes_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def lanes_with(acc, P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
+    """:func:`free_lanes` with the acceleration ``acc``."""
+    for _ in range(sub):
+        if method == RK4:
+            for i in range(q1.shape[0]):
+                q1[i], q2[i], w1[i], w2[i] = rk4(acc, P, W, q1[i], q2[i], w1[i], w2[i], t1[i], t2[i], h)
+        else:
+            for i in range(q1.shape[0]):
+                q1[i], q2[i], w1[i], w2[i] = semi_implicit_euler(acc, P, W, q1[i], q2[i], w1[i], w2[i], t1[i],
+                                                                 t2[i], h)
 
 
 @nb.njit(**_INLINE)

@@ -47,13 +47,14 @@ import numpy as np
 
 from . import JIT_OPTIONS
 from ._math import in_range, prefer_wide_vectors, sincos
-from .laws import computed_torque, control, quintic_at, reference, saturate, spring_to, wall_touching
+from .laws import computed_torque_with, control, quintic_at, reference, saturate, spring_to, wall_touching
 from .layout import (
     BLOCK,
     COMPUTED_TORQUE,
     DIVERGED,
     EV_FINAL_PHASE,
     IMPEDANCE,
+    P_FRICTION,
     PASSIVE,
     PL_SIZE,
     R_DT,
@@ -99,10 +100,14 @@ from .loop import arm_loop, is_tick, note_events, record_row
 from .physics import (
     accel_at,
     accel_free,
+    accel_rough,
     diverged,
-    fd_core,
+    fd_rough,
+    fd_smooth,
     integrate,
     integrate_free,
+    inverse_dynamics_rough,
+    inverse_dynamics_smooth,
     params_tuple,
     rk4,
     rk4_from,
@@ -194,12 +199,21 @@ def passive_pass(x, nb, phase, lim1, lim2):
 
 @nb.njit(inline="always", **_OPT)
 def computed_torque_pass(PM, C, REF, PL, at, lims, x, nb):
-    """(``C``, ``PL``: the block's rows; ``at = (j, t, phase, cdt, touching)``, ``lims = (lim1, lim2)``.)"""
+    """(``C``, ``PL``: the block's rows; ``at = (j, t, phase, cdt, touching)``, ``lims = (lim1, lim2)``.)
+    The model's friction flag picks its inverse dynamics once."""
+    if PM[P_FRICTION] != 0.0:
+        computed_torque_pass_with(inverse_dynamics_rough, PM, C, REF, PL, at, lims, x, nb)
+    else:
+        computed_torque_pass_with(inverse_dynamics_smooth, PM, C, REF, PL, at, lims, x, nb)
+
+
+@nb.njit(inline="always", **_OPT)
+def computed_torque_pass_with(idyn, PM, C, REF, PL, at, lims, x, nb):
     j, t, phase, cdt, _touching = at
     lim1, lim2 = lims
     for i in range(nb):
-        a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque(
-            quintic_at, PM, C, REF, PL, (j, i, t, cdt), arm_state(x, i), (phase, x[X_I1, i], x[X_I2, i]))
+        a, b, ph, x[X_I1, i], x[X_I2, i] = computed_torque_with(
+            idyn, quintic_at, PM, C, REF, PL, (j, i, t, cdt), arm_state(x, i), (phase, x[X_I1, i], x[X_I2, i]))
         latch(x, i, a, b, ph, lim1, lim2)
 
 
@@ -232,7 +246,17 @@ def free_pass(P, W, method, substeps, h, x, nb, sines):
     """Every arm's step without walls, polynomial sines: the SIMD path (the bits of :func:`integrate_free`).
 
     With ``sines`` (the tick's law pass computed them) the first stage takes the start's sines from ``x``.
+    The arm's friction flag picks the branch-free physics once, outside the loops over arms.
     """
+    if P[P_FRICTION] != 0.0:
+        free_pass_with(accel_rough, fd_rough, P, W, method, substeps, h, x, nb, sines)
+    else:
+        free_pass_with(accel_free, fd_smooth, P, W, method, substeps, h, x, nb, sines)
+
+
+@nb.njit(inline="always", **_OPT)
+def free_pass_with(accel_free, fd_core, P, W, method, substeps, h, x, nb, sines):
+    """:func:`free_pass` with the acceleration ``accel_free`` and its start-state form ``fd_core``."""
     first = 0
     if sines:
         first = 1

@@ -88,8 +88,11 @@ def _torque_limits(limits):
     lim = np.asarray(limits, dtype=float)
     if lim.ndim == 0:
         lim = np.full(2, float(lim))
-    if lim.shape[-1:] != (2,) or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
-        raise ValueError("torque_limits must be one or two finite numbers > 0 (N m), "
+    if lim.shape[-1:] != (2,) or not np.all(np.isfinite(lim)) or np.any(lim < 0):
+        raise ValueError("torque_limits must be one or two finite numbers >= 0 (N m; 0 makes a joint passive), "
+                         f"got {np.asarray(limits).tolist()}")
+    if np.any(np.all(lim == 0.0, axis=-1)):
+        raise ValueError("torque_limits: at least one joint must be actuated (a limit > 0 N m), "
                          f"got {np.asarray(limits).tolist()}")
     return lim
 
@@ -115,7 +118,9 @@ class Simulator:
         Controller period (s), a whole multiple of ``dt`` (default ``dt``).
         The torque is held between controller updates.
     torque_limits : float or (float, float), optional
-        Per-joint |tau| limits (N m); commands are clipped to them.
+        Per-joint |tau| limits (N m), each >= 0; commands are clipped to them. A zero
+        limit makes that joint passive (``(0, 6)``: the acrobot; ``(6, 0)``: the
+        pendubot); at least one must be > 0.
     substeps : int, optional
         Physics substeps per ``dt``. By default the stiffness guard picks
         them from the contact stiffness and damping and the arm's smallest
