@@ -3,6 +3,11 @@
 ``twolink realaigym score FILE.csv`` scores a trajectory file (a published
 ``sim_swingup.csv`` or a run written by :func:`twolink.realaigym.write_csv`)
 with the leaderboards' criteria and RealAI Score (v2).
+
+``twolink realaigym run --system acrobot|pendubot`` runs twolink's best
+controller for the system in the benchmark's protocol
+(:func:`twolink.realaigym.evaluate`), prints its scores and can write the run
+as a benchmark CSV.
 """
 
 from __future__ import annotations
@@ -44,6 +49,17 @@ def register(subparsers) -> None:
                    help="length of link 2 for the goal line (m, default 0.3)")
     s.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     s.set_defaults(handler=run_score)
+    r = sub.add_parser(
+        "run", help="run twolink's best swing-up controller in the benchmark's protocol and score it",
+        description="Swing the benchmark's arm up from hanging at rest and balance it for 10 s (RK4, dt = 2 ms, "
+                    "|tau| <= 6 N m on the active joint, 0 on the passive one) with twolink's best controller "
+                    "for the system, and score the run as the v2 simulation leaderboards do.")
+    r.add_argument("--system", required=True, choices=("acrobot", "pendubot"),
+                   help="acrobot: the shoulder is passive; pendubot: the elbow is passive")
+    r.add_argument("--csv", metavar="OUT", default=None,
+                   help="write the run as a benchmark trajectory CSV (benchmark angles; .gz/.xz compress)")
+    r.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
+    r.set_defaults(handler=run_run)
 
 
 def run_score(args) -> int:
@@ -62,6 +78,28 @@ def run_score(args) -> int:
         print_json({"file": os.fspath(args.csv), **result})
         return 0
     print(f"{args.csv}: {len(T)} samples, t = {T[0]:g} .. {T[-1]:g} s")
+    print(f"  {'success':<19}{'yes' if result['success'] else 'no'}")
+    for key, label, unit, fmt in _ROWS:
+        print(f"  {label:<19}{format(result[key], fmt)}{' ' + unit if unit else ''}")
+    return 0
+
+
+def run_run(args) -> int:
+    from .. import realaigym
+
+    ctrl = realaigym.best_controller(args.system)
+    result, res = realaigym.evaluate(ctrl, args.system)
+    if args.csv is not None:
+        try:
+            realaigym.write_csv(args.csv, res.t, realaigym.to_benchmark(res.q, res.qd), res.tau)
+        except OSError as exc:
+            raise ValueError(f"--csv {args.csv}: cannot write ({exc.strerror or exc})") from None
+    name = type(ctrl).__name__
+    if args.json:
+        print_json({"controller": name, "system": args.system, **result})
+        return 0
+    print(f"{args.system}, {name}: 10 s in the RealAIGym protocol"
+          + (f", written to {args.csv}" if args.csv is not None else ""))
     print(f"  {'success':<19}{'yes' if result['success'] else 'no'}")
     for key, label, unit, fmt in _ROWS:
         print(f"  {label:<19}{format(result[key], fmt)}{' ' + unit if unit else ''}")

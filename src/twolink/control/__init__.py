@@ -7,6 +7,7 @@
 ``Impedance``          Task 3: virtual spring-damper at the end effector
 ``WallPush``           Task 2: approach a wall, regulate the contact force
 ``LQR``                linear-quadratic regulation about a rest point
+``EnergySwingUp``      acrobot / pendubot: energy pumping, then an upright LQR
 ``UserController``     your own law from a Python file, with a safety net
 =====================  ==========================================================
 """
@@ -17,8 +18,10 @@ from .impedance import Impedance, effective_mass
 from .kinematic import KinematicFollower
 from .lqr import LQR
 from .pd import PDGravity
+from .swingup import EnergySwingUp
 from .user import Goal, UserController, UserRuntimeError
 from .wall import WallPush
 
 __all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush", "LQR",
-           "UserController", "Goal", "UserRuntimeError", "reachable_point", "goal_from_target", "effective_mass"]
+           "EnergySwingUp", "UserController", "Goal", "UserRuntimeError", "reachable_point",
+           "goal_from_target", "effective_mass"]

@@ -53,9 +53,10 @@ SWINGUP_SYSTEMS = {"acrobot": 1, "pendubot": 0}
 Q_UP = np.array([math.pi / 2, 0.0])
 
 _DEFAULTS = {
-    # (kp, kd, ke, alpha): outer-loop gains of the swing-up
-    "acrobot": {"kp": 50.0, "kd": 5.0, "ke": 60.0},
-    "pendubot": {"kp": 30.0, "kd": 6.0, "ke": 40.0},
+    # outer-loop gains of the swing-up and the command filter's time constant (s), tuned for the RealAI
+    # Score on the benchmark's arm by a seeded random search (docs/underactuated.md)
+    "acrobot": {"kp": 40.89, "kd": 5.794, "ke": 44.63, "smoothing": 0.0},
+    "pendubot": {"kp": 67.75, "kd": 2.682, "ke": 4.555, "smoothing": 0.0},
 }
 _Q = (10.0, 10.0, 1.0, 1.0)
 _R = 1.0
@@ -69,6 +70,21 @@ def _positive(name, value, allow_zero=False):
     if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero):
         raise ValueError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {value!r}")
     return x
+
+
+def _state_weight(value):
+    """A symmetric positive semi-definite 4x4 state weight from a matrix or its four diagonal entries."""
+    need = "a symmetric positive semi-definite 4x4 matrix or 4 diagonal entries >= 0"
+    try:
+        W = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"Q must be {need}, got {value!r}") from None
+    if W.shape == (4,):
+        W = np.diag(W)
+    if W.shape != (4, 4) or not np.all(np.isfinite(W)) or not np.allclose(W, W.T, rtol=0.0, atol=1e-12) \
+            or np.linalg.eigvalsh(0.5 * (W + W.T))[0] < -1e-12:
+        raise ValueError(f"Q must be {need}, got {np.asarray(value).tolist()}")
+    return 0.5 * (W + W.T)
 
 
 def _upright_energy(p) -> float:
@@ -191,6 +207,11 @@ class EnergySwingUp(Controller):
         Torque weight of the upright LQR (1/(N m)^2).
     rho : float, optional
         Level of the LQR's region of attraction; default: :func:`estimate_rho`.
+    smoothing : float
+        Time constant (s) of a first-order filter on the command,
+        ``tau <- tau + dt / (smoothing + dt) (tau_law - tau)``: the hand-off
+        and the clipping would otherwise jump, which the benchmark's torque
+        smoothness criterion punishes hard. 0: no filter; default per system.
     fallback : float
         Back to swinging when ``dx^T S dx > fallback * rho`` (>= 1).
     torque_limit : float
@@ -215,7 +236,7 @@ class EnergySwingUp(Controller):
     phase = "swing"
 
     def __init__(self, system: str = "acrobot", *, kp=None, kd=None, ke=None, Q=_Q, R=_R, rho=None,
-                 fallback: float = 3.0, torque_limit: float = 6.0, model=None):
+                 smoothing=None, fallback: float = 3.0, torque_limit: float = 6.0, model=None):
         super().__init__(model)
         if system not in SWINGUP_SYSTEMS:
             raise ValueError(f"system must be one of {sorted(SWINGUP_SYSTEMS)}, got {system!r}")
@@ -225,11 +246,11 @@ class EnergySwingUp(Controller):
         self.kp = _positive("kp", d["kp"] if kp is None else kp, allow_zero=True)
         self.kd = _positive("kd", d["kd"] if kd is None else kd, allow_zero=True)
         self.ke = _positive("ke", d["ke"] if ke is None else ke, allow_zero=True)
-        from .lqr import _weight
-
-        self.Q = _weight("Q", Q, 4, definite=False)
+        self.Q = _state_weight(Q)
         self.R = _positive("R", R)
         self._rho_given = None if rho is None else _positive("rho", rho)
+        self.smoothing = _positive("smoothing", d["smoothing"] if smoothing is None else smoothing,
+                                   allow_zero=True)
         self.fallback = _positive("fallback", fallback)
         if self.fallback < 1.0:
             raise ValueError(f"fallback must be >= 1, got {fallback!r}")
@@ -238,6 +259,7 @@ class EnergySwingUp(Controller):
         self.rho = self._rho_given
         self.E_up = None
         self._for = None
+        self._tau = None          # the filtered command
 
     # -------------------------------------------------------------- design
     def design(self, arm):
@@ -256,6 +278,10 @@ class EnergySwingUp(Controller):
         """``dx^T S dx`` at the state(s), shape (...) (after :meth:`design`)."""
         dx = np.concatenate([wrap_angle(np.asarray(q, float) - Q_UP), np.asarray(qd, float)], axis=-1)
         return np.einsum("...i,ij,...j->...", dx, self.S, dx)
+
+    def balance_torque(self, q, qd):
+        """The saturated upright LQR's torque (N m), shape (..., 2), 0 on the passive joint (after :meth:`design`)."""
+        return _balance(self.K, self.active, self.torque_limit, np.asarray(q, float), np.asarray(qd, float))
 
     def energy(self, arm, q, qd):
         """Total energy ``T + V`` (J) of the model at the state(s), from the hanging pose."""
@@ -286,8 +312,16 @@ class EnergySwingUp(Controller):
     def reset(self, arm, t, q, qd):
         self.design(arm)
         self.phase = "swing"
+        self._tau = None
 
     def torque(self, arm, t, q, qd, f_contact, dt):
+        tau = self._law(arm, q, qd)
+        if self.smoothing > 0.0 and self._tau is not None and self._tau.shape == tau.shape:
+            tau = self._tau + dt / (self.smoothing + dt) * (tau - self._tau)
+        self._tau = tau
+        return tau
+
+    def _law(self, arm, q, qd):
         K, S, rho = self.design(arm)
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         v = self.cost_to_go(q, qd)
@@ -306,5 +340,6 @@ class EnergySwingUp(Controller):
     def describe(self):
         return {"type": "EnergySwingUp", "system": self.system, "active_joint": self.active + 1,
                 "kp": self.kp, "kd": self.kd, "ke": self.ke, "Q": self.Q.tolist(), "R": self.R,
-                "rho": self.rho, "fallback": self.fallback, "torque_limit": self.torque_limit,
+                "rho": self.rho, "smoothing": self.smoothing,
+                "fallback": self.fallback, "torque_limit": self.torque_limit,
                 "K": None if self.K is None else self.K.tolist()}

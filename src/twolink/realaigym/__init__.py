@@ -13,7 +13,9 @@ This package speaks their language:
   as the leaderboards do;
 * :func:`arm` is the benchmark's double pendulum as a twolink
   :class:`~twolink.arm.Arm`; :data:`SYSTEMS`, :data:`DT` and :data:`T_FINAL`
-  are the protocol's torque limits, step and run length.
+  are the protocol's torque limits, step and run length;
+* :func:`evaluate` runs a controller in the protocol and scores it, and
+  :func:`best_controller` is twolink's best swing-up controller for a system.
 
 Everything this package reads, writes or scores is in the benchmark's
 convention; docs/underactuated.md explains it.
@@ -24,6 +26,7 @@ from __future__ import annotations
 from .convention import from_benchmark, to_benchmark
 from .criteria import CRITERIA, Criterion, score
 from .csvfile import COLUMNS, read_csv, write_csv
+from .evaluate import PASSIVE_LIMIT, best_controller, evaluate, run_limits
 from .presets import PRESETS, arm, gymnasium_acrobot
 from .protocol import DT, HEIGHT, SYSTEMS, T_FINAL, TORQUE_LIMIT
 
@@ -32,5 +35,6 @@ __all__ = [
     "read_csv", "write_csv", "COLUMNS",
     "score", "CRITERIA", "Criterion",
     "arm", "gymnasium_acrobot", "PRESETS",
+    "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]

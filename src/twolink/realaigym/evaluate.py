@@ -12,7 +12,7 @@ from .criteria import score
 from .presets import arm as benchmark_arm
 from .protocol import DT, SYSTEMS, T_FINAL, TORQUE_LIMIT
 
-__all__ = ["evaluate", "run_limits", "Q0", "PASSIVE_LIMIT"]
+__all__ = ["evaluate", "best_controller", "run_limits", "Q0", "PASSIVE_LIMIT"]
 
 #: The limit (N m) the simulator is given for the passive joint. The controllers put exactly 0 there
 #: themselves, so a run is the same with 0 (the benchmark's passive joint) as with 6: set this to 0.0
@@ -80,3 +80,19 @@ def evaluate(controller, system: str = "acrobot", *, arm=None, duration: float =
                          f"(max |tau| {np.max(np.abs(res.tau[:, passive])):g} N m); it must be 0")
     X = to_benchmark(res.q, res.qd)
     return score(res.t, X, res.tau), res
+
+
+def best_controller(system: str):
+    """twolink's best controller for ``system`` in this protocol (what ``twolink realaigym run`` runs).
+
+    Returns
+    -------
+    Controller
+        A fresh :class:`twolink.control.EnergySwingUp` with the gains tuned for
+        the benchmark's arm (docs/underactuated.md gives its scores).
+    """
+    from ..control.swingup import EnergySwingUp
+
+    if system not in SYSTEMS:
+        raise ValueError(f"system must be one of {sorted(SYSTEMS)}, got {system!r}")
+    return EnergySwingUp(system)
