@@ -59,6 +59,8 @@ _DEFAULTS = {
     "pendubot": {"kp": 67.75, "kd": 2.682, "ke": 4.555, "smoothing": 0.0},
 }
 _Q = (10.0, 10.0, 1.0, 1.0)
+# (model parameters, active joint, Q, R, torque limit) -> the estimated rho
+_RHO_CACHE: dict = {}
 _R = 1.0
 
 
@@ -268,8 +270,13 @@ class EnergySwingUp(Controller):
         if self._for == model.params:
             return self.K, self.S, self.rho
         self.K, self.S = _lqr_design(model, self.active, self.Q, self.R)
-        self.rho = self._rho_given if self._rho_given is not None else \
-            estimate_rho(model, self.active, self.K, self.S, self.torque_limit)
+        if self._rho_given is not None:
+            self.rho = self._rho_given
+        else:
+            key = (model.params, self.active, self.Q.tobytes(), self.R, self.torque_limit)
+            if key not in _RHO_CACHE:        # the estimate takes a few seconds; it depends on these alone
+                _RHO_CACHE[key] = estimate_rho(model, self.active, self.K, self.S, self.torque_limit)
+            self.rho = _RHO_CACHE[key]
         self.E_up = _upright_energy(model.params)
         self._for = model.params
         return self.K, self.S, self.rho
