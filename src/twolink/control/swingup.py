@@ -55,7 +55,7 @@ Q_UP = np.array([math.pi / 2, 0.0])
 _DEFAULTS = {
     # outer-loop gains of the swing-up and the command filter's time constant (s), tuned for the RealAI
     # Score on the benchmark's arm by a seeded random search (docs/underactuated.md)
-    "acrobot": {"kp": 40.89, "kd": 5.794, "ke": 44.63, "smoothing": 0.0},
+    "acrobot": {"kp": 16.39, "kd": 4.55, "ke": 54.66, "smoothing": 0.0024},
     "pendubot": {"kp": 67.75, "kd": 2.682, "ke": 4.555, "smoothing": 0.0},
 }
 _Q = (10.0, 10.0, 1.0, 1.0)
