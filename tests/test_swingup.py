@@ -156,3 +156,17 @@ def test_cli_run_bad_options(capsys):
     assert cli.main(["realaigym", "run", "--system", "cartpole"]) == 2
     err = capsys.readouterr().err
     assert "cartpole" in err and err.count("\n") == 1
+
+
+def test_the_docs_rows_are_the_runs(runs):
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "underactuated.md").read_text(encoding="utf-8")
+    keys = ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost", "score")
+    for system in SYSTEMS:
+        row = re.findall(rf"^\| {system} \| twolink EnergySwingUp \| (.*) \|$", text, re.M)
+        assert len(row) == 1, system
+        shown = [float(v) for v in row[0].split(" | ")]
+        scores = runs[system][1]
+        assert shown == pytest.approx([scores[k] for k in keys], rel=2e-3, abs=1e-3)
