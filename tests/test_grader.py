@@ -60,7 +60,44 @@ def test_the_hand_written_dynamics_agree_with_the_model():
              "mass_matrix": lambda q, arm: _dyn(arm, q, (0, 0), (0, 0))[0],
              "gravity": lambda q, arm: _dyn(arm, q, (0, 0), (0, 0))[2]}
     report = chk.check(funcs)
-    assert report.passed and all(r.status == "pass" for r in report.rows)
+    bad = [(r.name, r.status, r.message, r.forbidden) for r in report.rows if r.status != "pass"]
+    assert report.passed and not bad, bad
+
+
+def test_another_threads_imports_and_processes_do_not_count_against_the_student():
+    # The audit hook is process-wide; a lab's kernel loader or a test runner's thread is not the student's code.
+    import importlib
+    import subprocess
+    import sys
+    import threading
+
+    go, done = threading.Event(), threading.Event()
+
+    def elsewhere():
+        go.wait(30)
+        sys.modules.pop("twolink._kernels.layout", None)
+        importlib.import_module("twolink._kernels.layout")     # an audited import of the compiled model's module
+        subprocess.run([sys.executable, "-c", "pass"], check=True)   # and an audited process start
+        done.set()
+
+    def slow_fk(q, arm):
+        go.set()
+        done.wait(30)              # the other thread's events happen while this call is recorded
+        return _dyn(arm, q, (0, 0), (0, 0))[0] @ np.zeros(2) * 0 + np.array(
+            [arm.l1 * math.cos(q[0]) + arm.l2 * math.cos(q[0] + q[1]),
+             arm.l1 * math.sin(q[0]) + arm.l2 * math.sin(q[0] + q[1])])
+
+    thread = threading.Thread(target=elsewhere, daemon=True)
+    thread.start()
+    report = chk.check({"fk": slow_fk}, states=5)
+    thread.join(30)
+    assert done.is_set()
+    row = next(r for r in report.rows if r.name == "fk")
+    assert row.status == "pass" and not row.forbidden, (row.status, row.forbidden, row.message)
+    # the student's own process start is still caught
+    own = chk.check({"fk": lambda q, arm: (subprocess.run([sys.executable, "-c", "pass"]), (0.0, 0.0))[1]},
+                    states=5)
+    assert next(r for r in own.rows if r.name == "fk").status == "forbidden"
 
 
 SLIPS = {

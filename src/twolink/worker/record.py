@@ -58,8 +58,11 @@ class Recorder:
 
         root = os.path.dirname(os.path.abspath(twolink.__file__)) + os.sep
         student = os.path.abspath(student_path) if student_path else None
-        state = {"calls": [], "file_wide": [], "active": False, "loading": False, "own": False}
+        # "threads": the thread that runs the student's code and any it starts while recorded; the audit hook is
+        # process-wide, and another thread of the process (a lab's kernel loader, a test runner's) is not theirs.
+        state = {"calls": [], "file_wide": [], "active": False, "loading": False, "own": False, "threads": set()}
         set_profile, get_profile, set_thread_profile = sys.setprofile, sys.getprofile, threading.setprofile
+        get_ident, set_add = threading.get_ident, set.add
         str_startswith, list_append = str.startswith, list.append
         tamper = dict(_TAMPER)
 
@@ -73,6 +76,7 @@ class Recorder:
         def hook(frame, event, arg):
             if event != "call":
                 return
+            set_add(state["threads"], get_ident())   # (threading.setprofile: a thread the student's code started)
             code = frame.f_code
             if not ours(code.co_filename):
                 return
@@ -82,6 +86,8 @@ class Recorder:
             note(public_name(frame.f_globals.get("__name__", "?"), code.co_qualname), state["calls"])
 
         def audit(event, args):
+            if get_ident() not in state["threads"]:
+                return
             if event == "import":
                 name = args[0] if args else ""
                 if (isinstance(name, str) and str_startswith(name, "twolink._kernels.")
@@ -93,6 +99,7 @@ class Recorder:
 
         def start():
             state["calls"] = []
+            state["threads"] = {get_ident()}
             state["own"] = True
             set_profile(hook)
             set_thread_profile(hook)
@@ -111,6 +118,8 @@ class Recorder:
 
         def loading(flag):
             state["loading"] = bool(flag)
+            if flag:
+                state["threads"] = {get_ident()}
 
         self.start, self.stop, self.set_loading = start, stop, loading
         self.is_active = lambda: state["active"]
