@@ -61,6 +61,8 @@ STATUSES = ("pass", "fail", "todo", "error", "timeout", "forbidden")
 
 CONVENTIONS = ("relative", "absolute")
 TOLERANCE = 1e-9          # worst relative error that still passes
+ARMS = 5                  # random arms a check draws by default
+MAX_STATES = 100_000      # the most random states a check may draw
 CALL_TIMEOUT = 2.0        # s of CPU time per call of the student's function (TWOLINK_USER_TIMEOUT overrides it)
 
 # name -> (the inputs it takes, the shape of its result)
@@ -991,7 +993,7 @@ def _allow_list(value, where):
     return tuple(value)
 
 
-def check(source, angles: str | None = None, states: int = 300, arms: int = 5, seed: int = 0,
+def check(source, angles: str | None = None, states: int = 300, arms: int = ARMS, seed: int = 0,
           tolerance: float = TOLERANCE, *, timeout: float | None = None, on_output=None,
           rubric=None) -> Report:
     """Compare a student's Task 0 functions with twolink's model.
@@ -1052,8 +1054,8 @@ def _check(label, fns, file_angles, path, session, angles, states, arms, seed, t
     if not fns:
         raise UserCodeError(f"{label} defines none of the functions twolink check looks for: "
                             f"{', '.join(FUNCTIONS)}")
-    if not (isinstance(states, int) and isinstance(arms, int) and 1 <= arms <= states <= 100_000):
-        raise ValueError(f"states and arms must be integers with 1 <= arms <= states <= 100000, "
+    if not (isinstance(states, int) and isinstance(arms, int) and 1 <= arms <= states <= MAX_STATES):
+        raise ValueError(f"states and arms must be integers with 1 <= arms <= states <= {MAX_STATES}, "
                          f"got states={states!r}, arms={arms!r}")
     rng = np.random.default_rng(seed)
     arm_list = _arms(rng, arms)

@@ -48,15 +48,16 @@ def run_check(args) -> int:
     With ``--json`` a file that cannot be checked still gives a JSON object (``passed`` false,
     ``error``), and exit status 2.
     """
-    from ..check import FUNCTIONS, SCHEMA, Rubric, check
+    from ..check import ARMS, FUNCTIONS, MAX_STATES, SCHEMA, Rubric, check
     from ..usercode import UserCodeError
     from ._common import echo_user_output
 
     # The options in the user's words: check()'s own message speaks of its parameters (states, arms).
     if args.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
-    if not 5 <= args.states <= 100_000:
-        raise ValueError(f"--states must be an integer in [5, 100000] (the states are spread over 5 random arms), "
+    if not ARMS <= args.states <= MAX_STATES:
+        raise ValueError(f"--states must be an integer in [{ARMS}, {MAX_STATES}] (the states are spread over {ARMS} "
+                         "random arms), "
                          f"got {args.states}")
     fmt = args.format or ("json" if args.json else "table")
     if args.json and args.format not in (None, "json"):
