@@ -21,12 +21,8 @@ screenshot of each in docs/_build/screenshots/.
 from __future__ import annotations
 
 import base64
-import functools
-import http.server
 import os
 import re
-import shutil
-import threading
 import urllib.error
 import urllib.parse
 import urllib.request
@@ -34,9 +30,9 @@ from pathlib import Path
 
 import pytest
 
+from _browser import CHROMEDRIVER, CHROMIUM, chromium, serve
+
 SITE = os.environ.get("TWOLINK_SITE")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-CHROMEDRIVER = shutil.which("chromedriver")
 
 pytestmark = [
     pytest.mark.skipif(not SITE, reason="TWOLINK_SITE is not set: run `make docs-check`, which builds and serves "
@@ -84,38 +80,16 @@ return out;
 def server():
     root = Path(SITE)
     assert (root / "index.html").is_file(), f"no built site in {root}: run `make docs` first"
-    handler = functools.partial(_QuietHandler, directory=str(root))
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{httpd.server_address[1]}/"
-    httpd.shutdown()
-    httpd.server_close()
-
-
-class _QuietHandler(http.server.SimpleHTTPRequestHandler):
-    def log_message(self, *args):
-        pass
+    with serve(root) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    profile = tmp_path_factory.mktemp("chromium-profile")
-    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--disable-dev-shm-usage", f"--user-data-dir={profile}", "--window-size=1280,900"):
-        options.add_argument(arg)
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
-    driver.set_page_load_timeout(120)
-    driver.set_script_timeout(120)
-    yield driver
-    driver.quit()
+    with chromium(tmp_path_factory.mktemp("chromium-profile"), ("--disable-quic", "--window-size=1280,900")) as driver:
+        driver.set_page_load_timeout(120)
+        driver.set_script_timeout(120)
+        yield driver
 
 
 def _open(browser, url):

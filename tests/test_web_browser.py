@@ -12,20 +12,17 @@ With ``TWOLINK_WEB_SHOTS=DIR`` the scene tests also save a screenshot of each sc
 
 from __future__ import annotations
 
-import functools
-import http.server
 import math
 import os
-import shutil
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
+from _browser import CHROMEDRIVER, CHROMIUM, chromium, serve
+
 WEB = Path(__file__).resolve().parents[1] / "src" / "twolink" / "web"
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-CHROMEDRIVER = shutil.which("chromedriver")
+
 SHOTS = os.environ.get("TWOLINK_WEB_SHOTS")
 
 pytestmark = [
@@ -36,42 +33,21 @@ pytestmark = [
 ]
 
 
-class _QuietHandler(http.server.SimpleHTTPRequestHandler):
-    def log_message(self, *args):
-        pass
-
-
 @pytest.fixture(scope="module")
 def server():
-    handler = functools.partial(_QuietHandler, directory=str(WEB))
-    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    threading.Thread(target=httpd.serve_forever, daemon=True).start()
-    yield f"http://127.0.0.1:{httpd.server_address[1]}/"
-    httpd.shutdown()
-    httpd.server_close()
+    with serve(WEB) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    profile = tmp_path_factory.mktemp("chromium-profile")
-    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage",
-                "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
-                f"--user-data-dir={profile}", "--window-size=1280,800"):
-        options.add_argument(arg)
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
-    driver.set_script_timeout(60)
-    # The page itself at 1280 x 800 (the window's size would count the browser's own frame).
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                           {"width": 1280, "height": 800, "deviceScaleFactor": 1, "mobile": False})
-    yield driver
-    driver.quit()
+    flags = ("--disable-background-timer-throttling", "--disable-renderer-backgrounding", "--window-size=1280,800")
+    with chromium(tmp_path_factory.mktemp("chromium-profile"), flags) as driver:
+        driver.set_script_timeout(60)
+        # The page itself at 1280 x 800 (the window's size would count the browser's own frame).
+        driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                               {"width": 1280, "height": 800, "deviceScaleFactor": 1, "mobile": False})
+        yield driver
 
 
 def _open(browser, server, scene):
