@@ -90,7 +90,7 @@ def test_binary_file_is_not_toml(tmp_path):
 def test_unknown_key_and_section(tmp_path):
     path = write(tmp_path, "[arm]\nl1 = 1.0\nlength2 = 0.5\n", "k.toml")
     with pytest.raises(ValueError, match=r"k\.toml': unknown key 'length2' in \[arm\], expected one of "
-                                         r"l1, l2, m1, m2, lc1, lc2, I1, I2, g, base$"):
+                                         r"l1, l2, m1, m2, lc1, lc2, I1, I2, g, base, b1, b2, cf1, cf2, Ir, gr$"):
         load_config(path)
     path = write(tmp_path, "[sim]\nstep = 0.1\n", "s.toml")
     with pytest.raises(ValueError, match=r"s\.toml': unknown key 'step' in \[sim\], expected one of dt, "):

@@ -9,6 +9,8 @@ A config file describes an arm and simulation settings, for example::
     m2 = 1.0          # kg
     base = [0.0, 0.0] # m
     g = 9.81          # m/s^2
+    b1 = 0.0          # N m s/rad, viscous damping of joint 1 (b2 for joint 2)
+    cf1 = 0.0         # N m, Coulomb friction of joint 1 (cf2 for joint 2)
 
     [sim]
     dt = 0.001        # s
@@ -26,7 +28,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-ARM_KEYS = ("l1", "l2", "m1", "m2", "lc1", "lc2", "I1", "I2", "g", "base")
+ARM_KEYS = ("l1", "l2", "m1", "m2", "lc1", "lc2", "I1", "I2", "g", "base", "b1", "b2", "cf1", "cf2", "Ir", "gr")
 SIM_KEYS = ("dt", "integrator", "duration", "control_dt")
 SECTIONS = {"arm": ARM_KEYS, "sim": SIM_KEYS}
 

@@ -11,8 +11,11 @@ import math
 import sys
 
 
-def add_arm_args(parser: argparse.ArgumentParser) -> None:
-    """``--l1 --l2 --m1 --m2 --base X Y --g --config FILE.toml``."""
+def add_arm_args(parser: argparse.ArgumentParser, friction: bool = True) -> None:
+    """``--l1 --l2 --m1 --m2 --base X Y --g [--joint-damping B1 B2 --joint-friction CF1 CF2] --config FILE.toml``.
+
+    ``friction=False`` leaves out the joint friction options (the lab's arms have none of their own).
+    """
     g = parser.add_argument_group("arm (SI units; defaults l1=1.0 m, l2=0.7 m, m1=m2=1 kg, base (0, 0), g=9.81)")
     g.add_argument("--l1", type=float, metavar="M", help="link 1 length (m)")
     g.add_argument("--l2", type=float, metavar="M", help="link 2 length (m)")
@@ -20,7 +23,16 @@ def add_arm_args(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--m2", type=float, metavar="KG", help="link 2 mass (kg)")
     g.add_argument("--base", type=float, nargs=2, metavar=("X", "Y"), help="shoulder position (m)")
     g.add_argument("--g", type=float, metavar="M/S2", help="gravity (m/s^2), 0 turns it off")
+    if friction:
+        _add_friction_args(g)
     g.add_argument("--config", metavar="FILE.toml", help="read the arm and [sim] settings from a TOML file")
+
+
+def _add_friction_args(g) -> None:
+    g.add_argument("--joint-damping", type=float, nargs=2, metavar=("B1", "B2"),
+                   help="viscous joint damping (N m s/rad), default 0 0")
+    g.add_argument("--joint-friction", type=float, nargs=2, metavar=("CF1", "CF2"),
+                   help="Coulomb joint friction (N m, the smooth law cf atan(100 qd)), default 0 0")
 
 
 def load_args_config(args) -> dict:
@@ -60,7 +72,10 @@ def arm_from_args(args):
 
     config = load_args_config(args)
     base = tuple(args.base) if getattr(args, "base", None) else None
-    return arm_from_config(config, l1=args.l1, l2=args.l2, m1=args.m1, m2=args.m2, g=args.g, base=base)
+    b1, b2 = getattr(args, "joint_damping", None) or (None, None)
+    cf1, cf2 = getattr(args, "joint_friction", None) or (None, None)
+    return arm_from_config(config, l1=args.l1, l2=args.l2, m1=args.m1, m2=args.m2, g=args.g, base=base,
+                           b1=b1, b2=b2, cf1=cf1, cf2=cf2)
 
 
 def add_sim_args(parser: argparse.ArgumentParser) -> None:

@@ -118,7 +118,7 @@ def register(subparsers) -> None:
     g.add_argument("--q2", metavar="MIN:MAX", help="joint 2 range (deg)")
     g.add_argument("--angles", choices=("absolute", "relative"), help="convention of the joint ranges")
     g.add_argument("--gravity", choices=("on", "off"), help="gravity on or off")
-    add_arm_args(p)
+    add_arm_args(p, friction=False)
     add_controller_args(p, "show the ghost of twolink's own controller beside yours (key G)")
     p.set_defaults(handler=run_lab)
 

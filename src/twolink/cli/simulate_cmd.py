@@ -31,7 +31,7 @@ SETTLE_TOL = 1e-3   # m: follow and wall settle when within 1 mm of the goal
 FOLLOW_ONLY = {
     "kinematic": ("--steps", "--step-time"),
     "dynamic": ("--tf", "--kp", "--kd", "--ki", "--path", "--model-error", "--integrator", "--control-dt",
-                "--torque-limit"),
+                "--torque-limit", "--joint-damping", "--joint-friction"),
 }
 OTHER_MODE = {"kinematic": "dynamic", "dynamic": "kinematic"}
 FOLLOW_DEFAULTS = {"steps": 50, "step_time": 0.02, "tf": 1.0, "kp": 400.0, "ki": 0.0, "path": "joint",

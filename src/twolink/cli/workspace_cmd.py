@@ -25,7 +25,7 @@ def register(subparsers) -> None:
     g = p.add_argument_group("sampling")
     g.add_argument("--dq1", type=float, metavar="DEG", help=f"step of q1 (deg, default {_DEFAULT_STEP_DEG:g})")
     g.add_argument("--dq2", type=float, metavar="DEG", help=f"step of q2 (deg, default {_DEFAULT_STEP_DEG:g})")
-    add_arm_args(p)
+    add_arm_args(p, friction=False)
     o = p.add_argument_group("output (checked before the sampling)")
     add_file_output(o, "--out", "figure", "save a plot of the workspace")
     o.add_argument("--colour", "--color", dest="colour", choices=["manipulability"],
@@ -41,7 +41,7 @@ def register(subparsers) -> None:
     r.add_argument("x", type=float, metavar="X", help="target x (m)")
     r.add_argument("y", type=float, metavar="Y", help="target y (m)")
     _add_limit_args(r)
-    add_arm_args(r)
+    add_arm_args(r, friction=False)
     r.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
     r.set_defaults(handler=run_reach)
 
