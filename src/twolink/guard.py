@@ -10,7 +10,13 @@ A controller's gains act through a torque held over its period, which
 substeps cannot help, so gains too stiff for the period are refused
 (:func:`check_control_rate` from :func:`control_rate`).
 Both rates are bounds over every configuration, from the arm's smallest
-inertias (:func:`mass_bounds`). :data:`QD_LIMIT` is the joint rate beyond
+inertias (:func:`mass_bounds`). The joints' own friction (``Arm.b1 ... cf2``)
+is left out on purpose: the viscous part is far from stiff for any physical
+arm, and the smoothed Coulomb law is stiff only in a band of width about
+0.01 rad/s around rest, where its torque saturates at ``cf pi / 2``, so a
+step too long for its slope chatters inside that band instead of diverging;
+substepping it would also make runs differ from the RealAIGym benchmark,
+which steps the same law with plain RK4 at its 2 ms. :data:`QD_LIMIT` is the joint rate beyond
 which a run counts as diverged.
 """
 
