@@ -128,6 +128,37 @@ from .layout import (
     RX_STEP,
     RX_TX,
     RX_TY,
+    SC_ACTIVE,
+    SC_BONUS,
+    SC_DT,
+    SC_LIM,
+    SC_LINE,
+    SC_NOISE,
+    SC_REACH,
+    SC_STEPS,
+    SC_TAU_NORM,
+    SC_VEL_NORM,
+    SO_COS1,
+    SO_COS2,
+    SO_QD1,
+    SO_QD2,
+    SO_SIN1,
+    SO_SIN2,
+    SU_Q1,
+    SU_Q2,
+    SU_QD1,
+    SU_QD2,
+    SX_Q1,
+    SX_Q2,
+    SX_QD1,
+    SX_QD2,
+    SX_STEP,
+    TR_Q1,
+    TR_Q2,
+    TR_QD1,
+    TR_QD2,
+    TR_TAU1,
+    TR_TAU2,
     W_AX,
     W_AY,
     W_DAMPING,
@@ -144,7 +175,7 @@ from .layout import (
 )
 from .physics import accel, contact, ee, free_lanes, rk4
 
-__all__ = ["first_bad", "reach_step", "reach_reset", "push_step", "push_reset"]
+__all__ = ["first_bad", "reach_step", "reach_reset", "push_step", "push_reset", "swingup_step", "swingup_reset"]
 
 _OPT = with_fma()   # one kernel for a single env and a batch: FMAs allowed (see with_fma)
 _INLINE = dict(inline="always", **_OPT)
@@ -154,10 +185,11 @@ _TWO_PI = 2.0 * math.pi
 
 @nb.njit(**_OPT)
 def first_bad(A):
-    """Index of the first row of ``A`` (B, 2) with a non-finite entry, or -1."""
+    """Index of the first row of ``A`` (B, k) with a non-finite entry, or -1."""
     for i in range(A.shape[0]):
-        if not (abs(A[i, 0]) < math.inf and abs(A[i, 1]) < math.inf):
-            return i
+        for j in range(A.shape[1]):
+            if not abs(A[i, j]) < math.inf:
+                return i
     return -1
 
 
@@ -466,6 +498,130 @@ def push_step(P, K, X, WT, A, reset, U, sub, h, obs, rew, trunc, force, tau):
             rew[i] = 0.0
             trunc[i] = False
             force[i] = 0.0
+            tau[i, 0] = 0.0
+            tau[i, 1] = 0.0
+    return -1
+
+
+# ------------------------------------------------------------ swing-up (RealAIGym)
+@nb.njit(**_INLINE)
+def swingup_observe(P, K, X, i, obs):
+    """Write the observation of environment ``i``; return the tip's height above the shoulder (m)."""
+    s1, c1 = sincos(X[SX_Q1, i])
+    s2, c2 = sincos(X[SX_Q2, i])
+    _x, y, _vx, _vy = ee(P, s1, c1, s2, c2, 0.0, 0.0)
+    obs[i, SO_COS1] = c1
+    obs[i, SO_COS2] = c2
+    obs[i, SO_SIN1] = s1
+    obs[i, SO_SIN2] = s2
+    obs[i, SO_QD1] = X[SX_QD1, i]
+    obs[i, SO_QD2] = X[SX_QD2, i]
+    return y - P[P_BY]
+
+
+@nb.njit(**_OPT)
+def swingup_reset(P, K, X, T, which, U, obs):
+    """Reset the environments ``i`` with ``which[i]``: hanging at rest, plus the start noise from ``U[i]``.
+
+    ``q = (-pi/2, 0) + n (2 u - 1)`` and ``qd = n (2 u - 1)`` with ``n = K[SC_NOISE]``
+    (rad, rad/s; 0 by default: exactly hanging at rest). Row 0 of the trace ``T[i]``
+    (if it has rows) gets the start, with zero torque.
+    """
+    noise = K[SC_NOISE]
+    for i in range(X.shape[1]):
+        if not which[i]:
+            continue
+        X[SX_Q1, i] = -0.5 * _PI + noise * (2.0 * U[i, SU_Q1] - 1.0)
+        X[SX_Q2, i] = noise * (2.0 * U[i, SU_Q2] - 1.0)
+        X[SX_QD1, i] = noise * (2.0 * U[i, SU_QD1] - 1.0)
+        X[SX_QD2, i] = noise * (2.0 * U[i, SU_QD2] - 1.0)
+        X[SX_STEP, i] = 0.0
+        if T.shape[1] > 0:
+            T[i, 0, TR_Q1] = X[SX_Q1, i]
+            T[i, 0, TR_Q2] = X[SX_Q2, i]
+            T[i, 0, TR_QD1] = X[SX_QD1, i]
+            T[i, 0, TR_QD2] = X[SX_QD2, i]
+            T[i, 0, TR_TAU1] = 0.0
+            T[i, 0, TR_TAU2] = 0.0
+        swingup_observe(P, K, X, i, obs)
+
+
+@nb.njit(**_OPT)
+def swingup_step(P, K, X, T, A, reset, U, sub, h, obs, rew, trunc, height, tau):
+    """One control period of the swing-up task (``sub`` RK4 steps of ``h``) for every environment.
+
+    As :func:`reach_step`, with ``A`` (B, 1): the torque of the active joint
+    ``K[SC_ACTIVE]`` (N m), clipped to ``K[SC_LIM]``; the passive joint gets 0.
+    Each RK4 step's state and torque go to the episode's trace ``T`` (B, N, TR_SIZE)
+    when it has rows (row ``step * sub + s + 1`` after step ``s``). ``height`` (B,)
+    out: the tip's height above the shoulder (m). The reward is
+    ``height / (l1 + l2) + bonus [height > line] - tau^2 dt / n_tau - |qd|^2 dt / n_vel``.
+    The angles are not wrapped.
+    """
+    prefer_wide_vectors()
+    B = X.shape[1]
+    bad = first_bad(A)
+    if bad >= 0:
+        return bad
+    lim = K[SC_LIM]
+    act = int(K[SC_ACTIVE])
+    t1 = np.zeros(B)
+    t2 = np.zeros(B)
+    for i in range(B):
+        if act == 0:
+            t1[i] = clipped(A, i, 0, lim)
+        else:
+            t2[i] = clipped(A, i, 0, lim)
+    q1 = X[SX_Q1].copy()
+    q2 = X[SX_Q2].copy()
+    w1 = X[SX_QD1].copy()
+    w2 = X[SX_QD2].copy()
+    no_walls = np.empty((0, W_SIZE))
+    rec = T.shape[1] > 0
+    for s in range(sub):
+        free_lanes(P, no_walls, RK4, 1, h, q1, q2, w1, w2, t1, t2)
+        if rec:
+            for i in range(B):
+                k = int(X[SX_STEP, i]) * sub + s
+                if reset[i] or k + 1 >= T.shape[1]:   # (stepping on past the episode's end records nothing)
+                    continue
+                T[i, k, TR_TAU1] = t1[i]
+                T[i, k, TR_TAU2] = t2[i]
+                T[i, k + 1, TR_Q1] = q1[i]
+                T[i, k + 1, TR_Q2] = q2[i]
+                T[i, k + 1, TR_QD1] = w1[i]
+                T[i, k + 1, TR_QD2] = w2[i]
+                T[i, k + 1, TR_TAU1] = t1[i]
+                T[i, k + 1, TR_TAU2] = t2[i]
+    steps = K[SC_STEPS]
+    line = K[SC_LINE]
+    reach = K[SC_REACH]
+    bonus = K[SC_BONUS]
+    ctau = K[SC_DT] / K[SC_TAU_NORM]
+    cvel = K[SC_DT] / K[SC_VEL_NORM]
+    for i in range(B):
+        n = X[SX_STEP, i] + 1.0
+        X[SX_STEP, i] = n
+        X[SX_Q1, i] = q1[i]
+        X[SX_Q2, i] = q2[i]
+        X[SX_QD1, i] = w1[i]
+        X[SX_QD2, i] = w2[i]
+        y = swingup_observe(P, K, X, i, obs)
+        u = t1[i] + t2[i]
+        r = y / reach - ctau * u * u - cvel * (w1[i] * w1[i] + w2[i] * w2[i])
+        if y > line:
+            r += bonus
+        rew[i] = r
+        trunc[i] = n >= steps
+        height[i] = y
+        tau[i, 0] = t1[i]
+        tau[i, 1] = t2[i]
+    swingup_reset(P, K, X, T, reset, U, obs)
+    for i in range(B):
+        if reset[i]:
+            rew[i] = 0.0
+            trunc[i] = False
+            height[i] = 0.0
             tau[i, 0] = 0.0
             tau[i, 1] = 0.0
     return -1

@@ -240,3 +240,26 @@ PO_SIZE = 14
 PU_Q1, PU_Q2, PU_ELBOW, PU_DIST, PU_OFFSET, PU_FORCE = range(6)
 PU_SIZE = 6
 assert (PX_Q1, PX_Q2, PX_QD1, PX_QD2, PX_STEP) == (RX_Q1, RX_Q2, RX_QD1, RX_QD2, RX_STEP)
+
+# twolink/AcrobotSwingUp-v0 and twolink/PendubotSwingUp-v0 (the RealAIGym protocol's arm). State rows:
+# the arm (continuous angles, not wrapped: the benchmark's energy criterion differences the angles)
+# and the step count.
+SX_Q1, SX_Q2, SX_QD1, SX_QD2, SX_STEP = range(5)
+SX_SIZE = 5
+# Task constants: the active joint's torque limit and index (0 or 1), the start noise (rad and rad/s),
+# the episode length (steps), the goal line's height above the shoulder (m), l1 + l2 (m), the bonus per
+# step above the line, the control period (s) and the two cost normalisations of the reward.
+(SC_LIM, SC_ACTIVE, SC_NOISE, SC_STEPS, SC_LINE, SC_REACH, SC_BONUS, SC_DT, SC_TAU_NORM,
+ SC_VEL_NORM) = range(10)
+SC_SIZE = 10
+# Observation columns: cos q, sin q, qd (twolink's angles, as the other tasks).
+SO_COS1, SO_COS2, SO_SIN1, SO_SIN2, SO_QD1, SO_QD2 = range(6)
+SO_SIZE = 6
+# Reset draws: the start's noise on each angle and rate.
+SU_Q1, SU_Q2, SU_QD1, SU_QD2 = range(4)
+SU_SIZE = 4
+# The episode's trace, one row per 2 ms sample (T[B, k, column]): the state, then the torques held from
+# that sample to the next (the last row holds the last action's).
+TR_Q1, TR_Q2, TR_QD1, TR_QD2, TR_TAU1, TR_TAU2 = range(6)
+TR_SIZE = 6
+assert (SX_Q1, SX_Q2, SX_QD1, SX_QD2, SX_STEP) == (RX_Q1, RX_Q2, RX_QD1, RX_QD2, RX_STEP)

@@ -76,8 +76,7 @@ class TwolinkEnv(Env):
         self.metadata = dict(self.metadata, render_fps=1.0 / self.task.dt)
         lo, hi = self.task.observation_bounds()
         self.observation_space = spaces.Box(lo, hi, dtype=np.float64)
-        lim = np.array(self.task.torque_limits)
-        self.action_space = spaces.Box(-lim, lim, dtype=np.float64)
+        self.action_space = spaces.Box(*self.task.action_bounds(), dtype=np.float64)
         self._batch = Batch(self.task, 1)
         self._all = np.ones(1, dtype=np.bool_)
         self._none = np.zeros(1, dtype=np.bool_)
@@ -138,7 +137,7 @@ class TwolinkEnv(Env):
         return obs, {}
 
     def step(self, action):
-        """Apply the torques ``action`` (N m, shape (2,)) for one step of ``task.dt``.
+        """Apply the torques ``action`` (N m, shape (2,), or (1,) for a task with a passive joint) for ``task.dt``.
 
         Each component is clipped to its torque limit, as ``np.clip(action,
         action_space.low, action_space.high)`` (Gymnasium's ``ClipAction``); the
@@ -147,11 +146,11 @@ class TwolinkEnv(Env):
         Raises
         ------
         ValueError
-            If the action does not have shape (2,) or is not finite.
+            If the action does not have the action space's shape or is not finite.
         """
         if self._obs is None:
             raise error.ResetNeeded("call reset() before step()")
-        a = _action_array(action, (2,))
+        a = _action_array(action, self.action_space.shape)
         obs, rew, trunc, info, tau = self._batch.step(a[None, :], self._none, self._no_draws)
         self._obs = obs[0]
         self._tau = tau[0]
@@ -261,8 +260,7 @@ class TwolinkVectorEnv(VectorEnv):
         self.metadata = dict(self.metadata, render_fps=1.0 / self.task.dt)
         lo, hi = self.task.observation_bounds()
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float64)
-        lim = np.array(self.task.torque_limits)
-        self.single_action_space = spaces.Box(-lim, lim, dtype=np.float64)
+        self.single_action_space = spaces.Box(*self.task.action_bounds(), dtype=np.float64)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
@@ -338,7 +336,7 @@ class TwolinkVectorEnv(VectorEnv):
         return obs, {}
 
     def step(self, actions):
-        """Step every environment by its torques ``actions[i]`` (N m), shape (num_envs, 2).
+        """Step every environment by its torques ``actions[i]`` (N m), shape (num_envs, task.action_size).
 
         Actions are clipped to the torque limits as in the single environment;
         an environment being autoreset ignores its action (it must still be finite).
@@ -350,7 +348,7 @@ class TwolinkVectorEnv(VectorEnv):
         """
         if not self._started:
             raise error.ResetNeeded("call reset() before step()")
-        A = _action_array(actions, (self.num_envs, 2))
+        A = _action_array(actions, (self.num_envs, self.task.action_size))
         reset = self._autoreset
         any_reset = bool(reset.any())
         U = self._draws(reset) if any_reset else self._no_draws

@@ -28,7 +28,7 @@ from ..arm import Arm
 from ..env import V_EPS, Env, Wall
 from ..integrators import step as physics_step
 
-__all__ = ["DEFAULT_ARM", "DT", "ReachTask", "PushTask", "Task", "Batch", "speed_bound"]
+__all__ = ["DEFAULT_ARM", "DT", "ReachTask", "PushTask", "SwingUpTask", "Task", "Batch", "speed_bound"]
 
 #: The arm of both tasks unless one is given: two 0.3 m, 0.5 kg uniform links moving in a horizontal
 #: plane (no gravity), like Gymnasium's Reacher.
@@ -124,6 +124,14 @@ class Task:
 
     def _start_rate(self) -> float:
         return 0.0
+
+    #: Entries of an action: the torques of both joints (a task with a passive joint takes fewer).
+    action_size = 2
+
+    def action_bounds(self):
+        """``(low, high)`` of the action (N m), each (action_size,): the torque limits."""
+        lim = np.array(self.torque_limits)
+        return -lim, lim
 
     def blank(self, n: int):
         """Zeroed state of ``n`` environments: ``(X, walls)``; walls is None for a task without walls."""
@@ -443,6 +451,179 @@ class PushTask(Task):
         k.push_reset(self.arm.packed, self.constants, X, walls, which, U, obs)
 
 
+class SwingUpTask(Task):
+    """``twolink/AcrobotSwingUp-v0`` and ``twolink/PendubotSwingUp-v0``: the RealAIGym swing-up and balance.
+
+    The benchmark's arm (:func:`twolink.realaigym.arm`), started hanging at
+    rest, integrated with RK4 at the protocol's 2 ms step; an action is the
+    torque of the active joint (joint 2 for the acrobot, joint 1 for the
+    pendubot), held for ``control_steps`` of those steps (one environment
+    step); the passive joint's torque is 0. An episode lasts the protocol's
+    10 s.
+
+    Parameters
+    ----------
+    system : {"acrobot", "pendubot"}
+    arm : Arm, optional
+        Default :func:`twolink.realaigym.arm`.
+    control_steps : int
+        2 ms RK4 steps per environment step, default 10 (a 20 ms control period); it must
+        divide the 5000 steps of 10 s.
+    torque_limit : float
+        Torque limit of the active joint (N m), > 0; default the protocol's 6.
+    start_noise : float
+        Each start angle (rad) and rate (rad/s) gets a uniform offset in
+        ``[-start_noise, start_noise]``, from the environment's seeded generator; default 0.
+    up_bonus : float
+        Reward added for each step that ends with the tip above the goal line, >= 0; default 1.
+    criteria : bool
+        Record every 2 ms sample of the episode and put the RealAIGym criteria in the info of
+        its last step (default True; False saves ``8 * 6 * 5001`` bytes per environment).
+    episode_steps : int, optional
+        Steps per episode; default the 10 s of the protocol.
+    """
+
+    name = "swingup"
+    x_size = L.SX_SIZE
+    obs_size = L.SO_SIZE
+    draws = L.SU_SIZE
+    action_size = 1
+
+    def __init__(self, system="acrobot", arm=None, control_steps=10, torque_limit=None, start_noise=0.0,
+                 up_bonus=1.0, criteria=True, episode_steps=None):
+        from ..realaigym import criteria as rg_criteria
+        from ..realaigym import presets, protocol
+
+        if system not in protocol.SYSTEMS:
+            raise ValueError(f"system must be one of {sorted(protocol.SYSTEMS)}, got {system!r}")
+        self.system = system
+        self.active = 1 if protocol.SYSTEMS[system][0] == 0.0 else 0
+        total = int(round(protocol.T_FINAL / protocol.DT))
+        control_steps = check_int("control_steps", control_steps, 1, total)
+        if total % control_steps:
+            divisors = [d for d in range(1, 51) if total % d == 0]
+            raise ValueError(f"control_steps must divide the {total} steps of {protocol.T_FINAL:g} s, got "
+                             f"{control_steps} (e.g. {', '.join(map(str, divisors))})")
+        limit = protocol.TORQUE_LIMIT if torque_limit is None else check_positive("torque_limit", torque_limit)
+        limits = [0.0, 0.0]
+        limits[self.active] = limit
+        if episode_steps is None:
+            episode_steps = total // control_steps
+        super().__init__(presets.arm() if arm is None else arm, tuple(limits), control_steps * protocol.DT,
+                         control_steps, episode_steps, 0.0)
+        self.start_noise = check_number("start_noise", start_noise, 0.0, 0.5, hint="(rad and rad/s)")
+        self.up_bonus = check_nonnegative("up_bonus", up_bonus)
+        self.criteria = bool(criteria)
+        self.line = protocol.HEIGHT * self.reach
+        self.t_final = protocol.T_FINAL
+        K = np.zeros(L.SC_SIZE)
+        K[L.SC_LIM] = limit
+        K[L.SC_ACTIVE] = self.active
+        K[L.SC_NOISE] = self.start_noise
+        K[L.SC_STEPS] = self.episode_steps
+        K[L.SC_LINE] = self.line
+        K[L.SC_REACH] = self.reach
+        K[L.SC_BONUS] = self.up_bonus
+        K[L.SC_DT] = self.dt
+        norm = {c.name: c.normalisation for c in rg_criteria.CRITERIA}
+        self.tau_norm, self.vel_norm = norm["tau_cost"], norm["velocity_cost"]
+        K[L.SC_TAU_NORM], K[L.SC_VEL_NORM] = self.tau_norm, self.vel_norm
+        self.constants = K
+
+    @property
+    def samples(self) -> int:
+        """2 ms samples of an episode's trace (steps times substeps, plus the start)."""
+        return self.episode_steps * self.substeps + 1
+
+    def _start_rate(self) -> float:
+        return self.start_noise
+
+    def action_bounds(self):
+        lim = np.array([self.torque_limits[self.active]])
+        return -lim, lim
+
+    def observation_bounds(self):
+        """``(low, high)`` of the observation, each (SO_SIZE,) float64."""
+        w = self.max_speed()
+        lo, hi = np.full(L.SO_SIZE, -1.0), np.full(L.SO_SIZE, 1.0)
+        lo[[L.SO_QD1, L.SO_QD2]], hi[[L.SO_QD1, L.SO_QD2]] = -w, w
+        return lo, hi
+
+    def blank(self, n: int):
+        """Zeroed state and trace of ``n`` environments (the trace has no rows without ``criteria``)."""
+        return np.zeros((self.x_size, n)), np.zeros((n, self.samples if self.criteria else 0, L.TR_SIZE))
+
+    def scores(self, trace) -> dict:
+        """:func:`twolink.realaigym.score` of one episode's trace (samples, TR_SIZE), in the benchmark's angles."""
+        from ..realaigym import convention, criteria
+
+        T = np.arange(trace.shape[0]) * self.h
+        X = convention.to_benchmark(trace[:, L.TR_Q1:L.TR_Q2 + 1], trace[:, L.TR_QD1:L.TR_QD2 + 1])
+        return criteria.score(T, X, trace[:, L.TR_TAU1:L.TR_TAU2 + 1], l1=self.arm.l1, l2=self.arm.l2,
+                              t_final=self.t_final)
+
+    # ------------------------------------------------------------ numpy reference
+    def numpy_reset(self, X, trace, which, U, obs):
+        """The numpy reference of :func:`twolink._kernels.envs.swingup_reset`."""
+        i = np.flatnonzero(which)
+        if not len(i):
+            return
+        u, n = U[i], self.start_noise
+        X[L.SX_Q1, i] = -0.5 * np.pi + n * (2.0 * u[:, L.SU_Q1] - 1.0)
+        X[L.SX_Q2, i] = n * (2.0 * u[:, L.SU_Q2] - 1.0)
+        X[L.SX_QD1, i] = n * (2.0 * u[:, L.SU_QD1] - 1.0)
+        X[L.SX_QD2, i] = n * (2.0 * u[:, L.SU_QD2] - 1.0)
+        X[L.SX_STEP, i] = 0.0
+        if trace.shape[1]:
+            trace[i, 0, :4] = X[:4, i].T
+            trace[i, 0, 4:] = 0.0
+        self.numpy_observe(X, i, obs)
+
+    def numpy_observe(self, X, i, obs):
+        q = np.stack([X[L.SX_Q1, i], X[L.SX_Q2, i]], axis=-1)
+        tip = _model.fk(self.arm.params, q)
+        obs[i, L.SO_COS1:L.SO_COS2 + 1] = np.cos(q)
+        obs[i, L.SO_SIN1:L.SO_SIN2 + 1] = np.sin(q)
+        obs[i, L.SO_QD1] = X[L.SX_QD1, i]
+        obs[i, L.SO_QD2] = X[L.SX_QD2, i]
+        return tip[:, 1] - self.arm.base[1]
+
+    def numpy_step(self, X, trace, A, reset, U, obs, rew, trunc, info, tau):
+        """The numpy reference of :func:`twolink._kernels.envs.swingup_step` (same arguments, no status)."""
+        lim = self.torque_limits[self.active]
+        t = np.zeros((X.shape[1], 2))
+        t[:, self.active] = np.clip(A[:, 0], -lim, lim)
+        q = np.stack([X[L.SX_Q1], X[L.SX_Q2]], axis=-1)
+        qd = np.stack([X[L.SX_QD1], X[L.SX_QD2]], axis=-1)
+        live = np.flatnonzero(~reset)
+        for s in range(self.substeps):
+            q, qd = physics_step(self.arm, q, qd, t, self.h)
+            if trace.shape[1]:
+                k = X[L.SX_STEP, live].astype(int) * self.substeps + s
+                j, k = live[k + 1 < trace.shape[1]], k[k + 1 < trace.shape[1]]
+                trace[j, k, 4:] = t[j]
+                trace[j, k + 1, :2], trace[j, k + 1, 2:4], trace[j, k + 1, 4:] = q[j], qd[j], t[j]
+        X[L.SX_Q1], X[L.SX_Q2] = q[:, 0], q[:, 1]
+        X[L.SX_QD1], X[L.SX_QD2] = qd[:, 0], qd[:, 1]
+        X[L.SX_STEP] += 1.0
+        y = self.numpy_observe(X, np.arange(X.shape[1]), obs)
+        u = t.sum(axis=1)
+        rew[:] = (y / self.reach - self.dt / self.tau_norm * u * u - self.dt / self.vel_norm * np.sum(qd * qd, axis=1)
+                  + np.where(y > self.line, self.up_bonus, 0.0))
+        trunc[:] = X[L.SX_STEP] >= self.episode_steps
+        info[:] = y
+        tau[:] = t
+        self.numpy_reset(X, trace, reset, U, obs)
+        rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
+
+    def kernel_step(self, k, X, trace, A, reset, U, obs, rew, trunc, info, tau):
+        return k.swingup_step(self.arm.packed, self.constants, X, trace, A, reset, U, self.substeps, self.h, obs,
+                              rew, trunc, info, tau)
+
+    def kernel_reset(self, k, X, trace, which, U, obs):
+        k.swingup_reset(self.arm.packed, self.constants, X, trace, which, U, obs)
+
+
 def _wrap(q):
     """Angles in ``[-pi, pi)``; the kernels' ``wrap`` (exact for angles already there)."""
     return q - 2.0 * np.pi * np.floor((q + np.pi) / (2.0 * np.pi))
@@ -464,8 +645,9 @@ class Batch:
     ----------
     X : ndarray, shape (task.x_size, n)
         The state, one column per environment (rows named in :mod:`twolink._kernels.layout`).
-    walls : ndarray, shape (n, 1, W_SIZE), or None
-        Each environment's wall as the contact model's table row (push task).
+    walls : ndarray, shape (n, 1, W_SIZE), or (n, samples, TR_SIZE), or None
+        Each environment's wall as the contact model's table row (push task), or the episode's
+        trace of 2 ms samples (swing-up task: the criteria are computed from it).
     """
 
     def __init__(self, task: Task, n: int, fast: bool | None = None):
@@ -522,12 +704,13 @@ class Batch:
         return obs
 
     def step(self, A, reset, U):
-        """Step every environment by ``A`` (n, 2) (N m, finite), resetting those in ``reset`` instead.
+        """Step every environment by ``A`` (n, task.action_size) (N m, finite), resetting those in ``reset`` instead.
 
         Returns
         -------
         obs : (n, obs_size), rew : (n,), trunc : (n,) bool, info : (n,), tau : (n, 2)
-            ``info`` is the tip's distance to the target (reach) or the measured normal force (push).
+            ``info`` is the tip's distance to the target (reach), the measured normal force (push) or
+            the tip's height above the shoulder (swing-up).
 
         Raises
         ------
