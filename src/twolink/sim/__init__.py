@@ -6,6 +6,8 @@ The package has three parts:
   controller ticks; its numpy loop is the reference of every run's rules;
 * :mod:`twolink.sim.run`: :func:`simulate`, a whole run for a fixed time,
   returning a :class:`~twolink.result.Result` (arrays time-first);
+* :mod:`twolink.sim.perturb`: :class:`Perturbations` (sensor noise, filter, delay, the
+  motor's lag and noise, external torque profiles) and the numpy reference of their rules;
 * :mod:`twolink.sim.fast`: the adapter that packs a simulator into arrays for
   the compiled kernels (:mod:`twolink._kernels.sim` for whole runs,
   :mod:`twolink._kernels.step` for chunks of steps) and unpacks their results.
@@ -40,11 +42,13 @@ from ..guard import (
 )
 from ..integrators import INTEGRATORS, STEPPERS, check_integrator, step
 from ..result import Result, kept_steps, record_bytes, record_every
+from .perturb import Perturbations, gaussian_profile, random_gaussian_profile
 from .run import RECORD_MEMORY_FRACTION, record_memory_limit, simulate
 from .simulator import MAX_STEPS, Simulator, Snapshot
 
 __all__ = ["simulate", "step", "Simulator", "Snapshot", "Result", "Env", "Wall", "SimulationError",
-           "INTEGRATORS", "stiffness_rate", "contact_rate", "control_rate", "choose_substeps",
+           "INTEGRATORS", "Perturbations", "gaussian_profile", "random_gaussian_profile",
+           "stiffness_rate", "contact_rate", "control_rate", "choose_substeps",
            "check_control_rate", "mass_bounds", "MAX_SUBSTEPS", "QD_LIMIT", "record_memory_limit"]
 
 # Names importable from twolink.sim before it became a package, kept for the modules and tests that use them.

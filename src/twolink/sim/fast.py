@@ -130,6 +130,12 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     method = L.METHODS.get(sim.integrator)
     if method is None:
         return _decline(why, f"integrator {sim.integrator!r} has no compiled loop")
+    if sim.perturbed:
+        return _decline(why, "perturbations run in numpy (the compiled loops do not have them yet)")
+    if sim.plant is not None:
+        return _decline(why, "a plant that differs from the controller's arm runs in numpy")
+    if sim.pushing:
+        return _decline(why, "a push runs in numpy")
     bshape = sim.q.shape[:-1]
     B = int(np.prod(bshape)) if bshape else 1
     if B == 0:
@@ -294,6 +300,8 @@ def advance_held(sim, n: int, tau) -> int:
 def _covered(sim) -> bool:
     """Whether the stepper covers the simulator's integrator, batch, limits and walls."""
     limits = sim.torque_limits
+    if sim.perturbed or sim.plant is not None or sim.pushing:
+        return False
     return (L.METHODS.get(sim.integrator) is not None and sim.q.shape == (2,)
             and (limits is None or limits.shape == (2,)) and _walls_for(sim.arm, sim.env) is not None)
 

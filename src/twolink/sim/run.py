@@ -56,7 +56,7 @@ def _check_record_memory(n: int, every: int, batch: int, record) -> None:
 def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float = 1.0, dt: float = 1e-3,
              integrator: str = "rk4", env: Env | None = None, control_dt: float | None = None,
              torque_limits=None, substeps: int | None = None, t0: float = 0.0, callback=None,
-             fast: bool | None = None, record="all") -> Result:
+             fast: bool | None = None, record="all", perturb=None, plant=None) -> Result:
     """Simulate the arm under a controller for a fixed time.
 
     Parameters
@@ -103,6 +103,14 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
         ``"final"`` the final state alone; ``K`` (an integer >= 1) every K-th
         step from the start, and the final one. Every step is simulated and
         watched (events, divergence) whatever is kept; see :class:`Result`.
+    perturb : Perturbations, optional
+        Sensor noise and its filter, measurement delay, the motor's response and noise, and an
+        external torque profile, seeded (:class:`twolink.sim.Perturbations`, per arm for a batch).
+        ``Result.tau`` is then the applied motor torque. Such runs take the numpy reference
+        path (``Result.path_reason`` says so).
+    plant : Arm, sequence of Arm or array_like (..., 15), optional
+        The simulated arm(s), one per arm of the batch, when they differ from ``arm``, which the
+        controller is still handed as its model (see :class:`Simulator`).
 
     Returns
     -------
@@ -126,7 +134,8 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     """
     every = record_every(record)
     sim = Simulator(arm, controller, q0, qd0, dt=dt, integrator=integrator, env=env, control_dt=control_dt,
-                    torque_limits=torque_limits, substeps=substeps, t0=t0, fast=fast)
+                    torque_limits=torque_limits, substeps=substeps, t0=t0, fast=fast, perturb=perturb,
+                    plant=plant)
     duration = check_positive("duration", duration)
     sim.check()
     n = check_steps("duration", duration, sim.dt, MAX_STEPS)

@@ -35,7 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._validate import as_vec2, check_int, check_number, check_positive, check_steps
+from .. import _model
+from .._validate import as_vec2, check_int, check_nonnegative, check_number, check_positive, check_steps
 from ..arm import Arm
 from ..env import Env, contact_force
 from ..errors import SimulationError
@@ -43,6 +44,7 @@ from ..guard import QD_LIMIT, check_control_rate, contact_substeps, control_rate
 from ..integrators import STEPPERS, check_integrator
 from ..result import kept_steps
 from . import fast
+from .perturb import Perturbations, PerturbState
 from .ticks import is_tick, next_tick
 
 __all__ = ["Simulator", "Snapshot", "MAX_STEPS"]
@@ -97,6 +99,38 @@ def _torque_limits(limits):
     return lim
 
 
+def _plant_params(plant, bshape):
+    """The simulated arms' parameters for a batch ``bshape``: a :class:`~twolink._model.Params` whose fields are
+    arrays of ``bshape`` (the friction flag one float), and the packed rows ``(B, P_SIZE)``."""
+    n = len(_model.Params._fields)
+    if isinstance(plant, Arm):
+        rows = plant.packed[None]
+    elif isinstance(plant, np.ndarray) and plant.dtype.kind == "f":
+        rows = plant
+    else:
+        try:
+            items = list(plant)
+        except TypeError:
+            raise ValueError(f"plant must be an Arm, a sequence of Arms (one per arm of the batch) or an array of "
+                             f"packed parameters (..., {n}), got {type(plant).__name__}") from None
+        if not all(isinstance(a, Arm) for a in items):
+            raise ValueError("plant must be an Arm, a sequence of Arms or an array of packed parameters; "
+                             "a sequence held something else")
+        rows = np.array([a.packed for a in items])
+    rows = np.asarray(rows, dtype=float)
+    B = int(np.prod(bshape)) if bshape else 1
+    if rows.shape[-1:] != (n,) or not np.all(np.isfinite(rows)):
+        raise ValueError(f"plant: packed parameters must be finite rows of {n} (Arm.packed), got shape {rows.shape}")
+    rows = rows.reshape(-1, n)
+    if rows.shape[0] == 1:
+        rows = np.repeat(rows, B, axis=0)
+    if rows.shape[0] != B:
+        raise ValueError(f"plant has {rows.shape[0]} arm(s) for a batch of {B}")
+    cols = [rows[:, i].reshape(bshape) if bshape else float(rows[0, i]) for i in range(n)]
+    cols[-1] = float(np.max(rows[:, -1]))  # (the friction flag: one for the batch)
+    return _model.Params(*cols), np.ascontiguousarray(rows)
+
+
 class Simulator:
     """A stepping simulation: arm, controller, environment and state.
 
@@ -131,6 +165,16 @@ class Simulator:
         Let :meth:`step` hand whole chunks of steps to the compiled stepper
         where it covers the controller (default). ``False`` always runs the
         numpy reference loop; may be changed between steps.
+    perturb : Perturbations, optional
+        Sensor noise and its filter, measurement delay, the motor's response and noise, and an
+        external torque profile (:class:`twolink.sim.Perturbations`; per arm for a batch). The
+        controller sees the measured state; ``tau`` is then the applied motor torque of the last
+        step. Taking effect at :meth:`reset`.
+    plant : Arm, sequence of Arm or array_like (..., 15), optional
+        The simulated arm(s) when they differ from ``arm``: one, or one per arm of the batch
+        (Arms, or packed parameters in the layout of :attr:`Arm.packed`, taken as given, for
+        studies of model error such as negative friction). The controller is still handed
+        ``arm``, its nominal model. Not with walls. Default: ``arm`` itself.
 
     Notes
     -----
@@ -148,7 +192,8 @@ class Simulator:
 
     def __init__(self, arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, dt: float = 1e-3,
                  integrator: str = "rk4", env: Env | None = None, control_dt: float | None = None,
-                 torque_limits=None, substeps: int | None = None, t0: float = 0.0, fast: bool | None = None):
+                 torque_limits=None, substeps: int | None = None, t0: float = 0.0, fast: bool | None = None,
+                 perturb: Perturbations | None = None, plant=None):
         if not isinstance(arm, Arm):
             raise ValueError(f"arm must be a twolink.Arm, got {type(arm).__name__}")
         self.dt = check_positive("dt", dt)
@@ -170,6 +215,8 @@ class Simulator:
         self.controller = controller
         self.torque_limits = torque_limits
         self.fast = fast
+        self.perturb = perturb
+        self._plant = plant
         self.reset(q0, qd0, t0)
 
     # ---------------------------------------------------------------- state
@@ -222,6 +269,61 @@ class Simulator:
         self._limits = _torque_limits(value)
 
     @property
+    def perturb(self):
+        """The :class:`Perturbations` of the run (None: none); a new value takes effect at :meth:`reset`."""
+        return self._perturb
+
+    @perturb.setter
+    def perturb(self, value):
+        if value is not None and not isinstance(value, Perturbations):
+            raise ValueError(f"perturb must be a twolink.sim.Perturbations or None, got {type(value).__name__}")
+        self._perturb = value
+
+    @property
+    def perturbed(self) -> bool:
+        """Whether the run has perturbations in effect (they run in the numpy reference loop)."""
+        return self._pstate is not None
+
+    @property
+    def plant(self):
+        """The simulated arms' packed parameters, shape (B, 15), when they differ from ``arm``; else None."""
+        return None if self._plant_rows is None else self._plant_rows
+
+    @property
+    def pushing(self) -> bool:
+        """Whether a :meth:`push` is in effect at the next step."""
+        return self._k < self._push_end
+
+    def push(self, torque, duration: float) -> None:
+        """Push the arm: an external joint torque for the next ``duration`` seconds.
+
+        The torque acts in the dynamics, added to the motors' torque past the torque limits (a hand
+        on the arm, not a command); the controller does not see it and ``tau`` does not record it.
+        A new push replaces the one in effect; ``duration = 0`` ends it.
+
+        Parameters
+        ----------
+        torque : array_like, shape (2,) or (..., 2)
+            Joint torques (N m), finite.
+        duration : float
+            Seconds (>= 0), rounded to whole steps of ``dt`` (at least one step when > 0).
+        """
+        tau = np.asarray(torque, dtype=float)
+        if tau.shape[-1:] != (2,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f"torque must be finite joint torques (N m) of shape (2,) or (..., 2), got "
+                             f"{np.asarray(torque).tolist()}")
+        try:
+            tau = np.broadcast_to(tau, self.q.shape).copy()
+        except ValueError:
+            raise ValueError(f"torque of shape {tau.shape} does not fit the batch {self.q.shape}") from None
+        duration = check_nonnegative("duration", duration)
+        steps = int(round(duration / self.dt))
+        if duration > 0.0:
+            steps = max(steps, 1)
+        self._push_tau = tau
+        self._push_end = self._k + steps
+
+    @property
     def t(self) -> float:
         """Simulated time (s)."""
         return self.t0 + self._k * self.dt
@@ -241,7 +343,18 @@ class Simulator:
         self.q, self.qd = q.copy(), qd.copy()
         self.t0 = check_number("t0", t0)
         self._k = 0
+        self._push_tau, self._push_end = None, 0
+        bshape = self.q.shape[:-1]
+        if self._plant is None:
+            self._plant_p = self._plant_rows = None
+        else:
+            if self.env is not None and self.env.walls:
+                raise ValueError("plant: a batch of simulated arms that differ from arm runs without walls")
+            self._plant_p, self._plant_rows = _plant_params(self._plant, bshape)
+        pert = self._perturb
+        self._pstate = PerturbState(pert, self.dt, self.q, self.qd) if pert is not None and pert.active else None
         self.tau = np.zeros_like(self.q)
+        self._cmd = self.tau
         self.saturated = np.zeros(self.q.shape, dtype=bool)
         self.substeps = 1
         self.f_contact = self._sense()
@@ -277,8 +390,8 @@ class Simulator:
         if ctrl is None or self._caps.kinematic:
             tau = np.zeros_like(self.q)
         else:
-            tau = np.asarray(ctrl.torque(self.arm, self.t, self.q, self.qd, self.f_contact, self.control_dt),
-                             dtype=float)
+            q, qd = (self.q, self.qd) if self._pstate is None else self._pstate.measure(self._k, self.q, self.qd)
+            tau = np.asarray(ctrl.torque(self.arm, self.t, q, qd, self.f_contact, self.control_dt), dtype=float)
             tau = np.broadcast_to(tau, self.q.shape)
         if self._limits is not None:
             self.saturated = np.abs(tau) > self._limits
@@ -286,6 +399,7 @@ class Simulator:
         else:
             self.saturated = np.zeros(self.q.shape, dtype=bool)
         self.tau = np.array(tau)
+        self._cmd = self.tau
         return self.tau
 
     def contact_substeps(self, f_contact=None) -> int:
@@ -352,7 +466,7 @@ class Simulator:
         self.qd = _own(qd, float)
         self._k += operator.index(steps)
         if tau is not None:
-            self.tau = _own(tau, float)
+            self.tau = self._cmd = _own(tau, float)
         if saturated is not None:
             self.saturated = _own(saturated, bool)
         if substeps is not None:
@@ -381,6 +495,13 @@ class Simulator:
         """
         n = operator.index(n)  # as range(n) would insist, before a compiled path sees it
         caps = self._caps
+        if n > 0 and (self._pstate is not None or self._plant_rows is not None):
+            n, left = 0, n   # perturbations and per-arm plants: the numpy reference loop
+            self._reference_steps(left)
+        elif n > 0 and self.pushing:
+            m = min(n, self._push_end - self._k)
+            self._reference_steps(m)
+            n -= m
         if n > 0 and self.fast is not False and self.q.shape == (2,):
             if caps.kinematic:
                 n -= self._skip_kinematic(n)
@@ -445,7 +566,8 @@ class Simulator:
         ctrl = self.controller
         kin = self._caps.kinematic
         stepper = STEPPERS[self.integrator]
-        p = self.arm.params
+        p = self.arm.params if self._plant_p is None else self._plant_p
+        ps = self._pstate
         for i in range(n):
             if is_tick(self._k, self._m) and not (ticked and i == 0):
                 self.substeps = 1 if kin else self.check()
@@ -454,10 +576,19 @@ class Simulator:
                 q, qd = ctrl.advance(self.arm, self.t, self.q, self.qd, self.dt)
                 q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
             else:
+                tau = self._cmd
+                if ps is not None:
+                    # The motor's response and noise, then the external torque past the limits.
+                    tau = self.tau = ps.motor(self._k, tau, self._limits)
+                    ext = ps.external(self._k)
+                    if ext is not None:
+                        tau = tau + ext
+                if self._k < self._push_end:
+                    tau = tau + self._push_tau
                 q, qd = self.q, self.qd
                 h = self.dt / self.substeps
                 for _ in range(self.substeps):
-                    q, qd = stepper(p, self.arm, self.env, q, qd, self.tau, h)
+                    q, qd = stepper(p, self.arm, self.env, q, qd, tau, h)
             self._k += 1
             if not _finite_state(q, qd):
                 raise SimulationError(
@@ -465,6 +596,8 @@ class Simulator:
                     f"not finite) with dt = {self.dt:g} s, {self.substeps} substep(s) and integrator "
                     f"{self.integrator!r}; lower dt, the gains or the stiffness", t=self.t)
             self.q, self.qd = q, qd
+            if ps is not None:
+                ps.commit(q, qd)
             self.f_contact = self._sense()
 
     def _step_held(self, n: int) -> int:
