@@ -42,6 +42,9 @@ ARROW_LINE = (70, 220, 110)
 ARROW_HEAD = (240, 70, 70)
 SPRING = (255, 170, 70)
 REST = (255, 120, 180)
+PASSIVE = (176, 186, 204)   # a passive joint: a bare bearing
+MOTOR = (92, 100, 122)      # the housing of the motor of an underactuated arm's active joint
+GOAL_LINE = (110, 230, 140)  # the swing-up's goal line and the upright energy
 
 ARROW_PX_PER_N = 4.0      # force arrow length (px per newton) ...
 ARROW_MAX_PX = 140.0      # ... but never longer than this
@@ -278,16 +281,62 @@ def draw_base(surface, view: View, base) -> None:
     pygame.draw.aalines(surface, BASE, True, tri)
 
 
-def draw_arm(surface, view: View, arm, q) -> None:
-    """The two links, the joints and the end effector at joint angles ``q``."""
+def draw_arm(surface, view: View, arm, q, passive: int | None = None) -> None:
+    """The two links, the joints and the end effector at joint angles ``q``.
+
+    With ``passive`` (a joint's index) that joint is drawn as a bare bearing (a hollow ring, no
+    motor) and the other joint gets a motor housing (a square behind its disc).
+    """
     pts = view.screen_from_world(arm.joint_positions(np.asarray(q, float)))
     w = max(6.0, min(16.0, view.scale * 0.045))
+    if passive is not None:
+        c = pts[1 - passive]
+        h = w * (1.25 if passive == 1 else 1.05)
+        pygame.draw.rect(surface, MOTOR, pygame.Rect(int(c[0] - h), int(c[1] - h), int(2 * h), int(2 * h)),
+                         border_radius=3)
     thick_line(surface, LINK1, pts[0], pts[1], w)
     thick_line(surface, LINK2, pts[1], pts[2], w * 0.8)
-    for p, r in ((pts[0], w * 0.75), (pts[1], w * 0.62)):
-        disc(surface, JOINT, p, r)
-        disc(surface, JOINT_CORE, p, r * 0.45)
+    for i, (p, r) in enumerate(((pts[0], w * 0.75), (pts[1], w * 0.62))):
+        if i == passive:
+            disc(surface, BG, p, r * 1.1)
+            ring(surface, PASSIVE, p, r * 1.1, 2)
+            ring(surface, PASSIVE, p, r * 0.55, 1)
+            disc(surface, PASSIVE, p, 2.0)
+        else:
+            disc(surface, JOINT, p, r)
+            disc(surface, JOINT_CORE, p, r * 0.45)
     disc(surface, EE, pts[2], w * 0.5)
+
+
+def draw_goal_line(surface, view: View, y: float, font=None) -> None:
+    """The swing-up goal line: a dashed horizontal line at world height ``y`` (m) across the viewport."""
+    left, _top, width, _h = view.viewport
+    sy = float(view.screen_from_world((0.0, y))[1])
+    draw_dashed(surface, GOAL_LINE, (left, sy), (left + width, sy), 10, 6)
+    if font is not None:
+        label = font.render("0.9 (l1 + l2)", True, GOAL_LINE)
+        surface.blit(label, (left + width - label.get_width() - 8, sy - label.get_height() - 3))
+
+
+def draw_energy_bar(surface, view: View, e: float, e_up: float, font=None) -> None:
+    """A vertical bar of the energy ``e`` (J) against the upright energy ``e_up`` (J), at the viewport's right."""
+    left, top, width, height = view.viewport
+    bar_h = min(220.0, 0.45 * height)
+    x, y1 = left + width - 34, top + height - 30          # bottom of the bar (e = 0)
+    full = bar_h / 1.25                                  # e_up's height: the bar reaches 1.25 e_up
+    pygame.draw.rect(surface, GRID_MAJOR, pygame.Rect(int(x), int(y1 - bar_h), 14, int(bar_h)), 1)
+    frac = max(0.0, min(1.25, e / e_up if e_up > 0 else 0.0))
+    colour = GOAL_LINE if abs(frac - 1.0) < 0.05 else EE
+    fill = int(round(frac * full))
+    if fill > 0:
+        pygame.draw.rect(surface, colour, pygame.Rect(int(x) + 2, int(y1 - fill), 10, fill))
+    ym = int(y1 - full)
+    pygame.draw.line(surface, GOAL_LINE, (int(x) - 5, ym), (int(x) + 19, ym), 2)
+    if font is not None:
+        for text, yy in (("E", y1 + 4), ("E_up", ym - 16)):
+            label = font.render(text, True, GRID_TEXT)
+            surface.blit(label, (int(x) + 7 - label.get_width() // 2 if text == "E" else int(x) - label.get_width()
+                                 + 10, int(yy)))
 
 
 GHOST = (150, 200, 255, 110)   # the compare ghost: twolink's own controller, translucent
@@ -532,10 +581,14 @@ def draw_frame(surface, view: View, snap, settings, font=None, points_layer: Poi
             r = view.screen_from_world(snap.rest)
             disc(surface, REST, r, 5)
             ring(surface, REST, r, 10)
+        if snap.line_y is not None:
+            draw_goal_line(surface, view, snap.line_y, font)
         draw_base(surface, view, arm.base)
         if snap.ghost_q is not None:
             draw_ghost_arm(surface, view, arm, snap.ghost_q)
-        draw_arm(surface, view, arm, snap.q)
+        draw_arm(surface, view, arm, snap.q, snap.passive)
+        if snap.energy_level is not None:
+            draw_energy_bar(surface, view, *snap.energy_level, font)
         if settings.ellipse:
             draw_ellipse(surface, view, arm, snap.q)
         if snap.target is not None and snap.draw_target:

@@ -158,15 +158,16 @@ class Panel:
         pygame.draw.line(surface, (50, 58, 76), rect.topleft, rect.bottomleft)
         x0, y = rect.left + 12, rect.top + 10
         # Scene tabs
-        tab_w = (rect.width - 24) // len(SCENES)
+        per_row = len(SCENES) if len(SCENES) <= 4 else (len(SCENES) + 1) // 2   # (more than 4: two rows)
+        tab_w = (rect.width - 24) // per_row
         for i, name in enumerate(SCENES):
-            r = pygame.Rect(x0 + i * tab_w, y, tab_w - 4, 26)
+            r = pygame.Rect(x0 + (i % per_row) * tab_w, y + (i // per_row) * 30, tab_w - 4, 26)
             active = name == scene
             pygame.draw.rect(surface, BUTTON_HI if active else BUTTON, r, border_radius=5)
             label = fonts.small.render(f"{i + 1} {name}", True, ACCENT if active else TEXT)
             surface.blit(label, label.get_rect(center=r.center))
             self.regions.append((r, SceneTab(name)))
-        y += 36
+        y += 36 + 30 * ((len(SCENES) - 1) // per_row)
         title = fonts.title.render("Parameters", True, TEXT)
         surface.blit(title, (x0, y))
         hint = fonts.small.render("arrow keys, - +, wheel", True, DIM)

@@ -16,7 +16,8 @@ from .follow import FollowScene
 from .wall import WallScene
 from .spring import SpringScene
 from .workspace import WorkspaceScene
+from .swingup import SwingUpScene
 # isort: on
 
 __all__ = ["Frame", "LabContext", "Scene", "SCENE_CLASSES", "register",
-           "FollowScene", "WallScene", "SpringScene", "WorkspaceScene"]
+           "FollowScene", "WallScene", "SpringScene", "WorkspaceScene", "SwingUpScene"]

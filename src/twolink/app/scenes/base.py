@@ -131,6 +131,9 @@ class Frame:
     trail: np.ndarray | None = None
     ghost_q: np.ndarray | None = None         # the compare ghost's joint angles (twolink's own controller)
     alert: tuple = ()                         # lines of a lasting warning (your controller failed)
+    passive: int | None = None                # index of a passive joint (drawn without a motor)
+    line_y: float | None = None               # world height of the swing-up goal line (m)
+    energy_level: tuple | None = None         # (E, E_up): the energy and the upright energy (J), for the bar
     instruction: str = ""
     readouts: list = dataclasses.field(default_factory=list)  # extra (label, text) lines
 
