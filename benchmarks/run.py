@@ -870,6 +870,22 @@ def bench_gym(table, quick):
               t_vpush, mujoco=t_r, goal="–")
     for env in (reacher, reach, push, vec, vpush):
         env.close()
+    # The swing-up (RealAIGym) environments: 10 RK4 steps of 2 ms per env-step. The single env records
+    # its episode's 2 ms trace and scores it at each episode's end (criteria=True, the default); the
+    # vector env runs without the trace (criteria=False: 240 kB per environment saved).
+    swing = gym.make("twolink/AcrobotSwingUp-v0")
+    vswing = gym.make_vec("twolink/AcrobotSwingUp-v0", num_envs=B, criteria=False)
+    a_swing, A_swing = np.array([1.5]), np.full((B, 1), 1.5)
+    t_swing = t_vswing = float("inf")
+    for _ in range(rounds):
+        t_swing = min(t_swing, _steps_per_call(swing, a_swing, n, True))
+        t_vswing = min(t_vswing, _steps_per_call(vswing, A_swing, max(m // 4, 5)) / B)
+    table.add(f"gym: twolink/AcrobotSwingUp-v0 env.step ({1 / t_swing:,.0f} steps/s; 10 RK4 steps of 2 ms, "
+              "the trace and the criteria at each episode's end)", t_swing, mujoco=t_r, goal="–")
+    table.add(f"gym: twolink/AcrobotSwingUp-v0 native vector env, B = {B}, per env-step, no trace "
+              f"({1 / t_vswing:,.3g} env-steps/s)", t_vswing, mujoco=t_r, goal="–")
+    for env in (swing, vswing):
+        env.close()
 
 
 # ----------------------------------------------------------------- report

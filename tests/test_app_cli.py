@@ -107,7 +107,7 @@ def test_no_display_falls_back_to_the_demo(monkeypatch, capsys, tmp_path):
     assert main(["lab", "--fallback-demo", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
     assert "no display available" in out and "demo files in" in out
-    assert calls == [(str(tmp_path / "demo"), ("follow", "wall", "spring", "workspace"))]
+    assert calls == [(str(tmp_path / "demo"), ("follow", "wall", "spring", "workspace", "swingup"))]
 
 
 def test_demo_renders_a_gif_and_a_png(tmp_path, capsys):
@@ -151,6 +151,6 @@ def test_lab_option_choices_are_the_settings_tables():
     lab = build_parser()._subparsers._group_actions[0].choices["lab"]
     choices = {a.dest: tuple(a.choices) for a in lab._actions if a.choices}
     assert lab_cmd.SCENE_CHOICES == settings.SCENES == choices["scene"]
-    assert choices["mode"] == settings.FOLLOW_MODES + settings.SPRING_MODES
+    assert choices["mode"] == settings.FOLLOW_MODES + settings.SPRING_MODES + settings.SCENE_MODES["swingup"]
     assert choices["path"] == settings.FOLLOW_PATHS
     assert set(choices["angles"]) == set(settings.ANGLE_CONVENTIONS)

@@ -21,20 +21,22 @@ from twolink.cli import lab_cmd
 
 def test_every_scene_table_is_the_registry_s():
     names = tuple(SCENE_CLASSES)
-    assert names == ("follow", "wall", "spring", "workspace")
+    assert names == ("follow", "wall", "spring", "workspace", "swingup")
     assert settings.SCENES == lab_cmd.SCENE_CHOICES == names
-    assert settings.USER_SCENES == ("follow", "wall", "spring")
+    assert settings.USER_SCENES == ("follow", "wall", "spring", "swingup")
     assert settings.FOLLOW_MODES == ("kinematic", "dynamic") and settings.SPRING_MODES == ("location", "drag")
     assert lab_cmd.SCENE_MODES == settings.SCENE_MODES == {"follow": settings.FOLLOW_MODES,
-                                                            "spring": settings.SPRING_MODES}
-    assert settings.PARAM_BY_NAME["mode"].choices == settings.FOLLOW_MODES + settings.SPRING_MODES
+                                                            "spring": settings.SPRING_MODES,
+                                                            "swingup": ("acrobot", "pendubot")}
+    assert settings.PARAM_BY_NAME["mode"].choices == settings.FOLLOW_MODES + settings.SPRING_MODES + (
+        "acrobot", "pendubot")
     assert hud.SCENE_ROWS == {n: list(c.panel_rows) for n, c in SCENE_CLASSES.items()}
     assert [line for _, line in hud.SCENE_HINTS] == [line for c in SCENE_CLASSES.values() for line in c.hint]
     assert set(demo.SCRIPTS) == set(names)
-    assert keys.KEY_BY_NAME["1"].names == ("1", "2", "3", "4")
+    assert keys.KEY_BY_NAME["1"].names == ("1", "2", "3", "4", "5")
     # The defaults of Settings are the classes' default modes.
     s = settings.Settings()
-    assert [s.mode_of(n) for n in names] == ["dynamic", "", "location", ""]
+    assert [s.mode_of(n) for n in names] == ["dynamic", "", "location", "", "acrobot"]
     assert settings.PARAM_BY_NAME["tf"].scenes == ("follow", "wall", "spring")
     assert settings.PARAM_BY_NAME["l1"].scenes == names
 
@@ -122,13 +124,13 @@ CHECK = textwrap.dedent('''
     lab_p = build_parser()._subparsers._group_actions[0].choices["lab"]
     choices = {a.dest: list(a.choices) for a in lab_p._actions if a.choices}
     out["cli_scene_choices"], out["cli_mode_choices"] = choices["scene"], choices["mode"]
-    out["scene_key"] = keys.KEY_BY_NAME["5"].names
+    out["scene_key"] = keys.KEY_BY_NAME["6"].names
     out["help"] = [list(r) for r in hud.HELP]
     out["panel"] = [list(r) for r in hud.Panel.rows("still")]
     out["demo"] = sorted(demo.SCRIPTS)
     out["script_scene"] = parse_script({"scene": "still", "events": [{"t": 0.1, "set": {"mode": "calm"}}]}).scene
     lab = Lab(headless=True, size=(800, 500))
-    lab.press("5")
+    lab.press("6")
     sc, until = demo.SCRIPTS["still"]()
     rep = lab.run(until=until, script=sc)
     out["report"] = {k: rep[k] for k in ("scene", "mode", "clicks")}
@@ -150,12 +152,13 @@ def test_a_new_scene_is_one_module_and_one_import(tmp_path):
     import json
 
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    scenes = ["follow", "wall", "spring", "workspace", "still"]
+    scenes = ["follow", "wall", "spring", "workspace", "swingup", "still"]
     assert out["cli_scenes"] == out["cli_scene_choices"] == scenes
-    assert out["cli_mode_choices"] == ["kinematic", "dynamic", "location", "drag", "calm", "busy"]
-    assert out["scene_key"] == ["1", "2", "3", "4", "5"]
+    assert out["cli_mode_choices"] == ["kinematic", "dynamic", "location", "drag", "acrobot", "pendubot", "calm",
+                                       "busy"]
+    assert out["scene_key"] == ["1", "2", "3", "4", "5", "6"]
     assert ["still", "the arm hangs still; clicks are counted"] in out["help"]
-    assert ["1 2 3 4 5", "scenes: follow, wall, spring, workspace, still (or click the tabs)"] in out["help"]
+    assert ["1 2 3 4 5 6", "scenes: follow, wall, spring, workspace, swingup, still (or click the tabs)"] in out["help"]
     assert any("calm / busy (still)" in line for _, line in out["help"])
     assert out["panel"][0] == ["tf", None] and ["fps", None] in out["panel"]
     assert out["demo"] == sorted(scenes)
