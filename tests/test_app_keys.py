@@ -90,7 +90,8 @@ def test_help_lists_every_key_and_only_the_table_keys():
     key_rows = hud.HELP[:len(keys.HELP_ROWS)]
     assert key_rows == list(keys.HELP_ROWS)
     assert hud.HELP[len(keys.HELP_ROWS)] == ("", "")                  # then the scene hints
-    assert [k for k, _ in hud.HELP[len(keys.HELP_ROWS) + 1:] if k] == ["follow", "wall", "spring", "workspace", "swingup"]
+    assert [k for k, _ in hud.HELP[len(keys.HELP_ROWS) + 1:] if k] == ["follow", "wall", "spring", "workspace",
+                                                                        "swingup"]
     labels = [key.label for key in keys.KEYS]
     for key in keys.KEYS:
         row = next(r for r in key_rows if key.label in r[0].split("  ") or r[0] == key.label)
