@@ -57,6 +57,8 @@ TUTORIALS_TABLE = {
     "task3_spring": ("task3_spring.py", [_table(1), _task(2)]),
     "task4_workspace": ("task4_workspace.py", [_table(2), _task(2)]),
     "your_controller": ("your_controller.py", [_table(1), _controller("my_torque")]),
+    "underactuated": ("underactuated.py", [("energy: not written yet", "PASS: energy"),
+                                           ("pfl_torque: not written yet", "PASS: pfl_torque")]),
 }
 
 

@@ -54,10 +54,10 @@ class SwingUpScene(Scene):
         from ..script import Event
 
         ev = [Event(0.0, "set", {"mode": "acrobot"})]
-        ev += [Event(5.0, "move", (-0.45, 0.45)), Event(5.05, "click", (-0.45, 0.45))]
-        ev += [Event(7.0, "move", (0.5, 0.3)), Event(7.05, "click", (0.5, 0.3))]
-        ev += [Event(9.0, "key", "tab")]
-        return make_script("swingup", ev), 16.0
+        ev += [Event(4.0, "move", (-0.45, 0.45)), Event(4.05, "click", (-0.45, 0.45))]
+        ev += [Event(6.0, "move", (0.5, 0.3)), Event(6.05, "click", (0.5, 0.3))]
+        ev += [Event(8.0, "key", "tab")]
+        return make_script("swingup", ev), 12.0
 
     # ------------------------------------------------------------ lifecycle
     @property
