@@ -49,7 +49,7 @@ def test_the_material_is_the_repositorys():
     assert len(TUTORIALS) >= 6 and "task0_template.py" in TEMPLATES and len(SOLUTIONS) >= 7
     assert course.material_root() == ROOT
     assert sorted(course.notebooks()) == TUTORIALS
-    assert sorted(course.shipped_scripts()) == SCRIPTS == ["follow", "spring", "wall", "workspace"]
+    assert sorted(course.shipped_scripts()) == SCRIPTS == ["follow", "spring", "swingup", "wall", "workspace"]
 
 
 def test_a_student_release_has_notebooks_templates_scripts_and_no_solutions(tmp_path, capsys):
@@ -164,7 +164,7 @@ def test_lab_script_takes_a_shipped_name_or_a_path(tmp_path, capsys, monkeypatch
     for bad in ("folow", "Follow", "follow.tom"):
         assert main(["lab", "--headless", "--script", bad]) == 2
         err = capsys.readouterr().err
-        assert err.count("\n") == 1 and repr(bad) in err and "follow, spring, wall, workspace" in err, err
+        assert err.count("\n") == 1 and repr(bad) in err and "follow, spring, swingup, wall, workspace" in err, err
     # A path is a path: a missing one is reported by the script reader, as before.
     assert main(["lab", "--headless", "--script", "scripts/follow.toml"]) == 2
     err = capsys.readouterr().err

@@ -29,7 +29,7 @@ LEVELS = 32
 def test_every_lab_picture_has_its_command():
     pictures = {p.name for p in (ROOT / "docs" / "img").glob("lab-*.png")}
     assert pictures == {Path(path).name for _, path in COMMANDS} == {
-        "lab-follow.png", "lab-wall.png", "lab-spring.png", "lab-workspace.png"}
+        "lab-follow.png", "lab-wall.png", "lab-spring.png", "lab-workspace.png", "lab-swingup.png"}
 
 
 def differing_fraction(a: np.ndarray, b: np.ndarray) -> float:
