@@ -106,7 +106,7 @@ def test_your_torque_on_the_passive_joint_is_clipped_to_zero_and_said_once():
         return np.array([2.0, -0.5])                   # asks joint 1 (passive in the acrobot) for 2 N m
 
     lab = lab_for("acrobot", controller=both)
-    lab.press("c") if not lab.settings.user else None
+    assert lab.settings.user                           # (a controller given at the start drives at once)
     lab.run(until=1.0)
     scene = lab.scene
     assert scene.user_driving

@@ -209,10 +209,12 @@ class SwingUpScene(Scene):
         return score(T, X, U, l1=self.arm.l1, l2=self.arm.l2, t_final=float(T[-1]))
 
     def _live_scores(self):
-        if self._scores is None or (self.t - self._scored_at >= CRITERIA_EVERY and self._n < len(self._rows)) \
-                or (self._n == len(self._rows) and self._scored_at < RECORD_SECONDS):
+        """:meth:`scores`, recomputed every :data:`CRITERIA_EVERY` s while the run is recorded, then kept."""
+        full = self._n == len(self._rows)
+        stale = self._scored_at < 0.0 or (not full and self.t - self._scored_at >= CRITERIA_EVERY)
+        if stale or (full and self._scored_at < RECORD_SECONDS):
             self._scores = self.scores()
-            self._scored_at = self.t if self._n < len(self._rows) else RECORD_SECONDS
+            self._scored_at = RECORD_SECONDS if full else self.t
         return self._scores
 
     def state(self) -> dict:
