@@ -79,7 +79,8 @@ class EnvRenderer:
                      ee=tip, torques=np.asarray(scene.get("tau", (0.0, 0.0)), float),
                      energy=(float(kinetic), float(potential)), target=scene.get("target"), wall=scene.get("wall"),
                      arrow=arrow, force=None if force is None else np.asarray(force, float),
-                     readouts=[("", line) for line in scene.get("lines", ())])
+                     readouts=[("", line) for line in scene.get("lines", ())], passive=scene.get("passive"),
+                     line_y=scene.get("line_y"))
 
     def _view(self, arm) -> View:
         key = (arm.base, arm.l1 + arm.l2)

@@ -61,7 +61,7 @@ class _SwingUpEnv(TwolinkEnv):
 
     def scene(self):
         y = float(self.arm.fk(self.q)[1] - self.arm.base[1])
-        return dict(super().scene(),
+        return dict(super().scene(), passive=1 - self.task.active, line_y=self.arm.base[1] + self.task.line,
                     lines=[f"{self.system}: tip {y:.3f} m above the shoulder, line {self.task.line:.3f} m"])
 
 
