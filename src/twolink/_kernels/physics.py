@@ -190,7 +190,14 @@ def fd_rough(P, s1, c1, s2, c2, w1, w2, t1, t2):
 @nb.njit(**_INLINE)
 def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
     """Forward dynamics ``qdd`` (rad/s^2) with an end-effector force ``f`` (N)."""
-    m11, m12, r1, r2 = mass_rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
+    return fd_fext_with(mass_rhs, P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+
+
+@nb.njit(**_INLINE)
+def fd_fext_with(rhs, P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
+    """:func:`fd_fext_core` with the right-hand side ``rhs`` (:func:`mass_rhs`, :func:`mass_rhs_smooth` or
+    :func:`mass_rhs_rough`)."""
+    m11, m12, r1, r2 = rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
     j1, j2 = jt_f(P, s1, c1, s2, c2, fx, fy)
     return solve(m11, m12, P[P_D], r1 + j1, r2 + j2)
 
@@ -282,13 +289,27 @@ def accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
 
 @nb.njit(**JIT_OPTIONS)
 def accel(P, W, q1, q2, w1, w2, t1, t2):
-    """``qdd`` of one state under torque ``t`` and the walls' force; any angle (libm beyond SINCOS_MAX)."""
+    """``qdd`` of one state under torque ``t`` and the walls' force; any angle (libm beyond SINCOS_MAX).
+
+    The friction flag is tested once, here at the top, and each side is branch-free: with the test
+    inside (in :func:`mass_rhs`), numba kept an atomic reference count on ``P`` and ``W`` per call
+    (its pruner gave up on that flow), and the wall push ran 1.4x slower.
+    """
+    if P[P_FRICTION] != 0.0:
+        return accel_with(mass_rhs_rough, fd_rough, P, W, q1, q2, w1, w2, t1, t2)
+    return accel_with(mass_rhs_smooth, fd_smooth, P, W, q1, q2, w1, w2, t1, t2)
+
+
+@nb.njit(**_INLINE)
+def accel_with(rhs, fd, P, W, q1, q2, w1, w2, t1, t2):
+    """:func:`accel` with the right-hand side ``rhs`` (walls) and the forward dynamics ``fd`` (no walls) of one
+    friction branch."""
     s1, c1, s2, c2 = sincos2(q1, q2)
     # Written out rather than as contact() + accel_at(): that form ran the passive loop ~1.8x slower.
     if W.shape[0] > 0:
         fx, fy = contact(P, W, s1, c1, s2, c2, w1, w2)
-        return fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+        return fd_fext_with(rhs, P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+    return fd(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
 @nb.njit(**_INLINE)
@@ -377,16 +398,11 @@ def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
     run of one arm and the same arm in a batch give the same bits: the caller checks the angles
     at the start of the step (as the batch loop does) and otherwise calls :func:`integrate`.
     """
+    # Both sides inlined: a call to a compiled function for the frictional one (as it was) made numba keep
+    # atomic reference counts on P and W at every call, and the passive run 1.15x slower.
     if P[P_FRICTION] != 0.0:
-        return integrate_rough(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+        return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
     return integrate_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
-
-
-@nb.njit(**JIT_OPTIONS)
-def integrate_rough(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
-    """:func:`integrate_free` of an arm with friction (its own function: the frictionless one stays as small
-    as it was)."""
-    return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
 
 
 @nb.njit(**_INLINE)
