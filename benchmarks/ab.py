@@ -216,7 +216,7 @@ def main(argv=None):
                 if t is not None:
                     best[tree][row] = min(best[tree][row], t)
         print(f"round {i + 1}/{args.rounds} done", file=sys.stderr)
-    print(f"| row | unit | old | new | new/old |\n|---|---|---|---|---|")
+    print("| row | unit | old | new | new/old |\n|---|---|---|---|---|")
     for row in rows:
         unit = UNITS.get(row, "ms")
         o, n = best["old"][row], best["new"][row]

@@ -362,18 +362,21 @@ def control(kind, ref, PM, C, REF, PL, tick, st, sensed, mem):
     at ``release_at``; wall push move to approach at ``t_end``, approach to push on contact.
     Every switch is global over a batch: it depends on the time and ``touching`` alone.
     """
+    # Each law's branch returns its own tuple. Written as one set of variables reassigned in the branches
+    # and returned once at the end, the one-arm loop's closed-loop runs took 1.1x longer (12 ns a tick).
     phase, i1, i2 = mem
-    t1 = 0.0
-    t2 = 0.0
     if kind == COMPUTED_TORQUE:
-        t1, t2, phase, i1, i2 = computed_torque(ref, PM, C, REF, PL, tick, st, mem)
-    elif kind == PD_GRAVITY:
-        t1, t2, phase = pd_gravity(ref, PM, C, REF, PL, tick, st, phase)
-    elif kind == IMPEDANCE:
-        t1, t2, phase = impedance(ref, PM, C, REF, PL, tick, st, phase)
-    elif kind == WALL_PUSH:
-        t1, t2, phase, i1 = wall_push(ref, PM, C, REF, PL, tick, st, sensed, phase, i1)
-    return t1, t2, phase, i1, i2
+        return computed_torque(ref, PM, C, REF, PL, tick, st, mem)
+    if kind == PD_GRAVITY:
+        t1, t2, new_phase = pd_gravity(ref, PM, C, REF, PL, tick, st, phase)
+        return t1, t2, new_phase, i1, i2
+    if kind == IMPEDANCE:
+        t1, t2, new_phase = impedance(ref, PM, C, REF, PL, tick, st, phase)
+        return t1, t2, new_phase, i1, i2
+    if kind == WALL_PUSH:
+        t1, t2, new_phase, new_i1 = wall_push(ref, PM, C, REF, PL, tick, st, sensed, phase, i1)
+        return t1, t2, new_phase, new_i1, i2
+    return 0.0, 0.0, phase, i1, i2
 
 
 @nb.njit(**_INLINE)
