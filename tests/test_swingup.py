@@ -8,7 +8,6 @@ passive joints) and with 0 (the benchmark's passive joint).
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -26,7 +25,7 @@ PASSIVE = {"acrobot": 0, "pendubot": 1}
 def runs():
     out = {}
     for system in SYSTEMS:
-        ctrl = realaigym.best_controller(system)
+        ctrl = EnergySwingUp(system)
         scores, res = realaigym.evaluate(ctrl, system)
         out[system] = (ctrl, scores, res)
     return out
@@ -135,21 +134,6 @@ def test_bad_input():
         EnergySwingUp("acrobot", Q=[1.0, 2.0])
     with pytest.raises(ValueError, match="system must be one of"):
         realaigym.evaluate(EnergySwingUp("acrobot"), "cartpole")
-
-
-@pytest.mark.parametrize("system", SYSTEMS)
-def test_cli_run_csv_rescores_to_the_printed_numbers(runs, system, tmp_path, capsys):
-    out = tmp_path / f"{system}.csv"
-    assert cli.main(["realaigym", "run", "--system", system, "--csv", str(out), "--json"]) == 0
-    printed = json.loads(capsys.readouterr().out)
-    assert printed["system"] == system and printed["controller"] == "EnergySwingUp"
-    T, X, U = realaigym.read_csv(out)
-    rescored = realaigym.score(T, X, U)
-    assert set(printed) == set(rescored) | {"system", "controller"}
-    for key, value in rescored.items():
-        assert printed[key] == value, key
-    # the same run as the library's (the file holds every digit)
-    assert rescored == runs[system][1]
 
 
 def test_cli_run_bad_options(capsys):

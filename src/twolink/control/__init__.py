@@ -8,6 +8,7 @@
 ``WallPush``           Task 2: approach a wall, regulate the contact force
 ``LQR``                linear-quadratic regulation about a rest point
 ``EnergySwingUp``      acrobot / pendubot: energy pumping, then an upright LQR
+``TVLQR``              acrobot / pendubot: time-varying LQR along an iLQR swing-up
 ``UserController``     your own law from a Python file, with a safety net
 =====================  ==========================================================
 """
@@ -19,9 +20,10 @@ from .kinematic import KinematicFollower
 from .lqr import LQR
 from .pd import PDGravity
 from .swingup import EnergySwingUp
+from .tvlqr import TVLQR
 from .user import Goal, UserController, UserRuntimeError
 from .wall import WallPush
 
 __all__ = ["Controller", "KinematicFollower", "ComputedTorque", "PDGravity", "Impedance", "WallPush", "LQR",
-           "EnergySwingUp", "UserController", "Goal", "UserRuntimeError", "reachable_point",
+           "EnergySwingUp", "TVLQR", "UserController", "Goal", "UserRuntimeError", "reachable_point",
            "goal_from_target", "effective_mass"]

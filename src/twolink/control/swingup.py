@@ -109,8 +109,9 @@ def _lqr_design(arm, active, Q, R):
 
 def _balance(K, active, limit, q, qd):
     """The saturated upright LQR (N m), shape (..., 2); the upright pose needs no holding torque."""
-    dx = np.concatenate([wrap_angle(q - Q_UP), qd], axis=-1)
-    u = np.clip(-dx @ K, -limit, limit)
+    dq = wrap_angle(q - Q_UP)
+    # written out, not dx @ K: a batch then gives each arm the bits of its single run
+    u = np.clip(-(dq[..., 0] * K[0] + dq[..., 1] * K[1] + qd[..., 0] * K[2] + qd[..., 1] * K[3]), -limit, limit)
     tau = np.zeros(q.shape)
     tau[..., active] = u
     return tau
@@ -284,7 +285,8 @@ class EnergySwingUp(Controller):
     def cost_to_go(self, q, qd):
         """``dx^T S dx`` at the state(s), shape (...) (after :meth:`design`)."""
         dx = np.concatenate([wrap_angle(np.asarray(q, float) - Q_UP), np.asarray(qd, float)], axis=-1)
-        return np.einsum("...i,ij,...j->...", dx, self.S, dx)
+        # summed in a fixed order, not einsum: a batch then gives each arm the bits of its single run
+        return sum(dx[..., i] * self.S[i, j] * dx[..., j] for i in range(4) for j in range(4))
 
     def balance_torque(self, q, qd):
         """The saturated upright LQR's torque (N m), shape (..., 2), 0 on the passive joint (after :meth:`design`)."""

@@ -16,7 +16,9 @@ This package speaks their language:
   are the other named acrobots); :data:`SYSTEMS`, :data:`DT` and :data:`T_FINAL`
   are the protocol's torque limits, step and run length;
 * :func:`evaluate` runs a controller in the protocol and scores it, and
-  :func:`best_controller` is twolink's best swing-up controller for a system.
+  :func:`best_controller` is twolink's best swing-up controller for a system;
+* :func:`trajectory` is twolink's shipped iLQR swing-up of a system
+  (:mod:`twolink.realaigym.trajectories` has the recipe that makes it).
 
 Everything this package reads, writes or scores is in the benchmark's
 convention; docs/underactuated.md explains it.
@@ -30,12 +32,13 @@ from .csvfile import COLUMNS, read_csv, write_csv
 from .evaluate import PASSIVE_LIMIT, best_controller, evaluate, run_limits
 from .presets import PRESETS, arm, drake_acrobot, gymnasium_acrobot
 from .protocol import DT, HEIGHT, SYSTEMS, T_FINAL, TORQUE_LIMIT
+from .trajectories import trajectory
 
 __all__ = [
     "to_benchmark", "from_benchmark",
     "read_csv", "write_csv", "COLUMNS",
     "score", "CRITERIA", "Criterion",
     "arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS",
-    "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT",
+    "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT", "trajectory",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]

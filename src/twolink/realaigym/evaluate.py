@@ -87,11 +87,14 @@ def best_controller(system: str):
     Returns
     -------
     Controller
-        A fresh :class:`twolink.control.EnergySwingUp` with the gains tuned for
-        the benchmark's arm (docs/underactuated.md gives its scores).
+        A fresh :class:`twolink.control.TVLQR` along the system's shipped
+        iLQR swing-up (:func:`twolink.realaigym.trajectory`), balancing with
+        the upright LQR at its end and re-swinging by energy pumping when
+        thrown off (docs/underactuated.md gives its scores).
     """
-    from ..control.swingup import EnergySwingUp
+    from ..control.tvlqr import TVLQR
+    from .trajectories import trajectory
 
     if system not in SYSTEMS:
         raise ValueError(f"system must be one of {sorted(SYSTEMS)}, got {system!r}")
-    return EnergySwingUp(system)
+    return TVLQR(trajectory(system), system)
