@@ -35,6 +35,7 @@ from .layout import (
     CT_KP1,
     CT_T_END,
     DRAG,
+    ENERGY_SWINGUP,
     HOLD,
     IMP_DAMPING_OFFSET,
     IMP_DRAG_K,
@@ -71,6 +72,7 @@ from .layout import (
     TRACK_KD2,
     TRACK_KP1,
     TRACK_KP2,
+    TVLQR,
     WALL_PUSH,
     WP_APPROACH_SPEED,
     WP_BN,
@@ -91,6 +93,7 @@ from .layout import (
     WP_UY,
 )
 from .physics import ee, gravity, inverse_dynamics, jt_f
+from .swingup import energy_swingup, tvlqr
 
 _INLINE = dict(inline="always", **JIT_OPTIONS)
 assert PL_DEGREE == 5  # quintic_at writes Horner's scheme out for degree 5
@@ -360,7 +363,8 @@ def control(kind, ref, PM, C, REF, PL, tick, st, sensed, mem):
     Returns ``(t1, t2, phase, i1, i2)``: the torque before saturation (N m) and the updated state
     (PASSIVE: zero torque). Phase switches: move to hold at ``t >= t_end``; impedance move to spring
     at ``release_at``; wall push move to approach at ``t_end``, approach to push on contact.
-    Every switch is global over a batch: it depends on the time and ``touching`` alone.
+    Every switch is global over a batch: it depends on the time and ``touching`` alone; the swing-up
+    laws' are the exception, per arm (:mod:`twolink._kernels.swingup` keeps the arm's phase in ``i2``).
     """
     phase, i1, i2 = mem
     t1 = 0.0
@@ -373,6 +377,10 @@ def control(kind, ref, PM, C, REF, PL, tick, st, sensed, mem):
         t1, t2, phase = impedance(ref, PM, C, REF, PL, tick, st, phase)
     elif kind == WALL_PUSH:
         t1, t2, phase, i1 = wall_push(ref, PM, C, REF, PL, tick, st, sensed, phase, i1)
+    elif kind == ENERGY_SWINGUP:
+        t1, t2, phase, i1, i2 = energy_swingup(PM, C[tick[1]], st, tick[3], mem)
+    elif kind == TVLQR:
+        t1, t2, phase, i1, i2 = tvlqr(PM, C[tick[1]], st, tick[2], mem)
     return t1, t2, phase, i1, i2
 
 

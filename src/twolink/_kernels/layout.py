@@ -134,8 +134,30 @@ assert (WP_KP2 - WP_KP1, WP_KD1 - WP_KP1, WP_KD2 - WP_KP1) == (TRACK_KP2, TRACK_
 HT_TAU1, HT_TAU2 = range(2)
 HT_SIZE = 2
 
+# The underactuated arm's swing-up laws (twolink._kernels.swingup). Energy swing-up: the active joint
+# (0/1), the outer loop's gains, the upright energy, the upright LQR's gain (4) and cost-to-go S (16,
+# row-major), its region's level rho, the level factor of the fall back to swinging, the torque limit,
+# the command filter's time constant, and whether the loop's phase follows the arm's (a single arm).
+ENERGY_SWINGUP, TVLQR = 6, 7
+PHASES[ENERGY_SWINGUP] = ("swing", "balance")
+PHASES[TVLQR] = ("track", "balance", "swing")
+TVP_TRACK, TVP_BALANCE, TVP_SWING = 0.0, 1.0, 2.0     # TVLQR's phase codes, as the arm's i2 holds them
+(ES_ACTIVE, ES_KP, ES_KD, ES_KE, ES_E_UP) = range(5)
+ES_K = 5               # 4 columns
+ES_S = 9               # 16 columns
+ES_RHO, ES_FALLBACK, ES_LIMIT, ES_SMOOTHING, ES_REPORT = range(25, 30)
+ES_SIZE = 30
+# TVLQR: its start time (s), step (s), steps N, early balance, fallback (0/1), the errors that start the
+# re-swing (rad, rad/s), the balance's level factor, whether the loop's phase follows the arm's; an energy
+# swing-up block at TV_ES (the balance and the fallback); then per step k, TV_ROW columns from
+# TV_TABLE + TV_ROW k: the gain K_k (4), the nominal state x_k (4) and torque u_k on the active joint.
+TV_T0, TV_DT, TV_N, TV_EARLY, TV_FALLBACK, TV_ERR_Q, TV_ERR_V, TV_LEVEL, TV_REPORT = range(9)
+TV_ES = 9
+TV_TABLE = TV_ES + ES_SIZE
+TV_ROW = 9
+
 C_SIZE = {PASSIVE: 1, COMPUTED_TORQUE: CT_SIZE, PD_GRAVITY: PD_SIZE, IMPEDANCE: IMP_SIZE, WALL_PUSH: WP_SIZE,
-          HELD_TORQUE: HT_SIZE}
+          HELD_TORQUE: HT_SIZE, ENERGY_SWINGUP: ES_SIZE, TVLQR: TV_TABLE}   # (TVLQR's rows: + TV_ROW N)
 
 # --------------------------------------------------------------- loop settings R
 # What every loop over time is told (one float64 array, so that no kernel takes a long row of scalars):

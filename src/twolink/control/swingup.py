@@ -32,7 +32,11 @@ cost-to-go ``S`` (the Riccati solution), ``dx = (wrap(q - q_up), qd)``.
 ``rho`` comes from :func:`estimate_rho`: the largest level for which every
 sampled state of the set converges under the saturated nonlinear closed loop
 (see its docstring). Once balancing, the controller goes back to swinging
-only if ``dx^T S dx`` grows past ``fallback * rho``.
+only if ``dx^T S dx`` grows past ``fallback * rho``. In a batch each arm has
+its own phase.
+
+The law is compiled (:mod:`twolink._kernels.swingup`, kind ``ENERGY_SWINGUP``),
+so whole runs and batches of it run in the compiled loops.
 """
 
 from __future__ import annotations
@@ -42,8 +46,9 @@ import math
 import numpy as np
 
 from .. import _model
+from .._kernels import layout as L
 from ..angles import wrap_angle
-from .base import Controller
+from .base import Controller, KernelSpec
 
 __all__ = ["EnergySwingUp", "estimate_rho", "SWINGUP_SYSTEMS", "Q_UP"]
 
@@ -237,6 +242,7 @@ class EnergySwingUp(Controller):
     """
 
     phase = "swing"
+    kernel_kind = L.ENERGY_SWINGUP
 
     def __init__(self, system: str = "acrobot", *, kp=None, kd=None, ke=None, Q=_Q, R=_R, rho=None,
                  smoothing=None, fallback: float = 3.0, torque_limit: float = 6.0, model=None):
@@ -263,6 +269,7 @@ class EnergySwingUp(Controller):
         self.E_up = None
         self._for = None
         self._tau = None          # the filtered command
+        self._phase = None        # each arm's phase code (0 swing, 1 balance), None before the first call
 
     # -------------------------------------------------------------- design
     def design(self, arm):
@@ -322,6 +329,7 @@ class EnergySwingUp(Controller):
         self.design(arm)
         self.phase = "swing"
         self._tau = None
+        self._phase = None
 
     def torque(self, arm, t, q, qd, f_contact, dt):
         tau = self._law(arm, q, qd)
@@ -334,17 +342,60 @@ class EnergySwingUp(Controller):
         K, S, rho = self.design(arm)
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         v = self.cost_to_go(q, qd)
-        if q.ndim == 1:
-            if self.phase == "swing" and v < rho:
-                self.phase = "balance"
-            elif self.phase == "balance" and v > self.fallback * rho:
-                self.phase = "swing"
-            if self.phase == "balance":
+        ph = self._phase
+        if ph is None or ph.shape != v.shape:
+            ph = np.zeros(v.shape, dtype=np.int64)
+        # each arm its own phase: swing -> balance inside rho, back past fallback * rho
+        ph = np.where((ph == 0) & (v < rho), 1, np.where((ph == 1) & (v > self.fallback * rho), 0, ph))
+        self._phase = ph
+        if ph.ndim == 0:
+            self.phase = L.PHASES[L.ENERGY_SWINGUP][int(ph)]
+            if ph == 1:
                 return _balance(K, self.active, self.torque_limit, q, qd)
             return self.swing_torque(arm, q, qd)
-        # a batch: no shared phase; each arm balances while inside the region
-        inside = (v < rho)[..., None]
-        return np.where(inside, _balance(K, self.active, self.torque_limit, q, qd), self.swing_torque(arm, q, qd))
+        return np.where((ph == 1)[..., None], _balance(K, self.active, self.torque_limit, q, qd),
+                        self.swing_torque(arm, q, qd))
+
+    # ------------------------------------------------------------ kernels
+    def kernel_row(self, report: bool) -> np.ndarray:
+        """The law's numbers in the ``ES_`` layout (after :meth:`design`), shape (ES_SIZE,)."""
+        row = np.zeros(L.ES_SIZE)
+        row[L.ES_ACTIVE] = self.active
+        row[L.ES_KP], row[L.ES_KD], row[L.ES_KE], row[L.ES_E_UP] = self.kp, self.kd, self.ke, self.E_up
+        row[L.ES_K:L.ES_K + 4] = self.K
+        row[L.ES_S:L.ES_S + 16] = self.S.ravel()
+        row[L.ES_RHO], row[L.ES_FALLBACK], row[L.ES_LIMIT] = self.rho, self.fallback, self.torque_limit
+        row[L.ES_SMOOTHING], row[L.ES_REPORT] = self.smoothing, 1.0 if report else 0.0
+        return row
+
+    def kernel_spec(self, batch_shape):
+        if not self._compiled(EnergySwingUp) or self.K is None:
+            return None
+        B = int(np.prod(batch_shape)) if batch_shape else 1
+        if self._phase is not None and self._phase.shape != tuple(batch_shape):
+            return None
+        C = np.tile(self.kernel_row(not batch_shape), (B, 1))
+        integ = np.zeros((B, 2))
+        if self._phase is None:
+            integ[:, 1] = -1.0                                  # fresh: no command to filter yet
+        else:
+            integ[:, 1] = self._phase.reshape(B)
+            if self._tau is not None:
+                integ[:, 0] = np.broadcast_to(self._tau, tuple(batch_shape) + (2,)).reshape(B, 2)[:, self.active]
+        code = int(self._phase) if (self._phase is not None and not batch_shape) else 0
+        return KernelSpec(L.ENERGY_SWINGUP, C, None, code, integ)
+
+    def kernel_update(self, phase, integral, ticked):
+        super().kernel_update(phase, integral, ticked)
+        if integral is not None:              # one arm (the lab's stepper): the filter and the arm's phase
+            i1, i2 = float(integral[0]), float(integral[1])
+            if i2 >= 0.0:
+                self._phase = np.array(int(i2))
+                tau = np.zeros(2)
+                tau[self.active] = i1
+                self._tau = tau
+        elif self._phase is not None and self._phase.ndim == 0:
+            self._phase = np.array(phase)
 
     def describe(self):
         return {"type": "EnergySwingUp", "system": self.system, "active_joint": self.active + 1,

@@ -30,6 +30,9 @@ Three phases, each arm its own:
   ``dx^T S dx < fallback_level rho``, or from balance past that level; it
   hands back to balance inside ``rho``.
 
+The law is compiled (:mod:`twolink._kernels.swingup`, kind ``TVLQR``): whole
+runs and batches of it run in the compiled loops, each arm with its own phase.
+
 A robustness battery (model errors, noise, delays, pushes) is what the
 fallback is for: the nominal is only a plan, and a push that throws the arm
 off it is answered by pumping energy again rather than by a gain designed for
@@ -40,15 +43,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._kernels import layout as L
 from ..angles import wrap_angle
-from .base import Controller
+from .base import Controller, KernelSpec
 from .swingup import SWINGUP_SYSTEMS, EnergySwingUp
 from .trajopt import Trajectory, rk4_jacobians
 
 __all__ = ["TVLQR", "tvlqr_gains", "PHASE_NAMES"]
 
 #: Phase codes of :class:`TVLQR` (index -> name).
-PHASE_NAMES = ("track", "balance", "swing")
+PHASE_NAMES = L.PHASES[L.TVLQR]
 _TRACK, _BALANCE, _SWING = 0, 1, 2
 
 # defaults: the tracking weights per step (the discrete cost sum dx^T Q dx + R du^2)
@@ -188,6 +192,7 @@ class TVLQR(Controller):
     """
 
     phase = "track"
+    kernel_kind = L.TVLQR
 
     def __init__(self, trajectory, system: str = "acrobot", *, Q=_Q_TRACK, R=_R_TRACK, Qf=None, Q_up=None,
                  R_up=None, rho=None, early_balance: bool = False, fallback: bool = True,
@@ -294,6 +299,49 @@ class TVLQR(Controller):
         if ph.ndim == 0:
             self.phase = PHASE_NAMES[int(ph)]
         return tau
+
+    # ------------------------------------------------------------ kernels
+    def _table(self):
+        """The per-step table, TV_ROW columns a step (gain, nominal state, nominal torque), flattened."""
+        tr = self.trajectory
+        T = np.zeros((self.steps, L.TV_ROW))
+        T[:, 0:4] = self.K
+        T[:, 4:8] = tr.x[:-1]
+        T[:, 8] = tr.u[:-1, self.active]
+        return T.ravel()
+
+    def kernel_spec(self, batch_shape):
+        if not self._compiled(TVLQR) or self.K is None or self.upright.K is None:
+            return None
+        B = int(np.prod(batch_shape)) if batch_shape else 1
+        if self._phase is not None and self._phase.shape != tuple(batch_shape):
+            return None
+        key = (self.K, self.upright.K, self._t0, bool(batch_shape))
+
+        def build():
+            row = np.zeros(L.TV_TABLE + L.TV_ROW * self.steps)
+            row[L.TV_T0], row[L.TV_DT], row[L.TV_N] = self._t0, self.dt, self.steps
+            row[L.TV_EARLY], row[L.TV_FALLBACK] = float(self.early_balance), float(self.fallback)
+            row[L.TV_ERR_Q], row[L.TV_ERR_V] = self.fallback_error
+            row[L.TV_LEVEL], row[L.TV_REPORT] = self.fallback_level, 0.0 if batch_shape else 1.0
+            row[L.TV_ES:L.TV_ES + L.ES_SIZE] = self.upright.kernel_row(False)
+            row[L.TV_TABLE:] = self._table()
+            return row
+
+        row = self._kernel_tables(key, build)
+        C = np.broadcast_to(row, (B, len(row)))
+        integ = np.zeros((B, 2))
+        if self._phase is not None:
+            integ[:, 1] = self._phase.reshape(B)
+        code = int(self._phase) if (self._phase is not None and not batch_shape) else 0
+        return KernelSpec(L.TVLQR, np.ascontiguousarray(C), None, code, integ)
+
+    def kernel_update(self, phase, integral, ticked):
+        super().kernel_update(phase, integral, ticked)
+        if integral is not None:
+            self._phase = np.array(int(integral[1]))
+        elif self._phase is not None and self._phase.ndim == 0:
+            self._phase = np.array(phase)
 
     def describe(self):
         return {"type": "TVLQR", "system": self.system, "active_joint": self.active + 1, "steps": self.steps,
