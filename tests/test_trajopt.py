@@ -116,9 +116,9 @@ def test_the_shipped_trajectory_is_dynamic_and_within_the_limit(system):
 
 
 def test_the_shipped_file_is_a_fresh_run_of_the_recipe():
-    # the pendubot's recipe is the cheaper one to run; the script's --check runs both
-    traj, info = trajectories.optimise("pendubot")
-    shipped = realaigym.trajectory("pendubot")
+    # the acrobot's recipe is the cheaper one to run (about 80 iterations); the script's --check runs both
+    traj, info = trajectories.optimise("acrobot")
+    shipped = realaigym.trajectory("acrobot")
     assert traj.x.shape == shipped.x.shape
     assert np.max(np.abs(traj.x - shipped.x)) < 1e-9
     assert np.max(np.abs(traj.u - shipped.u)) < 1e-9

@@ -62,7 +62,7 @@ class Recipe(NamedTuple):
 
 
 #: The recipes of the shipped trajectories (the horizons from a sweep of the RealAI Score).
-RECIPES = {"acrobot": Recipe(1.5), "pendubot": Recipe(1.3)}
+RECIPES = {"acrobot": Recipe(1.5), "pendubot": Recipe(2.0, guess_amplitude=-1.5)}
 
 
 def _active(system):
