@@ -49,7 +49,7 @@ from .base import Controller, KernelSpec
 from .swingup import SWINGUP_SYSTEMS, EnergySwingUp
 from .trajopt import Trajectory, rk4_jacobians
 
-__all__ = ["TVLQR", "tvlqr_gains", "PHASE_NAMES"]
+__all__ = ["TVLQR", "tvlqr_gains", "PHASE_NAMES", "RECOVERY_GAINS"]
 
 #: Phase codes of :class:`TVLQR` (index -> name).
 PHASE_NAMES = L.PHASES[L.TVLQR]
@@ -58,6 +58,11 @@ _TRACK, _BALANCE, _SWING = 0, 1, 2
 # defaults: the tracking weights per step (the discrete cost sum dx^T Q dx + R du^2)
 _Q_TRACK = (10.0, 10.0, 0.5, 0.5)
 _R_TRACK = 2.0
+#: The fallback's energy-law gains (kp, kd, ke) per system: the best of a grid for catching the arm
+#: from 64 seeded random states (angles anywhere, rates up to 6 rad/s) within 10 s, 39/64 for the
+#: acrobot and 17/64 for the pendubot (EnergySwingUp's defaults, tuned for the nominal score, catch
+#: 20/64 and 6/64).
+RECOVERY_GAINS = {"acrobot": (5.0, 12.0, 30.0), "pendubot": (120.0, 6.0, 5.0)}
 
 
 def _matrix(name, value, n):
@@ -176,6 +181,9 @@ class TVLQR(Controller):
         Angle (rad) and rate (rad/s) errors off the nominal that start the re-swing.
     fallback_level : float
         Balance gives way to swinging past ``dx^T S dx > fallback_level rho`` (>= 1).
+    swing_gains : (float, float, float), optional
+        The fallback energy law's ``(kp, kd, ke)``; default :data:`RECOVERY_GAINS`
+        (tuned for catching the arm from anywhere, not for the nominal score).
     torque_limit : float
         ``|tau_a|`` bound (N m), default 6.
     model : Arm, optional
@@ -196,7 +204,8 @@ class TVLQR(Controller):
 
     def __init__(self, trajectory, system: str = "acrobot", *, Q=_Q_TRACK, R=_R_TRACK, Qf=None, Q_up=None,
                  R_up=None, rho=None, early_balance: bool = False, fallback: bool = True,
-                 fallback_error=(1.0, 6.0), fallback_level: float = 3.0, torque_limit: float = 6.0, model=None):
+                 fallback_error=(1.0, 6.0), fallback_level: float = 3.0, swing_gains=None,
+                 torque_limit: float = 6.0, model=None):
         super().__init__(model)
         if system not in SWINGUP_SYSTEMS:
             raise ValueError(f"system must be one of {sorted(SWINGUP_SYSTEMS)}, got {system!r}")
@@ -217,8 +226,13 @@ class TVLQR(Controller):
         kw = {} if Q_up is None else {"Q": Q_up}
         if R_up is not None:
             kw["R"] = R_up
-        self.upright = EnergySwingUp(system, rho=rho, fallback=fallback_level, torque_limit=torque_limit,
-                                     model=model, **kw)
+        gains = RECOVERY_GAINS[system] if swing_gains is None else swing_gains
+        try:
+            kp, kd, ke = gains
+        except (TypeError, ValueError):
+            raise ValueError(f"swing_gains must be (kp, kd, ke), got {swing_gains!r}") from None
+        self.upright = EnergySwingUp(system, kp=kp, kd=kd, ke=ke, smoothing=0.0, rho=rho, fallback=fallback_level,
+                                     torque_limit=torque_limit, model=model, **kw)
         self.torque_limit = self.upright.torque_limit
         self.fallback_level = self.upright.fallback
         self.early_balance = bool(early_balance)
