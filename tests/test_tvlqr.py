@@ -18,7 +18,7 @@ import scipy.linalg
 from twolink import cli, realaigym
 from twolink.control import TVLQR, EnergySwingUp
 from twolink.control.trajopt import X_UP, Trajectory, rk4_step
-from twolink.control.tvlqr import tvlqr_gains
+from twolink.control.tvlqr import RECOVERY_GAINS, tvlqr_gains
 
 SYSTEMS = ("acrobot", "pendubot")
 ACTIVE = {"acrobot": 1, "pendubot": 0}
@@ -161,7 +161,12 @@ def test_bad_input():
         TVLQR(traj, fallback_error=(0.0, 1.0))
     with pytest.raises(ValueError, match="system must be one of"):
         realaigym.trajectory("cartpole")
-    assert isinstance(TVLQR(traj).upright, EnergySwingUp)
+    with pytest.raises(ValueError, match="swing_gains must be"):
+        TVLQR(traj, swing_gains=(1.0, 2.0))
+    with pytest.raises(ValueError, match="kp must be"):
+        TVLQR(traj, swing_gains=(-1.0, 2.0, 3.0))
+    up = TVLQR(traj).upright
+    assert isinstance(up, EnergySwingUp) and (up.kp, up.kd, up.ke) == RECOVERY_GAINS["acrobot"]
 
 
 @pytest.mark.parametrize("system", SYSTEMS)
