@@ -103,17 +103,23 @@ def rk4_jacobians(p, x, tau, dt):
 
 
 class Weights(NamedTuple):
-    """The iLQR cost's weights (see the module docstring), per unit of time of each step."""
+    """The iLQR cost's weights (see the module docstring), per unit of time of each step.
 
-    r_u: float = 0.05            # torque cost (1/(N m)^2 s)
-    r_w: float = 2e-4            # torque rate (smoothness), per (N m/s)^2
-    q_v: float = 0.02            # velocity cost, per (rad/s)^2
-    q_e: float = 0.1             # motor work, per W
+    The defaults are the RealAI Score's sensitivities to each criterion near the leaderboards'
+    best entries, times 10 (:data:`twolink.realaigym.trajectories.WEIGHTS`): the score falls by
+    about 0.144 per N^2 m^2 s of torque cost, 0.044 per J of energy and 0.0045 per rad^2/s of
+    velocity cost there, and its smoothness term is a cost on the torque rate.
+    """
+
+    r_u: float = 1.44            # torque cost, per (N m)^2
+    r_w: float = 7.4e-3          # torque rate (smoothness), per (N m/s)^2
+    q_v: float = 0.045           # velocity cost, per (rad/s)^2
+    q_e: float = 0.44            # motor work, per W
     eps_e: float = 0.05          # smoothing of |qd_a u| (W)
     q_lim: float = 1e4           # the torque-limit penalty, per (N m)^2
     u_lim: float = 5.9           # where the penalty starts (N m), inside the protocol's 6
-    qf: tuple = (2e3, 2e3, 2e2, 2e2)     # terminal weights on (q1, q2, qd1, qd2)
-    qf_u: float = 1e2            # terminal weight on the torque (the upright needs none)
+    qf: tuple = (1e3, 1e3, 1e2, 1e2)     # terminal weights on (q1, q2, qd1, qd2)
+    qf_u: float = 10.0           # terminal weight on the torque (the upright needs none)
 
 
 class Trajectory(NamedTuple):
@@ -262,7 +268,8 @@ def ilqr_swingup(arm, active, duration, *, weights=None, dt=0.002, x0=(-math.pi 
     x0, x_goal : array_like, shape (4,)
         Start and goal states, twolink's angles (rad, rad/s).
     w_init : array_like, shape (N,), optional
-        Initial torque rates (N m/s); default a seeded small pumping guess.
+        Initial torque rates (N m/s); default ``30 cos(2 pi 1.2 t)`` growing linearly over the
+        horizon (a torque of up to 4 N m near the hanging arm's swing frequency).
     iterations : int
         Most iLQR iterations.
     tol : float

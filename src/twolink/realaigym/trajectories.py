@@ -34,7 +34,9 @@ from .protocol import DT, SYSTEMS, TORQUE_LIMIT
 __all__ = ["Recipe", "RECIPES", "WEIGHTS", "trajectory", "optimise", "data_path"]
 
 #: The iLQR cost's weights: d(score)/d(criterion) near the best entries (tau cost 0.144 per N^2 m^2 s,
-#: energy 0.044 per J, velocity cost 0.0045 per rad^2/s, smoothness through the torque rate), times 10.
+#: energy 0.044 per J, velocity cost 0.0045 per rad^2/s, smoothness through the torque rate), times 10,
+#: written out here so that a change of :class:`~twolink.control.trajopt.Weights`' defaults cannot move
+#: the shipped trajectories.
 WEIGHTS = Weights(r_u=1.44, q_e=0.44, q_v=0.045, r_w=7.4e-3, eps_e=0.05, q_lim=1e4, u_lim=5.9,
                   qf=(1e3, 1e3, 1e2, 1e2), qf_u=10.0)
 
