@@ -121,3 +121,22 @@ def test_a_subclass_runs_in_numpy():
     res = simulate(realaigym.arm(), Mine(realaigym.trajectory("acrobot")), q0=(-math.pi / 2, 0.0),
                    **_kw("acrobot", 0.1))
     assert res.path != "compiled" and "Mine" in res.path_reason
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_the_lab_stepper_in_chunks_is_the_reference(system):
+    # Simulator.step runs the compiled chunk stepper, which stops at each phase change and hands the
+    # arm's phase (and the energy law's filter) back through kernel_update before the next chunk
+    from twolink.sim import Simulator
+
+    arm = realaigym.arm()
+    ctrl = realaigym.best_controller(system)
+    sim = Simulator(arm, ctrl, q0=(-math.pi / 2, 0.0), qd0=(0.0, 0.0), dt=0.002, integrator="rk4",
+                    torque_limits=realaigym.run_limits(system), substeps=1)
+    qs = [sim.q.copy()]
+    for _ in range(50):
+        sim.step(100)
+        qs.append(sim.q.copy())
+    ref = simulate(arm, realaigym.best_controller(system), q0=(-math.pi / 2, 0.0), fast=False, **_kw(system, 10.0))
+    assert np.max(np.abs(np.array(qs) - ref.q[::100])) <= 1e-12
+    assert ctrl.phase == "balance"
