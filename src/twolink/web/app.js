@@ -2,6 +2,7 @@
 // Physics runs at 1 ms steps taken out of the real time that passed (FixedClock); drawing runs at
 // whatever rate requestAnimationFrame gives, so a motion of tf seconds takes tf seconds at any frame rate.
 import { FixedClock } from './clock.js';
+import { wrapAngle } from './model.js';
 import { View } from './view.js';
 import { drawFrame } from './draw.js';
 import { SCENES } from './scenes.js';
@@ -132,15 +133,21 @@ canvas.addEventListener('pointerup', (e) => scene.onUp(world(e)));
 canvas.addEventListener('pointercancel', () => scene.onCancel());
 canvas.addEventListener('contextmenu', (e) => e.preventDefault());
 
+// One table of keys; an action that returns false leaves the key to the browser (Tab moves the focus elsewhere).
 const KEYS = {
   Escape: () => scene.onCancel(),
   r: () => setScene(sceneName),
   ' ': () => { paused = !paused; clock.start(performance.now()); },
+  Tab: () => {
+    if (!scene.toggle) return false;
+    set('swingSystem', scene.toggle());
+    return true;
+  },
 };
 window.addEventListener('keydown', (e) => {
   if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
   const action = KEYS[e.key];
-  if (action) { action(); e.preventDefault(); }
+  if (action && action() !== false) e.preventDefault();
 });
 
 // ------------------------------------------------------------------ HUD
@@ -158,12 +165,20 @@ function drawHud(s) {
     `tip (${tip[0].toFixed(3)}, ${tip[1].toFixed(3)}) m`,
     `E ${num(kin + pot)} J (K ${kin.toFixed(2)}, P ${pot.toFixed(2)})`,
   ];
+  if (s.swingup) {
+    const sw = s.swingup;
+    lines[1] = `q1 ${deg(wrapAngle(s.q[0]))}°   q2 ${deg(wrapAngle(s.q[1]))}°   (wrapped)`;
+    lines[3] = `${sw.system}: joint ${sw.passive + 1} passive   tip ${sw.up ? 'above' : 'below'} the line`;
+    lines[4] = `E ${num(sw.energy, 3)} J   E_up ${num(sw.eUp, 3)} J   (E - E_up ${(sw.energy - sw.eUp).toFixed(3)})`;
+    lines.push(`motor τ${2 - sw.passive} ${num(sw.motor[1 - sw.passive])} N m${sw.push ? '   push!' : ''}`);
+  }
   if (s.wall) lines.push(`F on wall ${num(Math.hypot(f[0], f[1]))} N`);
   if (s.wall && s.wall.measured !== undefined) lines.push(`F normal ${num(s.wall.measured)} N (set ${s.wall.force} N)`);
   hud.textContent = lines.join('\n');
   const now = performance.now();
   hintEl.textContent = now < messageUntil ? messageText : (s.error ?? scene.hint);
-  statusEl.textContent = `${stats.fps.toFixed(0)} fps · physics 1 ms RK4`;
+  const ctl = scene.sim.controlSteps > 1 ? `, control every ${(scene.sim.controlDt * 1e3).toFixed(0)} ms` : "";
+  statusEl.textContent = `${stats.fps.toFixed(0)} fps · physics 1 ms RK4${ctl}`;
 }
 
 // ------------------------------------------------------------------ the loop

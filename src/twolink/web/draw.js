@@ -4,7 +4,7 @@ const COLORS = {
   bg: '#f7f7f4', grid: '#e3e3dc', annulus: 'rgba(60, 110, 200, 0.07)', link1: '#2b5d9c', link2: '#3f86c9',
   joint: '#1d2b3a', tip: '#d9480f', target: '#2f9e44', dash: '#868e96', wall: '#495057', force: '#c92a2a',
   spring: '#7048e8', torque: 'rgba(230, 119, 0, 0.85)', region: 'rgba(47, 158, 68, 0.16)', boundary: '#2f9e44',
-  bad: '#e03131',
+  bad: '#e03131', line: '#2f9e44', energy: '#f08c00', push: '#c2255c', passive: '#ffffff',
 };
 
 function line(ctx, view, a, b) {
@@ -70,6 +70,44 @@ function polyline(ctx, view, pts) {
   ctx.stroke();
 }
 
+/** The swing-up's goal: a dashed line at 0.9 (l1 + l2) above the shoulder, green while the tip is above it. */
+function goalLine(ctx, view, arm, sw, w) {
+  const [, y] = view.toScreen([0, arm.base[1] + sw.line]);
+  ctx.strokeStyle = COLORS.line; ctx.lineWidth = sw.up ? 3 : 1.5; ctx.setLineDash([10, 7]);
+  ctx.beginPath(); ctx.moveTo(0, y); ctx.lineTo(w, y); ctx.stroke(); ctx.setLineDash([]);
+  ctx.fillStyle = COLORS.line; ctx.font = '14px system-ui, sans-serif'; ctx.textAlign = 'right';
+  ctx.fillText(`0.9 (l1 + l2) = ${sw.line.toFixed(2)} m above the shoulder${sw.up ? ': up' : ''}`, w - 12, y - 8);
+  ctx.textAlign = 'left';
+}
+
+/** The swing-up's arm marks: the passive joint as an open ring, the motor's torque arc, the push, the energy bar. */
+function swingupArm(ctx, view, arm, s, pts) {
+  const sw = s.swingup, joint = pts[sw.passive];
+  const [jx, jy] = view.toScreen(joint);
+  ctx.fillStyle = COLORS.passive; ctx.strokeStyle = COLORS.joint; ctx.lineWidth = 3;
+  ctx.beginPath(); ctx.arc(jx, jy, 9, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+  ctx.fillStyle = COLORS.joint; ctx.font = '13px system-ui, sans-serif';
+  ctx.fillText('passive', jx + 14, jy + 18);
+  const active = 1 - sw.passive;
+  torqueArc(ctx, view, pts[active], sw.motor[active], 1.5 / 6);
+  if (sw.push) arrow(ctx, view, [sw.push.at[0] - 0.15 * Math.sign(sw.push.f[0]), sw.push.at[1]], sw.push.f,
+    100 / Math.max(Math.abs(sw.push.f[0]), 1e-9) * 0.9, COLORS.push, 'push');
+  // Energy against the upright energy: a bar at the right, the upright energy a line across it.
+  const x = view.width - 150, top = 220, h = 220, full = 1.5 * sw.eUp;
+  const frac = Math.min(Math.max(sw.energy / full, 0), 1);
+  ctx.fillStyle = 'rgba(240, 140, 0, 0.12)'; ctx.fillRect(x, top, 22, h);
+  ctx.fillStyle = COLORS.energy; ctx.fillRect(x, top + h * (1 - frac), 22, h * frac);
+  const yUp = top + h * (1 - sw.eUp / full);
+  ctx.strokeStyle = COLORS.joint; ctx.lineWidth = 2;
+  ctx.beginPath(); ctx.moveTo(x - 6, yUp); ctx.lineTo(x + 28, yUp); ctx.stroke();
+  ctx.fillStyle = COLORS.joint; ctx.font = '13px system-ui, sans-serif';
+  ctx.fillText(`E_up ${sw.eUp.toFixed(2)} J`, x + 32, yUp + 4);
+  ctx.textAlign = 'right';
+  ctx.fillText(`E ${sw.energy.toFixed(2)} J`, x - 8, top + h * (1 - frac) + 4);
+  ctx.textAlign = 'left';
+  ctx.fillText('energy', x - 4, top + h + 18);
+}
+
 /**
  * Draw one frame.
  * @param {CanvasRenderingContext2D} ctx @param {import('./view.js').View} view @param {object} s a scene snapshot
@@ -89,6 +127,7 @@ export function drawFrame(ctx, view, s) {
   } else {
     annulus(ctx, view, arm);
   }
+  if (s.swingup) goalLine(ctx, view, arm, s.swingup, w);
   if (s.wall && s.wall.a) {
     const { a, b } = s.wall;
     if (b) {
@@ -127,7 +166,9 @@ export function drawFrame(ctx, view, s) {
   ctx.strokeStyle = COLORS.link2; ctx.lineWidth = 9; line(ctx, view, p1, p2);
   ctx.lineCap = 'butt';
   dot(ctx, view, p0, 9, COLORS.joint); dot(ctx, view, p1, 7, COLORS.joint); dot(ctx, view, p2, 6, COLORS.tip);
-  if (!s.workspace) {
+  if (s.swingup) {
+    swingupArm(ctx, view, arm, s, [p0, p1, p2]);
+  } else if (!s.workspace) {
     const tauScale = 1.5 / Math.max(1, 0.5 * (arm.g1 + arm.g2 + 1));
     torqueArc(ctx, view, p0, s.tau[0], tauScale);
     torqueArc(ctx, view, p1, s.tau[1], tauScale);

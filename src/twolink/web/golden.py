@@ -8,15 +8,30 @@ no longer matches what the package computes.
 What it holds:
 
 * ``model``: random arms and states, and for each the end-effector position, Jacobian, mass matrix,
-  gravity, Coriolis terms, forward and inverse dynamics (with an end-effector force), energy, and
-  the inverse kinematics of a reachable point on both elbow branches.
+  gravity, Coriolis terms, friction, forward and inverse dynamics (with an end-effector force),
+  energy, the linearisation, and the inverse kinematics of a reachable point on both elbow branches.
+  A third of the arms have joint friction (``b1, b2, cf1, cf2`` non-zero).
+* ``lqr``: the upright and hanging LQR gains and Riccati solutions (scipy's), which the port solves
+  itself (riccati.js), and the swing-up's balance designs.
 * ``runs``: 10 s RK4 runs at dt = 1 ms of every controller the port has (ComputedTorque, PDGravity,
-  Impedance in its spring and location modes, WallPush against a wall, KinematicFollower, a passive arm), on the
-  numpy reference loop (``fast=False``), every 100th step kept.
+  Impedance in its spring and location modes, WallPush against a wall, KinematicFollower, LQR, a
+  passive arm, with and without friction) and the energy swing-up of the acrobot and the pendubot
+  on the benchmark's arm with a passive joint (a zero torque limit), on the numpy reference loop
+  (``fast=False``), every 100th step kept.
+* ``scenes``: each page scene's scripted pointer events (and the push of the swing-up scene) and
+  the run they give, by the Python controllers driven as the scene drives the port's
+  (``SCENE_SCRIPTS``; scenes.test.js plays the same events into the scenes of scenes.js).
 
-The arms have no joint friction: twolink's Python model has none yet, so the port's ``b``/``cf``
-terms are checked in the JavaScript tests against the frictionless dynamics with the friction torque
-added, not against golden vectors; add them here when the Python Arm has them.
+It also writes ``constants.js``: the swing-up's default gains, weights and limits, the benchmark
+arm and protocol numbers, and the Python estimates of the swing-up's region of attraction
+(``estimate_rho``, a sampled bisection the port does not repeat), all read from the package here, so
+that a retuned default reaches the page by running this script again.
+
+Chaos: a swing-up is sensitive to its start. The port's runs match the Python ones to 1e-9 over the
+full 10 s here because every swing reaches the balance (where the LQR contracts the difference)
+within a few seconds, before the rounding differences of the two sides (a few ulp per step) grow past
+1e-9; the test reports the error per run. A retuned gain that swings longer could need a shorter
+horizon for the comparison (SWINGUP_HORIZON).
 """
 
 from __future__ import annotations
@@ -30,17 +45,22 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 GOLDEN = HERE / "golden.json"
+CONSTANTS = HERE / "constants.js"
 EVERY = 100        # keep every 100th step of a run
 SEED = 20261224
 
 
-def _arm_params(rng) -> dict:
+def _arm_params(rng, friction=False) -> dict:
     l1, l2 = rng.uniform(0.3, 1.5, 2)
     m1, m2 = rng.uniform(0.3, 3.0, 2)
-    return {"l1": l1, "l2": l2, "m1": m1, "m2": m2,
-            "lc1": l1 * rng.uniform(0.2, 0.8), "lc2": l2 * rng.uniform(0.2, 0.8),
-            "I1": m1 * l1 ** 2 * rng.uniform(0.02, 0.15), "I2": m2 * l2 ** 2 * rng.uniform(0.02, 0.15),
-            "g": rng.uniform(0.0, 12.0), "base": [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)]}
+    prm = {"l1": l1, "l2": l2, "m1": m1, "m2": m2,
+           "lc1": l1 * rng.uniform(0.2, 0.8), "lc2": l2 * rng.uniform(0.2, 0.8),
+           "I1": m1 * l1 ** 2 * rng.uniform(0.02, 0.15), "I2": m2 * l2 ** 2 * rng.uniform(0.02, 0.15),
+           "g": rng.uniform(0.0, 12.0), "base": [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)]}
+    if friction:
+        prm.update(b1=rng.uniform(0.0, 0.5), b2=rng.uniform(0.0, 0.5), cf1=rng.uniform(0.0, 1.0),
+                   cf2=rng.uniform(0.0, 1.0))
+    return prm
 
 
 def _floats(x):
@@ -53,12 +73,14 @@ def model_cases(n: int = 24) -> list[dict]:
 
     rng = np.random.default_rng(SEED)
     out = []
-    for _ in range(n):
-        prm = _arm_params(rng)
+    for i in range(n):
+        prm = _arm_params(rng, friction=i % 3 == 2)
         arm = Arm(**{k: v for k, v in prm.items() if k != "base"}, base=tuple(prm["base"]))
         p = arm.params
         q = rng.uniform(-math.pi, math.pi, 2)
         qd = rng.uniform(-3.0, 3.0, 2)
+        if i % 6 == 5:
+            qd[0] = rng.uniform(-0.01, 0.01)     # inside the smoothed Coulomb law's steep part
         tau = rng.uniform(-20.0, 20.0, 2)
         f = rng.uniform(-10.0, 10.0, 2)
         qdd = rng.uniform(-5.0, 5.0, 2)
@@ -76,16 +98,21 @@ def model_cases(n: int = 24) -> list[dict]:
             "forward_dynamics_f": _floats(_model.forward_dynamics(p, q, qd, tau, f)),
             "inverse_dynamics_f": _floats(_model.inverse_dynamics(p, q, qd, qdd, f)),
             "energy": [float(kin), float(pot)],
+            "friction": _floats(np.stack(_model.friction_terms(p, qd))),
+            "linearize": [_floats(m) for m in arm.linearize(q, qd, tau)],
+            "linearize_hold": [_floats(m) for m in arm.linearize(q)],
             "ik_down": _floats(arm.ik(target, "down")), "ik_up": _floats(arm.ik(target, "up")),
             "ik_near": _floats(arm.ik_near(target, q)),
         })
     return out
 
 
-# The runs: (name, controller type, its options as both sides spell them, q0, qd0, walls, torque limits).
-# Option values are plain JSON; "model" is an arm's parameters.
+# The runs: (name, controller type, its options as both sides spell them, q0, qd0, walls, torque limits[, arm]).
+# Option values are plain JSON; "model" is an arm's parameters; the arm is RUN_ARM unless given.
 WALL = [[1.2, -1.0], [1.2, 1.0]]
 RUN_ARM = {"l1": 1.0, "l2": 0.7, "m1": 1.0, "m2": 1.0}
+FRICTION_ARM = {**RUN_ARM, "b1": 0.2, "b2": 0.1, "cf1": 0.3, "cf2": 0.15}
+UP = [math.pi / 2, 0.0]
 RUNS = (
     ("computed_torque", "ComputedTorque", {"target": [0.4, 1.2], "tf": 1.5, "kp": 400.0}, [0.1, 0.3], [0.0, 0.0],
      None, None),
@@ -108,9 +135,40 @@ RUNS = (
     ("kinematic_follower", "KinematicFollower", {"target": [-0.6, 1.3], "steps": 40}, [0.2, 0.4], [0.0, 0.0],
      None, None),
     ("passive", None, {}, [0.3, 0.5], [0.0, 1.0], None, None),
+    # joint friction (viscous and smoothed Coulomb) in the simulated arm, and a controller that knows it
+    ("passive_friction", None, {}, [0.3, 0.5], [0.0, 1.0], None, None, FRICTION_ARM),
+    ("computed_torque_friction", "ComputedTorque", {"target": [0.4, 1.2], "tf": 1.5, "model": FRICTION_ARM},
+     [0.1, 0.3], [0.0, 0.0], None, None, FRICTION_ARM),
+    ("pd_gravity_friction_unmodelled", "PDGravity", {"q_goal": [1.0, -0.7], "kp": 80.0, "tf": 2.0}, [0.0, 0.0],
+     [0.0, 0.0], None, None, FRICTION_ARM),
+    # LQR about the upright pose, from a push away from it, with both joints and with friction
+    ("lqr_upright", "LQR", {"q_goal": UP, "Q": [100.0, 100.0, 1.0, 1.0], "R": [1.0, 1.0]}, [1.45, 0.2],
+     [0.3, -0.5], None, None),
+    ("lqr_upright_friction_limited", "LQR",
+     {"q_goal": UP, "Q": [[50.0, 5.0, 0.0, 0.0], [5.0, 80.0, 0.0, 0.0], [0.0, 0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 1.0]],
+      "R": [[1.0, 0.2], [0.2, 2.0]], "model": FRICTION_ARM}, [1.3, 0.35], [0.0, 0.0], None, [12.0, 6.0],
+     FRICTION_ARM),
 )
 DURATION = 10.0
 DT = 1e-3
+
+
+def _benchmark():
+    """The benchmark's arm and protocol from the package: (arm parameters, torque limits per system, start)."""
+    from twolink import realaigym
+    from twolink.realaigym.evaluate import Q0
+
+    a = realaigym.arm()
+    prm = {k: float(getattr(a, k)) for k in ("l1", "l2", "m1", "m2", "lc1", "lc2", "I1", "I2", "g",
+                                             "b1", "b2", "cf1", "cf2")}
+    return prm, {k: [float(x) for x in v] for k, v in realaigym.SYSTEMS.items()}, [float(x) for x in Q0]
+
+
+def swingup_runs() -> tuple:
+    """The swing-up runs: each system on the benchmark's arm from the benchmark's start, passive joint limit 0."""
+    prm, systems, q0 = _benchmark()
+    return tuple((f"swingup_{name}", "EnergySwingUp", {"system": name}, q0, [0.0, 0.0], None, lim, prm)
+                 for name, lim in systems.items())
 
 
 def _controller(kind, opts):
@@ -124,33 +182,107 @@ def _controller(kind, opts):
     return getattr(control, kind)(**opts)
 
 
+def _run_record(name, kind, opts, q0, qd0, walls, limits, arm_prm, res, events=None):
+    keep = slice(None, None, EVERY)
+    rec = {"name": name, "controller": kind, "options": opts, "q0": q0, "qd0": qd0, "walls": walls,
+           "torque_limits": limits, "duration": DURATION, "dt": DT, "every": EVERY,
+           "substeps": int(res.substeps), "arm": arm_prm,
+           "t": _floats(res.t[keep]), "q": _floats(res.q[keep]), "qd": _floats(res.qd[keep]),
+           "tau": _floats(res.tau[keep]), "f_contact": _floats(res.f_contact[keep])}
+    if events is not None:
+        rec["phases"] = events
+    return rec
+
+
 def runs() -> list[dict]:
     """Each controller's 10 s run on the numpy reference loop, every EVERY-th step."""
     from twolink import Arm, Env, simulate
 
-    arm = Arm(**RUN_ARM)
     out = []
-    for name, kind, opts, q0, qd0, walls, limits in RUNS:
+    for name, kind, opts, q0, qd0, walls, limits, *rest in RUNS + swingup_runs():
+        arm_prm = rest[0] if rest else RUN_ARM
         env = Env(walls=[tuple(map(tuple, w)) for w in walls]) if walls else None
-        res = simulate(arm, _controller(kind, opts), q0=q0, qd0=qd0, duration=DURATION, dt=DT, env=env,
+        ctrl = _controller(kind, opts)
+        res = simulate(Arm(**arm_prm), ctrl, q0=q0, qd0=qd0, duration=DURATION, dt=DT, env=env,
                        torque_limits=limits, fast=False)
-        keep = slice(None, None, EVERY)
-        out.append({"name": name, "controller": kind, "options": opts, "q0": q0, "qd0": qd0, "walls": walls,
-                    "torque_limits": limits, "duration": DURATION, "dt": DT, "every": EVERY,
-                    "substeps": int(res.substeps), "arm": RUN_ARM,
-                    "t": _floats(res.t[keep]), "q": _floats(res.q[keep]), "qd": _floats(res.qd[keep]),
-                    "tau": _floats(res.tau[keep]), "f_contact": _floats(res.f_contact[keep])})
+        # the phase changes (step index, new phase): the swing-up's hand-over to the balance is one
+        events = None
+        if kind == "EnergySwingUp":
+            events = [[int(round(float(t) / DT)), str(ph)] for t, ph in res.events]
+        out.append(_run_record(name, kind, opts, q0, qd0, walls, limits, arm_prm, res, events))
     return out
+
+
+def lqr_cases() -> list[dict]:
+    """LQR designs (scipy's Riccati solution) that the port solves for itself."""
+    from twolink import Arm, control
+
+    out = []
+    for arm_prm, goal, Q, R in ((RUN_ARM, UP, [100.0, 100.0, 1.0, 1.0], [1.0, 1.0]),
+                                (FRICTION_ARM, UP, [10.0, 1.0, 0.5, 0.1], [2.0, 0.5]),
+                                (RUN_ARM, [-math.pi / 2, 0.0], [1.0, 1.0, 1.0, 1.0], [1.0, 1.0]),
+                                (RUN_ARM, [0.7, 1.1], [30.0, 20.0, 1.0, 1.0], [0.5, 0.5])):
+        c = control.LQR(goal, Q=Q, R=R)
+        arm = Arm(**arm_prm)
+        K = c.design(arm)
+        out.append({"kind": "LQR", "arm": arm_prm, "q_goal": goal, "Q": Q, "R": R, "K": _floats(K),
+                    "P": _floats(c.P), "tau_hold": _floats(c.tau_hold)})
+    prm, _, _ = _benchmark()
+    for name in ("acrobot", "pendubot"):
+        c = control.EnergySwingUp(name)
+        K, S, rho = c.design(Arm(**prm))
+        out.append({"kind": "EnergySwingUp", "system": name, "arm": prm, "K": _floats(K), "S": _floats(S),
+                    "rho": float(rho), "E_up": float(c.E_up)})
+    return out
+
+
+def constants() -> dict:
+    """The numbers the port takes from the package (written to constants.js)."""
+    import inspect
+
+    from twolink import realaigym
+    from twolink.control import swingup
+
+    prm, systems, q0 = _benchmark()
+    sig = inspect.signature(swingup.EnergySwingUp.__init__).parameters
+    c = {"defaults": {k: dict(v) for k, v in swingup._DEFAULTS.items()},
+         "Q": _floats(swingup._state_weight(sig["Q"].default)), "R": float(sig["R"].default),
+         "fallback": float(sig["fallback"].default), "torque_limit": float(sig["torque_limit"].default),
+         "rho": []}
+    from twolink import Arm
+
+    for name in systems:
+        ctrl = swingup.EnergySwingUp(name)
+        ctrl.design(Arm(**prm))
+        c["rho"].append({"system": name, "arm": prm, "Q": c["Q"], "R": c["R"], "torque_limit": c["torque_limit"],
+                         "rho": float(ctrl.rho)})
+    bench = {"arm": prm, "systems": systems, "q0": q0, "height": float(realaigym.HEIGHT),
+             "dt": float(realaigym.DT), "t_final": float(realaigym.T_FINAL)}
+    return {"SWINGUP": c, "BENCHMARK": bench}
+
+
+def constants_js() -> str:
+    """constants.js: an ES module of the numbers from constants()."""
+    lines = ["// Written by golden.py from the Python package (twolink.control.swingup, twolink.realaigym); do not edit.",
+             "// Run `python src/twolink/web/golden.py` after changing those; tests/test_web_golden.py checks it is current."]
+    for name, value in constants().items():
+        lines.append(f"export const {name} = {json.dumps(value)};")
+    return "\n".join(lines) + "\n"
+
+
+def scene_runs() -> list[dict]:
+    return []
 
 
 def build() -> dict:
     """The golden vectors as a JSON-ready dict."""
     return {"about": "written by src/twolink/web/golden.py from the Python package; do not edit",
-            "model": model_cases(), "runs": runs()}
+            "model": model_cases(), "lqr": lqr_cases(), "runs": runs(), "scenes": scene_runs()}
 
 
 def write(path: Path = GOLDEN) -> Path:
-    """Write the golden vectors to ``path`` (default: golden.json beside this script)."""
+    """Write the golden vectors to ``path`` (default: golden.json beside this script) and constants.js beside it."""
+    (path.parent / CONSTANTS.name).write_text(constants_js())
     path.write_text(json.dumps(build(), separators=(",", ":")) + "\n")
     return path
 

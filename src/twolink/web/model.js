@@ -198,6 +198,51 @@ export class Arm {
     return [kinetic, potential];
   }
 
+  /** dF_i/dqd_i = b_i + 100 cf_i / (1 + (100 qd_i)^2) (N m s/rad). @param {Vec2} qd @returns {Vec2} */
+  frictionSlopes(qd) {
+    const w1 = 100.0 * qd[0], w2 = 100.0 * qd[1];
+    return [this.b1 + 100.0 * this.cf1 / (1.0 + w1 * w1), this.b2 + 100.0 * this.cf2 / (1.0 + w2 * w2)];
+  }
+
+  /**
+   * The dynamics linearised at (q, qd, tau): A = d xdot/d x (4x4) and B = d xdot/d tau (4x2), x = (q1, q2, qd1, qd2),
+   * closed form as _model.linearize. tau defaults to the torque that holds the point (inverseDynamics(q, qd, 0)).
+   * @param {Vec2} q @param {Vec2} [qd] @param {Vec2} [tau] @returns {[number[][], number[][]]}
+   */
+  linearize(q, qd = [0, 0], tau = null) {
+    if (tau === null) tau = this.inverseDynamics(q, qd, [0, 0]);
+    const [m11, m12, m22] = this.massTerms(q);
+    const det = m11 * m22 - m12 * m12;
+    const i11 = m22 / det, i12 = -m12 / det, i22 = m11 / det;
+    const [c1, c2] = this.coriolis(q, qd);
+    const [g1, g2] = this.gravity(q);
+    let r1 = tau[0] - c1 - g1, r2 = tau[1] - c2 - g2;
+    if (this.hasFriction) {
+      const F = this.friction(qd);
+      r1 -= F[0]; r2 -= F[1];
+    }
+    const a1 = i11 * r1 + i12 * r2, a2 = i12 * r1 + i22 * r2;
+    const w1 = qd[0], w2 = qd[1];
+    const h = this.b * Math.sin(q[1]), hc = this.b * Math.cos(q[1]);
+    const gs1 = this.g1 * Math.sin(q[0]);
+    const gs12 = this.g2 * Math.sin(q[0] + q[1]);
+    const rq1 = [-gs1 - gs12, -gs12];
+    const rq2 = [-h * (2.0 * a1 + a2) - hc * (2.0 * w1 * w2 + w2 * w2) - gs12, -h * a1 + hc * w1 * w1 - gs12];
+    const rw1 = [-2.0 * h * w2, 2.0 * h * w1];
+    const rw2 = [-2.0 * h * (w1 + w2), 0.0];
+    if (this.hasFriction) {
+      const [k1, k2] = this.frictionSlopes(qd);
+      rw1[0] += k1; rw2[1] += k2;
+    }
+    const A = [[0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0], [0, 0, 0, 0]];
+    [rq1, rq2, rw1, rw2].forEach(([s1, s2], k) => {
+      A[2][k] = -(i11 * s1 + i12 * s2);
+      A[3][k] = -(i12 * s1 + i22 * s2);
+    });
+    const B = [[0, 0], [0, 0], [i11, i12], [i12, i22]];
+    return [A, B];
+  }
+
   /** Largest eigenvalues of M^-1 (1/(kg m^2)) and of J M^-1 J^T (1/kg) over q2, as _model.mass_bounds. @returns {Vec2} */
   massBounds() {
     if (this._bounds) return this._bounds;

@@ -17,6 +17,8 @@ export const DEG = Math.PI / 180;
  * @property {(s: object) => boolean} [when] shown only while this holds for the settings
  */
 
+const ARM_SCENES = ['follow', 'wall', 'spring', 'workspace'];
+
 /** @type {Param[]} */
 export const PARAMS = [
   { name: 'followMode', label: 'mode', unit: '', choices: ['dynamic', 'kinematic'], scenes: ['follow'] },
@@ -34,11 +36,14 @@ export const PARAMS = [
   { name: 'q1hi', label: 'q1 to', unit: 'deg', lo: -360, hi: 360, step: 5, degrees: true, scenes: ['workspace'] },
   { name: 'q2lo', label: 'q2 from', unit: 'deg', lo: -360, hi: 360, step: 5, degrees: true, scenes: ['workspace'] },
   { name: 'q2hi', label: 'q2 to', unit: 'deg', lo: -360, hi: 360, step: 5, degrees: true, scenes: ['workspace'] },
-  { name: 'l1', label: 'l1 (link 1)', unit: 'm', lo: 0.1, hi: 3, step: 0.05, scenes: null },
-  { name: 'l2', label: 'l2 (link 2)', unit: 'm', lo: 0.1, hi: 3, step: 0.05, scenes: null },
-  { name: 'm1', label: 'm1 (link 1)', unit: 'kg', lo: 0.1, hi: 20, step: 0.1, scenes: null },
-  { name: 'm2', label: 'm2 (link 2)', unit: 'kg', lo: 0.1, hi: 20, step: 0.1, scenes: null },
-  { name: 'g', label: 'g (gravity)', unit: 'm/s²', lo: 0, hi: 30, step: 0.01, scenes: null },
+  { name: 'swingSystem', label: 'system (Tab)', unit: '', choices: ['acrobot', 'pendubot'], scenes: ['swingup'] },
+  { name: 'push', label: 'push (tip force for 0.1 s)', unit: 'N', lo: 0, hi: 20, step: 0.1, scenes: ['swingup'] },
+  // The swing-up scene runs the benchmark's arm as it is: its gains and region of attraction are the package's.
+  { name: 'l1', label: 'l1 (link 1)', unit: 'm', lo: 0.1, hi: 3, step: 0.05, scenes: ARM_SCENES },
+  { name: 'l2', label: 'l2 (link 2)', unit: 'm', lo: 0.1, hi: 3, step: 0.05, scenes: ARM_SCENES },
+  { name: 'm1', label: 'm1 (link 1)', unit: 'kg', lo: 0.1, hi: 20, step: 0.1, scenes: ARM_SCENES },
+  { name: 'm2', label: 'm2 (link 2)', unit: 'kg', lo: 0.1, hi: 20, step: 0.1, scenes: ARM_SCENES },
+  { name: 'g', label: 'g (gravity)', unit: 'm/s²', lo: 0, hi: 30, step: 0.01, scenes: ARM_SCENES },
 ];
 
 export const PARAM_BY_NAME = Object.fromEntries(PARAMS.map((p) => [p.name, p]));
@@ -48,7 +53,7 @@ export function defaultSettings() {
   return {
     followMode: 'dynamic', springMode: 'drag', tf: 1.0, steps: 60, force: 20.0, k: 1000.0, b: 30.0,
     restX: 1.0, restY: 0.6, q1lo: 35 * DEG, q1hi: 145 * DEG, q2lo: 35 * DEG, q2hi: 145 * DEG,
-    l1: 1.0, l2: 0.7, m1: 1.0, m2: 1.0, g: 9.81,
+    l1: 1.0, l2: 0.7, m1: 1.0, m2: 1.0, g: 9.81, swingSystem: 'acrobot', push: 0.5,
   };
 }
 

@@ -3,7 +3,9 @@
 import { Arm } from './model.js';
 import { Env, Wall } from './env.js';
 import { Simulator } from './simulate.js';
-import { ComputedTorque, Impedance, KinematicFollower, WallPush } from './controllers.js';
+import { ComputedTorque, Controller, Impedance, KinematicFollower, WallPush } from './controllers.js';
+import { EnergySwingUp } from './swingup.js';
+import { BENCHMARK } from './constants.js';
 import { JointLimits, boundaryCurves, reachableInLimits } from './workspace.js';
 
 /** @typedef {import('./model.js').Vec2} Vec2 */
@@ -332,5 +334,110 @@ export class WorkspaceScene extends Scene {
   }
 }
 
+/** Length of the swing-up scene's push (s): a pulse of horizontal force at the tip. */
+export const PUSH_TIME = 0.1;
+
+/**
+ * A controller with the motor limits applied to its torque, plus the pushes of the swing-up scene: while a push
+ * lasts, its horizontal tip force f adds J(q)^T f to the joints (on the passive joint too: the push is not a
+ * motor). The simulator runs without limits of its own, so that the push is not clipped away.
+ */
+export class Pushed extends Controller {
+  /** @param {Controller} inner @param {Vec2} limits motor torque limits (N m), 0 for a passive joint */
+  constructor(inner, limits) {
+    super(null);
+    this.inner = inner;
+    this.limits = [limits[0], limits[1]];
+    /** @type {{t0: number, t1: number, f: Vec2}[]} */
+    this.pushes = [];
+    this.motor = [0, 0];
+  }
+
+  get phase() { return this.inner.phase; }
+  set phase(v) {}  // eslint-disable-line no-unused-vars
+
+  /** Push the tip with force f (N) from t for PUSH_TIME s. */
+  push(t, f) { this.pushes.push({ t0: t, t1: t + PUSH_TIME - 1e-9, f: [f[0], f[1]] }); }
+
+  /** The push force at t (N). */
+  force(t) {
+    const f = [0, 0];
+    for (const p of this.pushes) if (t >= p.t0 && t < p.t1) { f[0] += p.f[0]; f[1] += p.f[1]; }
+    return f;
+  }
+
+  reset(arm, t, q, qd) { this.inner.reset(arm, t, q, qd); }
+
+  torque(arm, t, q, qd, fContact, dt) {
+    const tau = this.inner.torque(arm, t, q, qd, fContact, dt), lim = this.limits;
+    this.motor = [Math.min(Math.max(tau[0], -lim[0]), lim[0]), Math.min(Math.max(tau[1], -lim[1]), lim[1])];
+    const f = this.force(t);
+    if (f[0] === 0 && f[1] === 0) return [...this.motor];
+    const jtf = arm.jtForce(q, f);
+    return [this.motor[0] + jtf[0], this.motor[1] + jtf[1]];
+  }
+}
+
+/** The swing-up of the benchmark's acrobot or pendubot from hanging, an LQR balance on top; a click pushes. */
+export class SwingUpScene extends Scene {
+  static title = 'swing-up';
+
+  get hint() {
+    const other = this.settings.swingSystem === 'acrobot' ? 'pendubot' : 'acrobot';
+    return `${this.settings.swingSystem}: it swings up past the dashed line and balances; click or tap to push it `
+      + `(away from the pointer); Tab: the ${other}`;
+  }
+
+  reset() {
+    const s = this.settings;
+    this.arm = new Arm(BENCHMARK.arm);
+    this.ctrl = new EnergySwingUp({ system: s.swingSystem });
+    this.limits = BENCHMARK.systems[s.swingSystem];
+    this.sim = new Simulator(this.arm, new Pushed(this.ctrl, this.limits),
+      { q0: BENCHMARK.q0, dt: 1e-3, controlDt: BENCHMARK.dt });
+    this.error = null;
+    this.lastPush = null;
+  }
+
+  /** The goal line's height above the shoulder (m). */
+  get lineHeight() { return BENCHMARK.height * (this.arm.l1 + this.arm.l2); }
+
+  /** Is the tip above the line? */
+  get up() { return this.arm.fk(this.sim.q)[1] - this.arm.base[1] > this.lineHeight; }
+
+  onDown(p) {
+    super.onDown(p);
+    const sim = this.sim, tip = this.arm.fk(sim.q);
+    const dir = p[0] <= tip[0] ? 1 : -1;   // away from the pointer
+    const f = [dir * this.settings.push, 0];
+    sim.controller.push(sim.t, f);
+    this.lastPush = { t: sim.t, f, at: tip };
+  }
+
+  /** Tab: the other system, from hanging again. */
+  toggle() { return this.settings.swingSystem === 'acrobot' ? 'pendubot' : 'acrobot'; }
+
+  changed(names) {
+    if (names.has('swingSystem')) this.reset();
+  }
+
+  newArm() {}
+
+  snapshot() {
+    const snap = super.snapshot();
+    const sim = this.sim, ctrl = this.ctrl;
+    const [kin, pot] = this.arm.energy(sim.q, sim.qd);
+    const push = sim.controller.force(sim.t);
+    snap.swingup = {
+      system: this.settings.swingSystem, passive: this.limits[0] === 0 ? 0 : 1, line: this.lineHeight,
+      energy: kin + pot, eUp: ctrl.E_up, up: this.up, motor: sim.controller.motor,
+      push: push[0] !== 0 || push[1] !== 0 ? { f: push, at: this.arm.fk(sim.q) } : null,
+      costToGo: ctrl.costToGo(sim.q, sim.qd), rho: ctrl.rho,
+    };
+    return snap;
+  }
+}
+
 /** The scenes, in tab order (one table for the tabs, the keys and the tests). */
-export const SCENES = { follow: FollowScene, wall: WallScene, spring: SpringScene, workspace: WorkspaceScene };
+export const SCENES = { follow: FollowScene, wall: WallScene, spring: SpringScene, workspace: WorkspaceScene,
+  swingup: SwingUpScene };

@@ -14,11 +14,20 @@ export class Simulator {
    * @param {import('./model.js').Arm} arm
    * @param {import('./controllers.js').Controller|null} controller null: zero torque
    * @param {{q0?: Vec2, qd0?: Vec2, dt?: number, env?: import('./env.js').Env|null, torqueLimits?: number|Vec2|null,
-   *          substeps?: number|null, t0?: number}} [opts]
+   *          substeps?: number|null, t0?: number, controlDt?: number|null}} [opts] controlDt: the controller's period
+   *          (s), a whole multiple of dt (default dt); the torque is held in between, as twolink.Simulator's control_dt
    */
   constructor(arm, controller, { q0 = [0, 0], qd0 = [0, 0], dt = 1e-3, env = null, torqueLimits = null,
-    substeps = null, t0 = 0.0 } = {}) {
+    substeps = null, t0 = 0.0, controlDt = null } = {}) {
     if (!(dt > 0)) throw new RangeError(`dt must be > 0 s, got ${dt}`);
+    this.controlSteps = 1;
+    if (controlDt !== null) {
+      const m = Math.round(controlDt / dt);
+      if (!(m >= 1) || Math.abs(m * dt - controlDt) > 1e-9 * controlDt) {
+        throw new RangeError(`controlDt must be a whole multiple of dt = ${dt} s, got ${controlDt} s`);
+      }
+      this.controlSteps = m;
+    }
     this.arm = arm;
     this.controller = controller;
     this.dt = dt;
@@ -31,11 +40,19 @@ export class Simulator {
   set torqueLimits(v) {
     if (v === null || v === undefined) { this._limits = null; return; }
     const lim = typeof v === 'number' ? [v, v] : [v[0], v[1]];
-    if (!lim.every((x) => Number.isFinite(x) && x > 0)) throw new RangeError(`torqueLimits must be > 0 N m, got ${v}`);
+    if (!lim.every((x) => Number.isFinite(x) && x >= 0)) {
+      throw new RangeError(`torqueLimits must be one or two finite numbers >= 0 (N m; 0 makes a joint passive), got ${v}`);
+    }
+    if (lim[0] === 0 && lim[1] === 0) {
+      throw new RangeError(`torqueLimits: at least one joint must be actuated (a limit > 0 N m), got ${v}`);
+    }
     this._limits = lim;
   }
 
   get torqueLimits() { return this._limits; }
+
+  /** The controller's period (s). */
+  get controlDt() { return this.controlSteps * this.dt; }
 
   /** Simulated time (s). */
   get t() { return this.t0 + this.k * this.dt; }
@@ -61,7 +78,7 @@ export class Simulator {
 
   /** Ask the controller for a torque at the current state, clip and latch it. */
   command() {
-    let tau = this.controller ? this.controller.torque(this.arm, this.t, this.q, this.qd, this.fContact, this.dt) : [0, 0];
+    let tau = this.controller ? this.controller.torque(this.arm, this.t, this.q, this.qd, this.fContact, this.controlDt) : [0, 0];
     const lim = this._limits;
     if (lim) {
       this.saturated = [Math.abs(tau[0]) > lim[0], Math.abs(tau[1]) > lim[1]];
@@ -82,8 +99,10 @@ export class Simulator {
         this.tau = [0, 0];
         [q, qd] = ctrl.advance(this.arm, this.t, q, qd, this.dt);
       } else {
-        this.substeps = this.fixedSubsteps ?? contactSubsteps(this.arm, this.env, this.dt);
-        this.command();
+        if (this.k % this.controlSteps === 0) {
+          this.substeps = this.fixedSubsteps ?? contactSubsteps(this.arm, this.env, this.dt);
+          this.command();
+        }
         const h = this.dt / this.substeps;
         for (let s = 0; s < this.substeps; s++) [q, qd] = rk4(this.arm, this.env, q, qd, this.tau, h);
       }
@@ -113,13 +132,13 @@ export class Simulator {
  * @param {import('./model.js').Arm} arm
  * @param {import('./controllers.js').Controller|null} controller
  * @param {{q0?: Vec2, qd0?: Vec2, duration?: number, dt?: number, torqueLimits?: number|Vec2|null,
- *          env?: import('./env.js').Env|null, substeps?: number|null}} [opts]
+ *          env?: import('./env.js').Env|null, substeps?: number|null, controlDt?: number|null}} [opts]
  * @returns {SimResult}
  */
 export function simulate(arm, controller, { q0 = [0, 0], qd0 = [0, 0], duration = 1.0, dt = 1e-3, torqueLimits = null,
-  env = null, substeps = null } = {}) {
+  env = null, substeps = null, controlDt = null } = {}) {
   if (!(duration > 0)) throw new RangeError(`duration must be > 0 s, got ${duration}`);
-  const sim = new Simulator(arm, controller, { q0, qd0, dt, env, torqueLimits, substeps });
+  const sim = new Simulator(arm, controller, { q0, qd0, dt, env, torqueLimits, substeps, controlDt });
   const n = Math.round(duration / dt);
   const t = new Float64Array(n + 1);
   const q = [], qd = [], tau = [], fContact = [], phase = [];
@@ -132,7 +151,7 @@ export function simulate(arm, controller, { q0 = [0, 0], qd0 = [0, 0], duration 
   }
   t[n] = n * dt;
   q.push(sim.q); qd.push(sim.qd); fContact.push(sim.fContact);
-  if (!(controller && controller.kinematic)) sim.command();
+  if (!(controller && controller.kinematic) && n % sim.controlSteps === 0) sim.command();
   tau.push(sim.tau);
   phase.push(controller ? controller.phase : 'passive');
   return { t, q, qd, tau, fContact, phase };

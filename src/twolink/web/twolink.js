@@ -7,3 +7,7 @@ export { Controller, ComputedTorque, PDGravity, Impedance, WallPush, KinematicFo
 export { Simulator, simulate } from './simulate.js';
 export { FixedClock } from './clock.js';
 export { JointLimits, boundaryCurves, reachableInLimits } from './workspace.js';
+export { LQR } from './lqr.js';
+export { EnergySwingUp, SWINGUP_SYSTEMS, Q_UP } from './swingup.js';
+export { care } from './riccati.js';
+export { SWINGUP, BENCHMARK } from './constants.js';
