@@ -27,13 +27,22 @@ def _golden_module():
     return mod
 
 
+def _numeric(x):
+    """A non-ragged nested list of numbers only."""
+    try:
+        a = np.asarray(x)
+    except ValueError:       # ragged (e.g. the linearisation's A and B side by side)
+        return False
+    return a.dtype.kind in "if"
+
+
 def _compare(path, fresh, committed):
     """Every number equal to 1e-13 relative (float formatting may differ), every other value equal."""
     if isinstance(fresh, dict):
         assert isinstance(committed, dict) and fresh.keys() == committed.keys(), f"{path}: keys differ"
         for k in fresh:
             _compare(f"{path}.{k}", fresh[k], committed[k])
-    elif isinstance(fresh, list) and fresh and all(isinstance(x, (int, float)) for x in np.ravel(fresh)):
+    elif isinstance(fresh, list) and fresh and _numeric(fresh):
         a, b = np.asarray(fresh, dtype=float), np.asarray(committed, dtype=float)
         assert a.shape == b.shape, f"{path}: shape {a.shape} != {b.shape}"
         np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13, err_msg=path)
@@ -54,7 +63,23 @@ def test_committed_golden_vectors_are_current():
         raise AssertionError(f"src/twolink/web/golden.json is stale: run `python src/twolink/web/golden.py` and "
                              f"commit it ({exc})") from None
     assert len(committed["runs"]) >= 8 and len(committed["model"]) >= 20
+    assert {r["controller"] for r in committed["runs"]} >= {"EnergySwingUp", "LQR", "WallPush", "Impedance"}
+    assert {s["scene"] for s in committed["scenes"]} == {"follow", "wall", "spring", "swingup"}
     assert (WEB / "golden.json").stat().st_size < 1_000_000
+
+
+def test_committed_constants_js_is_current():
+    """constants.js (the swing-up's defaults and the benchmark's numbers, for the port) is what golden.py writes."""
+    mod = _golden_module()
+    fresh = mod.constants_js()
+    assert (WEB / "constants.js").read_text() == fresh, \
+        "src/twolink/web/constants.js is stale: run `python src/twolink/web/golden.py` and commit it"
+    from twolink import realaigym
+    from twolink.control import EnergySwingUp
+
+    c = mod.constants()
+    assert c["BENCHMARK"]["arm"]["m1"] == realaigym.arm().m1 and c["BENCHMARK"]["systems"]["acrobot"] == [0.0, 6.0]
+    assert c["SWINGUP"]["defaults"]["acrobot"]["kp"] == EnergySwingUp("acrobot").kp
 
 
 @pytest.mark.skipif(shutil.which("node") is None, reason="node is not on PATH: the JavaScript port's tests need it")

@@ -166,9 +166,13 @@ def _benchmark():
 
 def swingup_runs() -> tuple:
     """The swing-up runs: each system on the benchmark's arm from the benchmark's start, passive joint limit 0."""
+    from twolink import realaigym
+
     prm, systems, q0 = _benchmark()
-    return tuple((f"swingup_{name}", "EnergySwingUp", {"system": name}, q0, [0.0, 0.0], None, lim, prm)
-                 for name, lim in systems.items())
+    # at the benchmark's control period (the page's), and with the controller at every 1 ms step
+    return tuple((f"swingup_{name}{'' if cdt else '_control_1ms'}", "EnergySwingUp", {"system": name}, q0,
+                  [0.0, 0.0], None, lim, prm, cdt)
+                 for cdt in (float(realaigym.DT), None) for name, lim in systems.items())
 
 
 def _controller(kind, opts):
@@ -201,15 +205,17 @@ def runs() -> list[dict]:
     out = []
     for name, kind, opts, q0, qd0, walls, limits, *rest in RUNS + swingup_runs():
         arm_prm = rest[0] if rest else RUN_ARM
+        control_dt = rest[1] if len(rest) > 1 else None
         env = Env(walls=[tuple(map(tuple, w)) for w in walls]) if walls else None
         ctrl = _controller(kind, opts)
         res = simulate(Arm(**arm_prm), ctrl, q0=q0, qd0=qd0, duration=DURATION, dt=DT, env=env,
-                       torque_limits=limits, fast=False)
+                       torque_limits=limits, control_dt=control_dt, fast=False)
         # the phase changes (step index, new phase): the swing-up's hand-over to the balance is one
         events = None
         if kind == "EnergySwingUp":
             events = [[int(round(float(t) / DT)), str(ph)] for t, ph in res.events]
-        out.append(_run_record(name, kind, opts, q0, qd0, walls, limits, arm_prm, res, events))
+        out.append({**_run_record(name, kind, opts, q0, qd0, walls, limits, arm_prm, res, events),
+                    "control_dt": control_dt})
     return out
 
 
@@ -263,15 +269,144 @@ def constants() -> dict:
 
 def constants_js() -> str:
     """constants.js: an ES module of the numbers from constants()."""
-    lines = ["// Written by golden.py from the Python package (twolink.control.swingup, twolink.realaigym); do not edit.",
-             "// Run `python src/twolink/web/golden.py` after changing those; tests/test_web_golden.py checks it is current."]
+    lines = ["// Written by golden.py from the Python package (twolink.control.swingup, twolink.realaigym); "
+             "do not edit.",
+             "// Run `python src/twolink/web/golden.py` after changing those; tests/test_web_golden.py checks "
+             "it is current."]
     for name, value in constants().items():
         lines.append(f"export const {name} = {json.dumps(value)};")
     return "\n".join(lines) + "\n"
 
 
+# ------------------------------------------------------------------ the page's scenes, scripted
+# Each script is the page's default settings (params.js) and pointer events at physics steps of 1 ms; the
+# Python side drives its own controllers the way the scene's handlers drive the port's (scenes.js):
+#   follow  (dynamic): a move retargets ComputedTorque(tf) from the measured state
+#   wall    : a hold (ComputedTorque to the start, tf 0.2 s), three clicks (the wall's ends, the point), then
+#             WallPush(force F, tf) against that wall
+#   spring  (drag): press -> Impedance.drag(p), moves -> drag(p), release -> release()
+#   swingup : EnergySwingUp on the benchmark arm, motor limits applied by the scene, the controller ticking at the
+#             benchmark's period; a click pushes the tip horizontally, away from the pointer, for PUSH_TIME s
+SCENE_ARM = {"l1": 1.0, "l2": 0.7, "m1": 1.0, "m2": 1.0, "g": 9.81}
+Q_START = [30 * math.pi / 180, 60 * math.pi / 180]
+PUSH_TIME = 0.1
+SCENE_SETTINGS = {"tf": 1.0, "force": 20.0, "k": 1000.0, "b": 30.0, "rest": [1.0, 0.6], "spring_hold": 0.3,
+                  "push": 0.5}
+
+
+def _scene_scripts():
+    tip0 = [float(x) for x in _arm(SCENE_ARM).fk(Q_START)]
+    drag = [[100, "down", tip0]] + [[100 + 30 * i, "move", [tip0[0] - 0.05 * i, tip0[1] + 0.02 * i]]
+                                    for i in range(1, 11)] + [[800, "up", [tip0[0] - 0.5, tip0[1] + 0.2]]]
+    return (
+        {"scene": "follow", "settings": {}, "steps": 3000,
+         "events": [[0, "move", [0.3, 1.25]], [500, "move", [-0.5, 1.0]], [1500, "move", [2.2, 1.2]]]},
+        {"scene": "wall", "settings": {}, "steps": 5000,
+         "events": [[200, "down", [1.25, -0.6]], [400, "down", [1.25, 1.0]], [600, "down", [1.25, 0.3]]]},
+        {"scene": "spring", "settings": {}, "steps": 3000, "events": drag},
+        {"scene": "swingup", "settings": {"swingSystem": "acrobot"}, "steps": 8000,
+         "events": [[4000, "down", [-0.3, 0.5]]]},
+        {"scene": "swingup", "settings": {"swingSystem": "pendubot"}, "steps": 8000,
+         "events": [[4000, "down", [0.3, 0.5]]]},
+    )
+
+
+def _arm(prm):
+    from twolink import Arm
+
+    return Arm(**prm)
+
+
+def _pushed(inner, limits, pushes):
+    """The swing-up scene's controller: the motor limits on ``inner``'s torque, plus J^T f of the pushes."""
+    from twolink.control.base import Controller
+
+    class Pushed(Controller):
+        def reset(self, arm, t, q, qd):
+            inner.reset(arm, t, q, qd)
+
+        @property
+        def phase(self):
+            return inner.phase
+
+        def torque(self, arm, t, q, qd, f_contact, dt):
+            tau = np.clip(inner.torque(arm, t, q, qd, f_contact, dt), -np.asarray(limits), np.asarray(limits))
+            f = np.zeros(2)
+            for t0, t1, fp in pushes:
+                if t0 <= t < t1:
+                    f = f + fp
+            if f[0] == 0.0 and f[1] == 0.0:
+                return tau
+            return tau + arm.jacobian(q).T @ f
+
+    return Pushed()
+
+
+def _play(script):
+    """Run one scene script on the Python side; returns the record (every EVERY-th step and the outcome)."""
+    from twolink import Env, control
+    from twolink.sim import Simulator
+
+    st, scene = SCENE_SETTINGS, script["scene"]
+    events = {}
+    for k, kind, p in script["events"]:
+        events.setdefault(k, []).append((kind, p))
+    if scene == "swingup":
+        prm, systems, q0 = _benchmark()
+        system = script["settings"]["swingSystem"]
+        arm = _arm(prm)
+        pushes = []
+        ctrl = control.EnergySwingUp(system)
+        from twolink import realaigym
+
+        sim = Simulator(arm, _pushed(ctrl, systems[system], pushes), q0=q0, dt=DT, control_dt=realaigym.DT,
+                        fast=False)
+    else:
+        arm = _arm(SCENE_ARM)
+        ctrl = {"follow": lambda: control.ComputedTorque(tf=st["tf"]),
+                "wall": lambda: control.ComputedTorque(q_goal=Q_START, tf=0.2),
+                "spring": lambda: control.Impedance(k=st["k"], b=st["b"], rest=st["rest"], tf=st["tf"],
+                                                    hold=st["spring_hold"])}[scene]()
+        sim = Simulator(arm, ctrl, q0=Q_START, dt=DT, fast=False)
+    clicks = []
+    rows = []
+    for k in range(script["steps"] + 1):
+        for kind, p in events.get(k, ()):
+            if scene == "follow":
+                ctrl.set_target(arm, p, sim.t, sim.q, sim.qd, tf=st["tf"])
+            elif scene == "wall":
+                clicks.append(p)
+                if len(clicks) == 3:
+                    wall = (tuple(clicks[0]), tuple(clicks[1]))
+                    sim.env = Env(walls=[wall])
+                    ctrl = control.WallPush(wall=wall, point=clicks[2], force=st["force"], tf=st["tf"])
+                    sim.controller = ctrl
+                    ctrl.reset(arm, sim.t, sim.q, sim.qd)
+            elif scene == "spring":
+                if kind == "down" or (kind == "move" and ctrl.phase == "drag"):
+                    ctrl.drag(p)
+                elif kind == "up" and ctrl.phase == "drag":
+                    ctrl.release()
+            elif scene == "swingup":
+                tip = arm.fk(sim.q)
+                sign = 1.0 if p[0] <= tip[0] else -1.0
+                pushes.append((sim.t, sim.t + PUSH_TIME - 1e-9, np.array([sign * st["push"], 0.0])))
+        if k % EVERY == 0:
+            rows.append((sim.t, sim.q.copy(), sim.qd.copy(), sim.tau.copy(), sim.f_contact.copy(),
+                         sim.controller.phase))
+        if k < script["steps"]:
+            sim.step()
+    tip = arm.fk(sim.q)
+    t, q, qd, tau, fc, phase = zip(*rows)
+    return {**script, "dt": DT, "every": EVERY, "q0": Q_START if scene != "swingup" else _benchmark()[2],
+            "push_time": PUSH_TIME, "scene_settings": SCENE_SETTINGS,
+            "t": _floats(t), "q": _floats(q), "qd": _floats(qd), "tau": _floats(tau), "f_contact": _floats(fc),
+            "phase": list(phase), "tip": _floats(tip)}
+
+
 def scene_runs() -> list[dict]:
-    return []
+    """Every scene script's run on the Python side."""
+    return [_play(s) for s in _scene_scripts()]
 
 
 def build() -> dict:

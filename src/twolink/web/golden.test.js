@@ -35,17 +35,43 @@ test('model functions agree with the Python package to 1e-12 relative', () => {
       ['forwardDynamics f_ext', arm.forwardDynamics(c.q, c.qd, c.tau, c.f_ext), c.forward_dynamics_f],
       ['inverseDynamics f_ext', arm.inverseDynamics(c.q, c.qd, c.qdd_in, c.f_ext), c.inverse_dynamics_f],
       ['energy', arm.energy(c.q, c.qd), c.energy],
+      ['friction', arm.friction(c.qd), c.friction],
+      ['linearize', arm.linearize(c.q, c.qd, c.tau), c.linearize],
+      ['linearize (holding torque)', arm.linearize(c.q), c.linearize_hold],
       ['ik down', arm.ik(c.target, 'down'), c.ik_down],
       ['ik up', arm.ik(c.target, 'up'), c.ik_up],
       ['ikNear', arm.ikNear(c.target, c.q), c.ik_near],
     ];
     // Relative to the size of each quantity (a component that cancels to ~0 is compared to its siblings).
     for (const [name, js, py] of checks) {
-      const scale = Math.max(1e-300, ...py.flat().map(Math.abs));
+      const scale = Math.max(1e-300, ...[py].flat(Infinity).map(Math.abs));
       worst = Math.max(worst, close(name, js, py, 1e-12, scale));
     }
   }
-  console.log(`model: worst relative error ${worst.toExponential(2)} over ${golden.model.length} arms`);
+  const withFriction = golden.model.filter((c) => c.arm.b1 || c.arm.cf1).length;
+  assert.ok(withFriction >= 6, `${withFriction} arms with friction`);
+  console.log(`model: worst relative error ${worst.toExponential(2)} over ${golden.model.length} arms `
+    + `(${withFriction} with joint friction)`);
+});
+
+test('LQR designs: the Riccati solution and gain solved in JS agree with scipy to 1e-9 relative', () => {
+  for (const c of golden.lqr) {
+    const arm = new T.Arm(c.arm);
+    let K, P;
+    if (c.kind === 'LQR') {
+      const ctrl = new T.LQR({ q_goal: c.q_goal, Q: c.Q, R: c.R });
+      K = ctrl.design(arm); P = ctrl.P;
+      close('tau_hold', ctrl.tau_hold, c.tau_hold, 1e-12);
+    } else {
+      const ctrl = new T.EnergySwingUp({ system: c.system });
+      ({ K, S: P } = ctrl.design(arm));
+      assert.equal(ctrl.rho, c.rho);
+      close('E_up', ctrl.E_up, c.E_up, 1e-14);
+    }
+    const sK = Math.max(...[c.K].flat(2).map(Math.abs)), sP = Math.max(...(c.P ?? c.S).flat().map(Math.abs));
+    const eK = close(`${c.kind} K`, K, c.K, 1e-9, sK), eP = close(`${c.kind} P`, P, c.P ?? c.S, 1e-9, sP);
+    console.log(`${c.kind} ${c.system ?? JSON.stringify(c.q_goal)}: K ${eK.toExponential(1)}, P ${eP.toExponential(1)}`);
+  }
 });
 
 function controller(kind, opts) {
@@ -61,6 +87,7 @@ for (const run of golden.runs) {
     const env = run.walls ? new T.Env({ walls: run.walls }) : null;
     const res = T.simulate(arm, controller(run.controller, run.options), {
       q0: run.q0, qd0: run.qd0, duration: run.duration, dt: run.dt, env, torqueLimits: run.torque_limits,
+      controlDt: run.control_dt,
     });
     const pick = (xs) => run.t.map((_, i) => xs[i * run.every]);
     close('t', Array.from(pick(res.t)), run.t, 1e-12);
@@ -68,6 +95,15 @@ for (const run of golden.runs) {
     const eqd = close('qd', pick(res.qd), run.qd, 1e-9);
     const etau = close('tau', pick(res.tau), run.tau, 1e-9);
     close('fContact', pick(res.fContact), run.f_contact, 1e-9);
+    if (run.phases) {   // the hand-over steps, as (step, phase) where the phase changes
+      const changes = [];
+      res.phase.forEach((ph, k) => { if (ph !== (k ? res.phase[k - 1] : 'swing')) changes.push([k + 1, ph]); });
+      assert.deepEqual(changes, run.phases);
+    }
+    if (run.torque_limits && run.torque_limits.includes(0)) {   // the passive joint gets exactly no torque
+      const j = run.torque_limits.indexOf(0);
+      assert.ok(res.tau.every((tau) => tau[j] === 0), `${run.name}: torque on the passive joint ${j + 1}`);
+    }
     console.log(`${run.name}: q ${eq.toExponential(1)}, qd ${eqd.toExponential(1)}, tau ${etau.toExponential(1)}`);
   });
 }

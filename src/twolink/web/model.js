@@ -311,8 +311,11 @@ export class Arm {
     const r = Math.hypot(dx, dy);
     if (r <= hi && r >= lo) return [p[0], p[1]];
     if (r === 0) return [this.base[0] + lo, this.base[1]];
-    const s = (r > hi ? hi : lo) / r;
-    return [this.base[0] + dx * s, this.base[1] + dy * s];
+    // R times the unit direction, formed as twolink.workspace's _unit forms it (so that a point projected onto
+    // the outer circle rounds the same way, and its IK gives q2 = 0 there as in Python, not sqrt(eps)).
+    const m = Math.max(Math.abs(dx), Math.abs(dy)), a = dx / m, b = dy / m, h = Math.hypot(a, b);
+    const R = r > hi ? hi : lo;
+    return [this.base[0] + R * (a / h), this.base[1] + R * (b / h)];
   }
 }
 
