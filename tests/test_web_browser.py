@@ -99,7 +99,7 @@ def _shot(browser, name):
         browser.save_screenshot(str(Path(SHOTS) / f"web-{name}.png"))
 
 
-@pytest.mark.parametrize("scene", ["follow", "wall", "spring", "workspace"])
+@pytest.mark.parametrize("scene", ["follow", "wall", "spring", "workspace", "swingup"])
 def test_each_scene_loads_with_no_console_error_and_no_outside_request(browser, server, scene):
     _open(browser, server, scene)
     time.sleep(0.3)
@@ -201,6 +201,85 @@ def test_workspace_scene_reaches_inside_the_ranges_only(browser, server):
     _shot(browser, "workspace")
 
 
+# An in-page watch of the swing-up, checked after every 1 ms physics step (not only at frames): the first time the tip
+# is above the line, the last time it was below it after that, the largest distance from a reference point.
+_WATCH = """
+    const sc = twolinkLab.scene, w = {first: null, lastBelow: null, away: 0, ref: null, phases: []};
+    const step = sc.step.bind(sc);
+    sc.step = (n) => {
+      for (let i = 0; i < n; i++) {
+        step(1);
+        const t = sc.sim.t, tip = sc.arm.fk(sc.sim.q), ph = sc.sim.controller.phase;
+        if (sc.up && w.first === null) w.first = t;
+        if (!sc.up && w.first !== null) w.lastBelow = t;
+        if (w.ref) w.away = Math.max(w.away, Math.hypot(tip[0] - w.ref[0], tip[1] - w.ref[1]));
+        if (w.phases.at(-1)?.[1] !== ph) w.phases.push([t, ph]);
+      }
+    };
+    window.swingWatch = w;
+"""
+
+
+def _swing_state(browser):
+    return browser.execute_script("""
+        const sc = twolinkLab.scene, w = window.swingWatch;
+        return {t: sc.sim.t, up: sc.up, phase: sc.sim.controller.phase, tip: sc.arm.fk(sc.sim.q), q: sc.sim.q,
+                system: twolinkLab.settings.swingSystem, passive: sc.limits.indexOf(0), tau: sc.sim.tau,
+                first: w ? w.first : null, lastBelow: w ? w.lastBelow : null, away: w ? w.away : null,
+                phases: w ? w.phases : null, error: sc.error};""")
+
+
+@pytest.mark.parametrize("system", ["acrobot", "pendubot"])
+def test_swingup_gets_above_the_line_within_10_s_and_stays_there(browser, server, system):
+    _open(browser, server, "swingup")
+    if system == "pendubot":      # the Tab key switches the system and starts it hanging again
+        browser.find_element("tag name", "body").send_keys("\ue004")
+        assert browser.execute_script("return twolinkLab.settings.swingSystem") == "pendubot"
+        assert browser.execute_script("return document.getElementById('param-swingSystem').value") == "pendubot"
+    browser.execute_script(_WATCH)
+    s = _swing_state(browser)
+    assert s["system"] == system and s["t"] < 0.5 and not s["up"]
+    assert s["passive"] == (0 if system == "acrobot" else 1)
+    if system == "acrobot":
+        _wait_sim(browser, 1.3 - s["t"])     # mid-swing, for the docs' picture
+        _shot(browser, "swingup")
+    _wait_sim(browser, 12.0 - _swing_state(browser)["t"])
+    s = _swing_state(browser)
+    assert s["first"] is not None and s["first"] < 10.0, s
+    assert s["lastBelow"] is None, f"{system}: up at {s['first']:.3f} s, below the line again at {s['lastBelow']} s"
+    assert s["phase"] == "balance" and s["up"] and not s["error"], s
+    torques = browser.execute_script("return twolinkLab.scene.sim.tau")
+    assert torques[s["passive"]] == 0.0
+    assert not _errors(browser)
+    print(f"\nswing-up {system}: above 0.9 (l1 + l2) from {s['first']:.3f} s on; phases {s['phases']}")
+
+
+def test_swingup_push_knocks_the_arm_and_the_balance_catches_it(browser, server):
+    _open(browser, server, "swingup")
+    _wait_sim(browser, 3.0)
+    s = _swing_state(browser)
+    assert s["phase"] == "balance" and s["up"], s
+    browser.execute_script(_WATCH + "window.swingWatch.ref = twolinkLab.scene.arm.fk(twolinkLab.scene.sim.q);")
+    top = s["tip"]
+    _pointer(browser, "pointerdown", (top[0] - 0.2, top[1]))       # left of the tip: pushed to the right
+    _pointer(browser, "pointerup", (top[0] - 0.2, top[1]))
+    _wait_sim(browser, 0.05)
+    mid = _swing_state(browser)
+    assert mid["tip"][0] > top[0], (mid["tip"], top)               # away from the pointer
+    _wait_sim(browser, 3.0)
+    s = _swing_state(browser)
+    assert s["away"] > 0.01, f"the push (0.5 N for 0.1 s) moved the tip only {s['away'] * 1e3:.1f} mm"
+    assert s["phase"] == "balance" and all(ph == "balance" for _, ph in s["phases"]), s["phases"]
+    assert math.dist(s["tip"], top) < 1e-3, (s["tip"], top)
+    # A hard push knocks it out of the balance's region: the controller falls back to swinging.
+    browser.execute_script("twolinkLab.set('push', 3);")
+    tip = _swing_state(browser)["tip"]
+    _pointer(browser, "pointerdown", (tip[0] + 0.2, tip[1]))
+    _wait_sim(browser, 1.0)
+    assert "swing" in [ph for _, ph in _swing_state(browser)["phases"]]
+    assert not _errors(browser)
+
+
 def test_simulated_time_keeps_pace_with_real_time(browser, server):
     _open(browser, server, "follow")
     ratio = browser.execute_async_script("""
@@ -217,14 +296,16 @@ def test_simulated_time_keeps_pace_with_real_time(browser, server):
     assert abs(ratio - 1.0) <= 0.02, ratio
 
 
-def test_one_frame_of_physics_and_drawing_at_1280x800(browser, server, capsys):
-    _open(browser, server, "follow")
+@pytest.mark.parametrize("scene", ["follow", "swingup"])
+def test_one_frame_of_physics_and_drawing_at_1280x800(browser, server, capsys, scene):
+    _open(browser, server, scene)
     size = browser.execute_script("return [window.innerWidth, window.innerHeight]")
     assert size == [1280, 800]
-    _pointer(browser, "pointermove", (0.3, 1.25))
+    if scene == "follow":
+        _pointer(browser, "pointermove", (0.3, 1.25))
     timing = browser.execute_script("return twolinkLab.benchFrame(600)")
     with capsys.disabled():
-        print(f"\nweb lab frame (1/60 s of 1 ms RK4 + drawing, page {size[0]}x{size[1]}, canvas "
+        print(f"\nweb lab frame, {scene} (1/60 s of 1 ms RK4 + drawing, page {size[0]}x{size[1]}, canvas "
               f"{timing['width']:.0f}x{timing['height']:.0f}): mean {timing['mean']:.3f} ms, "
               f"median {timing['median']:.2f} ms, p95 {timing['p95']:.2f} ms")
     assert timing["mean"] > 0
