@@ -28,10 +28,11 @@ arm and protocol numbers, and the Python estimates of the swing-up's region of a
 that a retuned default reaches the page by running this script again.
 
 Chaos: a swing-up is sensitive to its start. The port's runs match the Python ones to 1e-9 over the
-full 10 s here because every swing reaches the balance (where the LQR contracts the difference)
-within a few seconds, before the rounding differences of the two sides (a few ulp per step) grow past
-1e-9; the test reports the error per run. A retuned gain that swings longer could need a shorter
-horizon for the comparison (SWINGUP_HORIZON).
+full 10 s here (3e-11 at worst) because the swings reach the balance, where the LQR contracts the
+difference, within 1.5 s, before the rounding differences of the two sides (a few ulp per step) grow
+past 1e-9; the pendubot at 1 ms control, which is never caught, still drifts apart only to 3e-11 in
+10 s. The tests report the error per run. A retuned gain that swings longer could need a shorter
+horizon for the 1e-9 comparison: ``SWINGUP_HORIZON`` (s) sets it, stored per run as ``horizon``.
 """
 
 from __future__ import annotations
@@ -151,6 +152,7 @@ RUNS = (
 )
 DURATION = 10.0
 DT = 1e-3
+SWINGUP_HORIZON = DURATION   # the swing-up runs are compared to 1e-9 up to this time (s); see the module docstring
 
 
 def _benchmark():
@@ -215,7 +217,7 @@ def runs() -> list[dict]:
         if kind == "EnergySwingUp":
             events = [[int(round(float(t) / DT)), str(ph)] for t, ph in res.events]
         out.append({**_run_record(name, kind, opts, q0, qd0, walls, limits, arm_prm, res, events),
-                    "control_dt": control_dt})
+                    "control_dt": control_dt, "horizon": SWINGUP_HORIZON if kind == "EnergySwingUp" else DURATION})
     return out
 
 

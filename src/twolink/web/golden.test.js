@@ -89,12 +89,15 @@ for (const run of golden.runs) {
       q0: run.q0, qd0: run.qd0, duration: run.duration, dt: run.dt, env, torqueLimits: run.torque_limits,
       controlDt: run.control_dt,
     });
-    const pick = (xs) => run.t.map((_, i) => xs[i * run.every]);
-    close('t', Array.from(pick(res.t)), run.t, 1e-12);
-    const eq = close('q', pick(res.q), run.q, 1e-9);
-    const eqd = close('qd', pick(res.qd), run.qd, 1e-9);
-    const etau = close('tau', pick(res.tau), run.tau, 1e-9);
-    close('fContact', pick(res.fContact), run.f_contact, 1e-9);
+    // (a chaotic run may be compared over a shorter horizon than its duration: golden.py's SWINGUP_HORIZON)
+    const n = run.t.filter((t) => t <= run.horizon + 1e-9).length;
+    const pick = (xs) => run.t.slice(0, n).map((_, i) => xs[i * run.every]);
+    const upTo = (xs) => xs.slice(0, n);
+    close('t', Array.from(pick(res.t)), upTo(run.t), 1e-12);
+    const eq = close('q', pick(res.q), upTo(run.q), 1e-9);
+    const eqd = close('qd', pick(res.qd), upTo(run.qd), 1e-9);
+    const etau = close('tau', pick(res.tau), upTo(run.tau), 1e-9);
+    close('fContact', pick(res.fContact), upTo(run.f_contact), 1e-9);
     if (run.phases) {   // the hand-over steps, as (step, phase) where the phase changes
       const changes = [];
       res.phase.forEach((ph, k) => { if (ph !== (k ? res.phase[k - 1] : 'swing')) changes.push([k + 1, ph]); });
