@@ -170,7 +170,7 @@ function drawHud(s) {
     lines[1] = `q1 ${deg(wrapAngle(s.q[0]))}°   q2 ${deg(wrapAngle(s.q[1]))}°   (wrapped)`;
     lines[3] = `${sw.system}: joint ${sw.passive + 1} passive   tip ${sw.up ? 'above' : 'below'} the line`;
     lines[4] = `E ${num(sw.energy, 3)} J   E_up ${num(sw.eUp, 3)} J   (E - E_up ${(sw.energy - sw.eUp).toFixed(3)})`;
-    lines.push(`motor τ${2 - sw.passive} ${num(sw.motor[1 - sw.passive])} N m${sw.push ? '   push!' : ''}`);
+    lines.push(`motor τ${2 - sw.passive} ${num(sw.motor[1 - sw.passive])} N m${sw.push && sw.push.active ? '   (pushed)' : ''}`);
   }
   if (s.wall) lines.push(`F on wall ${num(Math.hypot(f[0], f[1]))} N`);
   if (s.wall && s.wall.measured !== undefined) lines.push(`F normal ${num(s.wall.measured)} N (set ${s.wall.force} N)`);

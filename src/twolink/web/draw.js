@@ -90,8 +90,13 @@ function swingupArm(ctx, view, arm, s, pts) {
   ctx.fillText('passive', jx + 14, jy + 18);
   const active = 1 - sw.passive;
   torqueArc(ctx, view, pts[active], sw.motor[active], 1.5 / 6);
-  if (sw.push) arrow(ctx, view, [sw.push.at[0] - 0.15 * Math.sign(sw.push.f[0]), sw.push.at[1]], sw.push.f,
-    100 / Math.max(Math.abs(sw.push.f[0]), 1e-9) * 0.9, COLORS.push, 'push');
+  if (sw.push) {
+    const f = sw.push.f, n = Math.max(Math.hypot(f[0], f[1]), 1e-9), px = 90 / view.scale;
+    ctx.globalAlpha = sw.push.active ? 1 : 0.45;
+    arrow(ctx, view, [sw.push.at[0] - (f[0] / n) * (px + 8 / view.scale), sw.push.at[1] - (f[1] / n) * px], f, 90 / n,
+      COLORS.push, `push ${n.toFixed(1)} N`);
+    ctx.globalAlpha = 1;
+  }
   // Energy against the upright energy: a bar at the right, the upright energy a line across it.
   const x = view.width - 150, top = 220, h = 220, full = 1.5 * sw.eUp;
   const frac = Math.min(Math.max(sw.energy / full, 0), 1);

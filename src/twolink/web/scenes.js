@@ -336,6 +336,7 @@ export class WorkspaceScene extends Scene {
 
 /** Length of the swing-up scene's push (s): a pulse of horizontal force at the tip. */
 export const PUSH_TIME = 0.1;
+const PUSH_SHOWN = 0.6;
 
 /**
  * A controller with the motor limits applied to its torque, plus the pushes of the swing-up scene: while a push
@@ -427,11 +428,12 @@ export class SwingUpScene extends Scene {
     const snap = super.snapshot();
     const sim = this.sim, ctrl = this.ctrl;
     const [kin, pot] = this.arm.energy(sim.q, sim.qd);
-    const push = sim.controller.force(sim.t);
+    // The push is drawn for PUSH_SHOWN s (it lasts PUSH_TIME, too short to see), at the tip as it moves.
+    const last = this.lastPush, shown = last && sim.t - last.t < PUSH_SHOWN;
     snap.swingup = {
       system: this.settings.swingSystem, passive: this.limits[0] === 0 ? 0 : 1, line: this.lineHeight,
       energy: kin + pot, eUp: ctrl.E_up, up: this.up, motor: sim.controller.motor,
-      push: push[0] !== 0 || push[1] !== 0 ? { f: push, at: this.arm.fk(sim.q) } : null,
+      push: shown ? { f: last.f, at: this.arm.fk(sim.q), active: sim.t - last.t < PUSH_TIME } : null,
       costToGo: ctrl.costToGo(sim.q, sim.qd), rho: ctrl.rho,
     };
     return snap;
