@@ -204,7 +204,7 @@ def test_workspace_scene_reaches_inside_the_ranges_only(browser, server):
 # An in-page watch of the swing-up, checked after every 1 ms physics step (not only at frames): the first time the tip
 # is above the line, the last time it was below it after that, the largest distance from a reference point.
 _WATCH = """
-    const sc = twolinkLab.scene, w = {first: null, lastBelow: null, away: 0, ref: null, phases: []};
+    const sc = twolinkLab.scene, w = {first: null, lastBelow: null, away: 0, right: 0, left: 0, ref: null, phases: []};
     const step = sc.step.bind(sc);
     sc.step = (n) => {
       for (let i = 0; i < n; i++) {
@@ -212,7 +212,10 @@ _WATCH = """
         const t = sc.sim.t, tip = sc.arm.fk(sc.sim.q), ph = sc.sim.controller.phase;
         if (sc.up && w.first === null) w.first = t;
         if (!sc.up && w.first !== null) w.lastBelow = t;
-        if (w.ref) w.away = Math.max(w.away, Math.hypot(tip[0] - w.ref[0], tip[1] - w.ref[1]));
+        if (w.ref) {
+          w.away = Math.max(w.away, Math.hypot(tip[0] - w.ref[0], tip[1] - w.ref[1]));
+          w.right = Math.max(w.right, tip[0] - w.ref[0]); w.left = Math.max(w.left, w.ref[0] - tip[0]);
+        }
         if (w.phases.at(-1)?.[1] !== ph) w.phases.push([t, ph]);
       }
     };
@@ -226,6 +229,7 @@ def _swing_state(browser):
         return {t: sc.sim.t, up: sc.up, phase: sc.sim.controller.phase, tip: sc.arm.fk(sc.sim.q), q: sc.sim.q,
                 system: twolinkLab.settings.swingSystem, passive: sc.limits.indexOf(0), tau: sc.sim.tau,
                 first: w ? w.first : null, lastBelow: w ? w.lastBelow : null, away: w ? w.away : null,
+                right: w ? w.right : null, left: w ? w.left : null,
                 phases: w ? w.phases : null, error: sc.error};""")
 
 
@@ -236,9 +240,11 @@ def test_swingup_gets_above_the_line_within_10_s_and_stays_there(browser, server
         browser.find_element("tag name", "body").send_keys("\ue004")
         assert browser.execute_script("return twolinkLab.settings.swingSystem") == "pendubot"
         assert browser.execute_script("return document.getElementById('param-swingSystem').value") == "pendubot"
-    browser.execute_script(_WATCH)
+    # Restart it hanging and start watching in one task, so that no frame runs in between (a loaded machine
+    # may take a while between the page's start and this line).
+    browser.execute_script("twolinkLab.set('swingSystem', arguments[0]);" + _WATCH, system)
     s = _swing_state(browser)
-    assert s["system"] == system and s["t"] < 0.5 and not s["up"]
+    assert s["system"] == system and s["t"] < 0.5 and not s["up"], s
     assert s["passive"] == (0 if system == "acrobot" else 1)
     if system == "acrobot":
         _wait_sim(browser, 1.3 - s["t"])     # mid-swing, for the docs' picture
@@ -263,11 +269,9 @@ def test_swingup_push_knocks_the_arm_and_the_balance_catches_it(browser, server)
     top = s["tip"]
     _pointer(browser, "pointerdown", (top[0] - 0.2, top[1]))       # left of the tip: pushed to the right
     _pointer(browser, "pointerup", (top[0] - 0.2, top[1]))
-    _wait_sim(browser, 0.05)
-    mid = _swing_state(browser)
-    assert mid["tip"][0] > top[0], (mid["tip"], top)               # away from the pointer
     _wait_sim(browser, 3.0)
     s = _swing_state(browser)
+    assert s["right"] > 0.01 and s["left"] < 0.1 * s["right"], s   # away from the pointer (5 cm right, 0.2 mm left)
     assert s["away"] > 0.01, f"the push (0.5 N for 0.1 s) moved the tip only {s['away'] * 1e3:.1f} mm"
     assert s["phase"] == "balance" and all(ph == "balance" for _, ph in s["phases"]), s["phases"]
     assert math.dist(s["tip"], top) < 1e-3, (s["tip"], top)
