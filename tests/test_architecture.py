@@ -95,7 +95,7 @@ ALLOWED = {
     "cli.web_cmd": "",
     "cli.workspace_cmd": "._common angles plotting.workspace workspace",
     # The browser port's golden vectors, written from the public API and the model's equations.
-    "web.golden": "twolink _model control",
+    "web.golden": "twolink _model control realaigym realaigym.evaluate sim",
     "config": "arm",
     "course": "_version",
     "control": ".base .computed_torque .impedance .kinematic .lqr .pd .swingup .user .wall",

@@ -245,25 +245,20 @@ def lqr_cases() -> list[dict]:
 
 
 def constants() -> dict:
-    """The numbers the port takes from the package (written to constants.js)."""
-    import inspect
-
-    from twolink import realaigym
-    from twolink.control import swingup
+    """The numbers the port takes from the package (written to constants.js), read off the package's own objects."""
+    from twolink import Arm, realaigym
+    from twolink.control import EnergySwingUp
 
     prm, systems, q0 = _benchmark()
-    sig = inspect.signature(swingup.EnergySwingUp.__init__).parameters
-    c = {"defaults": {k: dict(v) for k, v in swingup._DEFAULTS.items()},
-         "Q": _floats(swingup._state_weight(sig["Q"].default)), "R": float(sig["R"].default),
-         "fallback": float(sig["fallback"].default), "torque_limit": float(sig["torque_limit"].default),
-         "rho": []}
-    from twolink import Arm
-
-    for name in systems:
-        ctrl = swingup.EnergySwingUp(name)
+    made = {name: EnergySwingUp(name) for name in systems}
+    first = next(iter(made.values()))
+    c = {"defaults": {name: {"kp": e.kp, "kd": e.kd, "ke": e.ke, "smoothing": e.smoothing} for name, e in made.items()},
+         "Q": _floats(first.Q), "R": float(first.R), "fallback": float(first.fallback),
+         "torque_limit": float(first.torque_limit), "rho": []}
+    for name, ctrl in made.items():
         ctrl.design(Arm(**prm))
-        c["rho"].append({"system": name, "arm": prm, "Q": c["Q"], "R": c["R"], "torque_limit": c["torque_limit"],
-                         "rho": float(ctrl.rho)})
+        c["rho"].append({"system": name, "arm": prm, "Q": _floats(ctrl.Q), "R": float(ctrl.R),
+                         "torque_limit": float(ctrl.torque_limit), "rho": float(ctrl.rho)})
     bench = {"arm": prm, "systems": systems, "q0": q0, "height": float(realaigym.HEIGHT),
              "dt": float(realaigym.DT), "t_final": float(realaigym.T_FINAL)}
     return {"SWINGUP": c, "BENCHMARK": bench}
@@ -321,7 +316,7 @@ def _arm(prm):
 
 def _pushed(inner, limits, pushes):
     """The swing-up scene's controller: the motor limits on ``inner``'s torque, plus J^T f of the pushes."""
-    from twolink.control.base import Controller
+    from twolink.control import Controller
 
     class Pushed(Controller):
         def reset(self, arm, t, q, qd):
