@@ -358,7 +358,10 @@ export class Pushed extends Controller {
   set phase(v) {}  // eslint-disable-line no-unused-vars
 
   /** Push the tip with force f (N) from t for PUSH_TIME s. */
-  push(t, f) { this.pushes.push({ t0: t, t1: t + PUSH_TIME - 1e-9, f: [f[0], f[1]] }); }
+  push(t, f) {
+    this.pushes = this.pushes.filter((p) => p.t1 > t);   // (the ones over)
+    this.pushes.push({ t0: t, t1: t + PUSH_TIME - 1e-9, f: [f[0], f[1]] });
+  }
 
   /** The push force at t (N). */
   force(t) {
