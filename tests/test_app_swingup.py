@@ -157,3 +157,56 @@ def test_the_picture_has_the_line_the_passive_joint_and_the_energy_bar(tmp_path)
     assert snap.energy_level[1] == pytest.approx(lab.scene.energies()[1])
     assert any(tuple(img.get_at((x, yy))[:3]) == draw.GOAL_LINE
                for x in range(left + width - 40, left + width - 10) for yy in range(200, 560))
+
+
+def test_the_view_fits_the_benchmark_arm_and_a_switch_back_restores_the_other_scenes_view():
+    lab = Lab(Settings(scene="follow"), headless=True, size=(1280, 780))
+    follow = (lab.view.scale, lab.view.centre)
+    lab.switch("swingup")
+    view, arm = lab.view, lab.scene.arm
+    _, _, width, height = view.viewport
+    base = view.screen_from_world(arm.base)
+    up = view.screen_from_world(arm.fk(np.array([np.pi / 2, 0.0])))     # the tip, upright
+    reach_px = float(np.hypot(*(up - base)))
+    assert reach_px == pytest.approx((arm.l1 + arm.l2) * view.scale)
+    # the 0.5 m arm fills the view: the lab's 1.7 m arm's scale drew it 0.15 of the height, the old fit 0.35
+    assert reach_px >= 0.4 * height
+    # ... and all of it shows: the disc it sweeps plus the push arrow (24 px beyond the tip) in every direction
+    room = reach_px + 24.0
+    assert base[0] - room >= 0 and base[0] + room <= width and base[1] - room >= 0 and base[1] + room <= height
+    # the goal line is inside the view
+    x0, y0, x1, y1 = view.world_bounds()
+    assert y0 < arm.base[1] + lab.scene.line < y1
+    lab.scene.on_tab()                                                    # the pendubot: the same arm, same view
+    assert lab.scene.mode == "pendubot" and lab.view.scale == view.scale
+    lab.switch("follow")
+    assert (lab.view.scale, lab.view.centre) == follow
+
+
+def test_the_panel_hides_the_lab_arm_rows_that_do_not_apply():
+    lab = lab_for("acrobot")
+    names = {name for name, _ in lab.panel.rows("swingup", lab.settings)}
+    assert names == {"mode", "fps"}
+    assert {"l1", "l2", "base", "gravity"} <= {name for name, _ in lab.panel.rows("follow", lab.settings)}
+    lab.run(until=0.05)
+    readouts = dict(lab.scene.snapshot().readouts)
+    assert readouts["arm:"] == "the benchmark's, l1 0.20 m, l2 0.30 m, g 9.81 m/s^2"
+
+
+@pytest.mark.parametrize("q_deg, shown", [((450.0, 367.85), (90.0, 7.85)), ((-180.0, 180.0), (180.0, 180.0)),
+                                          ((-179.99, -540.0), (-179.99, 180.0)), ((-725.5, 0.0), (-5.5, 0.0))])
+def test_the_hud_shows_the_swinging_arm_angles_wrapped_to_plus_minus_180(q_deg, shown):
+    import dataclasses
+
+    from twolink.app import hud
+
+    lab = lab_for("acrobot")
+    lab.run(until=0.05)
+    snap = lab.scene.snapshot()
+    assert snap.wrap_angles
+    frame = dataclasses.replace(snap, q=np.radians(np.array(q_deg)))
+    text = hud.readout_lines(frame, 60.0, 1.0)[0][0]
+    assert text == f"q1 {shown[0]:8.2f} deg    q2 {shown[1]:8.2f} deg"
+    # the other scenes show the angles as they are: their joint ranges run to +-360 deg
+    follow = dataclasses.replace(frame, wrap_angles=False)
+    assert hud.readout_lines(follow, 60.0, 1.0)[0][0] == f"q1 {q_deg[0]:8.2f} deg    q2 {q_deg[1]:8.2f} deg"

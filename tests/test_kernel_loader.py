@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import shutil
 import subprocess
 import sys
@@ -382,3 +383,73 @@ def test_an_edit_to_an_inlined_source_recompiles_the_modules_built_from_it(tmp_p
     assert edited["misses"] == 1 and edited["hits"] == 0                          # not the first run's code
     assert edited["x"] == pytest.approx(first["x"] + 0.25, abs=1e-12)             # the edit's
     assert run()["hits"] == 1 and run()["x"] == edited["x"]
+
+
+# ------------------------------------------------------------------ a marker is only as good as the cache under it
+WARMED = "from twolink import warmup; print(warmup.warmed(['arm']))"
+
+
+def _restamp(index: Path, stamp: bytes) -> None:
+    """Rewrite a numba index as a process compiled from other sources would leave it: another source stamp."""
+    with open(index, "rb") as f:
+        version = pickle.load(f)
+        _stamp, overloads = pickle.loads(f.read())
+    with open(index, "wb") as f:
+        pickle.dump(version, f, protocol=-1)
+        f.write(pickle.dumps((stamp, overloads), protocol=-1))
+
+
+def test_a_marker_does_not_outlive_an_overwritten_or_deleted_cache(tmp_path):
+    """The warm-up marker of a module holds its combined source stamp and its cache files' names, sizes and times:
+    a cache overwritten since (by a process compiled from other sources) or partly deleted is not warm, and
+    ``twolink warmup`` compiles again. No clock is read: a modification time is set explicitly."""
+    warmup.warm(["arm"])   # the checkout's own cache (cheap after `twolink warmup`)
+    root = tmp_path / "cache"
+    where = _python("from twolink import warmup; print(warmup.cache_dir())", NUMBA_CACHE_DIR=root)
+    folder = Path(where.stdout.strip())
+    assert folder.is_relative_to(root), where.stdout + where.stderr
+    for f in Path(_kernels.cache_dir()).glob("arm.*"):
+        if f.suffix in (".nbi", ".nbc"):
+            shutil.copy2(f, folder / f.name)
+
+    def cli():
+        r = subprocess.run([sys.executable, "-m", "twolink", "warmup", "arm"], capture_output=True, text=True,
+                           env=_env(NUMBA_CACHE_DIR=root), timeout=1800, cwd=str(ROOT))
+        assert r.returncode == 0, r.stderr
+        return r.stdout
+
+    def warm_now():
+        r = _python(WARMED, NUMBA_CACHE_DIR=root)
+        assert r.returncode == 0, r.stderr
+        return r.stdout.strip()
+
+    assert warm_now() == "False"                        # the machine code is there, but no warm-up ran here
+    assert "all were cached already" in cli()
+    assert warm_now() == "True"
+    (marker_path,) = folder.glob("twolink-warm-arm-*")
+    marker = json.loads(marker_path.read_text())
+    assert marker["stamp"] == _kernels.cache.source_stamp("arm").hex()
+    assert {f for f, _size, _mtime in marker["files"]} == {p.name for p in folder.glob("arm.*")}
+    index = sorted(folder.glob("arm.*.nbi"))
+    assert len(index) >= 2, sorted(p.name for p in folder.iterdir())
+
+    # Touched (same bytes, another time): not warm; a warm-up finds it cached and writes the marker again.
+    st = index[0].stat()
+    os.utime(index[0], ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    assert warm_now() == "False"
+    assert "all were cached already" in cli()
+    assert warm_now() == "True"
+    # Overwritten by a process compiled from other sources: not warm, and the warm-up compiles it again.
+    _restamp(index[0], b"other sources")
+    assert warm_now() == "False"
+    assert "compiled arm" in cli()
+    assert warm_now() == "True"
+    with open(index[0], "rb") as f:
+        pickle.load(f)
+        assert _kernels.cache._read_index(f)[0] == _kernels.cache.source_stamp("arm")   # recompiled, restamped
+    # Partly deleted: one index file gone.
+    index[-1].unlink()
+    assert warm_now() == "False"
+    assert "compiled arm" in cli() and index[-1].exists()
+    assert warm_now() == "True"
+    assert marker_path.exists() and json.loads(marker_path.read_text()) != marker

@@ -234,6 +234,10 @@ def warm(names=KERNELS, progress=None) -> dict:
             WORKLOADS[n]()
             _kernels.mark_warmed(n)
             out[n] = (time.perf_counter() - t, was)
+        # A later module's workload can compile more of an earlier one's kernels (a marker holds the sizes and
+        # times of its module's cache files): each marker again, on the cache as the last workload left it.
+        for n in names:
+            _kernels.mark_warmed(n)
     if progress is not None:
         progress(None, None)
     return out

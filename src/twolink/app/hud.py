@@ -33,6 +33,8 @@ BOX_BG = (14, 17, 24, 200)
 
 # Each scene's own panel rows (its class's panel_rows), above your controller's and the common ones.
 SCENE_ROWS = {name: list(cls.panel_rows) for name, cls in SCENE_CLASSES.items()}
+# The common rows each scene shows: all but those its class hides (the swing-up's arm is the benchmark's).
+COMMON_SHOWN = {name: [r for r in COMMON_ROWS if r[0] not in cls.hidden_rows] for name, cls in SCENE_CLASSES.items()}
 # (Settings attribute, key label, checkbox text) of the panel's "Show" list
 TOGGLES = [(key.toggle.attr, key.label, key.toggle.panel) for key in TOGGLE_KEYS]
 
@@ -125,7 +127,7 @@ class Panel:
 
     @classmethod
     def rows(cls, scene: str, settings=None) -> list[tuple[str, int | None]]:
-        return SCENE_ROWS[scene] + cls.user_rows(scene, settings) + list(COMMON_ROWS)
+        return SCENE_ROWS[scene] + cls.user_rows(scene, settings) + COMMON_SHOWN[scene]
 
     def selected_row(self, scene: str, settings=None):
         rows = self.rows(scene, settings)
@@ -250,6 +252,8 @@ _LAST_LINES: list = [None, None, None, None]
 
 def _readout_lines(snap, fps: float, rtf: float) -> list[tuple[str, tuple]]:
     q_deg = np.round(deg_from_rad(snap.q), 2) + 0.0
+    if snap.wrap_angles:
+        q_deg = 180.0 - (180.0 - q_deg) % 360.0 + 0.0   # (-180, 180]; rounded first, so -180.00 cannot show
     tau = np.round(np.asarray(snap.torques, float), 3) + 0.0
     k, v = (float(x) for x in snap.energy)
     lines = [

@@ -45,6 +45,7 @@ import numpy as np
 
 from .._kernels import layout as L
 from ..angles import wrap_angle
+from ._designs import key_of, memo
 from .base import Controller, KernelSpec
 from .swingup import SWINGUP_SYSTEMS, EnergySwingUp
 from .trajopt import Trajectory, rk4_jacobians
@@ -252,7 +253,9 @@ class TVLQR(Controller):
         model = self._model(arm)
         self.upright.design(arm)
         if self._for != model.params:
-            self.K, self.P = tvlqr_gains(model, self.trajectory, self.active, self.Q, self.R, self.Qf)
+            key = key_of("tvlqr", model.params, tuple(self.trajectory), self.active, self.Q, self.R, self.Qf)
+            self.K, self.P = memo(key, lambda: tvlqr_gains(model, self.trajectory, self.active, self.Q, self.R,
+                                                           self.Qf))   # kept for the process (_designs)
             self.K.flags.writeable = False
             self._for = model.params
         return self.K, self.P

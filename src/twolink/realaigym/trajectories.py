@@ -19,6 +19,7 @@ loads one in twolink's angles for :class:`twolink.control.TVLQR`.
 
 from __future__ import annotations
 
+import functools
 import math
 from importlib import resources
 from typing import NamedTuple
@@ -122,10 +123,16 @@ def trajectory(system: str) -> Trajectory:
         ``t`` (N+1,) (s), ``x`` (N+1, 4) ``(q1, q2, qd1, qd2)`` with q1 from
         world +x (rad, rad/s), ``u`` (N+1, 2) held torques (N m).
     """
+    return Trajectory(*(a.copy() for a in _shipped(system)))   # copies: the caller may change its own
+
+
+@functools.lru_cache(maxsize=None)
+def _shipped(system: str) -> tuple:
+    # read once per process: parsing the CSV is most of a fresh best_controller's time
     with resources.as_file(data_path(system)) as path:
         T, X, U = read_csv(path)
     q, qd = from_benchmark(X)
-    return Trajectory(T, np.concatenate([q, qd], axis=-1), U)
+    return T, np.concatenate([q, qd], axis=-1), U
 
 
 def write(path, traj: Trajectory) -> None:

@@ -134,6 +134,7 @@ class Frame:
     passive: int | None = None                # index of a passive joint (drawn without a motor)
     line_y: float | None = None               # world height of the swing-up goal line (m)
     energy_level: tuple | None = None         # (E, E_up): the energy and the upright energy (J), for the bar
+    wrap_angles: bool = False                 # the HUD shows q wrapped to (-180, 180] deg (a swinging arm's turns)
     instruction: str = ""
     readouts: list = dataclasses.field(default_factory=list)  # extra (label, text) lines
 
@@ -208,6 +209,9 @@ class Scene:
     def row_enabled(cls, settings, name: str) -> bool:
         """Whether the panel row ``name`` matters in the scene's current mode (else it is dimmed)."""
         return True
+
+    #: Common panel rows (:data:`~twolink.app.settings.COMMON_ROWS`) that do not apply to the scene at all: not shown.
+    hidden_rows: frozenset = frozenset()
 
     @staticmethod
     def demo_script():

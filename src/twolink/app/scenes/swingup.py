@@ -25,6 +25,7 @@ PUSH_FORCE = 3.0        # N on the tip, towards the click
 PUSH_SECONDS = 0.1      # s the push lasts
 CRITERIA_EVERY = 0.5    # s of simulated time between updates of the live criteria
 RECORD_SECONDS = 10.0   # s of the run the criteria cover (the protocol's run)
+FIT_ROOM = 1.05         # the view shows this many times the arm's reach around the shoulder
 
 INSTRUCTIONS = "Click: push the arm towards the click.  Tab: acrobot / pendubot.  R: start again, hanging."
 
@@ -42,10 +43,9 @@ class SwingUpScene(Scene):
     force_label = "push"
     user_capable = True
 
-    @classmethod
-    def row_enabled(cls, settings, name: str) -> bool:
-        # the arm is the benchmark's: the lab's lengths, base and gravity do not apply here
-        return name not in ("l1", "l2", "base", "gravity")
+    # The arm is the benchmark's: the lab's lengths, base and gravity do not apply here, so the panel does not
+    # show them (the readouts give the benchmark arm's).
+    hidden_rows = frozenset({"l1", "l2", "base", "gravity"})
 
     @staticmethod
     def demo_script():
@@ -144,8 +144,13 @@ class SwingUpScene(Scene):
             self.reset()
 
     def fit_box(self):
+        """The disc the benchmark's arm sweeps (its reach, 0.5 m, and a little room for the tip's marker).
+
+        The goal line (inside the reach) runs across the whole view, and the push arrow (a
+        fixed 24 px beyond the tip) fits in the view's margin, so neither needs more room.
+        """
         a = self.arm
-        r = 1.25 * (a.l1 + a.l2)
+        r = FIT_ROOM * (a.l1 + a.l2)
         return (a.base[0] - r, a.base[1] - r, a.base[0] + r, a.base[1] + r)
 
     # ------------------------------------------------------------ physics
@@ -239,7 +244,9 @@ class SwingUpScene(Scene):
         st = self.state()
         e, e_up = self.energies()
         y = self.tip_height()
+        a = sim.arm
         readouts = [(f"{self.system}:", f"joint {self.passive + 1} passive (no motor), |tau| <= 6 N m on the other"),
+                    ("arm:", f"the benchmark's, l1 {a.l1:.2f} m, l2 {a.l2:.2f} m, g {a.g:.2f} m/s^2"),
                     ("tip", f"{y:+.3f} m, line {self.line:.3f} m: {'UP' if y > self.line else 'below'}"),
                     ("energy", f"{e:.3f} J of {e_up:.3f} J upright ({100.0 * e / e_up:.0f} %)")]
         s = self._live_scores()
@@ -261,4 +268,4 @@ class SwingUpScene(Scene):
                      arrow=None if st["force"] is None else (st["ee"], st["force"]),
                      trail=self._trail_array(), readouts=readouts, alert=alert, instruction=INSTRUCTIONS,
                      ghost_q=self.handoff.ghost_q(), passive=self.passive, line_y=sim.arm.base[1] + self.line,
-                     energy_level=(e, e_up))
+                     energy_level=(e, e_up), wrap_angles=True)
