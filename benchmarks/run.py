@@ -20,6 +20,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 
 import argparse  # noqa: E402
 import datetime  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import subprocess  # noqa: E402
@@ -820,6 +821,43 @@ def _steps_per_call(env, actions, n, reset_every=None):
     return (time.perf_counter() - t0) / n
 
 
+FIRST_EVALUATE = """
+import json, time
+t0 = time.perf_counter()
+from twolink import realaigym
+t1 = time.perf_counter()
+scores, _ = realaigym.evaluate(realaigym.best_controller({system!r}), {system!r})
+t2 = time.perf_counter()
+print(json.dumps({{"import": t1 - t0, "first": t2 - t1, "score": scores["score"]}}))
+"""
+
+
+def bench_realaigym_evaluate(table, quick):
+    """One nominal ``realaigym.evaluate`` after ``twolink warmup`` (issue 22's speed goal: <= 20 ms).
+
+    Three numbers per system: with a fresh ``best_controller`` each time (its designs are kept for the
+    process: the upright LQR, the region of attraction, shipped for the benchmark's arm, the TVLQR gains),
+    with one controller reused, and the first call in a fresh interpreter (which also imports numba,
+    scipy and the machine code of the kernels).
+    """
+    from twolink import realaigym
+
+    for system in ("acrobot", "pendubot"):
+        r = subprocess.run([sys.executable, "-c", FIRST_EVALUATE.format(system=system)], capture_output=True,
+                           text=True, env={**os.environ, "PYTHONPATH": str(HERE.parent / "src")}, timeout=600)
+        first = json.loads(r.stdout.splitlines()[-1])["first"] if r.returncode == 0 else None
+        realaigym.evaluate(realaigym.best_controller(system), system)     # this process's first, not timed
+        repeat = 5 if quick else 15
+        t_fresh = best(lambda s=system: realaigym.evaluate(realaigym.best_controller(s), s), repeat=repeat)
+        ctrl = realaigym.best_controller(system)
+        t_reused = best(lambda c=ctrl, s=system: realaigym.evaluate(c, s), repeat=repeat)
+        note = "" if first is None else f"first call in a fresh interpreter {fmt_time(first, 's')}"
+        table.add(f"realaigym.evaluate, nominal, after warm-up ({system}, a fresh best_controller)", t_fresh,
+                  goal="≤ 20 ms", ok=t_fresh <= 0.02, note=note)
+        table.add(f"realaigym.evaluate, nominal, after warm-up ({system}, the controller reused)", t_reused,
+                  goal="≤ 20 ms", ok=t_reused <= 0.02)
+
+
 def bench_gym(table, quick):
     """twolink/Reach-v0 and Push-v0 beside Gymnasium's Reacher-v5 (MuJoCo), measured in turns on one core.
 
@@ -976,7 +1014,8 @@ def main(argv=None):
                      ("linearisation", lambda: linear_notes.extend(bench_linearize(table, best, args.quick))),
                      ("LQR", lambda: linear_notes.extend(bench_lqr(table, best, args.quick))),
                      ("exported model files", lambda: bench_export(table, args.quick)),
-                     ("gymnasium environments", lambda: bench_gym(table, args.quick))):
+                     ("gymnasium environments", lambda: bench_gym(table, args.quick)),
+                     ("realaigym.evaluate", lambda: bench_realaigym_evaluate(table, args.quick))):
         print(f"... {name}", flush=True)
         try:
             fn()
