@@ -177,6 +177,15 @@ def test_the_view_fits_the_benchmark_arm_and_a_switch_back_restores_the_other_sc
     # the goal line is inside the view
     x0, y0, x1, y1 = view.world_bounds()
     assert y0 < arm.base[1] + lab.scene.line < y1
+    # as drawn: balanced upright at 4 s, the tip's marker (and its trail) reaches as high as the view predicts
+    lab.run(until=4.0)
+    import pygame
+
+    lab.render()
+    img = pygame.surfarray.array3d(lab.surface)[:width, :height]          # (x, y, rgb)
+    tip = np.nonzero(np.all(img == np.array(draw.EE), axis=-1))
+    assert tip[1].size > 0
+    assert base[1] - tip[1].min() >= 0.4 * height                         # its top pixel, above the shoulder
     lab.scene.on_tab()                                                    # the pendubot: the same arm, same view
     assert lab.scene.mode == "pendubot" and lab.view.scale == view.scale
     lab.switch("follow")
