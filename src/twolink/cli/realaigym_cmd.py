@@ -8,6 +8,10 @@ with the leaderboards' criteria and RealAI Score (v2).
 controller for the system in the benchmark's protocol
 (:func:`twolink.realaigym.evaluate`), prints its scores and can write the run
 as a benchmark CSV.
+
+``twolink realaigym robustness --system acrobot|pendubot [--controller FILE.py[:NAME]]``
+runs the v2 robustness battery (:func:`twolink.realaigym.robustness`) on
+twolink's best controller or yours and prints the leaderboard's columns.
 """
 
 from __future__ import annotations
@@ -60,6 +64,26 @@ def register(subparsers) -> None:
                    help="write the run as a benchmark trajectory CSV (benchmark angles; .gz/.xz compress)")
     r.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     r.set_defaults(handler=run_run)
+    b = sub.add_parser(
+        "robustness", help="the v2 robustness battery: model errors, noise, motor response, delay, pushes",
+        description="Run the RealAIGym v2 robustness battery (722 runs of 10 s: each model parameter varied "
+                    "alone, velocity and torque noise, the motor's step response, measurement delay, random "
+                    "torque pulses) on twolink's best controller for the system or yours, and score it as the "
+                    "v2 robustness leaderboards do. Seeded: the same --seed gives the same numbers.")
+    b.add_argument("--system", required=True, choices=("acrobot", "pendubot"),
+                   help="acrobot: the shoulder is passive; pendubot: the elbow is passive")
+    b.add_argument("--controller", metavar="FILE.py[:NAME]", default=None,
+                   help="your controller: a Python file with torque(t, q, qd, goal, arm) or a twolink.Controller "
+                        "subclass (default: twolink's best for the system)")
+    b.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the noise and the pulses (default 0)")
+    b.add_argument("--levels", type=int, default=None, metavar="N",
+                   help="levels per criterion (default 21, the leaderboard's; fewer for a quick look)")
+    b.add_argument("--repetitions", type=int, default=None, metavar="N",
+                   help="runs per noise level (default 10)")
+    b.add_argument("--perturbation-runs", type=int, default=None, metavar="N",
+                   help="runs with random torque pulses (default 50)")
+    b.add_argument("--json", action="store_true", help="print one JSON object (percentages, score, runs, seconds)")
+    b.set_defaults(handler=run_robustness)
 
 
 def run_score(args) -> int:
@@ -103,4 +127,40 @@ def run_run(args) -> int:
     print(f"  {'success':<19}{'yes' if result['success'] else 'no'}")
     for key, label, unit, fmt in _ROWS:
         print(f"  {label:<19}{format(result[key], fmt)}{' ' + unit if unit else ''}")
+    return 0
+
+
+# (key, label) of the battery's lines, in the leaderboard's column order.
+_BATTERY = (("model", "model"), ("velocity_noise", "velocity noise"), ("torque_noise", "torque noise"),
+            ("torque_response", "torque step response"), ("delay", "time delay"),
+            ("perturbations", "perturbations"))
+
+
+def run_robustness(args) -> int:
+    from .. import realaigym
+    from ._common import load_user_controller
+
+    opts = {}
+    for option, key, value, lo in (("--seed", "seed", args.seed, 0), ("--levels", "n_var", args.levels, 2),
+                                   ("--repetitions", "repetitions", args.repetitions, 1),
+                                   ("--perturbation-runs", "perturbation_runs", args.perturbation_runs, 1)):
+        if value is not None:
+            if value < lo:
+                raise ValueError(f"{option} must be a whole number >= {lo}, got {value}")
+            opts[key] = value
+    if args.controller is not None:
+        ctrl = load_user_controller(args.controller, [], strict=False)
+        name = str(args.controller)
+    else:
+        ctrl = realaigym.best_controller(args.system)
+        name = type(ctrl).__name__
+    result = realaigym.robustness(ctrl, args.system, **opts)
+    if args.json:
+        print_json({"controller": name, "system": args.system, **result})
+        return 0
+    print(f"{args.system}, {name}: the RealAIGym v2 robustness battery, {result['runs']} runs in "
+          f"{result['seconds']:.1f} s")
+    for key, label in _BATTERY:
+        print(f"  {label:<22}{result[key]:5.1f} %")
+    print(f"  {'robustness score':<22}{result['score']:.3f}")
     return 0

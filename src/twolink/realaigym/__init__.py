@@ -16,7 +16,9 @@ This package speaks their language:
   are the other named acrobots); :data:`SYSTEMS`, :data:`DT` and :data:`T_FINAL`
   are the protocol's torque limits, step and run length;
 * :func:`evaluate` runs a controller in the protocol and scores it, and
-  :func:`best_controller` is twolink's best swing-up controller for a system.
+  :func:`best_controller` is twolink's best swing-up controller for a system;
+* :func:`robustness` runs the v2 robustness battery (model errors, noise,
+  the motor's response, delay, random pushes) and scores it.
 
 Everything this package reads, writes or scores is in the benchmark's
 convention; docs/underactuated.md explains it.
@@ -30,6 +32,7 @@ from .csvfile import COLUMNS, read_csv, write_csv
 from .evaluate import PASSIVE_LIMIT, best_controller, evaluate, run_limits
 from .presets import PRESETS, arm, drake_acrobot, gymnasium_acrobot
 from .protocol import DT, HEIGHT, SYSTEMS, T_FINAL, TORQUE_LIMIT
+from .robustness import CRITERIA_KEYS, battery_score, model_variations, robustness, succeeded
 
 __all__ = [
     "to_benchmark", "from_benchmark",
@@ -37,5 +40,6 @@ __all__ = [
     "score", "CRITERIA", "Criterion",
     "arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS",
     "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT",
+    "robustness", "battery_score", "model_variations", "succeeded", "CRITERIA_KEYS",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]
