@@ -26,13 +26,13 @@ convention; docs/underactuated.md explains it.
 
 from __future__ import annotations
 
+from .battery import CRITERIA_KEYS, battery_score, model_variations, robustness, succeeded
 from .convention import from_benchmark, to_benchmark
 from .criteria import CRITERIA, Criterion, score
 from .csvfile import COLUMNS, read_csv, write_csv
 from .evaluate import PASSIVE_LIMIT, best_controller, evaluate, run_limits
 from .presets import PRESETS, arm, drake_acrobot, gymnasium_acrobot
 from .protocol import DT, HEIGHT, SYSTEMS, T_FINAL, TORQUE_LIMIT
-from .robustness import CRITERIA_KEYS, battery_score, model_variations, robustness, succeeded
 
 __all__ = [
     "to_benchmark", "from_benchmark",
