@@ -35,6 +35,7 @@ sys.path.insert(0, str(HERE))
 import twolink  # noqa: E402
 from bench_batch import bench_batch  # noqa: E402
 from bench_linear import bench_export, bench_linearize, bench_lqr  # noqa: E402
+from bench_robustness import bench_robustness  # noqa: E402
 from models import mujoco_model, pinocchio_model  # noqa: E402
 from twolink import Arm  # noqa: E402
 
@@ -960,7 +961,8 @@ def main(argv=None):
                      ("linearisation", lambda: linear_notes.extend(bench_linearize(table, best, args.quick))),
                      ("LQR", lambda: linear_notes.extend(bench_lqr(table, best, args.quick))),
                      ("exported model files", lambda: bench_export(table, args.quick)),
-                     ("gymnasium environments", lambda: bench_gym(table, args.quick))):
+                     ("gymnasium environments", lambda: bench_gym(table, args.quick)),
+                     ("robustness battery", lambda: bench_robustness(table, args.quick))):
         print(f"... {name}", flush=True)
         try:
             fn()

@@ -51,7 +51,7 @@ def test_measurement_noise_is_sigma_times_the_documented_normals():
     assert np.all(np.abs(e.mean(axis=0)) < 4 / math.sqrt(n))
     assert np.all(np.abs(e.std(axis=0) - 1.0) < 0.05)
     assert abs(np.corrcoef(e[:-1, 2], e[1:, 2])[0, 1]) < 0.06   # white: no correlation step to step
-    assert res.path == "reference" and "perturbations" in res.path_reason
+    assert res.path == "reference"   # (Spy has no compiled law)
 
 
 def test_torque_noise_adds_to_the_command_every_step_then_the_limits():
@@ -206,3 +206,69 @@ def test_bad_uses_name_the_parameter():
         Simulator(ARM, None, q0=np.zeros((3, 2)), plant=[ARM, ARM])
     with pytest.raises(ValueError, match="plant must be"):
         Simulator(ARM, None, plant="arm")
+
+
+# ------------------------------------------------------------------------------ the compiled loop
+PD_PERT = [
+    Perturbations(q_noise=0.01, qd_noise=(0.1, 0.2), seed=4),
+    Perturbations(q_filter=(0.4, 1.0), qd_filter=0.3),
+    Perturbations(delay=0.004),
+    Perturbations(torque_response=0.6),
+    Perturbations(torque_response=1.7),
+    Perturbations(torque_noise=(0.3, 0.2), seed=9),
+    Perturbations(profile=np.r_[np.zeros((50, 2)), np.full((30, 2), 2.0)]),
+    Perturbations(q_noise=0.01, qd_noise=0.1, qd_filter=0.5, delay=0.003, torque_response=0.8, torque_noise=0.2,
+                  profile=np.full((100, 2), -0.5), seed=2),
+]
+
+
+def _pd():
+    from twolink.control import PDGravity
+
+    return PDGravity(q_goal=(0.5, 0.5))
+
+
+@pytest.mark.parametrize("i", range(len(PD_PERT)))
+@pytest.mark.parametrize("ctrl", [None, "pd"])
+def test_the_compiled_loop_equals_the_reference(i, ctrl):
+    pert = PD_PERT[i]
+    make = (lambda: None) if ctrl is None else _pd
+    kw = dict(q0=(0.3, -0.4), duration=0.3, dt=DT, perturb=pert, torque_limits=(3.0, 2.5))
+    a = simulate(ARM, make(), **kw)
+    b = simulate(ARM, make(), fast=False, **kw)
+    assert a.path == "compiled" and "perturbations" in a.path_reason, a.path_reason
+    assert b.path == "reference"
+    for x, y in ((a.q, b.q), (a.qd, b.qd), (a.tau, b.tau)):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(a.saturated, b.saturated)
+
+
+def test_a_compiled_batch_equals_its_compiled_single_runs_bit_for_bit():
+    q0 = np.array([[0.3, -0.4], [1.0, 0.2], [-0.5, 1.1]])
+    prof = np.zeros((100, 3, 2))
+    prof[20:30, 2] = (1.0, 2.0)
+    batch = Perturbations(qd_noise=[(0.1, 0.1), (0.0, 0.2), (0.3, 0.0)], qd_filter=[0.5, 0.6],
+                          delay=[0.0, 0.003, 0.005],
+                          torque_response=[1.0, 0.4, 1.6], torque_noise=0.1, profile=prof, seed=[11, 12, 13])
+    plants = [ARM.replace(m2=0.7), ARM, ARM.replace(b2=0.2)]
+    kw = dict(duration=0.2, dt=DT, torque_limits=(2.0, 2.0))
+    rb = simulate(ARM, _pd(), q0=q0, perturb=batch, plant=plants, **kw)
+    assert rb.path == "compiled"
+    for i in range(3):
+        single = Perturbations(qd_noise=batch.qd_noise[i], qd_filter=[0.5, 0.6], delay=batch.delay[i],
+                               torque_response=batch.torque_response[i], torque_noise=0.1, profile=prof[:, i],
+                               seed=batch.seed[i])
+        rs = simulate(ARM, _pd(), q0=q0[i], perturb=single, plant=plants[i], **kw)
+        assert rs.path == "compiled"
+        np.testing.assert_array_equal(rb.q[:, i], rs.q)
+        np.testing.assert_array_equal(rb.tau[:, i], rs.tau)
+        ref = simulate(ARM, _pd(), q0=q0[i], perturb=single, plant=plants[i], fast=False, **kw)
+        np.testing.assert_allclose(rs.q, ref.q, rtol=0, atol=1e-12)
+
+
+def test_per_arm_plants_alone_run_compiled():
+    plants = np.array([ARM.replace(m1=m).packed for m in (0.8, 1.2, 1.6)])
+    a = simulate(ARM, _pd(), q0=np.zeros((3, 2)), duration=0.2, dt=DT, plant=plants)
+    b = simulate(ARM, _pd(), q0=np.zeros((3, 2)), duration=0.2, dt=DT, plant=plants, fast=False)
+    assert a.path == "compiled"
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)

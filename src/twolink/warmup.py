@@ -107,7 +107,7 @@ def warm_sim():
     import numpy as np
 
     from .control import ComputedTorque, Impedance, PDGravity, WallPush
-    from .sim import Env, Wall, simulate
+    from .sim import Env, Perturbations, Wall, simulate
 
     arm = _arm()
     q0 = np.array([0.2, 1.2])
@@ -126,6 +126,7 @@ def warm_sim():
     simulate(arm, None, q0, duration=d, env=Env([wall]))
     simulate(arm, WallPush(wall, (1.2, 0.3), 10.0, tf=0.5), q0, duration=d, env=Env([wall]))
     simulate(arm, None, q0, duration=d, integrator="semi-implicit-euler")
+    simulate(arm, PDGravity(q_goal=(0.5, 0.5)), q0, duration=d, perturb=Perturbations(qd_noise=0.1, delay=0.002))
 
 
 def warm_step():

@@ -39,8 +39,8 @@ import numba as nb
 import numpy as np
 
 from . import JIT_OPTIONS
-from ._math import in_range
-from .laws import control, reference, saturate, wall_touching
+from ._math import in_range, sincos2
+from .laws import clip, control, reference, saturate, wall_touching
 from .layout import (
     DIVERGED,
     DONE,
@@ -50,6 +50,10 @@ from .layout import (
     HT_TAU2,
     PASSIVE,
     PHASE_CHANGED,
+    PR_ALPHA,
+    PR_DELAY,
+    PR_RESP,
+    PR_SIG,
     R_DT,
     R_EVERY,
     R_K0,
@@ -117,7 +121,7 @@ def note_events(EV, phase, new_phase, k, n):
 
 
 @nb.njit(inline="always", **JIT_OPTIONS)
-def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
+def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
     """Rows ``R[R_K0] <= k < R[R_K1]`` of arm ``b``, each followed by its step unless ``k == R[R_N]``.
 
     Returns ``(status, steps)``: DONE, PHASE_CHANGED (``chunk``) or DIVERGED, and the steps taken.
@@ -132,6 +136,12 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
     EV : (EV_SIZE,) int64 events out (not ``chunk``): ``EV[p - 1]`` the step of the switch into phase ``p``.
     rec : (Q, QD, TAU, FC, SAT) the kept rows, out (not ``chunk``).
     chunk : a constant: the lab's chunk (True) or a whole run (False).
+    PT : (PR, Z, EXT, H) the perturbations (layouts ``PR_``, ``NZ`` in :mod:`~twolink._kernels.layout`), read
+        when ``perturbed``: a constant, True only for a whole run (``chunk`` False) from its start. Their
+        rules are those of :class:`twolink.sim.perturb.PerturbState`: at a tick the law sees the state
+        ``PR_DELAY`` steps old (the start state before), plus noise, through the filter; every step the
+        motor's response, noise and the limits make the applied torque (recorded as ``tau``), and the
+        external torque is added in the dynamics.
     """
     Q, QD, TAU, FC, SAT = rec
     kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
@@ -157,6 +167,17 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
     tfx, tfy = X[S_TICK_FC1, b], X[S_TICK_FC2, b]
     status = DONE
     k = k0
+    # The perturbations' constants and state (unused unless ``perturbed``; a caller without them hands one row).
+    PR, Z, EXT, H = PT
+    pb = b if PR.shape[0] > 1 else 0
+    nz, n_ext = Z.shape[0], EXT.shape[0]
+    d = np.int64(PR[pb, PR_DELAY])
+    slots = d + 1
+    x01, x02, x03, x04 = q1, q2, w1, w2   # the start state, seen before the delay has passed
+    y1, y2, y3, y4 = q1, q2, w1, w2       # the filter's state
+    u1, u2 = 0.0, 0.0                     # the motor's torque
+    r1, r2 = PR[pb, PR_RESP], PR[pb, PR_RESP + 1]
+    a1q, a2q, a1w, a2w = PR[pb, PR_ALPHA], PR[pb, PR_ALPHA + 1], PR[pb, PR_ALPHA + 2], PR[pb, PR_ALPHA + 3]
     while k < k1:
         # What a diverging step must leave untouched (the reference redoes its tick).
         b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h = t1, t2, sat1, sat2, phase, i1, i2, sub, h
@@ -169,6 +190,32 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
             # reference's, even if the walls changed since).
             fcx = -fx
             fcy = -fy
+        st = (q1, q2, w1, w2, s1, c1, s2, c2)
+        if perturbed:
+            H[b, k % slots, 0], H[b, k % slots, 1], H[b, k % slots, 2], H[b, k % slots, 3] = q1, q2, w1, w2
+            if tick and kind != PASSIVE:
+                # What the law sees: the state d steps old, plus noise, through the filter.
+                if k >= d:
+                    j = (k - d) % slots
+                    m1, m2, m3, m4 = H[b, j, 0], H[b, j, 1], H[b, j, 2], H[b, j, 3]
+                else:
+                    m1, m2, m3, m4 = x01, x02, x03, x04
+                if nz > 0:
+                    m1 = m1 + PR[pb, PR_SIG] * Z[k, b, 0]
+                    m2 = m2 + PR[pb, PR_SIG + 1] * Z[k, b, 1]
+                    m3 = m3 + PR[pb, PR_SIG + 2] * Z[k, b, 2]
+                    m4 = m4 + PR[pb, PR_SIG + 3] * Z[k, b, 3]
+                if a1q < 1.0:
+                    m1 = y1 + a1q * (m1 - y1)
+                if a2q < 1.0:
+                    m2 = y2 + a2q * (m2 - y2)
+                if a1w < 1.0:
+                    m3 = y3 + a1w * (m3 - y3)
+                if a2w < 1.0:
+                    m4 = y4 + a2w * (m4 - y4)
+                y1, y2, y3, y4 = m1, m2, m3, m4
+                ms1, mc1, ms2, mc2 = sincos2(m1, m2)
+                st = (m1, m2, m3, m4, ms1, mc1, ms2, mc2)
         if tick:
             if chunk:
                 sub = sub_tick
@@ -183,11 +230,28 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
                 touching = kind == WALL_PUSH and wall_touching(C, b, fcx, fcy)
                 j = 0 if chunk else k // m - tick0
                 t1, t2, phase, i1, i2 = control(kind, reference, PM, C, REF, PL, (j, b, t0 + k * dt, cdt),
-                                                (q1, q2, w1, w2, s1, c1, s2, c2), (fcx, fcy, touching),
-                                                (phase, i1, i2))
+                                                st, (fcx, fcy, touching), (phase, i1, i2))
                 if not chunk:
                     note_events(EV, old_phase, phase, k, n)
             t1, t2, sat1, sat2 = saturate(t1, t2, lim[0], lim[1])
+        e1, e2 = t1, t2    # the torque in the dynamics
+        rt1, rt2 = t1, t2  # and the recorded one
+        if perturbed:
+            if k < n:
+                # The motor's response to the latched command, its noise, the limits; then the external torque.
+                u1 = u1 + r1 * (t1 - u1)
+                u2 = u2 + r2 * (t2 - u2)
+                if nz > 0:
+                    u1 = u1 + PR[pb, PR_SIG + 4] * Z[k, b, 4]
+                    u2 = u2 + PR[pb, PR_SIG + 5] * Z[k, b, 5]
+                u1 = clip(u1, lim[0])
+                u2 = clip(u2, lim[1])
+                e1, e2 = u1, u2
+                if k < n_ext:
+                    e1 = u1 + EXT[k, b, 0]
+                    e2 = u2 + EXT[k, b, 1]
+            if k < n or not tick:   # (the last row takes no step: its torque is the command if a tick falls there)
+                rt1, rt2 = u1, u2
         if not chunk:
             r = record_row(k, n, every, rows)
             if r >= 0:
@@ -197,18 +261,18 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
                 QD[r, b, 1] = w2
                 FC[r, b, 0] = fcx
                 FC[r, b, 1] = fcy
-                TAU[r, b, 0] = t1
-                TAU[r, b, 1] = t2
+                TAU[r, b, 0] = rt1
+                TAU[r, b, 1] = rt2
                 SAT[r, b, 0] = sat1
                 SAT[r, b, 1] = sat2
             if k == n:
                 break   # the last row takes no step
-        a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+        a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, e1, e2, fx, fy)
         if not walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
-            n1, n2, u1, u2 = integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+            n1, n2, v1, v2 = integrate_free(P, W, method, sub, h, q1, q2, w1, w2, e1, e2, a1, b1)
         else:
-            n1, n2, u1, u2 = integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
-        if diverged(n1, n2, u1, u2, qd_limit):
+            n1, n2, v1, v2 = integrate(P, W, method, sub, h, q1, q2, w1, w2, e1, e2, a1, b1)
+        if diverged(n1, n2, v1, v2, qd_limit):
             if chunk:  # (a whole run is abandoned: nothing to restore, nothing kept live across the step)
                 t1, t2, sat1, sat2, phase, i1, i2, sub, h = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h
             status = DIVERGED
@@ -217,7 +281,7 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk):
             ticked = 1.0
             tfx = fcx
             tfy = fcy
-        q1, q2, w1, w2 = n1, n2, u1, u2
+        q1, q2, w1, w2 = n1, n2, v1, v2
         k += 1
         if chunk and phase != old_phase:
             status = PHASE_CHANGED

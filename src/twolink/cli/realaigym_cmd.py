@@ -82,6 +82,9 @@ def register(subparsers) -> None:
                    help="runs per noise level (default 10)")
     b.add_argument("--perturbation-runs", type=int, default=None, metavar="N",
                    help="runs with random torque pulses (default 50)")
+    b.add_argument("--velocity-filter", type=float, default=None, metavar="ALPHA",
+                   help="also run the velocity noise with the rates through a first-order low-pass of this alpha "
+                        "in (0, 1] (reported beside, not in the score: the leaderboard runs it unfiltered)")
     b.add_argument("--json", action="store_true", help="print one JSON object (percentages, score, runs, seconds)")
     b.set_defaults(handler=run_robustness)
 
@@ -148,6 +151,10 @@ def run_robustness(args) -> int:
             if value < lo:
                 raise ValueError(f"{option} must be a whole number >= {lo}, got {value}")
             opts[key] = value
+    if args.velocity_filter is not None:
+        if not 0.0 < args.velocity_filter <= 1.0:
+            raise ValueError(f"--velocity-filter must be an alpha in (0, 1], got {args.velocity_filter:g}")
+        opts["velocity_filter"] = args.velocity_filter
     if args.controller is not None:
         ctrl = load_user_controller(args.controller, [], strict=False)
         name = str(args.controller)
@@ -162,5 +169,7 @@ def run_robustness(args) -> int:
           f"{result['seconds']:.1f} s")
     for key, label in _BATTERY:
         print(f"  {label:<22}{result[key]:5.1f} %")
+        if key == "velocity_noise" and "velocity_noise_filtered" in result:
+            print(f"  {'  filtered':<22}{result['velocity_noise_filtered']:5.1f} %")
     print(f"  {'robustness score':<22}{result['score']:.3f}")
     return 0

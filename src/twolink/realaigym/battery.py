@@ -234,7 +234,7 @@ def _stack(perts):
 
 def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int = N_VAR,
                repetitions: int = REPETITIONS, perturbation_runs: int = PERTURBATION_RUNS,
-               duration: float = T_FINAL, batch: bool | None = None) -> dict:
+               duration: float = T_FINAL, batch: bool | None = None, velocity_filter: float | None = None) -> dict:
     """The RealAIGym v2 robustness battery of ``controller`` on ``system`` (see the module docstring).
 
     Parameters
@@ -254,6 +254,11 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
         Run each criterion's variations as one batch (default for a controller with a compiled
         law, whose arms run independently) or one run at a time (any other controller, as the
         benchmark does).
+    velocity_filter : float, optional
+        Also run the velocity noise criterion with the measured rates through the simulator's
+        first-order low-pass filter of this ``alpha`` (in (0, 1]; the same noise draws), reported as
+        ``velocity_noise_filtered``. The v2 leaderboard runs it unfiltered only, so it is not in
+        ``score``.
 
     Returns
     -------
@@ -270,6 +275,8 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
             raise ValueError(f"{name} must be a whole number >= {lo}, got {v!r}")
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a number of seconds > 0, got {duration!r}")
+    if velocity_filter is not None and not (isinstance(velocity_filter, (int, float)) and 0.0 < velocity_filter <= 1.0):
+        raise ValueError(f"velocity_filter must be the filter's alpha in (0, 1], got {velocity_filter!r}")
     if batch is None:
         from ..control.base import capabilities
 
@@ -296,6 +303,10 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
 
     succ["velocity_noise"] = noisy(levels["velocity_noise"],
                                    lambda s, sd: Perturbations(qd_noise=s, seed=sd), s_vn)
+    filtered = None
+    if velocity_filter is not None:
+        filtered = noisy(levels["velocity_noise"],
+                         lambda s, sd: Perturbations(qd_noise=s, qd_filter=float(velocity_filter), seed=sd), s_vn)
     tn = np.zeros(2)
 
     def torque_noise(s, sd):
@@ -321,6 +332,9 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
     succ["perturbations"] = runner.run(None, perts)
 
     out = battery_score(succ)
+    if filtered is not None:
+        out["velocity_noise_filtered"] = 100.0 * sum(float(np.average(r)) > 0.5 for r in filtered) / len(filtered)
+        succ["velocity_noise_filtered"] = filtered
     out["runs"] = runner.runs
     out["seconds"] = time.perf_counter() - t_start
     out["successes"] = succ

@@ -41,6 +41,7 @@ from .._kernels import layout as L
 from ..env import wall_table
 from ..guard import QD_LIMIT
 from ..result import record_rows
+from .perturb import Perturbations
 from .ticks import next_tick
 
 __all__ = ["Recorded", "run_simulator", "advance_simulator", "advance_held", "stepper_ready"]
@@ -73,6 +74,8 @@ class Recorded(NamedTuple):
 _NO_CONSTANTS = np.zeros((1, 1))
 _NO_REF = np.zeros((1, 1, 6))
 REF_BYTES = 1 << 25   # a batch samples a non-quintic plan in segments of at most this many bytes (32 MiB)
+PERTURB_BYTES = 1 << 30   # the most bytes of noise a compiled run draws up front (1 GiB; numpy draws as it goes)
+_NEUTRAL = Perturbations()
 
 
 def _plan_samples(plan, k_lo, k_hi, m, dt, t0, bshape):
@@ -130,10 +133,7 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     method = L.METHODS.get(sim.integrator)
     if method is None:
         return _decline(why, f"integrator {sim.integrator!r} has no compiled loop")
-    if sim.perturbed:
-        return _decline(why, "perturbations run in numpy (the compiled loops do not have them yet)")
-    if sim.plant is not None:
-        return _decline(why, "a plant that differs from the controller's arm runs in numpy")
+    perturbed = sim.perturbed or sim.plant is not None
     if sim.pushing:
         return _decline(why, "a push runs in numpy")
     bshape = sim.q.shape[:-1]
@@ -160,6 +160,13 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     plan = ctrl.plan if kind != L.PASSIVE else None
     sampled = PL is None and plan is not None
     ref_bytes = (n // sim.control_steps + 1) * B * 48 if sampled else 0
+    if perturbed:
+        if ref_bytes > REF_BYTES:
+            return _decline(why, "perturbations with a long sampled plan run in numpy")
+        if (n + 1) * B * 48 * (1 if sim.perturb is not None and sim.perturb.noisy else 0) > PERTURB_BYTES:
+            return _decline(why, "the noise of this many steps and arms would take too much memory: numpy draws it "
+                                 "as it goes")
+        batch_loop = False   # (each arm alone in the time loop, with its own plant and perturbations)
     if batch_loop is None:
         batch_loop = B > 1 or ref_bytes > REF_BYTES
     if rough and (batch_loop or every != 1):
@@ -191,7 +198,15 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
     X[L.X_QD1:L.X_QD2 + 1] = sim.qd.reshape(B, 2).T
     X[L.X_FC1:L.X_FC2 + 1] = -0.0  # what the loops sense without walls; with walls each step senses afresh
     X[L.X_I1:L.X_I2 + 1] = integ.T
-    if not batch_loop:
+    if perturbed:
+        REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
+        R[L.R_K0], R[L.R_K1] = 0, n + 1
+        pert = sim.perturb if sim.perturbed else _NEUTRAL
+        P = sim.arm.packed[None] if sim.plant is None else sim.plant
+        status = kern.run_perturbed(P, model.packed, W, C, REF, PL, R, X, EV, rec, pert.kernel_tables(bshape, n, dt))
+        if callback is not None and status == 0:
+            callback(n, n)
+    elif not batch_loop:
         REF = _plan_samples(plan, 0, n + 1, m, dt, t0, bshape) if sampled else _NO_REF
         R[L.R_K0], R[L.R_K1] = 0, n + 1
         status = kern.run(sim.arm.packed, model.packed, W, C, REF, PL, R, X, EV, rec)
@@ -236,7 +251,8 @@ def run_simulator(sim, n: int, every: int = 1, callback=None, batch_loop=None, s
                 events.append((t0 + (EV[p - 1] + 1) * dt, names[p]))
         caps.kernel_update(int(EV[L.EV_FINAL_PHASE]), None, False)
     if why is not None:
-        why.append("a batch: arms in SIMD lanes" if batch_loop else "one arm: the time loop")
+        why.append("perturbations or per-arm plants: each arm in the time loop" if perturbed else
+                   "a batch: arms in SIMD lanes" if batch_loop else "one arm: the time loop")
     return Recorded(Q.reshape(out_shape), QD.reshape(out_shape), TAU.reshape(out_shape), FC.reshape(out_shape),
                     SAT.reshape(out_shape), int(substeps), events)
 

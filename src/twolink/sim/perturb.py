@@ -21,7 +21,7 @@ follow the RealAIGym benchmark's simulator (``double_pendulum``'s
    limits again: that is the applied motor torque, which the run records as
    ``tau``, and ``u_k`` for the next step.
 3. **External torque**: ``profile[k]`` (N m, one row per step) and any live
-   :meth:`Simulator.push` are added to the joint torques in the dynamics,
+   :meth:`twolink.sim.Simulator.push` are added to the joint torques in the dynamics,
    past the torque limits (a hit on the arm, not a motor command).
 
 Noise is drawn from ``numpy.random.Generator`` streams seeded by ``seed``:
@@ -48,6 +48,8 @@ import dataclasses
 import math
 
 import numpy as np
+
+from .._kernels import layout as L
 
 __all__ = ["Perturbations", "gaussian_profile", "random_gaussian_profile", "PerturbState", "NORMALS"]
 
@@ -208,6 +210,33 @@ class Perturbations:
             return [np.random.default_rng(np.random.SeedSequence((int(s), 0))) for s in self.seed.reshape(-1)]
         return [np.random.default_rng(np.random.SeedSequence((int(self.seed), i))) for i in range(B)]
 
+    def kernel_tables(self, bshape: tuple, n: int, dt: float):
+        """The compiled loop's arrays for a run of ``n`` steps of a batch ``bshape``: ``(PR, Z, EXT, H)``.
+
+        The layouts are the ``PR_`` and ``NZ`` entries of :mod:`twolink._kernels.layout`: one row of
+        constants per arm, the normals of steps ``0 .. n`` (no rows without noise), the external
+        torque per step and a zeroed ring for the delayed states.
+        """
+        self.check_batch(bshape)
+        B = int(np.prod(bshape)) if bshape else 1
+        shape = bshape + (2,)
+        PR = np.empty((B, L.PR_SIZE))
+        for col, a in ((L.PR_SIG, self.q_noise), (L.PR_SIG + 2, self.qd_noise), (L.PR_SIG + 4, self.torque_noise),
+                       (L.PR_ALPHA, self.q_filter), (L.PR_ALPHA + 2, self.qd_filter),
+                       (L.PR_RESP, self.response(bshape))):
+            PR[:, col:col + 2] = np.broadcast_to(a, shape).reshape(B, 2)
+        d = np.broadcast_to(self.delay_steps(dt), bshape).reshape(B)
+        PR[:, L.PR_DELAY] = d
+        Z = self.normals(bshape, n + 1).reshape(n + 1, B, L.NZ) if self.noisy else np.zeros((0, B, L.NZ))
+        if self.profile is None:
+            EXT = np.zeros((0, B, 2))
+        else:
+            prof = self.profile[: n + 1]
+            EXT = np.ascontiguousarray(np.broadcast_to(prof.reshape(len(prof), -1, 2) if prof.ndim > 2 else
+                                                       prof[:, None, :], (len(prof), B, 2)))
+        H = np.zeros((B, int(d.max()) + 1 if B else 1, 4))
+        return PR, np.ascontiguousarray(Z), EXT, H
+
     def normals(self, bshape: tuple, n: int) -> np.ndarray:
         """The standard normals of ``n`` physics steps, shape ``(n,) + bshape + (6,)`` (what a fresh run draws)."""
         gens = self.streams(bshape)
@@ -301,8 +330,8 @@ class PerturbState:
             x = np.concatenate([q, qd], axis=-1)
         if self.gens is not None:
             x = x + self.sig[..., :4] * self._normals(k)[..., :4]
-        if self.filtered:
-            x = self.y + self.alpha * (x - self.y)
+        if self.filtered:   # (per component: alpha = 1 is no filter, bit for bit, as in the compiled loop)
+            x = np.where(self.alpha < 1.0, self.y + self.alpha * (x - self.y), x)
         self.y = x
         return x[..., :2], x[..., 2:]
 
