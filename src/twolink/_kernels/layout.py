@@ -183,15 +183,15 @@ BLOCK = 512
 # ---------------------------------------------- perturbations of a whole run (twolink.sim.Perturbations)
 # PR, shape (B, PR_SIZE), one row per arm: the noise sigmas (measured q1, q2 in rad, qd1, qd2 in rad/s, then the
 # motor's tau1, tau2 in N m), the measurement filter's alpha (q1, q2, qd1, qd2; 1: none), the motor's response
-# factor per joint and the measurement delay in steps. Z, shape (steps, B, NZ): the standard normals of each step,
-# in the order of the sigmas (no rows: no noise). EXT, shape (steps, B, 2): the external torque (N m) of each step
-# (zero past its rows). H, shape (B, delay + 1, 4): the loop's ring of the last true states.
+# factor per joint and the measurement delay in steps. ZM, shape (B, steps, 4), and ZT, (B, steps, 2): the standard
+# normals of each step of the measurement and of the motor, arm by arm (no steps: no such noise). EXT, shape
+# (steps, B, 2): the external torque (N m) of each step (zero past its rows). H, shape (B, delay + 1, 4): the
+# loop's ring of the last true states.
 PR_SIG = 0        # 6 columns
 PR_ALPHA = 6      # 4 columns
 PR_RESP = 10      # 2 columns
 PR_DELAY = 12
 PR_SIZE = 13
-NZ = 6
 
 # ------------------------------------------------------------- spring sweep out
 SETTLE, OVERSHOOT, PEAK_TORQUE, FINAL_ERROR, MAX_ERROR = range(5)

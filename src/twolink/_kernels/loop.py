@@ -136,7 +136,7 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
     EV : (EV_SIZE,) int64 events out (not ``chunk``): ``EV[p - 1]`` the step of the switch into phase ``p``.
     rec : (Q, QD, TAU, FC, SAT) the kept rows, out (not ``chunk``).
     chunk : a constant: the lab's chunk (True) or a whole run (False).
-    PT : (PR, Z, EXT, H) the perturbations (layouts ``PR_``, ``NZ`` in :mod:`~twolink._kernels.layout`), read
+    PT : (PR, ZM, ZT, EXT, H) the perturbations (the ``PR_`` layouts of :mod:`~twolink._kernels.layout`), read
         when ``perturbed``: a constant, True only for a whole run (``chunk`` False) from its start. Their
         rules are those of :class:`twolink.sim.perturb.PerturbState`: at a tick the law sees the state
         ``PR_DELAY`` steps old (the start state before), plus noise, through the filter; every step the
@@ -168,11 +168,12 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
     status = DONE
     k = k0
     # The perturbations' constants and state (unused unless ``perturbed``; a caller without them hands one row).
-    PR, Z, EXT, H = PT
+    PR, ZM, ZT, EXT, H = PT
     pb = b if PR.shape[0] > 1 else 0
-    nz, n_ext = Z.shape[0], EXT.shape[0]
+    nzm, nzt, n_ext = ZM.shape[1], ZT.shape[1], EXT.shape[0]
     d = np.int64(PR[pb, PR_DELAY])
     slots = d + 1
+    slot = k0 % slots   # where the state of step k goes in the ring
     x01, x02, x03, x04 = q1, q2, w1, w2   # the start state, seen before the delay has passed
     y1, y2, y3, y4 = q1, q2, w1, w2       # the filter's state
     u1, u2 = 0.0, 0.0                     # the motor's torque
@@ -192,19 +193,22 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
             fcy = -fy
         st = (q1, q2, w1, w2, s1, c1, s2, c2)
         if perturbed:
-            H[b, k % slots, 0], H[b, k % slots, 1], H[b, k % slots, 2], H[b, k % slots, 3] = q1, q2, w1, w2
-            if tick and kind != PASSIVE:
-                # What the law sees: the state d steps old, plus noise, through the filter.
+            m1, m2, m3, m4 = q1, q2, w1, w2
+            if d > 0:
+                H[b, slot, 0], H[b, slot, 1], H[b, slot, 2], H[b, slot, 3] = q1, q2, w1, w2
+                old_slot = slot + 1 if slot + 1 < slots else 0   # the state of step k - d
                 if k >= d:
-                    j = (k - d) % slots
-                    m1, m2, m3, m4 = H[b, j, 0], H[b, j, 1], H[b, j, 2], H[b, j, 3]
+                    m1, m2, m3, m4 = H[b, old_slot, 0], H[b, old_slot, 1], H[b, old_slot, 2], H[b, old_slot, 3]
                 else:
                     m1, m2, m3, m4 = x01, x02, x03, x04
-                if nz > 0:
-                    m1 = m1 + PR[pb, PR_SIG] * Z[k, b, 0]
-                    m2 = m2 + PR[pb, PR_SIG + 1] * Z[k, b, 1]
-                    m3 = m3 + PR[pb, PR_SIG + 2] * Z[k, b, 2]
-                    m4 = m4 + PR[pb, PR_SIG + 3] * Z[k, b, 3]
+                slot = old_slot
+            if tick and kind != PASSIVE:
+                # What the law sees: the state d steps old (above), plus noise, through the filter.
+                if nzm > 0:
+                    m1 = m1 + PR[pb, PR_SIG] * ZM[b, k, 0]
+                    m2 = m2 + PR[pb, PR_SIG + 1] * ZM[b, k, 1]
+                    m3 = m3 + PR[pb, PR_SIG + 2] * ZM[b, k, 2]
+                    m4 = m4 + PR[pb, PR_SIG + 3] * ZM[b, k, 3]
                 if a1q < 1.0:
                     m1 = y1 + a1q * (m1 - y1)
                 if a2q < 1.0:
@@ -241,9 +245,9 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
                 # The motor's response to the latched command, its noise, the limits; then the external torque.
                 u1 = u1 + r1 * (t1 - u1)
                 u2 = u2 + r2 * (t2 - u2)
-                if nz > 0:
-                    u1 = u1 + PR[pb, PR_SIG + 4] * Z[k, b, 4]
-                    u2 = u2 + PR[pb, PR_SIG + 5] * Z[k, b, 5]
+                if nzt > 0:
+                    u1 = u1 + PR[pb, PR_SIG + 4] * ZT[b, k, 0]
+                    u2 = u2 + PR[pb, PR_SIG + 5] * ZT[b, k, 1]
                 u1 = clip(u1, lim[0])
                 u2 = clip(u2, lim[1])
                 e1, e2 = u1, u2

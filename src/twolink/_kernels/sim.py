@@ -54,7 +54,6 @@ from .layout import (
     DIVERGED,
     EV_FINAL_PHASE,
     IMPEDANCE,
-    NZ,
     P_FRICTION,
     PASSIVE,
     PL_SIZE,
@@ -142,7 +141,8 @@ def run(P, PM, W, C, REF, PL, R, X, EV, rec):
         last arm's final phase.
     rec : (Q, QD, TAU, FC, SAT), each (rows, B, 2) (SAT bool): the record, out.
     """
-    pt = (np.zeros((1, PR_SIZE)), np.zeros((0, 1, NZ)), np.zeros((0, 1, 2)), np.zeros((1, 1, 4)))   # (unused)
+    pt = (np.zeros((1, PR_SIZE)), np.zeros((1, 0, 4)), np.zeros((1, 0, 2)), np.zeros((0, 1, 2)),
+          np.zeros((1, 1, 4)))   # (unused)
     for b in range(X.shape[1]):
         status, _done = arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, False, pt, False)
         if status == DIVERGED:
@@ -155,7 +155,7 @@ def run_perturbed(P, PM, W, C, REF, PL, R, X, EV, rec, PT):
     """:func:`run` with perturbations and a simulated arm per arm; returns 0, or 1 if a run diverged.
 
     As :func:`run`, but ``P`` is (B, P_SIZE), one simulated arm per arm of the batch (or one row for all),
-    and ``PT = (PR, Z, EXT, H)`` the perturbations (see :func:`~twolink._kernels.loop.arm_loop`). Each arm
+    and ``PT = (PR, ZM, ZT, EXT, H)`` the perturbations (see :func:`~twolink._kernels.loop.arm_loop`). Each arm
     runs alone in the time loop, so that an arm's bits do not depend on the batch.
     """
     for b in range(X.shape[1]):

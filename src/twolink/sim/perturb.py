@@ -24,13 +24,15 @@ follow the RealAIGym benchmark's simulator (``double_pendulum``'s
    :meth:`twolink.sim.Simulator.push` are added to the joint torques in the dynamics,
    past the torque limits (a hit on the arm, not a motor command).
 
-Noise is drawn from ``numpy.random.Generator`` streams seeded by ``seed``:
-one stream per arm, six standard normals per physics step, in the order
-``(q1, q2, qd1, qd2, tau1, tau2)`` whether or not a sigma is zero. With a
-batch, ``seed`` may be one per arm; a scalar seed gives arm ``i`` (in flat
-order) the stream ``SeedSequence((seed, i))``, a single arm
-``SeedSequence((seed, 0))``, so arm ``i`` of a batch with per-arm seeds
-``s_i`` runs exactly as a single arm with ``seed=s_i``.
+Noise is drawn from ``numpy.random.Generator`` streams seeded by ``seed``,
+two per arm: the measurement's (four standard normals per physics step, for
+``q1, q2, qd1, qd2``, drawn when a measurement sigma of the run is nonzero)
+and the motor's (two per step, for ``tau1, tau2``, drawn when a torque sigma
+is). With a batch, ``seed`` may be one per arm; a scalar seed gives arm ``i``
+(in flat order) the streams ``SeedSequence((seed, i, 0))`` and
+``SeedSequence((seed, i, 1))``, a single arm those of ``i = 0``, so arm ``i``
+of a batch with per-arm seeds ``s_i`` runs exactly as a single arm with
+``seed=s_i``.
 
 Every field may be per arm: a batch shape ``(B,)`` leading the joint axis
 (``(B, 2)`` for the per-joint fields, ``(B,)`` for ``delay`` and
@@ -53,7 +55,7 @@ from .._kernels import layout as L
 
 __all__ = ["Perturbations", "gaussian_profile", "random_gaussian_profile", "PerturbState", "NORMALS"]
 
-NORMALS = 6   # standard normals drawn per arm and physics step: (q1, q2, qd1, qd2, tau1, tau2)
+NORMALS = 6   # normals per arm and step: the measurement's (q1, q2, qd1, qd2), the motor's (tau1, tau2)
 _CHUNK = 1024  # steps of normals drawn at a time (the stream does not depend on it)
 
 
@@ -157,7 +159,17 @@ class Perturbations:
     @property
     def noisy(self) -> bool:
         """Whether any noise is drawn."""
-        return bool(np.any(self.q_noise > 0) or np.any(self.qd_noise > 0) or np.any(self.torque_noise > 0))
+        return self.measurement_noisy or self.motor_noisy
+
+    @property
+    def measurement_noisy(self) -> bool:
+        """Whether the measurement's noise stream is drawn (a sigma of ``q_noise`` or ``qd_noise`` is nonzero)."""
+        return bool(np.any(self.q_noise > 0) or np.any(self.qd_noise > 0))
+
+    @property
+    def motor_noisy(self) -> bool:
+        """Whether the motor's noise stream is drawn (a sigma of ``torque_noise`` is nonzero)."""
+        return bool(np.any(self.torque_noise > 0))
 
     @property
     def active(self) -> bool:
@@ -203,19 +215,29 @@ class Perturbations:
             r = r[..., None]
         return np.broadcast_to(r, bshape + (2,))
 
-    def streams(self, bshape: tuple) -> list:
-        """One seeded ``numpy.random.Generator`` per arm of the batch ``bshape`` (flat order)."""
+    def streams(self, bshape: tuple, which: int) -> list:
+        """One seeded ``numpy.random.Generator`` per arm of the batch ``bshape`` (flat order): the
+        measurement's streams (``which = 0``) or the motor's (1)."""
         B = int(np.prod(bshape)) if bshape else 1
         if self.seed.ndim:
-            return [np.random.default_rng(np.random.SeedSequence((int(s), 0))) for s in self.seed.reshape(-1)]
-        return [np.random.default_rng(np.random.SeedSequence((int(self.seed), i))) for i in range(B)]
+            return [np.random.default_rng(np.random.SeedSequence((int(s), 0, which))) for s in self.seed.reshape(-1)]
+        return [np.random.default_rng(np.random.SeedSequence((int(self.seed), i, which))) for i in range(B)]
+
+    def draws(self, bshape: tuple, n: int, which: int) -> np.ndarray:
+        """The standard normals of ``n`` steps of stream ``which`` (0: the measurement's, 4 per step; 1: the
+        motor's, 2), arm by arm: shape ``(B, n, 4 or 2)``."""
+        gens = self.streams(bshape, which)
+        Z = np.empty((len(gens), n, 4 if which == 0 else 2))
+        for b, g in enumerate(gens):
+            g.standard_normal(out=Z[b])
+        return Z
 
     def kernel_tables(self, bshape: tuple, n: int, dt: float):
-        """The compiled loop's arrays for a run of ``n`` steps of a batch ``bshape``: ``(PR, Z, EXT, H)``.
+        """The compiled loop's arrays for a run of ``n`` steps of a batch ``bshape``: ``(PR, ZM, ZT, EXT, H)``.
 
-        The layouts are the ``PR_`` and ``NZ`` entries of :mod:`twolink._kernels.layout`: one row of
-        constants per arm, the normals of steps ``0 .. n`` (no rows without noise), the external
-        torque per step and a zeroed ring for the delayed states.
+        The layouts are the ``PR_`` entries of :mod:`twolink._kernels.layout`: one row of constants
+        per arm, the measurement's and the motor's normals of steps ``0 .. n`` arm by arm (no steps
+        without that noise), the external torque per step and a zeroed ring for the delayed states.
         """
         self.check_batch(bshape)
         B = int(np.prod(bshape)) if bshape else 1
@@ -227,7 +249,8 @@ class Perturbations:
             PR[:, col:col + 2] = np.broadcast_to(a, shape).reshape(B, 2)
         d = np.broadcast_to(self.delay_steps(dt), bshape).reshape(B)
         PR[:, L.PR_DELAY] = d
-        Z = self.normals(bshape, n + 1).reshape(n + 1, B, L.NZ) if self.noisy else np.zeros((0, B, L.NZ))
+        ZM = self.draws(bshape, n + 1, 0) if self.measurement_noisy else np.zeros((B, 0, 4))
+        ZT = self.draws(bshape, n + 1, 1) if self.motor_noisy else np.zeros((B, 0, 2))
         if self.profile is None:
             EXT = np.zeros((0, B, 2))
         else:
@@ -235,13 +258,18 @@ class Perturbations:
             EXT = np.ascontiguousarray(np.broadcast_to(prof.reshape(len(prof), -1, 2) if prof.ndim > 2 else
                                                        prof[:, None, :], (len(prof), B, 2)))
         H = np.zeros((B, int(d.max()) + 1 if B else 1, 4))
-        return PR, np.ascontiguousarray(Z), EXT, H
+        return PR, ZM, ZT, EXT, H
 
     def normals(self, bshape: tuple, n: int) -> np.ndarray:
-        """The standard normals of ``n`` physics steps, shape ``(n,) + bshape + (6,)`` (what a fresh run draws)."""
-        gens = self.streams(bshape)
-        Z = np.stack([g.standard_normal((n, NORMALS)) for g in gens], axis=1)
-        return Z.reshape((n,) + bshape + (NORMALS,))
+        """The standard normals of ``n`` physics steps, shape ``(n,) + bshape + (6,)``: what a fresh run draws,
+        the measurement's four then the motor's two (zeros for a stream not drawn)."""
+        B = int(np.prod(bshape)) if bshape else 1
+        Z = np.zeros((B, n, NORMALS))
+        if self.measurement_noisy:
+            Z[..., :4] = self.draws(bshape, n, 0)
+        if self.motor_noisy:
+            Z[..., 4:] = self.draws(bshape, n, 1)
+        return np.moveaxis(Z, 0, 1).reshape((n,) + bshape + (NORMALS,))
 
 
 def gaussian_profile(duration: float, dt: float, mu, sigma, amplitude) -> np.ndarray:
@@ -308,18 +336,21 @@ class PerturbState:
                                      np.broadcast_to(pert.qd_filter, q.shape)], axis=-1)
         self.sig = np.concatenate([np.broadcast_to(pert.q_noise, q.shape), np.broadcast_to(pert.qd_noise, q.shape),
                                    np.broadcast_to(pert.torque_noise, q.shape)], axis=-1)
-        self.gens = pert.streams(bshape) if pert.noisy else None
-        self.Z = None
-        self.z0 = 0        # the step of Z's first row
+        self.gens = [pert.streams(bshape, 0) if pert.measurement_noisy else None,
+                     pert.streams(bshape, 1) if pert.motor_noisy else None]
+        self.Z = [None, None]
+        self.z0 = [0, 0]   # the step of each block's first row
         self.filtered = bool(np.any(self.alpha < 1.0))
 
-    def _normals(self, k):
-        """The six standard normals of step ``k`` per arm, shape bshape + (6,) (drawn in chunks, in order)."""
-        if self.Z is None or k >= self.z0 + len(self.Z):
-            self.z0 = k if self.Z is None else self.z0 + len(self.Z)
-            Z = np.stack([g.standard_normal((_CHUNK, NORMALS)) for g in self.gens], axis=1)
-            self.Z = Z.reshape((_CHUNK,) + self.bshape + (NORMALS,))
-        return self.Z[k - self.z0]
+    def _normals(self, k, which):
+        """Stream ``which``'s standard normals of step ``k`` per arm, shape bshape + (4 or 2,) (drawn in chunks)."""
+        Z = self.Z[which]
+        if Z is None or k >= self.z0[which] + len(Z):
+            self.z0[which] = k if Z is None else self.z0[which] + len(Z)
+            width = 4 if which == 0 else 2
+            Z = np.stack([g.standard_normal((_CHUNK, width)) for g in self.gens[which]], axis=1)
+            Z = self.Z[which] = Z.reshape((_CHUNK,) + self.bshape + (width,))
+        return Z[k - self.z0[which]]
 
     def measure(self, k, q, qd):
         """``(q, qd)`` as the controller sees them at step ``k`` (delay, noise, filter)."""
@@ -328,8 +359,8 @@ class PerturbState:
             x = np.take_along_axis(self.hist, np.broadcast_to(idx, (1,) + self.hist.shape[1:]), axis=0)[0]
         else:
             x = np.concatenate([q, qd], axis=-1)
-        if self.gens is not None:
-            x = x + self.sig[..., :4] * self._normals(k)[..., :4]
+        if self.gens[0] is not None:
+            x = x + self.sig[..., :4] * self._normals(k, 0)
         if self.filtered:   # (per component: alpha = 1 is no filter, bit for bit, as in the compiled loop)
             x = np.where(self.alpha < 1.0, self.y + self.alpha * (x - self.y), x)
         self.y = x
@@ -338,8 +369,8 @@ class PerturbState:
     def motor(self, k, tau_cmd, limits):
         """The applied motor torque of step ``k`` (N m): response, noise, limits."""
         u = self.u + self.resp * (tau_cmd - self.u)
-        if self.gens is not None:
-            u = u + self.sig[..., 4:] * self._normals(k)[..., 4:]
+        if self.gens[1] is not None:
+            u = u + self.sig[..., 4:] * self._normals(k, 1)
         if limits is not None:
             u = np.clip(u, -limits, limits)
         self.u = u
