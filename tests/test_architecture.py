@@ -135,7 +135,7 @@ ALLOWED = {
     "realaigym.evaluate": ".convention .criteria .presets .protocol control.swingup sim",
     "realaigym.presets": "arm",
     "realaigym.protocol": "",
-    "realaigym.battery": ".convention .evaluate .presets .protocol _model control.base errors sim sim.perturb",
+    "realaigym.battery": ".convention .evaluate .presets .protocol _model control.base errors parallel sim sim.perturb",
     "stability": "arm",
     "sim.fast": ".perturb .ticks _kernels _kernels.layout env guard result",
     "sim.run": ".fast .simulator _kernels _model _validate arm env result",

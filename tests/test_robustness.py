@@ -112,6 +112,9 @@ def test_a_small_battery_of_the_energy_swingup():
     assert res["runs"] == 5 * 3 + 5 * 2 + 2 + 2 + 2 + 2 + 1   # (a level list about a nonzero value is made odd)
     assert set(res) >= set(rb.CRITERIA_KEYS) | {"score", "runs", "seconds"}
     assert res["score"] == pytest.approx(sum(res[k] for k in rb.CRITERIA_KEYS) / 600)
+    # seeded, and the same whatever the split over processes
+    again = realaigym.robustness(ctrl, "acrobot", n_var=2, repetitions=1, perturbation_runs=1, workers=2)
+    assert again["successes"] == s and again["score"] == res["score"]
 
 
 @pytest.mark.parametrize("kw, word", [({"system": "cartpole"}, "system"), ({"seed": -1}, "seed"),

@@ -85,6 +85,8 @@ def register(subparsers) -> None:
     b.add_argument("--velocity-filter", type=float, default=None, metavar="ALPHA",
                    help="also run the velocity noise with the rates through a first-order low-pass of this alpha "
                         "in (0, 1] (reported beside, not in the score: the leaderboard runs it unfiltered)")
+    b.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="local processes to spread the runs over (default 1; the same numbers whatever N)")
     b.add_argument("--json", action="store_true", help="print one JSON object (percentages, score, runs, seconds)")
     b.set_defaults(handler=run_robustness)
 
@@ -151,6 +153,9 @@ def run_robustness(args) -> int:
             if value < lo:
                 raise ValueError(f"{option} must be a whole number >= {lo}, got {value}")
             opts[key] = value
+    if args.workers < 1:
+        raise ValueError(f"--workers must be a whole number >= 1, got {args.workers}")
+    opts["workers"] = args.workers
     if args.velocity_filter is not None:
         if not 0.0 < args.velocity_filter <= 1.0:
             raise ValueError(f"--velocity-filter must be an alpha in (0, 1], got {args.velocity_filter:g}")

@@ -176,15 +176,32 @@ def _steps_and_index(duration):
 
 
 class _Runner:
-    """Runs a criterion's variations: one batch for a controller with a compiled law, else one run at a time."""
+    """Runs a criterion's variations: one batch for a controller with a compiled law, else one run at a time;
+    with ``workers`` or ``dask``, in chunks spread over processes (the same outcomes whatever the split)."""
 
-    def __init__(self, controller, system, duration, batch):
+    def __init__(self, controller, system, duration, batch, workers=1, dask=None):
         self.controller, self.system = controller, system
         self.arm = benchmark_arm()
         self.limits = run_limits(system, PASSIVE_LIMIT)
         self.duration = duration
         self.batch = batch
         self.runs = 0
+        self.workers, self.dask = workers, dask
+
+    def spread(self, plants, perturbs):
+        """Successes of the runs, split over the workers in chunks (in order)."""
+        B = len(plants if plants is not None else perturbs)
+        if self.workers == 1 and self.dask is None:
+            return self.run(plants, perturbs)
+        from functools import partial
+
+        from ..parallel import chunk_slices, default_chunk_size, run_chunks
+
+        self.runs += B
+        slices = chunk_slices(B, default_chunk_size(B, self.workers))
+        chunks = [(None if plants is None else plants[s], None if perturbs is None else perturbs[s]) for s in slices]
+        job = partial(_chunk, self.controller, self.system, self.duration, self.batch)
+        return [x for part in run_chunks(job, chunks, workers=self.workers, dask=self.dask) for x in part]
 
     def _one(self, plant, perturb, B):
         q0 = np.broadcast_to(np.asarray(Q0), (B, 2)) if B else Q0
@@ -213,6 +230,11 @@ class _Runner:
         return out
 
 
+def _chunk(controller, system, duration, batch, runs):
+    """A worker's share of a criterion: ``runs = (plants, perturbs)`` (module level, so that it pickles)."""
+    return _Runner(controller, system, duration, batch).run(*runs)
+
+
 def _stack(perts):
     """One per-arm :class:`Perturbations` from single-arm ones (each arm's seed its own)."""
     f = {}
@@ -234,7 +256,8 @@ def _stack(perts):
 
 def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int = N_VAR,
                repetitions: int = REPETITIONS, perturbation_runs: int = PERTURBATION_RUNS,
-               duration: float = T_FINAL, batch: bool | None = None, velocity_filter: float | None = None) -> dict:
+               duration: float = T_FINAL, batch: bool | None = None, velocity_filter: float | None = None,
+               workers: int = 1, dask=None) -> dict:
     """The RealAIGym v2 robustness battery of ``controller`` on ``system`` (see the module docstring).
 
     Parameters
@@ -254,6 +277,11 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
         Run each criterion's variations as one batch (default for a controller with a compiled
         law, whose arms run independently) or one run at a time (any other controller, as the
         benchmark does).
+    workers : int
+        Local processes to spread the runs over (>= 1; 1: this process), in chunks of each criterion;
+        the outcomes do not depend on the split. The controller must pickle.
+    dask : str or distributed.Client, optional
+        A Dask scheduler's address or client instead of local processes.
     velocity_filter : float, optional
         Also run the velocity noise criterion with the measured rates through the simulator's
         first-order low-pass filter of this ``alpha`` (in (0, 1]; the same noise draws), reported as
@@ -283,7 +311,9 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
         caps = capabilities(controller)
         batch = caps.kernel_spec is not None and not caps.reason
     t_start = time.perf_counter()
-    runner = _Runner(controller, system, duration, bool(batch))
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1, got {workers!r}")
+    runner = _Runner(controller, system, duration, bool(batch), int(workers), dask)
     ss = np.random.SeedSequence(int(seed))
     s_vn, s_tn, s_pert = ss.spawn(3)
     active = SYSTEMS[system].index(max(SYSTEMS[system]))
@@ -291,14 +321,14 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
 
     # Model errors: each parameter alone, the controller keeping the nominal arm.
     mv = model_variations(n_var)
-    succ["model"] = {name: runner.run([varied_arm(name, v) for v in mv[name]], None) for name in MODEL_PARAMETERS}
+    succ["model"] = {name: runner.spread([varied_arm(name, v) for v in mv[name]], None) for name in MODEL_PARAMETERS}
 
     levels = criterion_values(n_var)
 
     def noisy(levels_, make, seq):
         seeds = np.random.default_rng(seq).integers(0, 2 ** 62, size=(len(levels_), repetitions))
         perts = [make(lv, int(s)) for lv, row in zip(levels_, seeds) for s in row]
-        flat = runner.run(None, perts)
+        flat = runner.spread(None, perts)
         return [flat[i * repetitions:(i + 1) * repetitions] for i in range(len(levels_))]
 
     succ["velocity_noise"] = noisy(levels["velocity_noise"],
@@ -315,9 +345,9 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
         return Perturbations(torque_noise=tn.copy(), seed=sd)
 
     succ["torque_noise"] = noisy(levels["torque_noise"], torque_noise, s_tn)
-    succ["torque_response"] = runner.run(None, [Perturbations(torque_response=k) for k in levels["torque_response"]])
+    succ["torque_response"] = runner.spread(None, [Perturbations(torque_response=k) for k in levels["torque_response"]])
     # The benchmark's delay in steps is int(delay / dt) (+ 1 rows back in its record): the delay as it acts.
-    succ["delay"] = runner.run(None, [Perturbations(delay=int(d / DT) * DT) for d in levels["delay"]])
+    succ["delay"] = runner.spread(None, [Perturbations(delay=int(d / DT) * DT) for d in levels["delay"]])
 
     n, idx = _steps_and_index(duration)
     rng = np.random.default_rng(s_pert)
@@ -329,7 +359,7 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
         ok = idx < len(prof)
         rows[ok] = prof[idx[ok]]
         perts.append(Perturbations(profile=rows))
-    succ["perturbations"] = runner.run(None, perts)
+    succ["perturbations"] = runner.spread(None, perts)
 
     out = battery_score(succ)
     if filtered is not None:
