@@ -77,7 +77,7 @@ def _compiled_controller(system):
     if caps.kernel_spec is not None and not caps.reason:
         return ctrl, type(ctrl).__name__
     return PDGravity(q_goal=(np.pi / 2, 0.0), kp=30.0, kd=3.0), \
-        f"PDGravity (a compiled law for the timing: {type(ctrl).__name__} {caps.reason})"
+        f"PDGravity holding the active joint (a compiled law, for the timing: {caps.reason})"
 
 
 def bench_robustness(table, quick):

@@ -172,7 +172,7 @@ class Simulator:
         step. Taking effect at :meth:`reset`.
     plant : Arm, sequence of Arm or array_like (..., 15), optional
         The simulated arm(s) when they differ from ``arm``: one, or one per arm of the batch
-        (Arms, or packed parameters in the layout of :attr:`Arm.packed`, taken as given, for
+        (Arms, or packed parameters in the layout of :attr:`twolink.Arm.packed`, taken as given, for
         studies of model error such as negative friction). The controller is still handed
         ``arm``, its nominal model. Not with walls. Default: ``arm`` itself.
 
