@@ -321,7 +321,12 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
 
     # Model errors: each parameter alone, the controller keeping the nominal arm.
     mv = model_variations(n_var)
-    succ["model"] = {name: runner.spread([varied_arm(name, v) for v in mv[name]], None) for name in MODEL_PARAMETERS}
+    rows = [varied_arm(name, v) for name in MODEL_PARAMETERS for v in mv[name]]
+    flat = runner.spread(rows, None)   # (one batch of all the model's runs)
+    succ["model"], at = {}, 0
+    for name in MODEL_PARAMETERS:
+        succ["model"][name] = flat[at:at + len(mv[name])]
+        at += len(mv[name])
 
     levels = criterion_values(n_var)
 
