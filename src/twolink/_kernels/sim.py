@@ -7,6 +7,9 @@ arrays and picks one by batch size:
 * :func:`run`, for one arm: time in the loop, the state in registers. It is
   :func:`twolink._kernels.loop.arm_loop`, the one-arm loop the lab's stepper
   runs too, over each arm in turn.
+* :func:`run_perturbed`, :func:`run` with perturbations (sensor noise, filter,
+  delay, the motor's response and noise, external torques) and a simulated arm
+  per arm, each arm alone in ``arm_loop``;
 * :func:`run_batch`, for a batch: time outside, arms inside. The state lives
   in structure-of-arrays rows (``X``, named in :mod:`twolink._kernels.layout`)
   and every pass over the arms is straight-line code (the branches on the

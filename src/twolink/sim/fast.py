@@ -22,6 +22,12 @@ the built-in ones: :attr:`Simulator.capabilities` says why); an impedance
 controller's move phase in a whole run; and any run that diverges, so that
 the reference raises its own :class:`twolink.SimulationError`.
 
+Perturbations (:class:`twolink.sim.Perturbations`) and per-arm plants take
+:func:`~twolink._kernels.sim.run_perturbed`, each arm alone in the time loop, with
+the noise drawn here from the seed (``Perturbations.kernel_tables``); a push
+(:meth:`Simulator.push <twolink.sim.Simulator.push>`) and the lab's stepper run
+them in numpy.
+
 A whole run's adapter covers: no controller (with or without walls);
 :class:`~twolink.control.ComputedTorque` (a quintic plan evaluated inside the
 loop, any other plan sampled at every controller tick in numpy first, a batch

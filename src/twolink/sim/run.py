@@ -106,8 +106,9 @@ def simulate(arm: Arm, controller=None, q0=(0.0, 0.0), qd0=None, duration: float
     perturb : Perturbations, optional
         Sensor noise and its filter, measurement delay, the motor's response and noise, and an
         external torque profile, seeded (:class:`twolink.sim.Perturbations`, per arm for a batch).
-        ``Result.tau`` is then the applied motor torque. Such runs take the numpy reference
-        path (``Result.path_reason`` says so).
+        ``Result.tau`` is then the applied motor torque. Such runs are compiled where the
+        controller's law is (each arm of a batch alone in the time loop, the noise drawn in
+        numpy from the seed), else they run in numpy; ``Result.path_reason`` says which.
     plant : Arm, sequence of Arm or array_like (..., 15), optional
         The simulated arm(s), one per arm of the batch, when they differ from ``arm``, which the
         controller is still handed as its model (see :class:`Simulator`).

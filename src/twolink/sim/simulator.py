@@ -281,7 +281,8 @@ class Simulator:
 
     @property
     def perturbed(self) -> bool:
-        """Whether the run has perturbations in effect (they run in the numpy reference loop)."""
+        """Whether the run has perturbations in effect (:meth:`step` then runs the numpy reference loop; a whole
+        run of :func:`twolink.simulate` has them compiled where the controller's law is)."""
         return self._pstate is not None
 
     @property
