@@ -18,7 +18,9 @@ This package speaks their language:
 * :func:`evaluate` runs a controller in the protocol and scores it, and
   :func:`best_controller` is twolink's best swing-up controller for a system;
 * :func:`robustness` runs the v2 robustness battery (model errors, noise,
-  the motor's response, delay, random pushes) and scores it.
+  the motor's response, delay, random pushes) and scores it;
+* :func:`trajectory` is twolink's shipped iLQR swing-up of a system
+  (:mod:`twolink.realaigym.trajectories` has the recipe that makes it).
 
 Everything this package reads, writes or scores is in the benchmark's
 convention; docs/underactuated.md explains it.
@@ -33,13 +35,14 @@ from .csvfile import COLUMNS, read_csv, write_csv
 from .evaluate import PASSIVE_LIMIT, best_controller, evaluate, run_limits
 from .presets import PRESETS, arm, drake_acrobot, gymnasium_acrobot
 from .protocol import DT, HEIGHT, SYSTEMS, T_FINAL, TORQUE_LIMIT
+from .trajectories import trajectory
 
 __all__ = [
     "to_benchmark", "from_benchmark",
     "read_csv", "write_csv", "COLUMNS",
     "score", "CRITERIA", "Criterion",
     "arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS",
-    "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT",
+    "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT", "trajectory",
     "robustness", "battery_score", "model_variations", "succeeded", "CRITERIA_KEYS",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]
