@@ -22,7 +22,9 @@ The six criteria (``N_VAR = 21`` levels each):
   tau_prev)`` for ``k`` from 0.1 to 2;
 * ``delay``: the measured angles and rates 0 to 40 ms old;
 * ``perturbations``: 50 runs with random Gaussian torque pulses, three per
-  joint (widths 0.05 to 0.1 s, amplitudes 0.5 to 5 N m, at least 1 s apart).
+  joint (widths 0.05 to 0.1 s, amplitudes 0.5 to 5 N m, at least 1 s apart);
+  as in the benchmark, whose plant multiplies the torque by its actuation
+  matrix, the passive joint's pulses are drawn but do not act.
 
 The score is the mean of the six shares. The perturbations are
 :class:`twolink.sim.Perturbations`, so the same rules run in every simulation.
@@ -363,6 +365,9 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
         rows = np.zeros((n, 2))
         ok = idx < len(prof)
         rows[ok] = prof[idx[ok]]
+        # The benchmark adds the pulses to the torque that its plant multiplies by its actuation matrix B
+        # (zero on the passive joint): the passive joint's pulses are drawn and never act.
+        rows[:, 1 - active] = 0.0
         perts.append(Perturbations(profile=rows))
     succ["perturbations"] = runner.spread(None, perts)
 
