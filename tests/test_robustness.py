@@ -150,3 +150,21 @@ def test_cli_json_keys(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) == set(rb.CRITERIA_KEYS) | {"score", "runs", "seconds", "successes", "controller", "system"}
     assert out["system"] == "pendubot" and out["score"] == 0.0   # a zero torque never swings up
+
+
+def test_the_pulses_are_the_benchmarks_draws_and_spare_the_passive_joint():
+    from twolink.sim import random_gaussian_profile
+
+    for system, passive in (("acrobot", 0), ("pendubot", 1)):
+        profs = rb.perturbation_profiles(system, 3, seed=5)
+        rng = np.random.default_rng(5)
+        for p in profs:
+            want, mu, sigma, amp = random_gaussian_profile(rng, 10.0, 0.002, **rb.PULSES)
+            assert p.shape == (5000, 2) and np.all(p[:, passive] == 0.0)
+            t = np.arange(5000) * 0.002
+            active = 1 - passive
+            direct = sum(a * np.exp(-(t - m) ** 2 / (2 * s ** 2)) for m, s, a in zip(mu[active], sigma[active],
+                                                                                       amp[active]))
+            # rows read at int(t / dt) of the benchmark's summed time: the same pulses, at most one row late
+            assert np.max(np.abs(p[:, active] - direct)) < 0.05 * np.max(np.abs(direct))
+            assert np.max(np.abs(p[:, active] - want[:, active])) <= np.max(np.abs(np.diff(want[:, active])))

@@ -48,8 +48,9 @@ from .presets import BENCHMARK_PARAMETERS
 from .presets import arm as benchmark_arm
 from .protocol import DT, SYSTEMS, T_FINAL
 
-__all__ = ["robustness", "model_variations", "criterion_values", "succeeded", "battery_score", "CRITERIA_KEYS",
-           "MODEL_PARAMETERS", "EPSILON", "N_VAR", "REPETITIONS", "PERTURBATION_RUNS", "GEAR_RATIO", "varied_arm"]
+__all__ = ["robustness", "perturbation_profiles", "model_variations", "criterion_values", "succeeded",
+           "battery_score", "varied_arm", "CRITERIA_KEYS", "MODEL_PARAMETERS", "EPSILON", "N_VAR", "REPETITIONS",
+           "PERTURBATION_RUNS", "GEAR_RATIO", "PULSES"]
 
 #: The criteria, in the leaderboard's column order.
 CRITERIA_KEYS = ("model", "velocity_noise", "torque_noise", "torque_response", "delay", "perturbations")
@@ -175,6 +176,28 @@ def _steps_and_index(duration):
         idx.append(int(t / DT))
         t += DT
     return len(idx), np.array(idx)
+
+
+def perturbation_profiles(system: str, runs: int, seed=0, duration: float = T_FINAL) -> list:
+    """The battery's external torque profiles (N m), one ``(steps, 2)`` array per run, one row per step.
+
+    Drawn as the benchmark's ``get_random_gauss_perturbation_array`` draws them (:data:`PULSES`; the
+    generator seeded by ``seed``, an int or a ``SeedSequence``), read at each step at the row its
+    simulator reads (``int(t / dt)`` of its summed time), and zero on the passive joint, whose pulses
+    the benchmark's plant multiplies by zero (its actuation matrix).
+    """
+    n, idx = _steps_and_index(duration)
+    passive = SYSTEMS[system].index(0.0)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(runs):
+        prof, _mu, _sigma, _amp = random_gaussian_profile(rng, duration, DT, **PULSES)
+        rows = np.zeros((n, 2))
+        ok = idx < len(prof)
+        rows[ok] = prof[idx[ok]]
+        rows[:, passive] = 0.0
+        out.append(rows)
+    return out
 
 
 class _Runner:
@@ -356,19 +379,7 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
     # The benchmark's delay in steps is int(delay / dt) (+ 1 rows back in its record): the delay as it acts.
     succ["delay"] = runner.spread(None, [Perturbations(delay=int(d / DT) * DT) for d in levels["delay"]])
 
-    n, idx = _steps_and_index(duration)
-    rng = np.random.default_rng(s_pert)
-    perts = []
-    for _ in range(perturbation_runs):
-        prof, _mu, _sigma, _amp = random_gaussian_profile(rng, duration, DT, **PULSES)
-        # The row the benchmark reads at each of its steps (int(t / dt) of its summed time), zero past its end.
-        rows = np.zeros((n, 2))
-        ok = idx < len(prof)
-        rows[ok] = prof[idx[ok]]
-        # The benchmark adds the pulses to the torque that its plant multiplies by its actuation matrix B
-        # (zero on the passive joint): the passive joint's pulses are drawn and never act.
-        rows[:, 1 - active] = 0.0
-        perts.append(Perturbations(profile=rows))
+    perts = [Perturbations(profile=p) for p in perturbation_profiles(system, perturbation_runs, s_pert, duration)]
     succ["perturbations"] = runner.spread(None, perts)
 
     out = battery_score(succ)
