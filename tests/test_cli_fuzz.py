@@ -239,7 +239,8 @@ def check_case(argv):
 CODES: dict = {}
 TIMES: list = []
 COMMANDS = sorted(LEAVES)
-EXAMPLES = {("demo",): 8, ("sweep", "spring"): 10, ("lab",): 16, ("realaigym", "run"): 8}
+EXAMPLES = {("demo",): 8, ("sweep", "spring"): 10, ("lab",): 16, ("realaigym", "run"): 8,
+            ("realaigym", "robustness"): 8}
 # TWOLINK_FUZZ_EXAMPLES=500 runs a deeper fuzz by hand; the suite's default keeps the file to well under a minute.
 DEFAULT_EXAMPLES = int(os.environ.get("TWOLINK_FUZZ_EXAMPLES", "16"))
 if "TWOLINK_FUZZ_EXAMPLES" in os.environ:
@@ -272,6 +273,7 @@ def test_the_fuzzer_builds_its_cases_from_the_parser():
                              ("sweep", "spring"), ("workspace",), ("reach",), ("lab",), ("demo",),
                              ("export",), ("check",), ("warmup",), ("course", "export"),
                              ("simulate", "custom"), ("realaigym", "score"), ("realaigym", "run"),
+                             ("realaigym", "robustness"),
                              ("web",)}
     options = {o for a in LEAVES[("simulate", "wall")]._actions for o in a.option_strings}
     assert {"--wall", "--mu", "--csv", "--gif", "--torque-limit", "--config"} <= options

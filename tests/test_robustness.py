@@ -126,8 +126,10 @@ def test_bad_battery_options_name_the_parameter(kw, word):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--system", "acrobot", "--levels", "1"], "--levels must be a whole number >= 2, got 1"),
-    (["--system", "acrobot", "--seed", "-1"], "--seed must be a whole number >= 0, got -1"),
+    (["--system", "acrobot", "--levels", "1"], "--levels must be a whole number in 2..1001, got 1"),
+    (["--system", "acrobot", "--levels", "1000000000"], "--levels must be a whole number in 2..1001"),
+    (["--system", "acrobot", "--workers", "0"], "--workers must be a whole number in 1..256, got 0"),
+    (["--system", "acrobot", "--seed", "-1"], "--seed must be a whole number in 0..9223372036854775807, got -1"),
     (["--system", "acrobot", "--controller", "/no/such/file.py"], "no such file"),
 ])
 def test_cli_bad_options_exit_2_with_one_line(argv, message, capsys):
@@ -168,3 +170,19 @@ def test_the_pulses_are_the_benchmarks_draws_and_spare_the_passive_joint():
             # rows read at int(t / dt) of the benchmark's summed time: the same pulses, at most one row late
             assert np.max(np.abs(p[:, active] - direct)) < 0.05 * np.max(np.abs(direct))
             assert np.max(np.abs(p[:, active] - want[:, active])) <= np.max(np.abs(np.diff(want[:, active])))
+
+
+def test_the_docs_rows_are_the_batteries():
+    import re
+
+    from twolink.control import EnergySwingUp
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "underactuated.md").read_text(encoding="utf-8")
+    for system in ("acrobot", "pendubot"):
+        for name, ctrl in (("TVLQR", realaigym.best_controller(system)), ("EnergySwingUp", EnergySwingUp(system))):
+            row = re.findall(rf"^\| {system} \| twolink {name} \(seed 0\) \| (.*) \|$", text, re.M)
+            assert len(row) == 1, (system, name)
+            shown = [float(v) for v in row[0].split(" | ")]
+            res = realaigym.robustness(ctrl, system)
+            assert shown[:6] == [round(res[k], 1) for k in rb.CRITERIA_KEYS], (system, name)
+            assert shown[6] == round(res["score"], 3)

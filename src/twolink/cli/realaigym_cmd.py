@@ -20,6 +20,8 @@ import os
 
 from ._common import print_json
 
+MAX_WORKERS = 256   # local processes, as the sweep allows
+
 # (key, label, unit, format) of each line of the text report, in the leaderboard tables' order.
 _ROWS = (
     ("swingup_time", "swing-up time", "s", ".4g"),
@@ -143,18 +145,20 @@ _BATTERY = (("model", "model"), ("velocity_noise", "velocity noise"), ("torque_n
 
 def run_robustness(args) -> int:
     from .. import realaigym
+    from ..realaigym import battery
     from ._common import load_user_controller
 
     opts = {}
-    for option, key, value, lo in (("--seed", "seed", args.seed, 0), ("--levels", "n_var", args.levels, 2),
-                                   ("--repetitions", "repetitions", args.repetitions, 1),
-                                   ("--perturbation-runs", "perturbation_runs", args.perturbation_runs, 1)):
+    for option, key, value, lo, hi in (
+            ("--seed", "seed", args.seed, 0, 2 ** 63 - 1), ("--levels", "n_var", args.levels, 2, battery.MAX_LEVELS),
+            ("--repetitions", "repetitions", args.repetitions, 1, battery.MAX_REPETITIONS),
+            ("--perturbation-runs", "perturbation_runs", args.perturbation_runs, 1, battery.MAX_PERTURBATION_RUNS)):
         if value is not None:
-            if value < lo:
-                raise ValueError(f"{option} must be a whole number >= {lo}, got {value}")
+            if not lo <= value <= hi:
+                raise ValueError(f"{option} must be a whole number in {lo}..{hi}, got {value}")
             opts[key] = value
-    if args.workers < 1:
-        raise ValueError(f"--workers must be a whole number >= 1, got {args.workers}")
+    if not 1 <= args.workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be a whole number in 1..{MAX_WORKERS}, got {args.workers}")
     opts["workers"] = args.workers
     if args.velocity_filter is not None:
         if not 0.0 < args.velocity_filter <= 1.0:

@@ -66,6 +66,8 @@ REPETITIONS = 10
 PERTURBATION_RUNS = 50
 #: The benchmark plant's gear ratio (its ``DoublePendulumPlant`` default), for the rotor inertia ``Ir``.
 GEAR_RATIO = 6.0
+#: The most levels, repetitions and perturbation runs a battery takes (about 10^5 runs of 10 s at most).
+MAX_LEVELS, MAX_REPETITIONS, MAX_PERTURBATION_RUNS = 1001, 100, 10_000
 #: The random pulses: per joint, the least time between pulses (s), widths (s), amplitudes (N m).
 PULSES = MappingProxyType({"per_joint": 3, "min_gap": 1.0, "sigma_range": (0.05, 0.1),
                            "amplitude_range": (0.5, 5.0)})
@@ -322,10 +324,11 @@ def robustness(controller, system: str = "acrobot", *, seed: int = 0, n_var: int
     """
     if system not in SYSTEMS:
         raise ValueError(f"system must be one of {sorted(SYSTEMS)}, got {system!r}")
-    for name, v, lo in (("seed", seed, 0), ("n_var", n_var, 2), ("repetitions", repetitions, 1),
-                        ("perturbation_runs", perturbation_runs, 1)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{name} must be a whole number >= {lo}, got {v!r}")
+    for name, v, lo, hi in (("seed", seed, 0, 2 ** 63 - 1), ("n_var", n_var, 2, MAX_LEVELS),
+                            ("repetitions", repetitions, 1, MAX_REPETITIONS),
+                            ("perturbation_runs", perturbation_runs, 1, MAX_PERTURBATION_RUNS)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+            raise ValueError(f"{name} must be a whole number in {lo}..{hi}, got {v!r}")
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a number of seconds > 0, got {duration!r}")
     if velocity_filter is not None and not (isinstance(velocity_filter, (int, float)) and 0.0 < velocity_filter <= 1.0):
