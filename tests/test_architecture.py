@@ -88,7 +88,7 @@ ALLOWED = {
     "cli.check_cmd": "._common check output taskcheck usercode",
     "cli.course_cmd": "course output",
     "cli.export_cmd": "._common workspace workspace.limits",
-    "cli.realaigym_cmd": "._common realaigym",
+    "cli.realaigym_cmd": "._common realaigym realaigym.battery",
     "cli.lab_cmd": "._common app app.app app.demo app.loop app.script app.settings control.user course errors "
                    "output",
     "cli.simulate_cmd": "._common _validate animation control control.user errors plotting.sim sim spring workspace",
