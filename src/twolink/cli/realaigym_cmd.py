@@ -8,6 +8,10 @@ with the leaderboards' criteria and RealAI Score (v2).
 controller for the system in the benchmark's protocol
 (:func:`twolink.realaigym.evaluate`), prints its scores and can write the run
 as a benchmark CSV.
+
+``twolink realaigym robustness --system acrobot|pendubot [--controller FILE.py[:NAME]]``
+runs the v2 robustness battery (:func:`twolink.realaigym.robustness`) on
+twolink's best controller or yours and prints the leaderboard's columns.
 """
 
 from __future__ import annotations
@@ -15,6 +19,8 @@ from __future__ import annotations
 import os
 
 from ._common import print_json
+
+MAX_WORKERS = 256   # local processes, as the sweep allows
 
 # (key, label, unit, format) of each line of the text report, in the leaderboard tables' order.
 _ROWS = (
@@ -60,6 +66,31 @@ def register(subparsers) -> None:
                    help="write the run as a benchmark trajectory CSV (benchmark angles; .gz/.xz compress)")
     r.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     r.set_defaults(handler=run_run)
+    b = sub.add_parser(
+        "robustness", help="the v2 robustness battery: model errors, noise, motor response, delay, pushes",
+        description="Run the RealAIGym v2 robustness battery (722 runs of 10 s: each model parameter varied "
+                    "alone, velocity and torque noise, the motor's step response, measurement delay, random "
+                    "torque pulses) on twolink's best controller for the system or yours, and score it as the "
+                    "v2 robustness leaderboards do. Seeded: the same --seed gives the same numbers.")
+    b.add_argument("--system", required=True, choices=("acrobot", "pendubot"),
+                   help="acrobot: the shoulder is passive; pendubot: the elbow is passive")
+    b.add_argument("--controller", metavar="FILE.py[:NAME]", default=None,
+                   help="your controller: a Python file with torque(t, q, qd, goal, arm) or a twolink.Controller "
+                        "subclass (default: twolink's best for the system)")
+    b.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the noise and the pulses (default 0)")
+    b.add_argument("--levels", type=int, default=None, metavar="N",
+                   help="levels per criterion (default 21, the leaderboard's; fewer for a quick look)")
+    b.add_argument("--repetitions", type=int, default=None, metavar="N",
+                   help="runs per noise level (default 10)")
+    b.add_argument("--perturbation-runs", type=int, default=None, metavar="N",
+                   help="runs with random torque pulses (default 50)")
+    b.add_argument("--velocity-filter", type=float, default=None, metavar="ALPHA",
+                   help="also run the velocity noise with the rates through a first-order low-pass of this alpha "
+                        "in (0, 1] (reported beside, not in the score: the leaderboard runs it unfiltered)")
+    b.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="local processes to spread the runs over (default 1; the same numbers whatever N)")
+    b.add_argument("--json", action="store_true", help="print one JSON object (percentages, score, runs, seconds)")
+    b.set_defaults(handler=run_robustness)
 
 
 def run_score(args) -> int:
@@ -103,4 +134,51 @@ def run_run(args) -> int:
     print(f"  {'success':<19}{'yes' if result['success'] else 'no'}")
     for key, label, unit, fmt in _ROWS:
         print(f"  {label:<19}{format(result[key], fmt)}{' ' + unit if unit else ''}")
+    return 0
+
+
+# (key, label) of the battery's lines, in the leaderboard's column order.
+_BATTERY = (("model", "model"), ("velocity_noise", "velocity noise"), ("torque_noise", "torque noise"),
+            ("torque_response", "torque step response"), ("delay", "time delay"),
+            ("perturbations", "perturbations"))
+
+
+def run_robustness(args) -> int:
+    from .. import realaigym
+    from ..realaigym import battery
+    from ._common import load_user_controller
+
+    opts = {}
+    for option, key, value, lo, hi in (
+            ("--seed", "seed", args.seed, 0, 2 ** 63 - 1), ("--levels", "n_var", args.levels, 2, battery.MAX_LEVELS),
+            ("--repetitions", "repetitions", args.repetitions, 1, battery.MAX_REPETITIONS),
+            ("--perturbation-runs", "perturbation_runs", args.perturbation_runs, 1, battery.MAX_PERTURBATION_RUNS)):
+        if value is not None:
+            if not lo <= value <= hi:
+                raise ValueError(f"{option} must be a whole number in {lo}..{hi}, got {value}")
+            opts[key] = value
+    if not 1 <= args.workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be a whole number in 1..{MAX_WORKERS}, got {args.workers}")
+    opts["workers"] = args.workers
+    if args.velocity_filter is not None:
+        if not 0.0 < args.velocity_filter <= 1.0:
+            raise ValueError(f"--velocity-filter must be an alpha in (0, 1], got {args.velocity_filter:g}")
+        opts["velocity_filter"] = args.velocity_filter
+    if args.controller is not None:
+        ctrl = load_user_controller(args.controller, [], strict=False)
+        name = str(args.controller)
+    else:
+        ctrl = realaigym.best_controller(args.system)
+        name = type(ctrl).__name__
+    result = realaigym.robustness(ctrl, args.system, **opts)
+    if args.json:
+        print_json({"controller": name, "system": args.system, **result})
+        return 0
+    print(f"{args.system}, {name}: the RealAIGym v2 robustness battery, {result['runs']} runs in "
+          f"{result['seconds']:.1f} s")
+    for key, label in _BATTERY:
+        print(f"  {label:<22}{result[key]:5.1f} %")
+        if key == "velocity_noise" and "velocity_noise_filtered" in result:
+            print(f"  {'  filtered':<22}{result['velocity_noise_filtered']:5.1f} %")
+    print(f"  {'robustness score':<22}{result['score']:.3f}")
     return 0

@@ -17,6 +17,8 @@ This package speaks their language:
   are the protocol's torque limits, step and run length;
 * :func:`evaluate` runs a controller in the protocol and scores it, and
   :func:`best_controller` is twolink's best swing-up controller for a system;
+* :func:`robustness` runs the v2 robustness battery (model errors, noise,
+  the motor's response, delay, random pushes) and scores it;
 * :func:`trajectory` is twolink's shipped iLQR swing-up of a system
   (:mod:`twolink.realaigym.trajectories` has the recipe that makes it).
 
@@ -26,6 +28,7 @@ convention; docs/underactuated.md explains it.
 
 from __future__ import annotations
 
+from .battery import CRITERIA_KEYS, battery_score, model_variations, robustness, succeeded
 from .convention import from_benchmark, to_benchmark
 from .criteria import CRITERIA, Criterion, score
 from .csvfile import COLUMNS, read_csv, write_csv
@@ -40,5 +43,6 @@ __all__ = [
     "score", "CRITERIA", "Criterion",
     "arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS",
     "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT", "trajectory",
+    "robustness", "battery_score", "model_variations", "succeeded", "CRITERIA_KEYS",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]
