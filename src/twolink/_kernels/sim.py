@@ -7,6 +7,9 @@ arrays and picks one by batch size:
 * :func:`run`, for one arm: time in the loop, the state in registers. It is
   :func:`twolink._kernels.loop.arm_loop`, the one-arm loop the lab's stepper
   runs too, over each arm in turn.
+* :func:`run_perturbed`, :func:`run` with perturbations (sensor noise, filter,
+  delay, the motor's response and noise, external torques) and a simulated arm
+  per arm, each arm alone in ``arm_loop``;
 * :func:`run_batch`, for a batch: time outside, arms inside. The state lives
   in structure-of-arrays rows (``X``, named in :mod:`twolink._kernels.layout`)
   and every pass over the arms is straight-line code (the branches on the
@@ -57,6 +60,7 @@ from .layout import (
     P_FRICTION,
     PASSIVE,
     PL_SIZE,
+    PR_SIZE,
     R_DT,
     R_EVERY,
     R_K0,
@@ -140,8 +144,26 @@ def run(P, PM, W, C, REF, PL, R, X, EV, rec):
         last arm's final phase.
     rec : (Q, QD, TAU, FC, SAT), each (rows, B, 2) (SAT bool): the record, out.
     """
+    pt = (np.zeros((1, PR_SIZE)), np.zeros((1, 0, 4)), np.zeros((1, 0, 2)), np.zeros((0, 1, 2)),
+          np.zeros((1, 1, 4)))   # (unused)
     for b in range(X.shape[1]):
-        status, _done = arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, False)
+        status, _done = arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, False, pt, False)
+        if status == DIVERGED:
+            return 1
+    return 0
+
+
+@nb.njit(**_OPT)
+def run_perturbed(P, PM, W, C, REF, PL, R, X, EV, rec, PT):
+    """:func:`run` with perturbations and a simulated arm per arm; returns 0, or 1 if a run diverged.
+
+    As :func:`run`, but ``P`` is (B, P_SIZE), one simulated arm per arm of the batch (or one row for all),
+    and ``PT = (PR, ZM, ZT, EXT, H)`` the perturbations (see :func:`~twolink._kernels.loop.arm_loop`). Each arm
+    runs alone in the time loop, so that an arm's bits do not depend on the batch.
+    """
+    for b in range(X.shape[1]):
+        row = P[b] if P.shape[0] > 1 else P[0]
+        status, _done = arm_loop(row, PM, W, C, REF, PL, R, X, b, EV, rec, False, PT, True)
         if status == DIVERGED:
             return 1
     return 0

@@ -19,6 +19,8 @@ This package speaks their language:
   :func:`best_controller` is twolink's best swing-up controller for a system;
 * :func:`trajectory` is twolink's shipped iLQR swing-up of a system
   (:mod:`twolink.realaigym.trajectories` has the recipe that makes it).
+* :func:`robustness` runs the v2 robustness battery (model errors, noise,
+  the motor's response, delay, random pushes) and scores it.
 
 Everything this package reads, writes or scores is in the benchmark's
 convention; docs/underactuated.md explains it.
@@ -26,6 +28,7 @@ convention; docs/underactuated.md explains it.
 
 from __future__ import annotations
 
+from .battery import CRITERIA_KEYS, battery_score, model_variations, robustness, succeeded
 from .convention import from_benchmark, to_benchmark
 from .criteria import CRITERIA, Criterion, score
 from .csvfile import COLUMNS, read_csv, write_csv
@@ -40,5 +43,6 @@ __all__ = [
     "score", "CRITERIA", "Criterion",
     "arm", "gymnasium_acrobot", "drake_acrobot", "PRESETS",
     "evaluate", "best_controller", "run_limits", "PASSIVE_LIMIT", "trajectory",
+    "robustness", "battery_score", "model_variations", "succeeded", "CRITERIA_KEYS",
     "DT", "T_FINAL", "TORQUE_LIMIT", "SYSTEMS", "HEIGHT",
 ]
