@@ -17,10 +17,10 @@ This package speaks their language:
   are the protocol's torque limits, step and run length;
 * :func:`evaluate` runs a controller in the protocol and scores it, and
   :func:`best_controller` is twolink's best swing-up controller for a system;
+* :func:`robustness` runs the v2 robustness battery (model errors, noise,
+  the motor's response, delay, random pushes) and scores it;
 * :func:`trajectory` is twolink's shipped iLQR swing-up of a system
   (:mod:`twolink.realaigym.trajectories` has the recipe that makes it).
-* :func:`robustness` runs the v2 robustness battery (model errors, noise,
-  the motor's response, delay, random pushes) and scores it.
 
 Everything this package reads, writes or scores is in the benchmark's
 convention; docs/underactuated.md explains it.
