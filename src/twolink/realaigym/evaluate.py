@@ -12,11 +12,30 @@ from .criteria import score
 from .presets import arm as benchmark_arm
 from .protocol import DT, SYSTEMS, T_FINAL, TORQUE_LIMIT
 
-__all__ = ["evaluate", "best_controller", "run_limits", "Q0", "PASSIVE_LIMIT"]
+__all__ = ["evaluate", "best_controller", "run_limits", "Q0", "PASSIVE_LIMIT", "BEST_SETTINGS"]
 
 #: The limit (N m) the simulator is given for the passive joint: 0, the benchmark's passive joint (a zero
 #: torque limit makes a joint passive). The controllers put exactly 0 there themselves as well.
 PASSIVE_LIMIT = 0.0
+
+#: The :class:`~twolink.control.TVLQR` settings of :func:`best_controller`, per system, chosen for the
+#: robustness battery (docs/underactuated.md, "Robustness") without moving the nominal run (the same
+#: swing-up; the upright LQR and the fallback thresholds act only off the nominal):
+#:
+#: * acrobot: a softer upright LQR (``R_up`` 20 instead of 1, rate weights 3 instead of 1), which
+#:   tolerates a measurement delay of up to ~30 ms instead of ~12 ms and rate noise of ~0.1 rad/s
+#:   instead of ~0.07; the re-swing only when the arm is 2 rad or 10 rad/s off the nominal
+#:   (default 1 rad, 6 rad/s: model errors trip those while tracking still recovers), and balance
+#:   gives way to re-swinging only past 100 rho (default 3: noisy rates trip that while the
+#:   saturated LQR still catches the arm);
+#: * pendubot: balance gives way to re-swinging past 10 rho (default 3, for the same reason).
+#:
+#: Checked on seeds 0 to 5 of the battery's random criteria, not tuned to seed 0.
+BEST_SETTINGS = {
+    "acrobot": {"R_up": 20.0, "Q_up": (10.0, 10.0, 3.0, 3.0), "fallback_error": (2.0, 10.0),
+                "fallback_level": 100.0},
+    "pendubot": {"fallback_level": 10.0},
+}
 
 #: The start, hanging at rest, in twolink's angles (rad): the benchmark's X0 = 0.
 Q0 = (-math.pi / 2, 0.0)
@@ -90,11 +109,12 @@ def best_controller(system: str):
         A fresh :class:`twolink.control.TVLQR` along the system's shipped
         iLQR swing-up (:func:`twolink.realaigym.trajectory`), balancing with
         the upright LQR at its end and re-swinging by energy pumping when
-        thrown off (docs/underactuated.md gives its scores).
+        thrown off, with the system's :data:`BEST_SETTINGS`
+        (docs/underactuated.md gives its scores, nominal and robustness).
     """
     from ..control.tvlqr import TVLQR
     from .trajectories import trajectory
 
     if system not in SYSTEMS:
         raise ValueError(f"system must be one of {sorted(SYSTEMS)}, got {system!r}")
-    return TVLQR(trajectory(system), system)
+    return TVLQR(trajectory(system), system, **BEST_SETTINGS[system])
