@@ -113,8 +113,9 @@ def test_far_off_the_nominal_it_pumps_energy_and_balances_inside_the_region(syst
     # (the numpy reference: its events list every phase change; the compiled loops' list the first entry
     # into each later phase, in the order of the codes, so a jump from track to swing shows there as both)
     kw = dict(dt=0.002, integrator="rk4", torque_limits=realaigym.run_limits(system), substeps=1, fast=False)
-    # thrown off the nominal at the start (a wrong starting rate): the energy law takes over at once
-    ctrl = realaigym.best_controller(system)
+    # thrown off the nominal at the start (a wrong starting rate 7 rad/s off, past the default 6 rad/s):
+    # the energy law takes over at once
+    ctrl = TVLQR(realaigym.trajectory(system), system)
     res = simulate(arm, ctrl, q0=(-math.pi / 2, 0.0), qd0=(7.0, -7.0), duration=0.5, **kw)
     assert res.events[0] == (0.002, "swing")        # (stamped with the sample after the first call)
     up = ctrl.upright

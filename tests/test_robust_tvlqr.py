@@ -1,0 +1,109 @@
+"""twolink's best controller under the RealAIGym v2 robustness battery.
+
+The battery's outcomes are checked run by run against runs made independently of it (the
+varied arm built from the benchmark's parameters here, each run alone through ``simulate``'s
+numpy reference path, the success test written out from the benchmark's definition), and its
+scores against the published v2 robustness leaderboards (tests/data/robustness_v2.json).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twolink import realaigym, simulate
+from twolink.sim import Perturbations
+
+SYSTEMS = ("acrobot", "pendubot")
+KEYS = ("model", "velocity_noise", "torque_noise", "torque_response", "delay", "perturbations")
+ROOT = Path(__file__).resolve().parents[1]
+PUBLISHED = json.loads((ROOT / "tests" / "data" / "robustness_v2.json").read_text())["systems"]
+# the best model-based entries of the v2 robustness leaderboards (TVLQR on both systems)
+MODEL_BASED = {"acrobot": "ilqr_tvlqr", "pendubot": "ilqr_tvlqr_lqr"}
+
+
+@pytest.fixture(scope="module")
+def batteries():
+    return {(s, seed): realaigym.robustness(realaigym.best_controller(s), s, seed=seed)
+            for s in SYSTEMS for seed in (0, 1)}
+
+
+def _published(system, entry):
+    return PUBLISHED[system]["entries"][entry]["published"]
+
+
+def _success(q, qd):
+    """The benchmark's test on the final state: within (0.35, 0.35, 1, 1) of upright at rest, the
+    angles wrapped to the top (benchmark convention: q1 from hanging, q2 relative)."""
+    X = realaigym.to_benchmark(np.asarray(q), np.asarray(qd))
+    d1 = (X[0] - math.pi + math.pi) % (2 * math.pi) - math.pi
+    d2 = (X[1] + math.pi) % (2 * math.pi) - math.pi
+    return abs(d1) < 0.35 and abs(d2) < 0.35 and abs(X[2]) < 1.0 and abs(X[3]) < 1.0
+
+
+def _reference_run(system, arm=None, perturb=None):
+    """One run of the protocol, alone, on simulate's numpy reference path (fast=False)."""
+    base = realaigym.arm()
+    res = simulate(base, realaigym.best_controller(system), q0=(-math.pi / 2, 0.0), qd0=(0.0, 0.0), duration=10.0,
+                   dt=0.002, integrator="rk4", torque_limits=realaigym.run_limits(system), substeps=1, fast=False,
+                   record="final", perturb=perturb, plant=arm)
+    assert res.path == "reference"
+    q, qd = np.asarray(res.q[-1]).reshape(-1, 2)[0], np.asarray(res.qd[-1]).reshape(-1, 2)[0]
+    return bool(_success(q, qd))
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_it_beats_the_best_model_based_entry(batteries, system):
+    pub = _published(system, MODEL_BASED[system])
+    # every criterion at least the published TVLQR's, but the pendubot's velocity noise (85.7 and 81.0 %
+    # at seeds 0 and 1 against 90.5 %: the known gap, docs/underactuated.md)
+    keys = [k for k in KEYS if not (system == "pendubot" and k == "velocity_noise")]
+    for seed in (0, 1):                     # seed 1: another draw of the noise and the pulses
+        got = batteries[system, seed]
+        assert got["score"] > pub["score"] + 0.05, (seed, got["score"], pub["score"])
+        for k in keys:
+            assert got[k] >= pub[k] - 1e-9, (seed, k, got[k], pub[k])
+        assert got["score"] == pytest.approx(sum(got[k] for k in KEYS) / 600.0, abs=1e-12)
+    assert batteries[system, 0]["runs"] == 722
+
+
+def test_model_runs_rerun_alone_on_the_reference_path(batteries):
+    # The acrobot with a lighter elbow link (m2 x 0.90 fails, x 0.925 swings up in the battery), the
+    # inertia about the elbow joint kept as the benchmark's battery keeps it.
+    arm = realaigym.arm()
+    I2_joint = arm.I2 + arm.m2 * arm.lc2 ** 2
+    got = batteries["acrobot", 0]["successes"]["model"]["m2"]
+    for level, scale in ((6, 0.90), (7, 0.925)):
+        m2 = scale * arm.m2
+        varied = arm.replace(m2=m2, I2=I2_joint - m2 * arm.lc2 ** 2)
+        assert _reference_run("acrobot", arm=varied) == bool(got[level]), (level, scale)
+    assert (bool(got[6]), bool(got[7])) == (False, True)        # the pair straddles the edge
+
+
+def test_delay_and_pulse_runs_rerun_alone_on_the_reference_path(batteries):
+    got = batteries["pendubot", 0]["successes"]
+    # delays of 22 and 24 ms (the benchmark's int(delay / dt) steps of 2 ms): the last pass and the first failure
+    for level in (11, 12):
+        steps = int(np.linspace(0.0, 0.04, 21)[level] / 0.002)
+        assert _reference_run("pendubot", perturb=Perturbations(delay=steps * 0.002)) == bool(got["delay"][level])
+    assert (bool(got["delay"][11]), bool(got["delay"][12])) == (True, False)
+    # the one pulse profile of the 50 that throws the pendubot off for good, at seed 0
+    failed = [i for i, ok in enumerate(got["perturbations"]) if not ok]
+    assert len(failed) == 1
+    profile = realaigym.battery.perturbation_profiles("pendubot", 50, np.random.SeedSequence(0).spawn(3)[2])[failed[0]]
+    assert _reference_run("pendubot", perturb=Perturbations(profile=profile)) is False
+
+
+def test_the_docs_rows_are_the_battery(batteries):
+    text = (ROOT / "docs" / "underactuated.md").read_text(encoding="utf-8")
+    for system in SYSTEMS:
+        row = re.findall(rf"^\| {system} \| twolink TVLQR, `best_controller` \| (.*) \|$", text, re.M)
+        assert len(row) == 1, system
+        shown = [float(v) for v in row[0].split(" | ")]
+        got = batteries[system, 0]
+        assert shown == pytest.approx([got[k] for k in KEYS] + [got["score"]], abs=0.051)
