@@ -60,7 +60,7 @@ def _reference_run(system, arm=None, perturb=None):
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_it_beats_the_best_model_based_entry(batteries, system):
     pub = _published(system, MODEL_BASED[system])
-    # every criterion at least the published TVLQR's, but the pendubot's velocity noise (85.7 and 81.0 %
+    # every criterion at least the published TVLQR's, but the pendubot's velocity noise (90.5 and 76.2 %
     # at seeds 0 and 1 against 90.5 %: the known gap, docs/underactuated.md)
     keys = [k for k in KEYS if not (system == "pendubot" and k == "velocity_noise")]
     for seed in (0, 1):                     # seed 1: another draw of the noise and the pulses

@@ -19,22 +19,23 @@ __all__ = ["evaluate", "best_controller", "run_limits", "Q0", "PASSIVE_LIMIT", "
 PASSIVE_LIMIT = 0.0
 
 #: The :class:`~twolink.control.TVLQR` settings of :func:`best_controller`, per system, chosen for the
-#: robustness battery (docs/underactuated.md, "Robustness") without moving the nominal run (the same
-#: swing-up; the upright LQR and the fallback thresholds act only off the nominal):
+#: robustness battery and for pushes (docs/underactuated.md, "The battery") without moving the nominal
+#: run (the same swing-up; the upright LQR and the fallback thresholds act only off the nominal):
 #:
 #: * acrobot: a softer upright LQR (``R_up`` 20 instead of 1, rate weights 3 instead of 1), which
-#:   tolerates a measurement delay of up to ~30 ms instead of ~12 ms and rate noise of ~0.1 rad/s
-#:   instead of ~0.07; the re-swing only when the arm is 2 rad or 10 rad/s off the nominal
-#:   (default 1 rad, 6 rad/s: model errors trip those while tracking still recovers), and balance
-#:   gives way to re-swinging only past 100 rho (default 3: noisy rates trip that while the
-#:   saturated LQR still catches the arm);
-#: * pendubot: balance gives way to re-swinging past 10 rho (default 3, for the same reason).
+#:   tolerates a measurement delay of up to ~26 ms instead of ~12 ms and more rate noise; the
+#:   re-swing only when the arm is 2 rad or 10 rad/s off the nominal (default 1 rad, 6 rad/s:
+#:   under model errors tracking often still recovers from what trips those);
+#: * both: balance gives way to re-swinging only past 30 rho (default 3: noisy rates and pushes trip
+#:   3 rho while the saturated LQR still catches the arm, and the re-swing rarely comes back in time;
+#:   much higher levels never re-swing and lose the pushes that do throw the arm off).
 #:
-#: Checked on seeds 0 to 5 of the battery's random criteria, not tuned to seed 0.
+#: Checked on seeds 0 to 5 of the battery's random criteria and on seeded pushes in the lab's way
+#: (both joints), not tuned to seed 0.
 BEST_SETTINGS = {
     "acrobot": {"R_up": 20.0, "Q_up": (10.0, 10.0, 3.0, 3.0), "fallback_error": (2.0, 10.0),
-                "fallback_level": 100.0},
-    "pendubot": {"fallback_level": 10.0},
+                "fallback_level": 30.0},
+    "pendubot": {"fallback_level": 30.0},
 }
 
 #: The start, hanging at rest, in twolink's angles (rad): the benchmark's X0 = 0.
