@@ -99,11 +99,14 @@ def test_delay_and_pulse_runs_rerun_alone_on_the_reference_path(batteries):
     assert _reference_run("pendubot", perturb=Perturbations(profile=profile)) is False
 
 
-def test_the_docs_rows_are_the_battery(batteries):
+def test_the_docs_default_settings_rows_are_their_battery():
+    # (test_robustness.py holds the best_controller and EnergySwingUp rows to their batteries)
+    from twolink.control import TVLQR
+
     text = (ROOT / "docs" / "underactuated.md").read_text(encoding="utf-8")
     for system in SYSTEMS:
-        row = re.findall(rf"^\| {system} \| twolink TVLQR, `best_controller` \| (.*) \|$", text, re.M)
+        row = re.findall(rf"^\| {system} \| twolink TVLQR, default settings \(seed 0\) \| (.*) \|$", text, re.M)
         assert len(row) == 1, system
         shown = [float(v) for v in row[0].split(" | ")]
-        got = batteries[system, 0]
-        assert shown == pytest.approx([got[k] for k in KEYS] + [got["score"]], abs=0.051)
+        got = realaigym.robustness(TVLQR(realaigym.trajectory(system), system), system, seed=0)
+        assert shown == [round(got[k], 1) for k in KEYS] + [round(got["score"], 3)]
