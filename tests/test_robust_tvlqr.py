@@ -110,3 +110,36 @@ def test_the_docs_default_settings_rows_are_their_battery():
         shown = [float(v) for v in row[0].split(" | ")]
         got = realaigym.robustness(TVLQR(realaigym.trajectory(system), system), system, seed=0)
         assert shown == [round(got[k], 1) for k in KEYS] + [round(got["score"], 3)]
+
+
+def _pushed(system, ctrl, draws=40, seed=7):
+    """Successes of the balanced arm pushed at 6 s as the lab's click pushes it (3 N at the tip towards a
+    random point, for the lab's pulse time, on both joints: the battery's pulses act on the active one only)."""
+    from twolink.app.scenes.swingup import PUSH_FORCE, PUSH_SECONDS
+
+    arm = realaigym.arm()
+    up = np.array([math.pi / 2, 0.0])
+    tip = arm.fk(up)
+    points = tip + np.random.default_rng(seed).uniform(-0.5, 0.5, size=(draws, 2))
+    n, k0, width = 6000, 3000, int(round(PUSH_SECONDS / 0.002))
+    profile = np.zeros((n, draws, 2))
+    for i, p in enumerate(points):
+        profile[k0:k0 + width, i] = arm.jacobian(up).T @ (PUSH_FORCE * (p - tip) / np.hypot(*(p - tip)))
+    res = simulate(arm, ctrl, q0=np.tile([-math.pi / 2, 0.0], (draws, 1)), qd0=np.zeros((draws, 2)), duration=12.0,
+                   dt=0.002, integrator="rk4", torque_limits=realaigym.run_limits(system), substeps=1, record="final",
+                   perturb=Perturbations(profile=profile))
+    return int(sum(_success(q, qd) for q, qd in zip(res.q[-1], res.qd[-1])))
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_it_catches_the_labs_pushes_at_least_as_often_as_the_default_settings(system):
+    from twolink.control import TVLQR
+    from twolink.realaigym.evaluate import BEST_SETTINGS
+
+    best = _pushed(system, realaigym.best_controller(system))
+    default = _pushed(system, TVLQR(realaigym.trajectory(system), system))
+    never = _pushed(system, TVLQR(realaigym.trajectory(system), system,
+                                  **{**BEST_SETTINGS[system], "fallback_level": 1e6}))
+    # (seed 7: acrobot 40, 37 and 14 of 40; pendubot 34, 18 and 27 of 40; docs/underactuated.md)
+    assert best >= default and best > never, (best, default, never)
+    assert best >= 0.6 * 40
