@@ -87,3 +87,24 @@ def test_the_key_tells_apart_what_a_design_depends_on():
         assert other != base
     with pytest.raises(TypeError, match="cannot key a design on object"):
         _designs.key_of("x", object())
+
+
+def test_every_shipped_rho_is_a_fresh_estimate(monkeypatch):
+    # best_controller's designs are checked above; EnergySwingUp's default upright weights here, and no entry is
+    # left that neither design uses
+    monkeypatch.setattr(_designs, "SHIPPED_RHO", {})
+    used = set()
+    for system in ("acrobot", "pendubot"):
+        for ctrl in (EnergySwingUp(system), realaigym.best_controller(system)):
+            up = ctrl.upright if hasattr(ctrl, "upright") else ctrl
+            _designs.clear()
+            up.design(realaigym.arm())
+            key = rho_key(realaigym.arm().params, up.active, up.Q, up.R, up.torque_limit)
+            used.add(key)
+            if key in SHIPPED:
+                assert SHIPPED[key] == estimate_rho(realaigym.arm(), up.active, up.K, up.S, up.torque_limit)
+    assert set(SHIPPED) <= used
+    _designs.clear()
+
+
+SHIPPED = dict(_designs.SHIPPED_RHO)

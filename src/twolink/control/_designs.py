@@ -11,7 +11,7 @@ copies, so a result is the same bits as a fresh computation and no caller can
 change another's.
 
 :data:`SHIPPED_RHO` holds the estimates for the RealAIGym benchmark's arm with
-the swing-up's default weights, so that even the first evaluation in a
+the swing-up's default weights and best_controller's, so that even the first evaluation in a
 process skips the sampling; tests/test_swingup_designs.py checks each against
 a fresh estimate, bit for bit. An arm, a weight or an option of the estimate
 that differs gives another key: the estimate is then computed (and kept).
@@ -83,11 +83,14 @@ def clear() -> None:
 
 
 #: ``rho`` of :func:`~twolink.control.swingup.estimate_rho` (its default options) for the RealAIGym arm
-#: (:func:`twolink.realaigym.arm`), Q = diag(10, 10, 1, 1), R = 1, 6 N m, by the key
-#: ``key_of("rho", params, active, Q, R, limit, options)`` that EnergySwingUp.design uses.
+#: (:func:`twolink.realaigym.arm`), 6 N m, by the key ``key_of("rho", params, active, Q, R, limit, options)``
+#: that EnergySwingUp.design uses: the default upright weights Q = diag(10, 10, 1, 1), R = 1, and the
+#: acrobot's in ``realaigym.best_controller`` (Q = diag(10, 10, 3, 3), R = 20).
 SHIPPED_RHO = {
     # acrobot (joint 2 active)
     "eecc317b01d555061a2966a207330434efffa14fd7208276b4ea03e679161dc8": 1.72119140625,
+    # acrobot, best_controller's upright weights
+    "39f2bdc49a05fc30f5ae1a1bacdccd73f83469e7bd14bd69223c176fe1bcd988": 4.28466796875,
     # pendubot (joint 1 active)
     "4afbc24b4ef620dfc2ebbb347ae93a8719d04d9a01082dd8ea0e18db0b04325f": 1.91650390625,
 }
