@@ -265,9 +265,11 @@ def _commands(out: Path) -> list:
         ["export", "urdf", "--out", str(out / "arm.urdf")],
         ["check", str(EXAMPLES / "exercises" / "solutions" / "task0_relative.py"), "--json"],
         ["demo", "--out", str(out / "demo"), "--tasks", "follow"],
+        ["realaigym", "run", "--system", "acrobot", "--json"],
+        ["realaigym", "robustness", "--system", "pendubot", "--json"],
         ["warmup"],
     ] + [["lab", "--headless", "--script", str(SCRIPTS / f"{s}.toml"), "--until", "2.5"]
-         for s in ("follow", "wall", "spring", "workspace")]
+         for s in ("follow", "wall", "spring", "workspace", "swingup")]
 
 
 EVERYTHING = '''

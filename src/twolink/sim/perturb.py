@@ -258,7 +258,9 @@ class Perturbations:
             EXT = np.ascontiguousarray(np.broadcast_to(prof.reshape(len(prof), -1, 2) if prof.ndim > 2 else
                                                        prof[:, None, :], (len(prof), B, 2)))
         H = np.zeros((B, int(d.max()) + 1 if B else 1, 4))
-        return PR, ZM, ZT, EXT, H
+        # Writable C arrays only: a read-only view (one arm's broadcast profile, a frozen profile) is another
+        # numba signature, which `twolink warmup` has not compiled.
+        return tuple(np.require(a, np.float64, ("C", "W")) for a in (PR, ZM, ZT, EXT, H))
 
     def normals(self, bshape: tuple, n: int) -> np.ndarray:
         """The standard normals of ``n`` physics steps, shape ``(n,) + bshape + (6,)``: what a fresh run draws,
