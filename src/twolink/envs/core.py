@@ -31,6 +31,9 @@ def _action_array(action, shape) -> np.ndarray:
     strings, ``None`` and other objects are refused by their type, and so is a wrong shape (a scalar
     is shape ``()``, not ``(1,)``).
     """
+    if type(action) is np.ndarray and action.dtype == np.float64 and action.shape == shape and \
+            action.flags.c_contiguous:
+        return action   # the common case, at the cost of four attribute reads
     what = f"action must be an array of torques (N m) of shape {shape}"
     if action is None:
         raise ValueError(f"{what}, got None")
