@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -101,13 +100,11 @@ def test_delay_and_pulse_runs_rerun_alone_on_the_reference_path(batteries):
 
 def test_the_docs_default_settings_rows_are_their_battery():
     # (test_robustness.py holds the best_controller and EnergySwingUp rows to their batteries)
+    from _docs import table_row
     from twolink.control import TVLQR
 
-    text = (ROOT / "docs" / "underactuated.md").read_text(encoding="utf-8")
     for system in SYSTEMS:
-        row = re.findall(rf"^\| {system} \| twolink TVLQR, default settings \(seed 0\) \| (.*) \|$", text, re.M)
-        assert len(row) == 1, system
-        shown = [float(v) for v in row[0].split(" | ")]
+        shown = table_row("underactuated.md", system, "twolink TVLQR, default settings (seed 0)")
         got = realaigym.robustness(TVLQR(realaigym.trajectory(system), system), system, seed=0)
         assert shown == [round(got[k], 1) for k in KEYS] + [round(got["score"], 3)]
 

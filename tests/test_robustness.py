@@ -173,16 +173,13 @@ def test_the_pulses_are_the_benchmarks_draws_and_spare_the_passive_joint():
 
 
 def test_the_docs_rows_are_the_batteries():
-    import re
 
+    from _docs import table_row
     from twolink.control import EnergySwingUp
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "underactuated.md").read_text(encoding="utf-8")
     for system in ("acrobot", "pendubot"):
         for name, ctrl in (("TVLQR", realaigym.best_controller(system)), ("EnergySwingUp", EnergySwingUp(system))):
-            row = re.findall(rf"^\| {system} \| twolink {name} \(seed 0\) \| (.*) \|$", text, re.M)
-            assert len(row) == 1, (system, name)
-            shown = [float(v) for v in row[0].split(" | ")]
+            shown = table_row("underactuated.md", system, f"twolink {name} (seed 0)")
             res = realaigym.robustness(ctrl, system)
             assert shown[:6] == [round(res[k], 1) for k in rb.CRITERIA_KEYS], (system, name)
             assert shown[6] == round(res["score"], 3)

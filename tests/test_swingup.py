@@ -143,14 +143,10 @@ def test_cli_run_bad_options(capsys):
 
 
 def test_the_docs_rows_are_the_runs(runs):
-    import re
-    from pathlib import Path
+    from _docs import table_row
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "underactuated.md").read_text(encoding="utf-8")
     keys = ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost", "score")
     for system in SYSTEMS:
-        row = re.findall(rf"^\| {system} \| twolink EnergySwingUp \| (.*) \|$", text, re.M)
-        assert len(row) == 1, system
-        shown = [float(v) for v in row[0].split(" | ")]
+        shown = table_row("underactuated.md", system, "twolink EnergySwingUp")
         scores = runs[system][1]
         assert shown == pytest.approx([scores[k] for k in keys], rel=2e-3, abs=1e-3)
