@@ -45,7 +45,7 @@ ALLOWED = {
     "_kernels.physics": ". ._math .layout",
     "_kernels.sim": ". ._math .laws .layout .loop .physics",
     "_kernels.step": ". .layout .loop",
-    "_kernels.sweep": ". ._math .laws .layout .loop .physics",
+    "_kernels.sweep": ". ._math .layout .physics .sim",
     "_model": "angles",
     "_validate": "",
     "_version": "",

@@ -113,6 +113,24 @@ def test_every_sweep_cell_equals_the_single_run(fast):
             np.testing.assert_equal(res["settle_time"][i, j], m["settle_time"])
 
 
+def test_the_sweep_kernel_is_the_batch_loop_of_simulate():
+    # The compiled sweep is simulate's batch loop with a meter on its rows: a batch simulate of the same
+    # controller from the same start ends in the same bits, and the meter equals the metrics of its record.
+    k = np.repeat([0.0, 90.0, 400.0, 1500.0], 4)
+    b = np.tile([0.0, 3.0, 25.0, 80.0], 4)
+    ctrl, q0 = spring_setup(ARM, k, b, REST, START)
+    batch = simulate(ARM, ctrl, np.broadcast_to(q0, (k.size, 2)), duration=0.6, dt=2e-3)
+    assert batch.path == "compiled"
+    res = spring_sweep(ARM, k, b, REST, START, duration=0.6, dt=2e-3)
+    np.testing.assert_array_equal(res["final_q"], batch.q[-1])
+    np.testing.assert_array_equal(res["final_qd"], batch.qd[-1])
+    m = spring_metrics(batch.t, batch.ee, batch.tau, REST, START)
+    for name in METRICS:
+        np.testing.assert_allclose(res[name], m[name], rtol=1e-12, atol=1e-13, equal_nan=True, err_msg=name)
+    # Undamped, the first run never settles; the stiffest, best damped ones settle within 0.6 s.
+    assert np.isnan(res["settle_time"][0]) and np.all(np.isfinite(res["settle_time"][-2:]))
+
+
 def test_cli_sweep_cell_equals_cli_simulate_spring(tmp_path, capsys):
     common = ["--start", *map(str, START), "--rest", *map(str, REST), "--duration", "0.7", "--dt", "0.002",
               "--json"]

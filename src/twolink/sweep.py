@@ -234,8 +234,8 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
     from ._kernels import layout as L
     from .guard import QD_LIMIT
 
-    # The spring's columns of the controller's own kernel row (the layout puts them first).
-    C = np.ascontiguousarray(ctrl.kernel_spec((m,)).C[:, :L.IMP_SWEEP_SIZE])
+    # The controller's own kernel rows (the kernel's ticks run its spring pass).
+    C = np.ascontiguousarray(ctrl.kernel_spec((m,)).C)
     # Fresh writable arrays: a read-only input would compile (and cache) a second signature.
     P = np.array(arm.packed, dtype=float)
     PM = np.array((model if model is not None else arm).packed, dtype=float)
@@ -255,15 +255,6 @@ def _spring_chunk(chunk, arm, rest, start, q0, steps, dt, control_steps, integra
         state[s] = X[L.X_Q1:L.X_QD2 + 1].T
         if status == 1:
             return metrics, state, (s.start + i, row * dt)
-        if status == 2:  # an angle beyond the polynomial sincos' range: rerun this block in numpy
-            sub = Impedance(k[s], b[s], rest, gravity_compensation=gravity_compensation, model=model)
-            mb, sb, failure = _numpy_block(arm, sub, s.stop - s.start, q0, rest, start, steps, dt, control_steps,
-                                           integrator, substeps, torque_limits)
-            if failure is not None:
-                i, t_fail = _first_diverged(arm, k[s], b[s], gravity_compensation, model, q0, rest, start, dt,
-                                            control_steps, integrator, substeps, torque_limits, failure[1])
-                return metrics, state, (s.start + i if i >= 0 else -1, t_fail)
-            metrics[s], state[s] = mb, sb
     return metrics, state, None
 
 

@@ -322,14 +322,55 @@ def scalar_pass(P, W, method, substeps, h, x, nb):
         x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = q1, q2, w1, w2
 
 
+@nb.njit(inline="always", **_OPT)
+def any_law(kind, models, tables, blk, at, lims, x, nb, b0):
+    """The tick's law pass of block ``blk`` for a controller of any compiled ``kind`` (but passive).
+
+    ``models = (PM, PMt)`` the controller's model as an array and as a tuple; ``tables = (C, CB, REF, PL,
+    PLB)`` its constants and plan, by arm and by block (see :func:`batch_loop`); ``at``, ``lims`` as in
+    :func:`law_pass`; ``x`` the block's work rows, ``nb`` its arms, ``b0`` its first arm.
+    """
+    PM, PMt = models
+    C, CB, REF, PL, PLB = tables
+    phase = at[2]
+    if kind == COMPUTED_TORQUE and PL.shape[0] > 0:
+        computed_torque_pass(PMt, CB[blk].T, REF, PLB[blk].T, at, lims, x, nb)
+    elif kind == IMPEDANCE and phase == SPRING:
+        spring_pass(PMt, CB[blk].T, lims[0], lims[1], x, nb)
+    else:
+        law_pass(kind, PM, C, REF, PL, at, lims, x, nb, b0)
+
+
+@nb.njit(inline="always", **_OPT)
+def record_rows(OBS, k, n, WK, g_lo, g_hi, B):
+    """The observer of :func:`run_batch`: row ``k`` of blocks ``g_lo .. g_hi - 1`` into the record, if kept.
+
+    ``OBS = (rec, every)``: the record ``(Q, QD, TAU, FC, SAT)`` and the rows kept (see
+    :func:`~twolink._kernels.loop.record_row`).
+    """
+    rec, every = OBS
+    Q, QD, TAU, FC, SAT = rec
+    r = record_row(k, n, every, Q.shape[0])
+    if r >= 0:
+        for blk in range(g_lo, g_hi):
+            x = WK[blk]
+            b0 = blk * BLOCK
+            for i in range(min(BLOCK, B - b0)):
+                Q[r, b0 + i, 0], Q[r, b0 + i, 1] = x[X_Q1, i], x[X_Q2, i]
+                QD[r, b0 + i, 0], QD[r, b0 + i, 1] = x[X_QD1, i], x[X_QD2, i]
+                FC[r, b0 + i, 0], FC[r, b0 + i, 1] = x[X_FC1, i], x[X_FC2, i]
+                TAU[r, b0 + i, 0], TAU[r, b0 + i, 1] = x[X_TAU1, i], x[X_TAU2, i]
+                SAT[r, b0 + i, 0], SAT[r, b0 + i, 1] = x[X_SAT1, i] != 0.0, x[X_SAT2, i] != 0.0
+
+
 @nb.njit(**_OPT)
 def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
     """Rows ``k0 <= k < k1`` of a batch run (``k1 <= n + 1``), each followed by its step if ``k < n``.
 
-    Time is the outer loop; inside it the passes run over blocks of ``BLOCK`` arms held in a work
-    array of the loop's own (``WK``). The state ``X`` is in and out, so a run can be cut into calls
-    (the caller does that to sample a plan or report progress segment by segment). Returns
-    ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the step after row ``k``.
+    :func:`batch_loop` with every compiled law (:func:`any_law`), each kept row recorded
+    (:func:`record_rows`). The state ``X`` is in and out, so a run can be cut into calls (the caller
+    does that to sample a plan or report progress segment by segment). Returns ``(status, k)``:
+    status 0 and ``k1``, or 1 if an arm diverged in the step after row ``k``.
 
     Parameters (all trusted): as for :func:`run`, with
     -----------------------------------------------------
@@ -340,14 +381,35 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
     EV : (EV_SIZE,) int64, in and out: the events as in :func:`run`; ``EV[EV_FINAL_PHASE]`` the phase
         (the same for every arm: all of the reference's switches are global).
     """
-    Q, QD, TAU, FC, SAT = rec
+    return batch_loop(any_law, record_rows, (rec, np.int64(R[R_EVERY])), (P, PM, W), (C, REF, PL), R, X, EV)
+
+
+@nb.njit(inline="always", **_OPT)
+def batch_loop(laws, observe, OBS, arm, plan, R, X, EV):
+    """The batch loop: rows ``k0 <= k < k1`` of every arm, each followed by its step if ``k < n``.
+
+    Time is the outer loop; inside it the passes run over blocks of ``BLOCK`` arms held in a work
+    array of the loop's own (``WK``). Its rules are those of :func:`~twolink._kernels.loop.arm_loop`
+    (the ticks of :func:`~twolink._kernels.loop.is_tick`, the latch and saturation, the events of
+    :func:`~twolink._kernels.loop.note_events`, the last row taking no step, the divergence check on
+    every new state), and each arm takes the same path through the physics. Two functions make a
+    kernel of it, inlined with the loop from this one source: ``laws(kind, models, tables, blk, at,
+    lims, x, nb, b0)`` is a controller tick's pass over a block (:func:`any_law`), and ``observe(OBS,
+    k, n, WK, g_lo, g_hi, B)`` sees row ``k`` of the blocks ``g_lo .. g_hi - 1`` after the tick and
+    before the step (:func:`record_rows` keeps rows; the sweep's meter accumulates metrics).
+
+    ``arm = (P, PM, W)``, ``plan = (C, REF, PL)``, ``R``, ``X``, ``EV`` as in :func:`run_batch`.
+    Returns ``(status, k)``: status 0 and ``k1``, or 1 if an arm diverged in the step after row ``k``
+    (``X`` then holds the diverged state).
+    """
+    P, PM, W = arm
+    C, REF, PL = plan
     kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
-    n, m, substeps, every = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS]), np.int64(R[R_EVERY])
+    n, m, substeps = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS])
     k0, k1, tick0 = np.int64(R[R_K0]), np.int64(R[R_K1]), np.int64(R[R_TICK0])
     dt, t0, qd_limit = R[R_DT], R[R_T0], R[R_QD_LIMIT]
     prefer_wide_vectors()
     B = X.shape[1]
-    rows = Q.shape[0]
     nblk = (B + BLOCK - 1) // BLOCK
     WK = np.zeros((nblk, WK_SIZE, BLOCK))
     for blk in range(nblk):
@@ -371,6 +433,7 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
                 PLB[blk, col, :nb] = PL[b0:b0 + nb, col]
     free = np.zeros(nblk, dtype=np.bool_)
     Pt, PMt = params_tuple(P), params_tuple(PM)  # (tuples: no reference counts in the passes)
+    models, tables = (PM, PMt), (C, CB, REF, PL, PLB)
     lim1, lim2 = R[R_LIM1], R[R_LIM2]
     lims = (lim1, lim2)
     h = dt / substeps
@@ -418,30 +481,16 @@ def run_batch(P, PM, W, C, REF, PL, R, X, EV, rec):
                     if kind == PASSIVE:
                         if not latched:
                             passive_pass(x, nb, phase, lim1, lim2)
-                    elif kind == COMPUTED_TORQUE and PL.shape[0] > 0:
-                        computed_torque_pass(PMt, CB[blk].T, REF, PLB[blk].T, at, lims, x, nb)
-                    elif kind == IMPEDANCE and phase == SPRING:
-                        spring_pass(PMt, CB[blk].T, lim1, lim2, x, nb)
                     else:
-                        law_pass(kind, PM, C, REF, PL, at, lims, x, nb, b0)
+                        laws(kind, models, tables, blk, at, lims, x, nb, b0)
                 latched = kind == PASSIVE
                 new_phase = np.int64(WK[g_lo, SC_PHASE, 0])
                 note_events(EV, phase, new_phase, k, n)
                 phase = new_phase
-            r = record_row(k, n, every, rows)
-            if r >= 0:
-                for blk in range(g_lo, g_hi):
-                    x = WK[blk]
-                    b0 = blk * BLOCK
-                    for i in range(min(BLOCK, B - b0)):
-                        Q[r, b0 + i, 0], Q[r, b0 + i, 1] = x[X_Q1, i], x[X_Q2, i]
-                        QD[r, b0 + i, 0], QD[r, b0 + i, 1] = x[X_QD1, i], x[X_QD2, i]
-                        FC[r, b0 + i, 0], FC[r, b0 + i, 1] = x[X_FC1, i], x[X_FC2, i]
-                        TAU[r, b0 + i, 0], TAU[r, b0 + i, 1] = x[X_TAU1, i], x[X_TAU2, i]
-                        SAT[r, b0 + i, 0], SAT[r, b0 + i, 1] = x[X_SAT1, i] != 0.0, x[X_SAT2, i] != 0.0
+            observe(OBS, k, n, WK, g_lo, g_hi, B)
             if k == n:
                 k += 1
-                break
+                break   # the last row takes no step
             bad = False
             for blk in range(g_lo, g_hi):
                 x = WK[blk]

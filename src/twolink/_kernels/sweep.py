@@ -1,20 +1,14 @@
 """Compiled spring-sweep kernel: many impedance runs, summary metrics only.
 
-:func:`spring_metrics` is the compiled twin of :class:`twolink.sweep.SpringMeter`
-fed by a lockstep :class:`twolink.sim.Simulator` batch (the numpy reference in
-:func:`twolink.sweep.spring_sweep`): the same controller law
-(:func:`twolink._kernels.laws.spring`, as in the whole-run loops), zero-order hold,
-controller period, substeps, torque limits and row-by-row metric updates, to
-rounding error (tests/test_sweep.py checks 1e-12).
-
-Layout: time in the outer loop, arms in the inner loops, states in
-structure-of-arrays buffers. Every inner loop is straight-line code (the
-branches on the controller tick and the integrator sit outside it), so LLVM
-runs several arms per SIMD instruction. The caller hands over cache-sized
-blocks of arms.
-
-Only the polynomial ``sincos`` is used, so an angle beyond its range makes
-the kernel stop with status 2 (the caller reruns that block in numpy).
+:func:`spring_metrics` is the batch loop of :func:`twolink.simulate`
+(:func:`twolink._kernels.sim.batch_loop`, inlined from its one source) with
+the impedance law's spring pass for its ticks and a metrics pass, the meter
+:func:`spring_meter`, for its rows: the compiled twin of
+:class:`twolink.sweep.SpringMeter` fed by a lockstep
+:class:`twolink.sim.Simulator` batch (the numpy reference in
+:func:`twolink.sweep.spring_sweep`). Nothing is recorded, and an arm's steps
+have the bits of the same run through :func:`twolink.simulate`
+(tests/test_sweep.py checks both).
 """
 
 from __future__ import annotations
@@ -24,41 +18,97 @@ import math
 import numba as nb
 import numpy as np
 
-from . import with_fma
-from ._math import in_range, prefer_wide_vectors, sincos
-from .laws import clip, spring
+from . import JIT_OPTIONS
+from ._math import in_range, sincos, sincos2
 from .layout import (
+    BLOCK,
+    EV_FINAL_PHASE,
+    EV_SIZE,
     FINAL_ERROR,
-    IMP_GC,
-    IMP_K,
+    IMPEDANCE,
     MAX_ERROR,
     OVERSHOOT,
     PEAK_TORQUE,
+    PL_SIZE,
     R_DT,
-    R_LIM1,
-    R_LIM2,
-    R_M,
-    R_METHOD,
+    R_K0,
+    R_K1,
+    R_KIND,
     R_N,
     R_QD_LIMIT,
-    R_SUBSTEPS,
     SETTLE,
     SG_BAND,
     SG_RX,
     SG_RY,
     SG_UX,
     SG_UY,
+    SPRING,
     W_SIZE,
     X_Q1,
     X_Q2,
     X_QD1,
     X_QD2,
+    X_TAU1,
+    X_TAU2,
 )
-from .loop import is_tick
-from .physics import diverged, ee, free_lanes
+from .physics import diverged, ee
+from .sim import batch_loop, spring_pass
 
-_OPT = with_fma()   # the only loop of its kind: FMAs allowed (see with_fma)
+_OPT = JIT_OPTIONS
 __all__ = ["spring_metrics"]
+
+# The meter's accumulators, rows of M (one column per arm): the last distance to the rest point (m), the
+# overshoot past it along the release direction (m), the peak |tau| (N m), the largest distance after the
+# start (m) and the last row outside the settling band (-1: none).
+M_ERR, M_OVER, M_PEAK, M_MAX_ERR, M_LAST_OUT = range(5)
+M_SIZE = 5
+
+
+@nb.njit(inline="always", **_OPT)
+def spring_law(kind, models, tables, blk, at, lims, x, nb, b0):
+    """The sweep's tick: the impedance law's spring pass (the arms of a sweep never leave its spring phase)."""
+    spring_pass(models[1], tables[1][blk].T, lims[0], lims[1], x, nb)
+
+
+@nb.njit(inline="always", **_OPT)
+def meter_arm(M, b, k, G, P, sc, tau):
+    """Row ``k`` of arm ``b`` into the accumulators ``M``: its end effector (the simulated arm's, as
+    ``Result.ee``) from the sines ``sc``, and its latched torque ``tau``."""
+    s1, c1, s2, c2 = sc
+    x, y, _vx, _vy = ee(P, s1, c1, s2, c2, 0.0, 0.0)
+    ex = x - G[SG_RX]
+    ey = y - G[SG_RY]
+    e = math.sqrt(ex * ex + ey * ey)
+    M[M_ERR, b] = e
+    M[M_LAST_OUT, b] = k if e > G[SG_BAND] else M[M_LAST_OUT, b]
+    M[M_OVER, b] = max(M[M_OVER, b], -(ex * G[SG_UX] + ey * G[SG_UY]))
+    M[M_MAX_ERR, b] = max(M[M_MAX_ERR, b], e) if k > 0 else M[M_MAX_ERR, b]
+    M[M_PEAK, b] = max(M[M_PEAK, b], abs(tau[0]), abs(tau[1]))
+
+
+@nb.njit(inline="always", **_OPT)
+def spring_meter(OBS, k, n, WK, g_lo, g_hi, B):
+    """The sweep's observer of :func:`~twolink._kernels.sim.batch_loop`: row ``k`` of every arm into the meter.
+
+    ``OBS = (P, G, M)``: the simulated arm, the goal (``SG_`` layout) and the accumulators (``M_`` rows).
+    A block whose angles are all within the polynomial ``sincos``' range takes it in SIMD lanes, else libm.
+    """
+    P, G, M = OBS
+    for blk in range(g_lo, g_hi):
+        x = WK[blk]
+        b0 = blk * BLOCK
+        nb = min(BLOCK, B - b0)
+        ok = True
+        for i in range(nb):
+            ok &= in_range(x[X_Q1, i]) & in_range(x[X_Q2, i])
+        if ok:
+            for i in range(nb):
+                s1, c1 = sincos(x[X_Q1, i])
+                s2, c2 = sincos(x[X_Q2, i])
+                meter_arm(M, b0 + i, k, G, P, (s1, c1, s2, c2), (x[X_TAU1, i], x[X_TAU2, i]))
+        else:
+            for i in range(nb):
+                meter_arm(M, b0 + i, k, G, P, sincos2(x[X_Q1, i], x[X_Q2, i]), (x[X_TAU1, i], x[X_TAU2, i]))
 
 
 @nb.njit(**_OPT)
@@ -68,83 +118,41 @@ def spring_metrics(P, PM, C, R, G, X, out):
     Parameters (trusted, validated by :func:`twolink.sweep.spring_sweep`; layouts in :mod:`twolink._kernels.layout`)
     ---------------------------------------------------------------------------------------------------------------
     P, PM : (P_SIZE,) packed parameters of the simulated arm and of the controller's model.
-    C : (B, IMP_SWEEP_SIZE) per arm: the first columns of the impedance row (K, B, gravity flag).
-    R : (R_SIZE,) the settings: integrator (RK4 or SEMI_IMPLICIT_EULER), steps ``n``, controller period
-        in steps, physics substeps per step, step (s), divergence limit (rad/s), torque limits (inf for none).
+    C : (B, IMP_SIZE) per arm: the impedance controller's row (its spring: K, B, gravity flag, rest point).
+    R : (R_SIZE,) the settings of :func:`~twolink._kernels.sim.run_batch` (the kind and the rows are set here):
+        integrator, steps ``n``, controller period in steps, physics substeps per step, step (s), divergence
+        limit (rad/s), torque limits (inf for none).
     G : (SG_SIZE,) the spring's goal: rest point (m), unit release direction, settling band radius (m).
-    X : (X_SIZE, B) the start state (the q, qd rows), in; the final q, qd, out.
+    X : (X_SIZE, B) the start state, in; the final state, out.
     out : (B, N_METRICS) out (columns SETTLE ... MAX_ERROR): settle time (s, nan if not settled),
         overshoot (m), peak |tau| (N m), final and largest (after the start) distance to the rest point (m).
 
     Returns
     -------
-    (status, arm, step) : status 0 done, 1 ``arm`` diverged before row ``step``, 2 an angle left
-        the polynomial sincos' range at row ``step`` (``out`` and ``X`` are then not filled).
+    (status, arm, step) : status 0 done, or 1: ``arm`` (the first of those) diverged in the step into row
+        ``step`` (``out`` is then not filled).
     """
-    method, n, m, substeps = np.int64(R[R_METHOD]), np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_SUBSTEPS])
-    dt, qd_limit = R[R_DT], R[R_QD_LIMIT]
-    lim = R[R_LIM1:R_LIM2 + 1]   # (read as an array in the tick's loop: as two scalars it ran 7% slower)
-    band = G[SG_BAND]
-    prefer_wide_vectors()
     B = X.shape[1]
-    h = dt / substeps
-    no_walls = np.empty((0, W_SIZE))
-    q1 = X[X_Q1].copy()
-    q2 = X[X_Q2].copy()
-    w1 = X[X_QD1].copy()
-    w2 = X[X_QD2].copy()
-    t1 = np.zeros(B)
-    t2 = np.zeros(B)
-    err = np.zeros(B)
-    over = np.zeros(B)
-    peak = np.zeros(B)
-    max_err = np.zeros(B)
-    last_out = np.full(B, -1, dtype=np.int64)
-    rx, ry, ux, uy = G[SG_RX], G[SG_RY], G[SG_UX], G[SG_UY]
-    for k in range(n + 1):
-        bad = False
+    n = np.int64(R[R_N])
+    R[R_KIND], R[R_K0], R[R_K1] = IMPEDANCE, 0, n + 1
+    M = np.zeros((M_SIZE, B))
+    M[M_LAST_OUT] = -1.0
+    EV = np.full(EV_SIZE, -1, dtype=np.int64)
+    EV[EV_FINAL_PHASE] = SPRING
+    arm = (P, PM, np.empty((0, W_SIZE)))
+    plan = (C, np.empty((0, 1, 6)), np.empty((0, PL_SIZE)))
+    status, k = batch_loop(spring_law, spring_meter, (P, G, M), arm, plan, R, X, EV)
+    if status != 0:
         for i in range(B):
-            bad |= not (in_range(q1[i]) & in_range(q2[i]) & (abs(w1[i]) <= qd_limit) & (abs(w2[i]) <= qd_limit))
-        if bad:
-            for i in range(B):
-                if diverged(q1[i], q2[i], w1[i], w2[i], qd_limit):
-                    return 1, i, k
-            return 2, -1, k
-        # Row k: the state at t_k is observed, then (at a controller tick) the torque applied from t_k on.
-        for i in range(B):
-            s1, c1 = sincos(q1[i])
-            s2, c2 = sincos(q2[i])
-            # Metrics see the simulated arm's end effector (Result.ee), not the model's.
-            x, y, _vx, _vy = ee(P, s1, c1, s2, c2, 0.0, 0.0)
-            ex = x - rx
-            ey = y - ry
-            e = math.sqrt(ex * ex + ey * ey)
-            err[i] = e
-            last_out[i] = k if e > band else last_out[i]
-            over[i] = max(over[i], -(ex * ux + ey * uy))
-            max_err[i] = max(max_err[i], e) if k > 0 else max_err[i]
-        if is_tick(k, m):
-            for i in range(B):
-                s1, c1 = sincos(q1[i])
-                s2, c2 = sincos(q2[i])
-                # The controller sees the model's kinematics and gravity.
-                a1, a2 = spring(PM, (q1[i], q2[i], w1[i], w2[i], s1, c1, s2, c2), C, i, IMP_K, (rx, ry),
-                                C[i, IMP_GC] != 0.0)
-                t1[i] = clip(a1, lim[0])
-                t2[i] = clip(a2, lim[1])
-        for i in range(B):
-            peak[i] = max(peak[i], abs(t1[i]), abs(t2[i]))
-        if k == n:
-            break
-        free_lanes(P, no_walls, method, substeps, h, q1, q2, w1, w2, t1, t2)
+            if diverged(X[X_Q1, i], X[X_Q2, i], X[X_QD1, i], X[X_QD2, i], R[R_QD_LIMIT]):
+                return 1, i, k + 1
+        return 1, -1, k + 1
+    dt = R[R_DT]
     for i in range(B):
-        out[i, SETTLE] = (last_out[i] + 1) * dt if last_out[i] + 1 <= n else math.nan
-        out[i, OVERSHOOT] = over[i]
-        out[i, PEAK_TORQUE] = peak[i]
-        out[i, FINAL_ERROR] = err[i]
-        out[i, MAX_ERROR] = max_err[i]
-        X[X_Q1, i] = q1[i]
-        X[X_Q2, i] = q2[i]
-        X[X_QD1, i] = w1[i]
-        X[X_QD2, i] = w2[i]
+        last = np.int64(M[M_LAST_OUT, i])
+        out[i, SETTLE] = (last + 1) * dt if last + 1 <= n else math.nan
+        out[i, OVERSHOOT] = M[M_OVER, i]
+        out[i, PEAK_TORQUE] = M[M_PEAK, i]
+        out[i, FINAL_ERROR] = M[M_ERR, i]
+        out[i, MAX_ERROR] = M[M_MAX_ERR, i]
     return 0, -1, n
