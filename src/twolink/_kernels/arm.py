@@ -65,8 +65,8 @@ def _fd_rough_at(P, s1, c1, s2, c2, args, i):
 def _fd_fext_at(P, s1, c1, s2, c2, args, i):
     """Forward dynamics of state ``i`` with an end-effector force; ``args = (qd, tau, f, out)``."""
     qd, tau, f, out = args
-    out[2 * i], out[2 * i + 1] = fd_fext_core(P, s1, c1, s2, c2, qd[2 * i], qd[2 * i + 1], tau[2 * i],
-                                              tau[2 * i + 1], f[2 * i], f[2 * i + 1])
+    out[2 * i], out[2 * i + 1] = fd_fext_core(P, (s1, c1, s2, c2), (qd[2 * i], qd[2 * i + 1]),
+                                              (tau[2 * i], tau[2 * i + 1]), (f[2 * i], f[2 * i + 1]))
 
 
 @nb.njit(**_OPT)

@@ -271,7 +271,7 @@ def reach_reset(P, K, X, which, U, obs):
 
 
 @nb.njit(**_OPT)
-def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
+def reach_step(P, K, X, A, reset, U, sub, h, out):
     """One environment step of the reaching task for every environment of the batch.
 
     Parameters (trusted, shapes checked by :class:`twolink.envs.tasks.Batch`)
@@ -280,13 +280,15 @@ def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
     X : (RX_SIZE, B) state, in and out.  A : (B, 2) actions (N m), clipped here to the torque limits.
     reset : (B,) bool, environments to reset instead of stepping; ``U`` (B, RU_SIZE) their draws.
     sub, h : substeps per step and substep (s).
-    obs : (B, RO_SIZE), rew, trunc, dist : (B,), tau : (B, 2) out: observation, reward, truncation,
-        distance of the tip to the target (m) and the torque applied (N m); zero for reset environments.
+    out : ``(obs, rew, trunc, dist, tau)``, written: obs (B, RO_SIZE), rew, trunc, dist (B,), tau (B, 2): the
+        observation, reward, truncation, distance of the tip to the target (m) and the torque applied (N m);
+        zero for reset environments.
 
     Returns
     -------
     -1, or the index of the first action that is not finite (nothing is changed then).
     """
+    obs, rew, trunc, dist, tau = out
     prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
@@ -298,7 +300,7 @@ def reach_step(P, K, X, A, reset, U, sub, h, obs, rew, trunc, dist, tau):
     w1 = X[RX_QD1].copy()
     w2 = X[RX_QD2].copy()
     no_walls = np.empty((0, W_SIZE))
-    free_lanes(P, no_walls, RK4, sub, h, q1, q2, w1, w2, t1, t2)
+    free_lanes(P, no_walls, (RK4, sub, h), (q1, q2, w1, w2), (t1, t2))
     c = K[RC_CTRL]
     steps = K[RC_STEPS]
     # Two loops: the arithmetic on arrays local to this call (LLVM vectorises a loop over arrays that
@@ -452,14 +454,15 @@ def push_reset(P, K, X, WT, which, U, obs):
 
 
 @nb.njit(**_OPT)
-def push_step(P, K, X, WT, A, reset, U, sub, h, obs, rew, trunc, force, tau):
+def push_step(P, K, X, WT, A, reset, U, sub, h, out):
     """One environment step of the wall-push task for every environment of the batch.
 
     As :func:`reach_step`, with the walls ``WT`` (B, 1, W_SIZE) (one per
     environment, written by :func:`push_reset`) acting inside the integrator,
-    and ``force`` (B,) out: the normal force (N) the arm applies to its wall,
-    as in the observation.
+    and ``out = (obs, rew, trunc, force, tau)``: ``force`` (B,) the normal force (N)
+    the arm applies to its wall, as in the observation.
     """
+    obs, rew, trunc, force, tau = out
     prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
@@ -547,17 +550,18 @@ def swingup_reset(P, K, X, T, which, U, obs):
 
 
 @nb.njit(**_OPT)
-def swingup_step(P, K, X, T, A, reset, U, sub, h, obs, rew, trunc, height, tau):
+def swingup_step(P, K, X, T, A, reset, U, sub, h, out):
     """One control period of the swing-up task (``sub`` RK4 steps of ``h``) for every environment.
 
     As :func:`reach_step`, with ``A`` (B, 1): the torque of the active joint
     ``K[SC_ACTIVE]`` (N m), clipped to ``K[SC_LIM]``; the passive joint gets 0.
     Each RK4 step's state and torque go to the episode's trace ``T`` (B, N, TR_SIZE)
-    when it has rows (row ``step * sub + s + 1`` after step ``s``). ``height`` (B,)
-    out: the tip's height above the shoulder (m). The reward is
+    when it has rows (row ``step * sub + s + 1`` after step ``s``). ``out = (obs, rew,
+    trunc, height, tau)``: ``height`` (B,) the tip's height above the shoulder (m). The reward is
     ``height / (l1 + l2) + bonus [height > line] - tau^2 dt / n_tau - |qd|^2 dt / n_vel``.
     The angles are not wrapped.
     """
+    obs, rew, trunc, height, tau = out
     prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
@@ -579,7 +583,7 @@ def swingup_step(P, K, X, T, A, reset, U, sub, h, obs, rew, trunc, height, tau):
     no_walls = np.empty((0, W_SIZE))
     rec = T.shape[1] > 0
     for s in range(sub):
-        free_lanes(P, no_walls, RK4, 1, h, q1, q2, w1, w2, t1, t2)
+        free_lanes(P, no_walls, (RK4, 1, h), (q1, q2, w1, w2), (t1, t2))
         if rec:
             for i in range(B):
                 k = int(X[SX_STEP, i]) * sub + s

@@ -121,20 +121,20 @@ def note_events(EV, phase, new_phase, k, n):
 
 
 @nb.njit(inline="always", **JIT_OPTIONS)
-def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
+def arm_loop(arm, plan, R, X, b, out, chunk, PT, perturbed):
     """Rows ``R[R_K0] <= k < R[R_K1]`` of arm ``b``, each followed by its step unless ``k == R[R_N]``.
 
     Returns ``(status, steps)``: DONE, PHASE_CHANGED (``chunk``) or DIVERGED, and the steps taken.
 
     Parameters (all trusted; layouts in :mod:`twolink._kernels.layout`)
     ---------------------------------------------------------------------
-    P, PM, W : the simulated arm's and the controller model's parameters, the wall table.
-    C, REF, PL : the controller's constants (row ``b``), sampled plan and quintic plans.
+    arm : ``(P, PM, W)`` the simulated arm's and the controller model's parameters, the wall table.
+    plan : ``(C, REF, PL)`` the controller's constants (row ``b``), sampled plan and quintic plans.
     R : (R_SIZE,) the settings; a chunk sets ``R_N = R_K1`` (no last row).
     X : (S_SIZE, B) the state, column ``b`` in and out: the ``X_`` rows, the phase and the substeps in
         effect; out also whether a tick ran and the sensed force it ran with, and the status.
-    EV : (EV_SIZE,) int64 events out (not ``chunk``): ``EV[p - 1]`` the step of the switch into phase ``p``.
-    rec : (Q, QD, TAU, FC, SAT) the kept rows, out (not ``chunk``).
+    out : ``(EV, rec)``, out (not ``chunk``): EV (EV_SIZE,) int64 events, ``EV[p - 1]`` the step of the switch
+        into phase ``p``; rec ``(Q, QD, TAU, FC, SAT)`` the kept rows.
     chunk : a constant: the lab's chunk (True) or a whole run (False).
     PT : (PR, ZM, ZT, EXT, H) the perturbations (the ``PR_`` layouts of :mod:`~twolink._kernels.layout`), read
         when ``perturbed``: a constant, True only for a whole run (``chunk`` False) from its start. Their
@@ -143,6 +143,9 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
         motor's response, noise and the limits make the applied torque (recorded as ``tau``), and the
         external torque is added in the dynamics.
     """
+    P, PM, W = arm
+    C, REF, PL = plan
+    EV, rec = out
     Q, QD, TAU, FC, SAT = rec
     kind, method = np.int64(R[R_KIND]), np.int64(R[R_METHOD])
     n, m, every, sub_tick = np.int64(R[R_N]), np.int64(R[R_M]), np.int64(R[R_EVERY]), np.int64(R[R_SUBSTEPS])
@@ -271,11 +274,11 @@ def arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, chunk, PT, perturbed):
                 SAT[r, b, 1] = sat2
             if k == n:
                 break   # the last row takes no step
-        a1, b1 = accel_at(P, W, s1, c1, s2, c2, w1, w2, e1, e2, fx, fy)
+        a0 = accel_at(P, W, (s1, c1, s2, c2), (w1, w2), (e1, e2), (fx, fy))
         if not walls and in_range(q1) and in_range(q2):  # the batch loop's SIMD path, for the same bits
-            n1, n2, v1, v2 = integrate_free(P, W, method, sub, h, q1, q2, w1, w2, e1, e2, a1, b1)
+            n1, n2, v1, v2 = integrate_free(P, W, (method, sub, h), (q1, q2, w1, w2), (e1, e2), a0)
         else:
-            n1, n2, v1, v2 = integrate(P, W, method, sub, h, q1, q2, w1, w2, e1, e2, a1, b1)
+            n1, n2, v1, v2 = integrate(P, W, (method, sub, h), (q1, q2, w1, w2), (e1, e2), a0)
         if diverged(n1, n2, v1, v2, qd_limit):
             if chunk:  # (a whole run is abandoned: nothing to restore, nothing kept live across the step)
                 t1, t2, sat1, sat2, phase, i1, i2, sub, h = b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h

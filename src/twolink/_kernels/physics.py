@@ -188,15 +188,23 @@ def fd_rough(P, s1, c1, s2, c2, w1, w2, t1, t2):
 
 
 @nb.njit(**_INLINE)
-def fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
-    """Forward dynamics ``qdd`` (rad/s^2) with an end-effector force ``f`` (N)."""
-    return fd_fext_with(mass_rhs, P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+def fd_fext_core(P, sc, w, u, f):
+    """Forward dynamics ``qdd`` (rad/s^2) with an end-effector force ``f = (fx, fy)`` (N).
+
+    ``sc = (s1, c1, s2, c2)`` the angles' sines and cosines, ``w = (w1, w2)`` the rates (rad/s), ``u = (t1, t2)``
+    the joint torques (N m).
+    """
+    return fd_fext_with(mass_rhs, P, sc, w, u, f)
 
 
 @nb.njit(**_INLINE)
-def fd_fext_with(rhs, P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
+def fd_fext_with(rhs, P, sc, w, u, f):
     """:func:`fd_fext_core` with the right-hand side ``rhs`` (:func:`mass_rhs`, :func:`mass_rhs_smooth` or
     :func:`mass_rhs_rough`)."""
+    s1, c1, s2, c2 = sc
+    w1, w2 = w
+    t1, t2 = u
+    fx, fy = f
     m11, m12, r1, r2 = rhs(P, s1, c1, s2, c2, w1, w2, t1, t2)
     j1, j2 = jt_f(P, s1, c1, s2, c2, fx, fy)
     return solve(m11, m12, P[P_D], r1 + j1, r2 + j2)
@@ -280,11 +288,13 @@ def sensed(P, W, q1, q2, w1, w2):
 
 # -------------------------------------------------------------- integrators
 @nb.njit(**_INLINE)
-def accel_at(P, W, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy):
-    """:func:`accel` from the angles' sines and cosines and the walls' force ``(fx, fy)`` already known."""
+def accel_at(P, W, sc, w, u, f):
+    """:func:`accel` from the angles' sines and cosines ``sc`` and the walls' force ``f`` already known (the
+    arguments of :func:`fd_fext_core`)."""
     if W.shape[0] > 0:
-        return fd_fext_core(P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
-    return fd_core(P, s1, c1, s2, c2, w1, w2, t1, t2)
+        return fd_fext_core(P, sc, w, u, f)
+    s1, c1, s2, c2 = sc
+    return fd_core(P, s1, c1, s2, c2, w[0], w[1], u[0], u[1])
 
 
 @nb.njit(**JIT_OPTIONS)
@@ -308,7 +318,7 @@ def accel_with(rhs, fd, P, W, q1, q2, w1, w2, t1, t2):
     # Written out rather than as contact() + accel_at(): that form ran the passive loop ~1.8x slower.
     if W.shape[0] > 0:
         fx, fy = contact(P, W, s1, c1, s2, c2, w1, w2)
-        return fd_fext_with(rhs, P, s1, c1, s2, c2, w1, w2, t1, t2, fx, fy)
+        return fd_fext_with(rhs, P, (s1, c1, s2, c2), (w1, w2), (t1, t2), (fx, fy))
     return fd(P, s1, c1, s2, c2, w1, w2, t1, t2)
 
 
@@ -335,13 +345,16 @@ def rk4(acc, P, W, q1, q2, w1, w2, t1, t2, h):
 
     ``acc`` is :func:`accel` or :func:`accel_free`.
     """
-    a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
-    return rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+    return rk4_from(acc, acc(P, W, q1, q2, w1, w2, t1, t2), P, W, (q1, q2, w1, w2), (t1, t2), h)
 
 
 @nb.njit(**_INLINE)
-def rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h):
-    """:func:`rk4` given its first stage, the acceleration ``(a1, b1)`` at the start state."""
+def rk4_from(acc, a0, P, W, x, u, h):
+    """:func:`rk4` of the state ``x = (q1, q2, w1, w2)`` under ``u = (t1, t2)``, given its first stage, the
+    acceleration ``a0 = (a1, b1)`` at the start state."""
+    a1, b1 = a0
+    q1, q2, w1, w2 = x
+    t1, t2 = u
     hh = 0.5 * h
     q1b, q2b = fma(hh, w1, q1), fma(hh, w2, q2)
     w1b, w2b = fma(hh, a1, w1), fma(hh, b1, w2)
@@ -373,24 +386,29 @@ def semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h):
 
 
 @nb.njit(**JIT_OPTIONS)
-def integrate(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
-    """``sub`` steps of ``h`` (s) with :func:`accel` and the integrator ``method`` (RK4, SEMI_IMPLICIT_EULER).
+def integrate(P, W, how, x, u, a0):
+    """``sub`` steps of ``h`` (s) with :func:`accel` and the integrator ``method`` (RK4, SEMI_IMPLICIT_EULER),
+    ``how = (method, sub, h)``, from the state ``x = (q1, q2, w1, w2)`` under the torque ``u = (t1, t2)``.
 
-    ``(a1, b1)`` is the acceleration at the start state, which the caller has
+    ``a0 = (a1, b1)`` is the acceleration at the start state, which the caller has
     (see :func:`start`): the first stage of the first substep uses it.
     """
+    method, sub, h = how
+    a1, b1 = a0
+    q1, q2, w1, w2 = x
+    t1, t2 = u
     for i in range(sub):
         if i > 0:
             a1, b1 = accel(P, W, q1, q2, w1, w2, t1, t2)
         if method == RK4:
-            q1, q2, w1, w2 = rk4_from(accel, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+            q1, q2, w1, w2 = rk4_from(accel, (a1, b1), P, W, (q1, q2, w1, w2), u, h)
         else:
             q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
     return q1, q2, w1, w2
 
 
 @nb.njit(**JIT_OPTIONS)
-def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+def integrate_free(P, W, how, x, u, a0):
     """:func:`integrate` without walls (``W`` is ignored), with :func:`accel_free`: branch-free, angles within
     SINCOS_MAX.
 
@@ -401,39 +419,47 @@ def integrate_free(P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
     # Both sides inlined: a call to a compiled function for the frictional one (as it was) made numba keep
     # atomic reference counts on P and W at every call, and the passive run 1.15x slower.
     if P[P_FRICTION] != 0.0:
-        return integrate_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
-    return integrate_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1)
+        return integrate_with(accel_rough, P, W, how, x, u, a0)
+    return integrate_with(accel_free, P, W, how, x, u, a0)
 
 
 @nb.njit(**_INLINE)
-def integrate_with(acc, P, W, method, sub, h, q1, q2, w1, w2, t1, t2, a1, b1):
+def integrate_with(acc, P, W, how, x, u, a0):
     """:func:`integrate_free`'s substeps with the acceleration ``acc`` (:func:`accel_free` or :func:`accel_rough`)."""
+    method, sub, h = how
+    a1, b1 = a0
+    q1, q2, w1, w2 = x
+    t1, t2 = u
     for i in range(sub):
         if i > 0:
             a1, b1 = acc(P, W, q1, q2, w1, w2, t1, t2)
         if method == RK4:
-            q1, q2, w1, w2 = rk4_from(acc, a1, b1, P, W, q1, q2, w1, w2, t1, t2, h)
+            q1, q2, w1, w2 = rk4_from(acc, (a1, b1), P, W, (q1, q2, w1, w2), u, h)
         else:
             q1, q2, w1, w2 = semi_implicit_euler_from(a1, b1, q1, q2, w1, w2, h)
     return q1, q2, w1, w2
 
 
 @nb.njit(**_INLINE)
-def free_lanes(P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
-    """``sub`` steps of ``h`` (s) of every arm ``i`` of the arrays ``q1[i] .. t2[i]``, in place, without walls.
+def free_lanes(P, W, how, lanes, u):
+    """``sub`` steps of ``h`` (s), ``how = (method, sub, h)``, of every arm ``i`` of the arrays ``lanes = (q1, q2,
+    w1, w2)`` under ``u = (t1, t2)`` (``q1[i] .. t2[i]``), in place, without walls.
 
     The vectorised loop of the sweep and the environments: :func:`accel_free` or, for an arm with
     friction, :func:`accel_rough`, chosen once here.
     """
     if P[P_FRICTION] != 0.0:
-        lanes_with(accel_rough, P, W, method, sub, h, q1, q2, w1, w2, t1, t2)
+        lanes_with(accel_rough, P, W, how, lanes, u)
     else:
-        lanes_with(accel_free, P, W, method, sub, h, q1, q2, w1, w2, t1, t2)
+        lanes_with(accel_free, P, W, how, lanes, u)
 
 
 @nb.njit(**_INLINE)
-def lanes_with(acc, P, W, method, sub, h, q1, q2, w1, w2, t1, t2):
+def lanes_with(acc, P, W, how, lanes, u):
     """:func:`free_lanes` with the acceleration ``acc``."""
+    method, sub, h = how
+    q1, q2, w1, w2 = lanes
+    t1, t2 = u
     for _ in range(sub):
         if method == RK4:
             for i in range(q1.shape[0]):

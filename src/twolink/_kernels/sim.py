@@ -147,7 +147,7 @@ def run(P, PM, W, C, REF, PL, R, X, EV, rec):
     pt = (np.zeros((1, PR_SIZE)), np.zeros((1, 0, 4)), np.zeros((1, 0, 2)), np.zeros((0, 1, 2)),
           np.zeros((1, 1, 4)))   # (unused)
     for b in range(X.shape[1]):
-        status, _done = arm_loop(P, PM, W, C, REF, PL, R, X, b, EV, rec, False, pt, False)
+        status, _done = arm_loop((P, PM, W), (C, REF, PL), R, X, b, (EV, rec), False, pt, False)
         if status == DIVERGED:
             return 1
     return 0
@@ -163,7 +163,7 @@ def run_perturbed(P, PM, W, C, REF, PL, R, X, EV, rec, PT):
     """
     for b in range(X.shape[1]):
         row = P[b] if P.shape[0] > 1 else P[0]
-        status, _done = arm_loop(row, PM, W, C, REF, PL, R, X, b, EV, rec, False, PT, True)
+        status, _done = arm_loop((row, PM, W), (C, REF, PL), R, X, b, (EV, rec), False, PT, True)
         if status == DIVERGED:
             return 1
     return 0
@@ -285,9 +285,10 @@ def free_pass_with(accel_free, fd_core, P, W, method, substeps, h, x, nb, sines)
         if method == RK4:
             for i in range(nb):
                 w1, w2, t1, t2 = x[X_QD1, i], x[X_QD2, i], x[X_TAU1, i], x[X_TAU2, i]
-                a, b = fd_core(P, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], w1, w2, t1, t2)
-                x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = rk4_from(accel_free, a, b, P, W, x[X_Q1, i],
-                                                                            x[X_Q2, i], w1, w2, t1, t2, h)
+                a0 = fd_core(P, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], w1, w2, t1, t2)
+                x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = rk4_from(accel_free, a0, P, W,
+                                                                            (x[X_Q1, i], x[X_Q2, i], w1, w2),
+                                                                            (t1, t2), h)
         else:
             for i in range(nb):
                 w1, w2 = x[X_QD1, i], x[X_QD2, i]
@@ -313,12 +314,12 @@ def scalar_pass(P, W, method, substeps, h, x, nb):
     walls = W.shape[0] > 0
     for i in range(nb):
         q1, q2, w1, w2, t1, t2 = x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i], x[X_TAU1, i], x[X_TAU2, i]
-        a, b = accel_at(P, W, x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i], w1, w2, t1, t2, x[SC_FX, i],
-                        x[SC_FY, i])
+        a0 = accel_at(P, W, (x[SC_S1, i], x[SC_C1, i], x[SC_S2, i], x[SC_C2, i]), (w1, w2), (t1, t2),
+                      (x[SC_FX, i], x[SC_FY, i]))
         if not walls and in_range(q1) and in_range(q2):
-            q1, q2, w1, w2 = integrate_free(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a, b)
+            q1, q2, w1, w2 = integrate_free(P, W, (method, substeps, h), (q1, q2, w1, w2), (t1, t2), a0)
         else:
-            q1, q2, w1, w2 = integrate(P, W, method, substeps, h, q1, q2, w1, w2, t1, t2, a, b)
+            q1, q2, w1, w2 = integrate(P, W, (method, substeps, h), (q1, q2, w1, w2), (t1, t2), a0)
         x[X_Q1, i], x[X_Q2, i], x[X_QD1, i], x[X_QD2, i] = q1, q2, w1, w2
 
 

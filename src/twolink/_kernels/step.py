@@ -69,6 +69,6 @@ def advance(P, PM, W, C, REF, PL, R, S):
     rec = (none, none, none, none, np.empty((0, 1, 2), dtype=np.bool_))
     pt = (np.zeros((1, PR_SIZE)), np.zeros((1, 0, 4)), np.zeros((1, 0, 2)), np.zeros((0, 1, 2)),
           np.zeros((1, 1, 4)))   # (unused)
-    _status, done = arm_loop(P, PM, W, C, REF, PL, R, S.reshape((S.shape[0], 1)), 0, np.empty(EV_SIZE, np.int64),
-                             rec, True, pt, False)
+    _status, done = arm_loop((P, PM, W), (C, REF, PL), R, S.reshape((S.shape[0], 1)), 0,
+                             (np.empty(EV_SIZE, np.int64), rec), True, pt, False)
     return done

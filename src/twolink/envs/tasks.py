@@ -249,8 +249,8 @@ class ReachTask(Task):
         rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
 
     def kernel_step(self, k, X, walls, A, reset, U, obs, rew, trunc, info, tau):
-        return k.reach_step(self.arm.packed, self.constants, X, A, reset, U, self.substeps, self.h, obs, rew, trunc,
-                            info, tau)
+        return k.reach_step(self.arm.packed, self.constants, X, A, reset, U, self.substeps, self.h,
+                            (obs, rew, trunc, info, tau))
 
     def kernel_reset(self, k, X, walls, which, U, obs):
         k.reach_reset(self.arm.packed, self.constants, X, which, U, obs)
@@ -444,8 +444,8 @@ class PushTask(Task):
         rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
 
     def kernel_step(self, k, X, walls, A, reset, U, obs, rew, trunc, info, tau):
-        return k.push_step(self.arm.packed, self.constants, X, walls, A, reset, U, self.substeps, self.h, obs, rew,
-                           trunc, info, tau)
+        return k.push_step(self.arm.packed, self.constants, X, walls, A, reset, U, self.substeps, self.h,
+                           (obs, rew, trunc, info, tau))
 
     def kernel_reset(self, k, X, walls, which, U, obs):
         k.push_reset(self.arm.packed, self.constants, X, walls, which, U, obs)
@@ -617,8 +617,8 @@ class SwingUpTask(Task):
         rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
 
     def kernel_step(self, k, X, trace, A, reset, U, obs, rew, trunc, info, tau):
-        return k.swingup_step(self.arm.packed, self.constants, X, trace, A, reset, U, self.substeps, self.h, obs,
-                              rew, trunc, info, tau)
+        return k.swingup_step(self.arm.packed, self.constants, X, trace, A, reset, U, self.substeps, self.h,
+                              (obs, rew, trunc, info, tau))
 
     def kernel_reset(self, k, X, trace, which, U, obs):
         k.swingup_reset(self.arm.packed, self.constants, X, trace, which, U, obs)
