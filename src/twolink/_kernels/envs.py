@@ -56,6 +56,7 @@ from .layout import (
     PC_F_MIN,
     PC_F_SCALE,
     PC_FRICTION,
+    PC_H,
     PC_HALF,
     PC_LIM1,
     PC_LIM2,
@@ -65,6 +66,7 @@ from .layout import (
     PC_SPREAD,
     PC_STEPS,
     PC_STIFFNESS,
+    PC_SUB,
     PC_THICKNESS,
     PC_V_EPS,
     PO_COS1,
@@ -98,12 +100,14 @@ from .layout import (
     PX_QD2,
     PX_STEP,
     RC_CTRL,
+    RC_H,
     RC_LIM1,
     RC_LIM2,
     RC_QD0,
     RC_R_MAX,
     RC_R_MIN,
     RC_STEPS,
+    RC_SUB,
     RK4,
     RO_COS1,
     RO_COS2,
@@ -131,11 +135,13 @@ from .layout import (
     SC_ACTIVE,
     SC_BONUS,
     SC_DT,
+    SC_H,
     SC_LIM,
     SC_LINE,
     SC_NOISE,
     SC_REACH,
     SC_STEPS,
+    SC_SUB,
     SC_TAU_NORM,
     SC_VEL_NORM,
     SO_COS1,
@@ -271,7 +277,7 @@ def reach_reset(P, K, X, which, U, obs):
 
 
 @nb.njit(**_OPT)
-def reach_step(P, K, X, A, reset, U, sub, h, out):
+def reach_step(P, K, X, A, reset, U, obs, rew, trunc, dist, tau):
     """One environment step of the reaching task for every environment of the batch.
 
     Parameters (trusted, shapes checked by :class:`twolink.envs.tasks.Batch`)
@@ -279,16 +285,17 @@ def reach_step(P, K, X, A, reset, U, sub, h, out):
     P : (P_SIZE,) the arm.  K : (RC_SIZE,) task constants.
     X : (RX_SIZE, B) state, in and out.  A : (B, 2) actions (N m), clipped here to the torque limits.
     reset : (B,) bool, environments to reset instead of stepping; ``U`` (B, RU_SIZE) their draws.
-    sub, h : substeps per step and substep (s).
-    out : ``(obs, rew, trunc, dist, tau)``, written: obs (B, RO_SIZE), rew, trunc, dist (B,), tau (B, 2): the
-        observation, reward, truncation, distance of the tip to the target (m) and the torque applied (N m);
-        zero for reset environments.
+    obs : (B, RO_SIZE), rew, trunc, dist : (B,), tau : (B, 2) out: observation, reward, truncation,
+        distance of the tip to the target (m) and the torque applied (N m); zero for reset environments.
+
+    The substeps per step and the substep (s) are ``K[RC_SUB]``, ``K[RC_H]``. (Eleven arrays, flat: as one
+    tuple from Python the five outputs cost the dispatcher 0.11 us a call, 3 % of a step.)
 
     Returns
     -------
     -1, or the index of the first action that is not finite (nothing is changed then).
     """
-    obs, rew, trunc, dist, tau = out
+    sub, h = np.int64(K[RC_SUB]), K[RC_H]
     prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
@@ -454,15 +461,15 @@ def push_reset(P, K, X, WT, which, U, obs):
 
 
 @nb.njit(**_OPT)
-def push_step(P, K, X, WT, A, reset, U, sub, h, out):
+def push_step(P, K, X, WT, A, reset, U, obs, rew, trunc, force, tau):
     """One environment step of the wall-push task for every environment of the batch.
 
     As :func:`reach_step`, with the walls ``WT`` (B, 1, W_SIZE) (one per
     environment, written by :func:`push_reset`) acting inside the integrator,
-    and ``out = (obs, rew, trunc, force, tau)``: ``force`` (B,) the normal force (N)
-    the arm applies to its wall, as in the observation.
+    and ``force`` (B,) out: the normal force (N) the arm applies to its wall,
+    as in the observation.
     """
-    obs, rew, trunc, force, tau = out
+    sub, h = np.int64(K[PC_SUB]), K[PC_H]
     prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)
@@ -550,18 +557,18 @@ def swingup_reset(P, K, X, T, which, U, obs):
 
 
 @nb.njit(**_OPT)
-def swingup_step(P, K, X, T, A, reset, U, sub, h, out):
+def swingup_step(P, K, X, T, A, reset, U, obs, rew, trunc, height, tau):
     """One control period of the swing-up task (``sub`` RK4 steps of ``h``) for every environment.
 
     As :func:`reach_step`, with ``A`` (B, 1): the torque of the active joint
     ``K[SC_ACTIVE]`` (N m), clipped to ``K[SC_LIM]``; the passive joint gets 0.
     Each RK4 step's state and torque go to the episode's trace ``T`` (B, N, TR_SIZE)
-    when it has rows (row ``step * sub + s + 1`` after step ``s``). ``out = (obs, rew,
-    trunc, height, tau)``: ``height`` (B,) the tip's height above the shoulder (m). The reward is
+    when it has rows (row ``step * sub + s + 1`` after step ``s``; ``sub = K[SC_SUB]`` steps of
+    ``h = K[SC_H]``). ``height`` (B,) out: the tip's height above the shoulder (m). The reward is
     ``height / (l1 + l2) + bonus [height > line] - tau^2 dt / n_tau - |qd|^2 dt / n_vel``.
     The angles are not wrapped.
     """
-    obs, rew, trunc, height, tau = out
+    sub, h = np.int64(K[SC_SUB]), K[SC_H]
     prefer_wide_vectors()
     B = X.shape[1]
     bad = first_bad(A)

@@ -242,9 +242,9 @@ assert WP_CY == WP_CX + 1 and WP_NY == WP_NX + 1 and WP_UY == WP_UX + 1
 RX_Q1, RX_Q2, RX_QD1, RX_QD2, RX_STEP, RX_TX, RX_TY = range(7)
 RX_SIZE = 7
 # Task constants: torque limits, control cost weight, target radius range, start rate range,
-# episode length (steps).
-RC_LIM1, RC_LIM2, RC_CTRL, RC_R_MIN, RC_R_MAX, RC_QD0, RC_STEPS = range(7)
-RC_SIZE = 7
+# episode length (steps), physics substeps per step and the substep (s).
+RC_LIM1, RC_LIM2, RC_CTRL, RC_R_MIN, RC_R_MAX, RC_QD0, RC_STEPS, RC_SUB, RC_H = range(9)
+RC_SIZE = 9
 # Observation columns: cos q, sin q, qd, target, tip - target.
 RO_COS1, RO_COS2, RO_SIN1, RO_SIN2, RO_QD1, RO_QD2, RO_TX, RO_TY, RO_DX, RO_DY = range(10)
 RO_SIZE = 10
@@ -260,11 +260,12 @@ PX_SIZE = 10
 # Task constants: torque limits, control cost weight, range of the wall's distance from the base, its
 # half length and slab thickness, the set-force range, the wall's contact parameters, the no-contact
 # penalty, the force scale of the reward, the largest angle between the wall's normal and the start
-# tip's bearing, the range of the start elbow angle |q2| and the episode length.
+# tip's bearing, the range of the start elbow angle |q2|, the episode length, the substeps per step and
+# the substep (s).
 (PC_LIM1, PC_LIM2, PC_CTRL, PC_D_MIN, PC_D_MAX, PC_HALF, PC_THICKNESS, PC_F_MIN, PC_F_MAX, PC_STIFFNESS,
  PC_DAMPING, PC_FRICTION, PC_V_EPS, PC_NO_CONTACT, PC_F_SCALE, PC_SPREAD, PC_Q2_MIN, PC_Q2_MAX,
- PC_STEPS) = range(19)
-PC_SIZE = 19
+ PC_STEPS, PC_SUB, PC_H) = range(21)
+PC_SIZE = 21
 # Observation columns: cos q, sin q, qd, wall foot, wall normal, tip - foot, measured normal force (the
 # arm on the wall), set force.
 (PO_COS1, PO_COS2, PO_SIN1, PO_SIN2, PO_QD1, PO_QD2, PO_CX, PO_CY, PO_NX, PO_NY, PO_DX, PO_DY, PO_FORCE,
@@ -283,10 +284,11 @@ SX_Q1, SX_Q2, SX_QD1, SX_QD2, SX_STEP = range(5)
 SX_SIZE = 5
 # Task constants: the active joint's torque limit and index (0 or 1), the start noise (rad and rad/s),
 # the episode length (steps), the goal line's height above the shoulder (m), l1 + l2 (m), the bonus per
-# step above the line, the control period (s) and the two cost normalisations of the reward.
+# step above the line, the control period (s), the two cost normalisations of the reward, and the RK4
+# steps per control period and their step (s).
 (SC_LIM, SC_ACTIVE, SC_NOISE, SC_STEPS, SC_LINE, SC_REACH, SC_BONUS, SC_DT, SC_TAU_NORM,
- SC_VEL_NORM) = range(10)
-SC_SIZE = 10
+ SC_VEL_NORM, SC_SUB, SC_H) = range(12)
+SC_SIZE = 12
 # Observation columns: cos q, sin q, qd (twolink's angles, as the other tasks).
 SO_COS1, SO_COS2, SO_SIN1, SO_SIN2, SO_QD1, SO_QD2 = range(6)
 SO_SIZE = 6

@@ -178,6 +178,7 @@ class ReachTask(Task):
         K[L.RC_R_MIN], K[L.RC_R_MAX] = self.target_radius
         K[L.RC_QD0] = self.start_rate
         K[L.RC_STEPS] = self.episode_steps
+        K[L.RC_SUB], K[L.RC_H] = self.substeps, self.h
         self.constants = K
 
     def _start_rate(self) -> float:
@@ -249,8 +250,7 @@ class ReachTask(Task):
         rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
 
     def kernel_step(self, k, X, walls, A, reset, U, obs, rew, trunc, info, tau):
-        return k.reach_step(self.arm.packed, self.constants, X, A, reset, U, self.substeps, self.h,
-                            (obs, rew, trunc, info, tau))
+        return k.reach_step(self.arm.packed, self.constants, X, A, reset, U, obs, rew, trunc, info, tau)
 
     def kernel_reset(self, k, X, walls, which, U, obs):
         k.reach_reset(self.arm.packed, self.constants, X, which, U, obs)
@@ -340,6 +340,7 @@ class PushTask(Task):
         (c_hi, s_hi, _), (c_lo, s_lo, _) = (_model.ik_terms(arm.l1, arm.l2, r) for r in (0.8 * d0 * R, r_in))
         K[L.PC_Q2_MIN], K[L.PC_Q2_MAX] = math.atan2(s_hi, c_hi), math.atan2(s_lo, c_lo)
         K[L.PC_STEPS] = self.episode_steps
+        K[L.PC_SUB], K[L.PC_H] = self.substeps, self.h
         self.constants = K
 
     def wall(self, foot, normal, half=None) -> Wall:
@@ -444,8 +445,7 @@ class PushTask(Task):
         rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
 
     def kernel_step(self, k, X, walls, A, reset, U, obs, rew, trunc, info, tau):
-        return k.push_step(self.arm.packed, self.constants, X, walls, A, reset, U, self.substeps, self.h,
-                           (obs, rew, trunc, info, tau))
+        return k.push_step(self.arm.packed, self.constants, X, walls, A, reset, U, obs, rew, trunc, info, tau)
 
     def kernel_reset(self, k, X, walls, which, U, obs):
         k.push_reset(self.arm.packed, self.constants, X, walls, which, U, obs)
@@ -521,6 +521,7 @@ class SwingUpTask(Task):
         K[L.SC_ACTIVE] = self.active
         K[L.SC_NOISE] = self.start_noise
         K[L.SC_STEPS] = self.episode_steps
+        K[L.SC_SUB], K[L.SC_H] = self.substeps, self.h
         K[L.SC_LINE] = self.line
         K[L.SC_REACH] = self.reach
         K[L.SC_BONUS] = self.up_bonus
@@ -617,8 +618,7 @@ class SwingUpTask(Task):
         rew[reset], trunc[reset], info[reset], tau[reset] = 0.0, False, 0.0, 0.0
 
     def kernel_step(self, k, X, trace, A, reset, U, obs, rew, trunc, info, tau):
-        return k.swingup_step(self.arm.packed, self.constants, X, trace, A, reset, U, self.substeps, self.h,
-                              (obs, rew, trunc, info, tau))
+        return k.swingup_step(self.arm.packed, self.constants, X, trace, A, reset, U, obs, rew, trunc, info, tau)
 
     def kernel_reset(self, k, X, trace, which, U, obs):
         k.swingup_reset(self.arm.packed, self.constants, X, trace, which, U, obs)
