@@ -100,12 +100,10 @@ PD_KP1, PD_KP2, PD_KD1, PD_KD2, PD_HAS_PLAN, PD_QG1, PD_QG2, PD_T_END = range(8)
 PD_SIZE = 8
 
 # Impedance. The spring law reads a stiffness at column o (4 values) and its damping at o + 4,
-# for o = IMP_K (the spring) or IMP_DRAG_K (the drag coupling). The first IMP_SWEEP_SIZE columns
-# (spring gains and the gravity flag) are all the spring sweep needs.
+# for o = IMP_K (the spring) or IMP_DRAG_K (the drag coupling).
 IMP_K = 0              # K row-major, 4 columns
 IMP_B = 4              # B row-major
 IMP_GC = 8             # gravity compensation flag
-IMP_SWEEP_SIZE = 9
 IMP_REST = 9           # rest point, 2 columns
 IMP_DRAG_K = 11        # drag stiffness, 4 columns
 IMP_DRAG_B = 15        # drag damping, 4 columns

@@ -54,6 +54,7 @@ from .layout import (
     PR_DELAY,
     PR_RESP,
     PR_SIG,
+    PR_SIZE,
     R_DT,
     R_EVERY,
     R_K0,
@@ -90,7 +91,16 @@ from .layout import (
 )
 from .physics import accel_at, diverged, integrate, integrate_free, sensed, start
 
-__all__ = ["arm_loop", "is_tick", "note_events", "record_row"]
+__all__ = ["arm_loop", "is_tick", "no_perturbations", "note_events", "record_row"]
+
+
+@nb.njit(inline="always", **JIT_OPTIONS)
+def no_perturbations(R):
+    """The ``PT`` of :func:`arm_loop` for a run without perturbations: empty views of ``R``, nothing allocated
+    (the lab's stepper calls the loop every few steps)."""
+    e = R[:0]
+    return (e.reshape((0, PR_SIZE)), e.reshape((0, 0, 4)), e.reshape((0, 0, 2)), e.reshape((0, 0, 2)),
+            e.reshape((0, 0, 4)))
 
 
 @nb.njit(inline="always", **JIT_OPTIONS)
@@ -170,18 +180,21 @@ def arm_loop(arm, plan, R, X, b, out, chunk, PT, perturbed):
     tfx, tfy = X[S_TICK_FC1, b], X[S_TICK_FC2, b]
     status = DONE
     k = k0
-    # The perturbations' constants and state (unused unless ``perturbed``; a caller without them hands one row).
+    # The perturbations' constants and state (not read unless ``perturbed``: a caller without them hands the
+    # empty views of :func:`no_perturbations`).
     PR, ZM, ZT, EXT, H = PT
     pb = b if PR.shape[0] > 1 else 0
     nzm, nzt, n_ext = ZM.shape[1], ZT.shape[1], EXT.shape[0]
-    d = np.int64(PR[pb, PR_DELAY])
+    d = np.int64(PR[pb, PR_DELAY]) if perturbed else np.int64(0)
     slots = d + 1
     slot = k0 % slots   # where the state of step k goes in the ring
     x01, x02, x03, x04 = q1, q2, w1, w2   # the start state, seen before the delay has passed
     y1, y2, y3, y4 = q1, q2, w1, w2       # the filter's state
     u1, u2 = 0.0, 0.0                     # the motor's torque
-    r1, r2 = PR[pb, PR_RESP], PR[pb, PR_RESP + 1]
-    a1q, a2q, a1w, a2w = PR[pb, PR_ALPHA], PR[pb, PR_ALPHA + 1], PR[pb, PR_ALPHA + 2], PR[pb, PR_ALPHA + 3]
+    r1, r2, a1q, a2q, a1w, a2w = 1.0, 1.0, 1.0, 1.0, 1.0, 1.0
+    if perturbed:
+        r1, r2 = PR[pb, PR_RESP], PR[pb, PR_RESP + 1]
+        a1q, a2q, a1w, a2w = PR[pb, PR_ALPHA], PR[pb, PR_ALPHA + 1], PR[pb, PR_ALPHA + 2], PR[pb, PR_ALPHA + 3]
     while k < k1:
         # What a diverging step must leave untouched (the reference redoes its tick).
         b_t1, b_t2, b_s1, b_s2, b_ph, b_i1, b_i2, b_sub, b_h = t1, t2, sat1, sat2, phase, i1, i2, sub, h

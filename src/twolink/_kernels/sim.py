@@ -60,7 +60,6 @@ from .layout import (
     P_FRICTION,
     PASSIVE,
     PL_SIZE,
-    PR_SIZE,
     R_DT,
     R_EVERY,
     R_K0,
@@ -100,7 +99,7 @@ from .layout import (
     X_TAU1,
     X_TAU2,
 )
-from .loop import arm_loop, is_tick, note_events, record_row
+from .loop import arm_loop, is_tick, no_perturbations, note_events, record_row
 from .physics import (
     accel_at,
     accel_free,
@@ -144,8 +143,7 @@ def run(P, PM, W, C, REF, PL, R, X, EV, rec):
         last arm's final phase.
     rec : (Q, QD, TAU, FC, SAT), each (rows, B, 2) (SAT bool): the record, out.
     """
-    pt = (np.zeros((1, PR_SIZE)), np.zeros((1, 0, 4)), np.zeros((1, 0, 2)), np.zeros((0, 1, 2)),
-          np.zeros((1, 1, 4)))   # (unused)
+    pt = no_perturbations(R)
     for b in range(X.shape[1]):
         status, _done = arm_loop((P, PM, W), (C, REF, PL), R, X, b, (EV, rec), False, pt, False)
         if status == DIVERGED:

@@ -34,8 +34,8 @@ import numba as nb
 import numpy as np
 
 from . import JIT_OPTIONS
-from .layout import EV_SIZE, PR_SIZE
-from .loop import arm_loop
+from .layout import EV_SIZE
+from .loop import arm_loop, no_perturbations
 
 __all__ = ["advance"]
 
@@ -67,8 +67,7 @@ def advance(P, PM, W, C, REF, PL, R, S):
     # (No rows, no events: a chunk records neither. Made here: arguments cost more to pass than to make.)
     none = np.empty((0, 1, 2))
     rec = (none, none, none, none, np.empty((0, 1, 2), dtype=np.bool_))
-    pt = (np.zeros((1, PR_SIZE)), np.zeros((1, 0, 4)), np.zeros((1, 0, 2)), np.zeros((0, 1, 2)),
-          np.zeros((1, 1, 4)))   # (unused)
+    pt = no_perturbations(R)
     _status, done = arm_loop((P, PM, W), (C, REF, PL), R, S.reshape((S.shape[0], 1)), 0,
                              (np.empty(EV_SIZE, np.int64), rec), True, pt, False)
     return done

@@ -106,6 +106,21 @@ def _settings(kind, method, n, m, substeps, every, dt, t0, lim):
     return np.array((kind, method, n, m, substeps, every, 0, 0, 0, dt, t0, QD_LIMIT, lim1, lim2), dtype=float)
 
 
+_SETTINGS_CACHE: dict = {}
+
+
+def _stepper_settings(kind, method, m, dt, t0, lim):
+    """A fresh copy of the stepper's settings ``R`` (the call's steps and substeps left for the caller), from a
+    small cache: the lab asks for the same ones a few times a frame, and building them took 0.7 us."""
+    key = (kind, method, m, dt, t0, None if lim is None else (float(lim[0]), float(lim[1])))
+    R = _SETTINGS_CACHE.get(key)
+    if R is None:
+        if len(_SETTINGS_CACHE) >= 256:
+            _SETTINGS_CACHE.clear()
+        R = _SETTINGS_CACHE[key] = _settings(kind, method, 0, m, 1, 1, dt, t0, lim)
+    return R.copy()
+
+
 def _decline(why, reason):
     if why is not None:
         why.append(reason)
@@ -290,14 +305,15 @@ def advance_simulator(sim, n: int) -> int:
     kern = _kernels.load("step", work=n)
     if kern is None or not _covered(sim):
         return 0
+    W = _walls_for(sim.arm, sim.env)
     ctrl = sim.controller
     if ctrl is None:
-        return _run(kern, sim, n, L.PASSIVE, _NO_CONSTANTS, None, 0, (0.0, 0.0), sim.arm, None)
+        return _run(kern, sim, W, n, (L.PASSIVE, _NO_CONSTANTS, None, 0, (0.0, 0.0)), sim.arm, None)
     caps = sim.capabilities
     spec = None if caps.kernel_spec is None else caps.kernel_spec(())
     if spec is None:
         return 0
-    return _run(kern, sim, n, spec.kind, spec.C, spec.PL, spec.phase, spec.integral[0],
+    return _run(kern, sim, W, n, (spec.kind, spec.C, spec.PL, spec.phase, spec.integral[0]),
                 sim.arm if ctrl.model is None else ctrl.model, caps.kernel_update)
 
 
@@ -316,7 +332,8 @@ def advance_held(sim, n: int, tau) -> int:
         return 0
     C = np.empty((1, L.HT_SIZE))
     C[0, L.HT_TAU1:L.HT_TAU2 + 1] = tau
-    return _run(kern, sim, n, L.HELD_TORQUE, C, None, 0, (0.0, 0.0), sim.arm, None, sim.capabilities.sense)
+    return _run(kern, sim, _walls_for(sim.arm, sim.env), n, (L.HELD_TORQUE, C, None, 0, (0.0, 0.0)), sim.arm, None,
+                sim.capabilities.sense)
 
 
 def _covered(sim) -> bool:
@@ -328,15 +345,17 @@ def _covered(sim) -> bool:
             and (limits is None or limits.shape == (2,)) and _walls_for(sim.arm, sim.env) is not None)
 
 
-def _run(kern, sim, n, kind, C, PL, phase, integ, model, update, sense=None) -> int:
+def _run(kern, sim, W, n, law, model, update, sense=None) -> int:
     """``advance`` in as many calls as there are phase changes; the state handed back through ``sim.adopt``.
 
-    ``update(phase, integral, ticked)`` (if given) takes the controller's state after each call,
+    ``W`` is the wall table, ``law = (kind, C, PL, phase, integral)`` the controller's kernel row, plan and
+    state. ``update(phase, integral, ticked)`` (if given) takes the controller's state after each call,
     ``sense(f_contact)`` (if given) the contact force of the last tick of each call that ticked.
     """
-    arm, W = sim.arm, _walls_for(sim.arm, sim.env)
+    kind, C, PL, phase, integ = law
+    arm = sim.arm
     k, m = sim.steps_taken, sim.control_steps
-    R = _settings(kind, L.METHODS[sim.integrator], 0, m, 1, 1, sim.dt, sim.t0, sim.torque_limits)
+    R = _stepper_settings(kind, L.METHODS[sim.integrator], m, sim.dt, sim.t0, sim.torque_limits)
     if PL is None:
         PL = _NO_PLAN
     S = np.empty(L.S_SIZE)

@@ -508,8 +508,8 @@ class Simulator:
                 n -= self._skip_kinematic(n)
             elif caps.held_torque is not None:
                 n -= self._step_held(n)
-            elif fast.stepper_ready(n):
-                n -= fast.advance_simulator(self, n)
+            else:
+                n -= fast.advance_simulator(self, n)   # (0 where the stepper is not there or declines)
         self._reference_steps(n)
         return self
 
