@@ -315,7 +315,8 @@ def test_a_foreign_temp_cache_folder_is_not_used(tmp_path, monkeypatch):
 # ------------------------------------------------------------------ the lab's switch-over
 def _lab_states(script_name: str, until: float, switch_at=None):
     """Frame by frame (t, q, qd, tau, f_contact, phase) of a headless lab under the background policy;
-    its kernels come in at ``switch_at`` (s), or never. Also returns the main thread's kernel calls per frame."""
+    its kernels come in at ``switch_at`` (s), or never. Also returns the main thread's kernel calls that ran
+    steps, per frame."""
     from twolink.app.app import Lab
     from twolink.app.kernels import LabKernels
     from twolink.app.script import load_script
@@ -329,9 +330,10 @@ def _lab_states(script_name: str, until: float, switch_at=None):
     inner = step_kernels.advance_simulator
 
     def counted(sim, n):
-        if threading.current_thread() is threading.main_thread():
+        done = inner(sim, n)   # (0 where the stepper is not there yet: the reference runs those steps)
+        if done and threading.current_thread() is threading.main_thread():
             calls[0] += 1
-        return inner(sim, n)
+        return done
 
     step_kernels.advance_simulator = counted
     lab = Lab(settings, headless=True, background_kernels=False)
