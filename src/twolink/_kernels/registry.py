@@ -43,7 +43,7 @@ KERNELS = (
     Kernel("arm", 5.0, 3e-7, "state", "warm_arm"),
     Kernel("sim", 20.0, 5e-4, "arm-step", "warm_sim"),
     Kernel("step", 15.0, 5e-4, "arm-step", "warm_step"),
-    Kernel("sweep", 12.0, 2e-5, "arm-step", "warm_sweep"),
+    Kernel("sweep", 40.0, 2e-5, "arm-step", "warm_sweep"),   # (the batch loop with its wall and libm paths)
     Kernel("envs", 10.0, 1e-5, "env-step", "warm_envs"),
 )
 
