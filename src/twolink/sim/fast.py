@@ -303,9 +303,9 @@ def advance_simulator(sim, n: int) -> int:
     are left exactly as the reference loop would leave them after those steps.
     """
     kern = _kernels.load("step", work=n)
-    if kern is None or not _covered(sim):
+    W = None if kern is None else _stepper_walls(sim)
+    if W is None:
         return 0
-    W = _walls_for(sim.arm, sim.env)
     ctrl = sim.controller
     if ctrl is None:
         return _run(kern, sim, W, n, (L.PASSIVE, _NO_CONSTANTS, None, 0, (0.0, 0.0)), sim.arm, None)
@@ -328,21 +328,23 @@ def advance_held(sim, n: int, tau) -> int:
     if it has one (once, with the last tick's). Returns the steps run (0 to decline).
     """
     kern = _kernels.load("step", work=n)
-    if kern is None or not _covered(sim):
+    W = None if kern is None else _stepper_walls(sim)
+    if W is None:
         return 0
     C = np.empty((1, L.HT_SIZE))
     C[0, L.HT_TAU1:L.HT_TAU2 + 1] = tau
-    return _run(kern, sim, _walls_for(sim.arm, sim.env), n, (L.HELD_TORQUE, C, None, 0, (0.0, 0.0)), sim.arm, None,
-                sim.capabilities.sense)
+    return _run(kern, sim, W, n, (L.HELD_TORQUE, C, None, 0, (0.0, 0.0)), sim.arm, None, sim.capabilities.sense)
 
 
-def _covered(sim) -> bool:
-    """Whether the stepper covers the simulator's integrator, batch, limits and walls."""
+def _stepper_walls(sim):
+    """The wall table the stepper runs the simulator with, or None where it does not cover the simulator's
+    integrator, batch, limits, walls, perturbations or push."""
     limits = sim.torque_limits
     if sim.perturbed or sim.plant is not None or sim.pushing:
-        return False
-    return (L.METHODS.get(sim.integrator) is not None and sim.q.shape == (2,)
-            and (limits is None or limits.shape == (2,)) and _walls_for(sim.arm, sim.env) is not None)
+        return None
+    if L.METHODS.get(sim.integrator) is None or sim.q.shape != (2,) or not (limits is None or limits.shape == (2,)):
+        return None
+    return _walls_for(sim.arm, sim.env)
 
 
 def _run(kern, sim, W, n, law, model, update, sense=None) -> int:
