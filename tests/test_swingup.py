@@ -143,10 +143,9 @@ def test_cli_run_bad_options(capsys):
 
 
 def test_the_docs_rows_are_the_runs(runs):
-    from _docs import table_row
+    from _docs import performance_row
 
-    keys = ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost", "score")
     for system in SYSTEMS:
-        shown = table_row("underactuated.md", system, "twolink EnergySwingUp")
+        shown = performance_row(system, "twolink EnergySwingUp")
         scores = runs[system][1]
-        assert shown == pytest.approx([scores[k] for k in keys], rel=2e-3, abs=1e-3)
+        assert shown == pytest.approx({k: scores[k] for k in shown}, rel=2e-3, abs=1e-3)

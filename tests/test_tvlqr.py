@@ -185,10 +185,9 @@ def test_cli_run_is_the_best_controller_and_rescores(runs, system, tmp_path, cap
 
 
 def test_the_docs_rows_are_the_runs(runs):
-    from _docs import table_row
+    from _docs import performance_row
 
-    keys = ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost", "score")
     for system in SYSTEMS:
-        shown = table_row("underactuated.md", system, "twolink TVLQR")
+        shown = performance_row(system, "twolink TVLQR")
         scores = runs[system][1]
-        assert shown == pytest.approx([scores[k] for k in keys], rel=2e-3, abs=1e-3)
+        assert shown == pytest.approx({k: scores[k] for k in shown}, rel=2e-3, abs=1e-3)
