@@ -223,6 +223,18 @@ def clipped_torques(A, lim1, lim2):
     return t1, t2
 
 
+@nb.njit(**_INLINE)
+def zero_resets(reset, rew, trunc, info, tau):
+    """Zero the outputs of the environments that were reset instead of stepped (every task's step)."""
+    for i in range(reset.shape[0]):
+        if reset[i]:
+            rew[i] = 0.0
+            trunc[i] = False
+            info[i] = 0.0
+            tau[i, 0] = 0.0
+            tau[i, 1] = 0.0
+
+
 # ------------------------------------------------------------------ reaching
 @nb.njit(**_INLINE)
 def reach_observe(P, X, i, obs):
@@ -362,13 +374,7 @@ def reach_step(P, K, X, A, reset, U, obs, rew, trunc, dist, tau):
         obs[i, RO_DX] = dxa[i]
         obs[i, RO_DY] = dya[i]
     reach_reset(P, K, X, reset, U, obs)
-    for i in range(B):
-        if reset[i]:
-            rew[i] = 0.0
-            trunc[i] = False
-            dist[i] = 0.0
-            tau[i, 0] = 0.0
-            tau[i, 1] = 0.0
+    zero_resets(reset, rew, trunc, dist, tau)
     return -1
 
 
@@ -503,13 +509,7 @@ def push_step(P, K, X, WT, A, reset, U, obs, rew, trunc, force, tau):
         tau[i, 0] = t1[i]
         tau[i, 1] = t2[i]
     push_reset(P, K, X, WT, reset, U, obs)
-    for i in range(B):
-        if reset[i]:
-            rew[i] = 0.0
-            trunc[i] = False
-            force[i] = 0.0
-            tau[i, 0] = 0.0
-            tau[i, 1] = 0.0
+    zero_resets(reset, rew, trunc, force, tau)
     return -1
 
 
@@ -628,11 +628,5 @@ def swingup_step(P, K, X, T, A, reset, U, obs, rew, trunc, height, tau):
         tau[i, 0] = t1[i]
         tau[i, 1] = t2[i]
     swingup_reset(P, K, X, T, reset, U, obs)
-    for i in range(B):
-        if reset[i]:
-            rew[i] = 0.0
-            trunc[i] = False
-            height[i] = 0.0
-            tau[i, 0] = 0.0
-            tau[i, 1] = 0.0
+    zero_resets(reset, rew, trunc, height, tau)
     return -1

@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 
 from . import JIT_OPTIONS
-from ._math import in_range, sincos, sincos2
+from ._math import sincos, sincos2
 from .layout import (
     BLOCK,
     EV_FINAL_PHASE,
@@ -52,7 +52,7 @@ from .layout import (
     X_TAU2,
 )
 from .physics import diverged, ee
-from .sim import batch_loop, spring_pass
+from .sim import all_in_range, batch_loop, spring_pass
 
 _OPT = JIT_OPTIONS
 __all__ = ["spring_metrics"]
@@ -98,10 +98,7 @@ def spring_meter(OBS, k, n, WK, g_lo, g_hi, B):
         x = WK[blk]
         b0 = blk * BLOCK
         nb = min(BLOCK, B - b0)
-        ok = True
-        for i in range(nb):
-            ok &= in_range(x[X_Q1, i]) & in_range(x[X_Q2, i])
-        if ok:
+        if all_in_range(x, nb):
             for i in range(nb):
                 s1, c1 = sincos(x[X_Q1, i])
                 s2, c2 = sincos(x[X_Q2, i])
